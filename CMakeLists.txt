@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.25)
+project(attractor_selection VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(ATTRACTOR_WERROR "Treat compiler warnings as errors" OFF)
+set(ATTRACTOR_SANITIZER "" CACHE STRING "Sanitizer: empty, address, undefined, address+undefined or thread")
+set_property(CACHE ATTRACTOR_SANITIZER PROPERTY STRINGS "" address undefined address+undefined thread)
+
+# Warnings for the project's own targets (link attractor_warnings); generated
+# protobuf and fastddsgen code is built without them.
+add_library(attractor_warnings INTERFACE)
+target_compile_options(attractor_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       $<$<BOOL:${ATTRACTOR_WERROR}>:-Werror>)
+
+if(ATTRACTOR_SANITIZER)
+  string(REPLACE "+" "," _san "${ATTRACTOR_SANITIZER}")
+  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${_san})
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6.4 REQUIRED)
+find_package(Protobuf 3.21 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps 2.9 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(Threads REQUIRED)
+
+enable_testing()
+
+add_subdirectory(idl)
+add_subdirectory(common)
+add_subdirectory(actor)
+add_subdirectory(learner)
+add_subdirectory(evaluator)
+add_subdirectory(tests)

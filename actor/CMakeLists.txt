@@ -1,0 +1,1 @@
+# attractor-actor arrives with the Distributed runtime issue.

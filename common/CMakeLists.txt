@@ -1,0 +1,15 @@
+# Pure simulation core: systems, SUNDIALS integration, attractors, ground-truth
+# labels, episodes. No DDS in its link line.
+add_library(attractor_common STATIC
+  attractors.cc
+  duffing.cc
+  episode.cc
+  integrator.cc
+  labeler.cc
+  systems.cc
+)
+target_include_directories(attractor_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(attractor_common
+  PUBLIC SUNDIALS::arkode_shared SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+         SUNDIALS::sunnonlinsolfixedpoint_shared
+  PRIVATE attractor_warnings)

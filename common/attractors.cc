@@ -1,0 +1,227 @@
+#include "common/attractors.h"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+
+#include "common/errors.h"
+#include "common/rng.h"
+
+namespace attractor {
+namespace {
+
+double Distance(const double* a, const double* b, int dim) {
+  double s = 0.0;
+  for (int j = 0; j < dim; ++j) s += (a[j] - b[j]) * (a[j] - b[j]);
+  return std::sqrt(s);
+}
+
+// A state followed period by period, with its recent stroboscopic points.
+struct Tracked {
+  int sample = 0;
+  std::deque<std::vector<double>> history;  // newest last
+};
+
+// Smallest k <= max_period with |P_n - P_{n-k}| < tol and |P_{n-1} - P_{n-1-k}| < tol.
+int SettledPeriod(const std::deque<std::vector<double>>& h, int max_period, double tol) {
+  const int n = static_cast<int>(h.size());
+  const int dim = static_cast<int>(h.back().size());
+  for (int k = 1; k <= max_period; ++k) {
+    if (n < k + 2) break;
+    if (Distance(h[n - 1].data(), h[n - 1 - k].data(), dim) < tol &&
+        Distance(h[n - 2].data(), h[n - 2 - k].data(), dim) < tol)
+      return k;
+  }
+  return 0;
+}
+
+// Runs states period by period until each settles (returns its period and last
+// points) or the horizon passes (period 0). x: states at phase 0.
+struct Settled {
+  int period = 0;
+  std::vector<std::vector<double>> points;
+};
+std::vector<Settled> RunUntilSettled(BatchIntegrator& integ, std::vector<double> x, int max_period,
+                                     double tol, double horizon) {
+  const auto& sys = integ.system();
+  const int dim = sys.Dim();
+  const double period = 2.0 * M_PI / sys.ForcingFrequency();
+  const int n = static_cast<int>(x.size()) / dim;
+  std::vector<Settled> out(n);
+  std::vector<Tracked> active(n);
+  for (int i = 0; i < n; ++i) {
+    active[i].sample = i;
+    active[i].history.emplace_back(x.begin() + i * dim, x.begin() + (i + 1) * dim);
+  }
+  const long max_periods = static_cast<long>(std::ceil(horizon / period));
+  for (long it = 0; it < max_periods && !active.empty(); ++it) {
+    const int m = static_cast<int>(active.size());
+    std::vector<double> xs(static_cast<size_t>(m) * dim), zeros(m, 0.0);
+    for (int i = 0; i < m; ++i)
+      std::copy(active[i].history.back().begin(), active[i].history.back().end(),
+                xs.begin() + i * dim);
+    integ.Advance(xs, zeros, zeros, period);
+    std::vector<Tracked> still;
+    for (int i = 0; i < m; ++i) {
+      auto& t = active[i];
+      t.history.emplace_back(xs.begin() + i * dim, xs.begin() + (i + 1) * dim);
+      if (static_cast<int>(t.history.size()) > 2 * max_period + 2) t.history.pop_front();
+      const int k = SettledPeriod(t.history, max_period, tol);
+      if (k > 0) {
+        out[t.sample].period = k;
+        out[t.sample].points.assign(t.history.end() - k, t.history.end());
+      } else {
+        still.push_back(std::move(t));
+      }
+    }
+    active = std::move(still);
+  }
+  return out;
+}
+
+// Whether two orbits of equal period are the same (some point of b near a's first).
+bool SameOrbit(const std::vector<std::vector<double>>& a, const std::vector<std::vector<double>>& b,
+               double tol) {
+  if (a.size() != b.size()) return false;
+  for (const auto& q : b)
+    if (Distance(a[0].data(), q.data(), static_cast<int>(q.size())) < tol) return true;
+  return false;
+}
+
+}  // namespace
+
+int AttractorSet::Find(const std::string& name) const {
+  for (size_t i = 0; i < attractors.size(); ++i)
+    if (attractors[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+std::string AttractorSet::Names() const {
+  std::string s;
+  for (const auto& a : attractors) s += (s.empty() ? "" : ", ") + a.name;
+  return s;
+}
+
+void ValidateDomain(const Domain& d, const DynamicalSystem& sys) {
+  if (static_cast<int>(d.size()) != sys.Dim() + 1)
+    throw InputError("domain has " + std::to_string(d.size()) + " intervals; " + sys.Name() +
+                     " needs " + std::to_string(sys.Dim() + 1) + " (state and phase)");
+  for (const auto& iv : d) {
+    if (!std::isfinite(iv.lo) || !std::isfinite(iv.hi))
+      throw InputError("domain interval '" + iv.name + "' must be finite");
+    if (!(iv.hi > iv.lo))
+      throw InputError("domain interval '" + iv.name + "' is empty or inverted: [" +
+                       std::to_string(iv.lo) + ", " + std::to_string(iv.hi) + "]");
+  }
+}
+
+void Validate(const DiscoveryOptions& o, const DynamicalSystem& sys) {
+  if (o.samples <= 0) throw InputError("discovery samples must be > 0");
+  if (!(o.horizon > 0.0)) throw InputError("discovery horizon must be > 0");
+  if (!(o.settle_tol > 0.0) || !(o.refine_tol > 0.0) || !(o.merge_tol > 0.0))
+    throw InputError("discovery tolerances must be > 0");
+  if (o.max_period <= 0) throw InputError("discovery max_period must be > 0");
+  if (o.max_abs_samples < 16) throw InputError("discovery max_abs_samples must be >= 16");
+  if (!o.domain.empty()) ValidateDomain(o.domain, sys);
+  Validate(o.integrator);
+}
+
+void AdvanceToPhaseZero(BatchIntegrator& integ, std::vector<double>& x,
+                        const std::vector<double>& phase) {
+  const double omega = integ.system().ForcingFrequency();
+  std::vector<double> d(phase.size()), u(phase.size(), 0.0);
+  for (size_t i = 0; i < phase.size(); ++i) {
+    const double p = std::fmod(phase[i], 2.0 * M_PI);
+    d[i] = p == 0.0 ? 0.0 : (2.0 * M_PI - (p < 0.0 ? p + 2.0 * M_PI : p)) / omega;
+  }
+  integ.Advance(x, phase, u, d);
+}
+
+double OrbitMaxAbs(BatchIntegrator& integ, const std::vector<double>& p, int period,
+                   int samples_per_period) {
+  const double omega = integ.system().ForcingFrequency();
+  const double dt = 2.0 * M_PI / omega / samples_per_period;
+  std::vector<double> x = p;
+  double phase = 0.0, m = std::abs(x[0]);
+  const double u = 0.0;
+  for (int s = 0; s < period * samples_per_period; ++s) {
+    integ.Advance(x, std::span<const double>(&phase, 1), std::span<const double>(&u, 1), dt);
+    phase = AdvancePhase(phase, omega, dt);
+    m = std::max(m, std::abs(x[0]));
+  }
+  return m;
+}
+
+AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
+  Validate(o, *system);
+  const int dim = system->Dim();
+  const Domain domain = o.domain.empty() ? system->DefaultDomain() : o.domain;
+  BatchIntegrator integ(system, o.integrator);
+
+  // Random states of the domain, brought to phase 0.
+  Rng rng(o.seed);
+  std::vector<double> x(static_cast<size_t>(o.samples) * dim), phase(o.samples);
+  for (int i = 0; i < o.samples; ++i) {
+    for (int j = 0; j < dim; ++j) x[i * dim + j] = rng.Uniform(domain[j].lo, domain[j].hi);
+    phase[i] = rng.Uniform(domain[dim].lo, domain[dim].hi);
+  }
+  AdvanceToPhaseZero(integ, x, phase);
+  const auto settled = RunUntilSettled(integ, x, o.max_period, o.settle_tol, o.horizon);
+
+  // Group coarse orbits; one representative per group.
+  struct Group {
+    Settled rep;
+    int count = 0;
+  };
+  std::vector<Group> groups;
+  int undecided = 0;
+  for (const auto& s : settled) {
+    if (s.period == 0) {
+      ++undecided;
+      continue;
+    }
+    bool merged = false;
+    for (auto& g : groups)
+      if (SameOrbit(g.rep.points, s.points, 100.0 * o.settle_tol)) {
+        ++g.count;
+        merged = true;
+        break;
+      }
+    if (!merged) groups.push_back({s, 1});
+  }
+
+  // Refine each representative to refine_tol by further simulation.
+  std::vector<double> reps;
+  for (const auto& g : groups) reps.insert(reps.end(), g.rep.points.back().begin(),
+                                           g.rep.points.back().end());
+  const auto refined = RunUntilSettled(integ, reps, o.max_period, o.refine_tol, o.horizon);
+
+  AttractorSet set;
+  set.discovery_samples = o.samples;
+  set.undecided_samples = undecided;
+  for (size_t g = 0; g < groups.size(); ++g) {
+    const auto& r = refined[g].period > 0 ? refined[g] : groups[g].rep;
+    bool merged = false;
+    for (auto& a : set.attractors)
+      if (SameOrbit(a.points, r.points, o.merge_tol)) {
+        a.samples += groups[g].count;
+        merged = true;
+        break;
+      }
+    if (merged) continue;
+    Attractor a;
+    a.period = r.period;
+    a.points = r.points;
+    a.samples = groups[g].count;
+    a.max_abs_x = OrbitMaxAbs(integ, a.points[0], a.period, o.max_abs_samples);
+    set.attractors.push_back(std::move(a));
+  }
+  std::sort(set.attractors.begin(), set.attractors.end(),
+            [](const Attractor& a, const Attractor& b) { return a.max_abs_x < b.max_abs_x; });
+  const size_t k = set.attractors.size();
+  for (size_t i = 0; i < k; ++i)
+    set.attractors[i].name = k == 2 ? (i == 0 ? "SA" : "LA") : "A" + std::to_string(i + 1);
+  return set;
+}
+
+}  // namespace attractor

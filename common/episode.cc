@@ -1,0 +1,195 @@
+#include "common/episode.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "common/errors.h"
+#include "common/rng.h"
+
+namespace attractor {
+
+void Validate(const EpisodeConfig& c, const DynamicalSystem& system,
+              const AttractorSet& attractors) {
+  auto finite_positive = [](double v) { return std::isfinite(v) && v > 0.0; };
+  if (!finite_positive(c.bound)) throw InputError("episode bound F must be a finite number > 0");
+  if (!finite_positive(c.dt)) throw InputError("episode control step dt must be a finite number > 0");
+  if (!std::isfinite(c.t1) || c.t1 < 0.0) throw InputError("episode t1 must be a finite number >= 0");
+  if (!finite_positive(c.t2)) throw InputError("episode t2 must be a finite number > 0");
+  if (!std::isfinite(c.success_reward)) throw InputError("episode success_reward must be finite");
+  const int k = static_cast<int>(attractors.attractors.size());
+  if (c.from < 0 || c.from >= k || c.to < 0 || c.to >= k)
+    throw InputError("episode attractors out of range (known: " + attractors.Names() + ")");
+  if (c.from == c.to) throw InputError("episode initial and target attractor are the same");
+  if (c.max_sample_tries < 1) throw InputError("episode max_sample_tries must be >= 1");
+  if (!c.domain.empty()) ValidateDomain(c.domain, system);
+}
+
+int MaxControlSteps(const EpisodeConfig& c) {
+  return std::max(1, static_cast<int>(std::ceil(c.t2 / c.dt - 1e-9)));
+}
+
+EnvBatch::EnvBatch(SystemPtr system, std::shared_ptr<BasinClassifier> basins,
+                   EpisodeConfig config, int n, IntegratorOptions integrator)
+    : system_(system),
+      basins_(std::move(basins)),
+      config_(std::move(config)),
+      n_(n),
+      dim_(system->Dim()),
+      max_steps_(MaxControlSteps(config_)),
+      integrator_(system, integrator) {
+  if (n_ < 1) throw InputError("environment batch size must be >= 1");
+  if (!basins_) throw std::invalid_argument("EnvBatch: no basin classifier");
+  Validate(config_, *system_, basins_->attractors());
+  domain_ = config_.domain.empty() ? system_->DefaultDomain() : config_.domain;
+  obs_.assign(static_cast<size_t>(n_) * (dim_ + 1), 0.0);
+  s0_ = obs_;
+  t1_.assign(n_, 0.0);
+  reward_.assign(n_, 0.0);
+  action_.assign(n_, 0.0);
+  return_.assign(n_, 0.0);
+  done_.assign(n_, 1);
+  reached_.assign(n_, 0);
+  steps_.assign(n_, 0);
+}
+
+void EnvBatch::Reset(std::span<const uint64_t> seeds) {
+  std::vector<int> envs(n_);
+  for (int i = 0; i < n_; ++i) envs[i] = i;
+  Reset(envs, seeds);
+}
+
+void EnvBatch::Reset(std::span<const int> envs, std::span<const uint64_t> seeds) {
+  if (envs.size() != seeds.size()) throw std::invalid_argument("EnvBatch::Reset: sizes differ");
+  for (int e : envs)
+    if (e < 0 || e >= n_) throw std::invalid_argument("EnvBatch::Reset: env out of range");
+  SampleInitialStates(envs, seeds);
+  RunPhase1(envs);
+}
+
+void EnvBatch::ResetFrom(int env, std::span<const double> s0, double phase1_duration) {
+  if (env < 0 || env >= n_ || static_cast<int>(s0.size()) != dim_ + 1 ||
+      !(phase1_duration >= 0.0) || !std::isfinite(phase1_duration))
+    throw std::invalid_argument("EnvBatch::ResetFrom: bad env, state or duration");
+  for (double v : s0)
+    if (!std::isfinite(v)) throw std::invalid_argument("EnvBatch::ResetFrom: non-finite state");
+  std::copy(s0.begin(), s0.end(), &s0_[env * (dim_ + 1)]);
+  t1_[env] = phase1_duration;
+  const int e[1] = {env};
+  RunPhase1(e);
+}
+
+// Rejection sampling, in rounds: each pending env proposes one state from its
+// own stream, and all proposals are classified together.
+void EnvBatch::SampleInitialStates(std::span<const int> envs, std::span<const uint64_t> seeds) {
+  const int od = dim_ + 1;
+  const double omega = system_->ForcingFrequency();
+  std::vector<Rng> rngs;
+  rngs.reserve(envs.size());
+  for (size_t k = 0; k < envs.size(); ++k) {
+    rngs.emplace_back(seeds[k]);
+    t1_[envs[k]] = config_.t1 + rngs.back().Uniform(0.0, 2.0 * M_PI / omega);
+  }
+  std::vector<size_t> pending(envs.size());
+  for (size_t k = 0; k < envs.size(); ++k) pending[k] = k;
+  for (int round = 0; !pending.empty(); ++round) {
+    if (round >= config_.max_sample_tries)
+      throw std::runtime_error("no initial state in basin '" +
+                               basins_->attractors().attractors[config_.from].name + "' after " +
+                               std::to_string(config_.max_sample_tries) + " tries");
+    std::vector<double> prop(pending.size() * od);
+    for (size_t p = 0; p < pending.size(); ++p)
+      for (int j = 0; j < od; ++j) prop[p * od + j] = rngs[pending[p]].Uniform(domain_[j].lo, domain_[j].hi);
+    std::vector<int> labels(pending.size());
+    basins_->Classify(prop, labels);
+    std::vector<size_t> still;
+    for (size_t p = 0; p < pending.size(); ++p) {
+      if (labels[p] == config_.from)
+        std::copy_n(&prop[p * od], od, &s0_[envs[pending[p]] * od]);
+      else
+        still.push_back(pending[p]);
+    }
+    pending = std::move(still);
+  }
+}
+
+void EnvBatch::RunPhase1(std::span<const int> envs) {
+  const int od = dim_ + 1;
+  const size_t m = envs.size();
+  std::vector<double> x(m * dim_), phase(m), u(m, 0.0), d(m);
+  for (size_t k = 0; k < m; ++k) {
+    const int e = envs[k];
+    std::copy_n(&s0_[e * od], dim_, &x[k * dim_]);
+    phase[k] = s0_[e * od + dim_];
+    d[k] = t1_[e];
+  }
+  integrator_.Advance(x, phase, u, d);
+  const double omega = system_->ForcingFrequency();
+  for (size_t k = 0; k < m; ++k) {
+    const int e = envs[k];
+    std::copy_n(&x[k * dim_], dim_, &obs_[e * od]);
+    obs_[e * od + dim_] = AdvancePhase(phase[k], omega, d[k]);
+    reward_[e] = action_[e] = return_[e] = 0.0;
+    done_[e] = reached_[e] = 0;
+    steps_[e] = 0;
+  }
+}
+
+void EnvBatch::Step(std::span<const double> actions) {
+  if (static_cast<int>(actions.size()) != n_)
+    throw std::invalid_argument("EnvBatch::Step: one action per environment expected");
+  const int od = dim_ + 1;
+  std::vector<int> active;
+  for (int i = 0; i < n_; ++i)
+    if (!done_[i]) {
+      if (!std::isfinite(actions[i]))
+        throw std::invalid_argument("EnvBatch::Step: non-finite action for env " +
+                                    std::to_string(i));
+      active.push_back(i);
+    }
+  if (active.empty()) return;
+  const size_t m = active.size();
+  std::vector<double> x(m * dim_), phase(m), u(m);
+  for (size_t k = 0; k < m; ++k) {
+    const int e = active[k];
+    std::copy_n(&obs_[e * od], dim_, &x[k * dim_]);
+    phase[k] = obs_[e * od + dim_];
+    u[k] = std::clamp(actions[e], -config_.bound, config_.bound);
+  }
+  integrator_.Advance(x, phase, u, config_.dt);
+  const double omega = system_->ForcingFrequency();
+  std::vector<double> next(m * od);
+  for (size_t k = 0; k < m; ++k) {
+    std::copy_n(&x[k * dim_], dim_, &next[k * od]);
+    next[k * od + dim_] = AdvancePhase(phase[k], omega, config_.dt);
+  }
+  std::vector<int> labels(m);
+  basins_->Classify(next, labels);
+  for (size_t k = 0; k < m; ++k) {
+    const int e = active[k];
+    std::copy_n(&next[k * od], od, &obs_[e * od]);
+    const bool in_target = labels[k] == config_.to;
+    action_[e] = u[k];
+    reward_[e] = -std::abs(u[k]) * config_.dt + (in_target ? config_.success_reward : 0.0);
+    return_[e] += reward_[e];
+    ++steps_[e];
+    reached_[e] = in_target;
+    done_[e] = in_target || steps_[e] >= max_steps_;
+  }
+}
+
+std::vector<double> Env::Reset(uint64_t seed) {
+  const uint64_t s[1] = {seed};
+  batch_.Reset(s);
+  auto o = batch_.obs(0);
+  return {o.begin(), o.end()};
+}
+
+Env::StepResult Env::Step(double u) {
+  const double a[1] = {u};
+  batch_.Step(a);
+  auto o = batch_.obs(0);
+  return {{o.begin(), o.end()}, batch_.reward(0), batch_.done(0), batch_.reached(0)};
+}
+
+}  // namespace attractor

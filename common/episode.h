@@ -1,0 +1,116 @@
+// The paper's episode, batched: Phase 1 runs the system without control for
+// T1' = t1 + U(0, 2 pi / omega) from an initial state s0 in the initial
+// attractor's basin; Phase 2 applies a control a = clip(u, -F, F) held for dt
+// per step until the target basin is reached or t2 has passed. Reward per
+// step: r = -|a| dt + success_reward if s_{t+1} lies in the target basin.
+//
+// EnvBatch holds n environments that are integrated together (one N_Vector);
+// Env is the single-environment view of the same code. Determinism: the same
+// seeds, actions and batch layout give bit-identical episodes.
+// Thread safety: none; one EnvBatch per thread. The classifier is shared with
+// the caller and must not be used concurrently elsewhere.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "common/basin_classifier.h"
+#include "common/integrator.h"
+
+namespace attractor {
+
+struct EpisodeConfig {
+  double bound = 4.0;            // F > 0: the action is clipped to [-F, F]
+  double dt = 0.25;              // control step > 0, action held over it
+  double t1 = 15.0;              // Phase 1 base duration >= 0
+  double t2 = 20.0;              // Phase 2 limit > 0: ceil(t2 / dt) steps at most
+  double success_reward = 100.0; // reward for reaching the target basin
+  int from = 0;                  // initial attractor (index into the AttractorSet)
+  int to = 1;                    // target attractor
+  Domain domain;                 // where s0 is sampled; empty: system default
+  int max_sample_tries = 100000; // rejection-sampling limit for s0
+};
+
+// Throws InputError naming the offending field.
+void Validate(const EpisodeConfig& config, const DynamicalSystem& system,
+              const AttractorSet& attractors);
+// Steps in Phase 2 at most: ceil(t2 / dt), robust to rounding.
+int MaxControlSteps(const EpisodeConfig& config);
+
+class EnvBatch {
+ public:
+  EnvBatch(SystemPtr system, std::shared_ptr<BasinClassifier> basins, EpisodeConfig config,
+           int n, IntegratorOptions integrator = {});
+
+  int size() const { return n_; }
+  int obs_dim() const { return dim_ + 1; }
+  const EpisodeConfig& config() const { return config_; }
+
+  // Starts an episode in every environment: env i samples s0 from Rng(seeds[i])
+  // and runs Phase 1.
+  void Reset(std::span<const uint64_t> seeds);
+  // Starts episodes in the listed environments only.
+  void Reset(std::span<const int> envs, std::span<const uint64_t> seeds);
+  // Starts an episode in env i from the given s0 = [x..., phi] and Phase 1
+  // duration (>= 0); for tests and replays.
+  void ResetFrom(int env, std::span<const double> s0, double phase1_duration);
+
+  // One control step in every environment that is not done (actions[i] is
+  // ignored for done ones). Throws std::invalid_argument on a non-finite action.
+  void Step(std::span<const double> actions);
+
+  // Observation [x..., phi] of env i.
+  std::span<const double> obs(int i) const { return {&obs_[i * (dim_ + 1)], size_t(dim_ + 1)}; }
+  std::span<const double> observations() const { return obs_; }
+  double reward(int i) const { return reward_[i]; }       // of the last step
+  double applied_action(int i) const { return action_[i]; }  // clipped, last step
+  bool done(int i) const { return done_[i] != 0; }
+  bool reached(int i) const { return reached_[i] != 0; }  // target basin reached
+  int steps(int i) const { return steps_[i]; }            // control steps taken
+  double episode_return(int i) const { return return_[i]; }
+  std::span<const double> initial_state(int i) const {
+    return {&s0_[i * (dim_ + 1)], size_t(dim_ + 1)};
+  }
+  double phase1_duration(int i) const { return t1_[i]; }
+  const BatchIntegrator& integrator() const { return integrator_; }
+
+ private:
+  void RunPhase1(std::span<const int> envs);
+  void SampleInitialStates(std::span<const int> envs, std::span<const uint64_t> seeds);
+
+  SystemPtr system_;
+  std::shared_ptr<BasinClassifier> basins_;
+  EpisodeConfig config_;
+  int n_, dim_, max_steps_;
+  Domain domain_;
+  BatchIntegrator integrator_;
+  std::vector<double> obs_, s0_, t1_, reward_, action_, return_;
+  std::vector<uint8_t> done_, reached_;
+  std::vector<int> steps_;
+};
+
+// One environment: the batch of size 1.
+class Env {
+ public:
+  Env(SystemPtr system, std::shared_ptr<BasinClassifier> basins, EpisodeConfig config,
+      IntegratorOptions integrator = {})
+      : batch_(std::move(system), std::move(basins), std::move(config), 1, integrator) {}
+
+  struct StepResult {
+    std::vector<double> obs;
+    double reward = 0.0;
+    bool done = false;
+    bool reached = false;
+  };
+  // Returns the observation at the start of Phase 2.
+  std::vector<double> Reset(uint64_t seed);
+  StepResult Step(double u);
+  EnvBatch& batch() { return batch_; }
+
+ private:
+  EnvBatch batch_;
+};
+
+}  // namespace attractor

@@ -1,0 +1,87 @@
+// Batched integration of a DynamicalSystem through SUNDIALS.
+//
+// Many independent states share one N_Vector and one solver, so the solver's
+// per-step overhead is paid once per batch. Each state has its own start phase,
+// its own control input (held constant) and its own duration: durations that
+// differ are handled exactly by rescaling time per state (tau in [0, Dmax],
+// dx/dtau = (D_i / Dmax) f). The error test uses the max norm over the batch
+// (instead of SUNDIALS' RMS norm), so every state in a batch is integrated at
+// least as accurately as it would be alone.
+//
+// Determinism: the same inputs in the same batch layout give bit-identical
+// results; the same state in another batch agrees within the tolerances.
+// Thread safety: none; use one BatchIntegrator per thread.
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+
+#include "common/dynamical_system.h"
+
+namespace attractor {
+
+struct IntegratorOptions {
+  // Solver: "dp5" (ARKODE ERK Dormand-Prince 5(4), 7 stages), "verner6"
+  // (ARKODE ERK Verner 6(5), 8 stages), "fehlberg8" (ARKODE ERK Fehlberg 8(7),
+  // 13 stages), or "cvode-adams" (CVODE Adams-Moulton, fixed-point iteration).
+  // The default is the one measured fastest at the default tolerance (README).
+  std::string method = "dp5";
+  // Relative and absolute tolerances (> 0). Defaults measured against a
+  // rtol = atol = 1e-12 reference: final-state error below 1e-6 over an episode.
+  double rtol = 1e-8;
+  double atol = 1e-8;
+  // Maximum internal steps per Advance call (> 0).
+  long max_steps = 200000;
+  // First internal step of every Advance call; 0 lets SUNDIALS estimate it.
+  // Never taken from earlier calls, so results do not depend on call history.
+  double initial_step = 0.0;
+};
+
+// Throws InputError naming the offending field.
+void Validate(const IntegratorOptions& options);
+
+struct IntegratorStats {
+  long steps = 0;      // internal solver steps, summed over calls
+  long rhs_evals = 0;  // batched right-hand-side evaluations
+  long calls = 0;      // Advance calls
+};
+
+class BatchIntegrator {
+ public:
+  // Keeps a reference to system (shared ownership).
+  BatchIntegrator(SystemPtr system, IntegratorOptions options = {});
+  ~BatchIntegrator();
+  BatchIntegrator(const BatchIntegrator&) = delete;
+  BatchIntegrator& operator=(const BatchIntegrator&) = delete;
+
+  // Advances n = phase0.size() states in place. x holds n * Dim() values,
+  // state after state; phase0[i] is state i's forcing phase at its start,
+  // u[i] its control, duration[i] >= 0 its time to advance. Throws
+  // std::runtime_error when the solver fails (too many steps, non-finite state).
+  void Advance(std::span<double> x, std::span<const double> phase0, std::span<const double> u,
+               std::span<const double> duration);
+  // Same, with one duration for every state.
+  void Advance(std::span<double> x, std::span<const double> phase0, std::span<const double> u,
+               double duration);
+
+  // Continues the last Advance (same states, phases, controls and scales)
+  // for a further duration > 0 without restarting the solver: x must hold the
+  // states that call returned. For long free runs sampled at fixed intervals.
+  void Continue(std::span<double> x, double duration);
+
+  const DynamicalSystem& system() const { return *system_; }
+  const IntegratorOptions& options() const { return options_; }
+  IntegratorStats stats() const;
+
+ private:
+  struct Impl;
+  SystemPtr system_;
+  IntegratorOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Phase after advancing time t from phase phase0, wrapped into [0, 2 pi).
+double AdvancePhase(double phase0, double omega, double t);
+
+}  // namespace attractor

@@ -1,0 +1,1 @@
+# attractor-evaluator arrives with the Distributed runtime issue.

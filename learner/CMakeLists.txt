@@ -1,0 +1,1 @@
+# attractor-learner arrives with the Distributed runtime issue.

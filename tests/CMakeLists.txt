@@ -1,0 +1,6 @@
+include(GoogleTest)
+
+add_subdirectory(idl)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/common/CMakeLists.txt)
+  add_subdirectory(common)
+endif()
