@@ -28,14 +28,17 @@ struct IntegratorOptions {
   // The default is the one measured fastest at the default tolerance (README).
   std::string method = "dp5";
   // Relative and absolute tolerances (> 0). Defaults measured against a
-  // rtol = atol = 1e-12 reference: final-state error below 1e-6 over an episode.
-  double rtol = 1e-8;
-  double atol = 1e-8;
+  // rtol = atol = 1e-12 reference: state error below 1e-6 after a whole
+  // episode (Phase 1 and 80 control steps; attractor-bench BM_EnvStep).
+  double rtol = 2e-8;
+  double atol = 2e-8;
   // Maximum internal steps per Advance call (> 0).
   long max_steps = 200000;
-  // First internal step of every Advance call; 0 lets SUNDIALS estimate it.
-  // Never taken from earlier calls, so results do not depend on call history.
-  double initial_step = 0.0;
+  // First internal step of every Advance call (capped at the call's
+  // duration); 0 lets SUNDIALS estimate it, at the price of extra right-hand
+  // side evaluations per call. Never taken from earlier calls, so results do
+  // not depend on call history. 0.05 measured best for the Duffing defaults.
+  double initial_step = 0.05;
 };
 
 // Throws InputError naming the offending field.

@@ -19,7 +19,10 @@ struct LabelerOptions {
   double capture_radius = 0.5;  // distance to an attractor's stroboscopic point
   int capture_periods = 3;      // consecutive captured, contracting periods needed
   int batch = 512;              // states integrated together
-  IntegratorOptions integrator;
+  // Labels need the basin, not a precise state: looser than the episode
+  // default (measured: no label changes against a 1e-11 reference on 2000
+  // random states, at 2.5x the speed; README).
+  IntegratorOptions integrator{.rtol = 1e-6, .atol = 1e-6};
 };
 
 void Validate(const LabelerOptions& options);

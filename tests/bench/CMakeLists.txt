@@ -1,0 +1,3 @@
+add_executable(attractor-bench attractor_bench.cc)
+target_include_directories(attractor-bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(attractor-bench PRIVATE attractor_common benchmark::benchmark attractor_warnings)
