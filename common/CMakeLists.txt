@@ -2,6 +2,7 @@
 # labels, episodes. No DDS in its link line.
 add_library(attractor_common STATIC
   attractors.cc
+  config.cc
   duffing.cc
   episode.cc
   integrator.cc
@@ -12,4 +13,4 @@ target_include_directories(attractor_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attractor_common
   PUBLIC SUNDIALS::arkode_shared SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
          SUNDIALS::sunnonlinsolfixedpoint_shared
-  PRIVATE attractor_warnings)
+  PRIVATE tomlplusplus::tomlplusplus attractor_warnings)

@@ -88,6 +88,25 @@ bool SameOrbit(const std::vector<std::vector<double>>& a, const std::vector<std:
   return false;
 }
 
+// Reduces an orbit to its minimal period: a "period-k" orbit whose points
+// repeat after d | k steps (a period-1 orbit approached on a spiral that turns
+// about 2 pi / k per period looks like one) is the period-d orbit.
+void ReduceToMinimalPeriod(Settled& s, double tol) {
+  const int k = s.period;
+  for (int d = 1; d < k; ++d) {
+    if (k % d != 0) continue;
+    bool repeats = true;
+    for (int i = 0; i + d < k && repeats; ++i)
+      repeats = Distance(s.points[i].data(), s.points[i + d].data(),
+                         static_cast<int>(s.points[i].size())) < tol;
+    if (repeats) {
+      s.period = d;
+      s.points.resize(d);
+      return;
+    }
+  }
+}
+
 }  // namespace
 
 int AttractorSet::Find(const std::string& name) const {
@@ -200,7 +219,8 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
   set.discovery_samples = o.samples;
   set.undecided_samples = undecided;
   for (size_t g = 0; g < groups.size(); ++g) {
-    const auto& r = refined[g].period > 0 ? refined[g] : groups[g].rep;
+    Settled r = refined[g].period > 0 ? refined[g] : groups[g].rep;
+    ReduceToMinimalPeriod(r, o.merge_tol);
     bool merged = false;
     for (auto& a : set.attractors)
       if (SameOrbit(a.points, r.points, o.merge_tol)) {

@@ -37,10 +37,9 @@ enum class Method { kErk, kCvodeAdams };
 }  // namespace
 
 void Validate(const IntegratorOptions& o) {
-  if (o.method != "dp5" && o.method != "verner6" && o.method != "fehlberg8" &&
-      o.method != "cvode-adams")
+  if (o.method != "dp5" && o.method != "fehlberg8" && o.method != "cvode-adams")
     throw InputError("unknown integrator method '" + o.method +
-                     "' (known: dp5, verner6, fehlberg8, cvode-adams)");
+                     "' (known: dp5, fehlberg8, cvode-adams)");
   if (!(o.rtol > 0.0) || !std::isfinite(o.rtol))
     throw InputError("integrator rtol must be a finite number > 0");
   if (!(o.atol > 0.0) || !std::isfinite(o.atol))
@@ -185,7 +184,6 @@ BatchIntegrator::BatchIntegrator(SystemPtr system, IntegratorOptions options)
   impl_->system = system_.get();
   impl_->omega = system_->ForcingFrequency();
   if (options_.method == "cvode-adams") impl_->method = Method::kCvodeAdams;
-  else if (options_.method == "verner6") impl_->erk_table = ARKODE_VERNER_8_5_6;
   else if (options_.method == "fehlberg8") impl_->erk_table = ARKODE_FEHLBERG_13_7_8;
 }
 

@@ -22,10 +22,11 @@
 namespace attractor {
 
 struct IntegratorOptions {
-  // Solver: "dp5" (ARKODE ERK Dormand-Prince 5(4), 7 stages), "verner6"
-  // (ARKODE ERK Verner 6(5), 8 stages), "fehlberg8" (ARKODE ERK Fehlberg 8(7),
-  // 13 stages), or "cvode-adams" (CVODE Adams-Moulton, fixed-point iteration).
-  // The default is the one measured fastest at the default tolerance (README).
+  // Solver: "dp5" (ARKODE ERK Dormand-Prince 5(4), 7 stages), "fehlberg8"
+  // (ARKODE ERK Fehlberg 8(7), 13 stages), or "cvode-adams" (CVODE
+  // Adams-Moulton, fixed-point iteration). The default is the one measured
+  // fastest at the default tolerance (README). ARKODE 6.4's Verner 6(5) table
+  // is not offered: it missed the closed-form tests by orders of magnitude.
   std::string method = "dp5";
   // Relative and absolute tolerances (> 0). Defaults measured against a
   // rtol = atol = 1e-12 reference: state error below 1e-6 after a whole

@@ -131,7 +131,8 @@ void GroundTruthLabeler::LabelChunk(std::span<const double> obs,
       // Captured: near the same attractor again and closer than last period
       // (for a period-k orbit the nearest point changes; the distance to the
       // orbit still shrinks on a stable attractor).
-      if (near != kUndecided && near == a.candidate && dist < a.distance) {
+      // (A state already on the attractor, within integration noise, counts.)
+      if (near != kUndecided && near == a.candidate && (dist < a.distance || dist < 1e-6)) {
         ++a.captured;
       } else {
         a.candidate = near;

@@ -19,7 +19,7 @@
 namespace attractor {
 namespace {
 
-const char* kMethods[] = {"dp5", "verner6", "fehlberg8", "cvode-adams"};
+const char* kMethods[] = {"dp5", "fehlberg8", "cvode-adams"};
 
 std::shared_ptr<testing::FunctionClassifier> NeverTarget() {
   return std::make_shared<testing::FunctionClassifier>(
@@ -101,7 +101,7 @@ void BM_EnvStep(benchmark::State& state) { RunEnvSteps(state, state.range(0), {}
 BENCHMARK(BM_EnvStep)->Arg(1)->Arg(1000)->Unit(benchmark::kMicrosecond);
 
 // The measurement behind the default method and tolerance, batch 1000.
-// Args: method index (dp5, verner6, fehlberg8, cvode-adams), tolerance in
+// Args: method index (dp5, fehlberg8, cvode-adams), tolerance in
 // units of 1e-9.
 void BM_EnvStepMethod(benchmark::State& state) {
   IntegratorOptions opts;
@@ -110,8 +110,7 @@ void BM_EnvStepMethod(benchmark::State& state) {
   RunEnvSteps(state, 1000, opts);
 }
 BENCHMARK(BM_EnvStepMethod)
-    ->ArgsProduct({{0, 1, 2, 3}, {10, 100, 1000}})
-    ->Args({0, 20})->Args({0, 30})->Args({0, 50})->Args({2, 30})->Args({2, 50})
+    ->ArgsProduct({{0, 1, 2}, {10, 20, 50, 100}})
     ->Unit(benchmark::kMicrosecond);
 
 // Ground-truth labeling: mean wall time per state over uniform random states

@@ -1,0 +1,138 @@
+#include "common/config.h"
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "common/errors.h"
+#include "common/systems.h"
+
+namespace attractor {
+namespace {
+
+std::string TypeName(const toml::node& node) {
+  std::ostringstream s;
+  s << node.type();
+  return s.str();
+}
+
+// "config file 'PATH':LINE: " for messages about one node.
+std::string Where(const std::string& path, const toml::node& node) {
+  return "config file '" + path + "':" + std::to_string(node.source().begin.line) + ": ";
+}
+
+double Number(const std::string& path, const std::string& key, const toml::node& node) {
+  if (const auto* v = node.as_floating_point()) return v->get();
+  if (const auto* v = node.as_integer()) return static_cast<double>(v->get());
+  throw InputError(Where(path, node) + key + " must be a number, not " + TypeName(node));
+}
+
+std::string String(const std::string& path, const std::string& key, const toml::node& node) {
+  if (const auto* v = node.as_string()) return v->get();
+  throw InputError(Where(path, node) + key + " must be a string, not " + TypeName(node));
+}
+
+const toml::table* Section(const std::string& path, const toml::table& root,
+                           const std::string& name) {
+  const toml::node* node = root.get(name);
+  if (!node) return nullptr;
+  if (const auto* t = node->as_table()) return t;
+  throw InputError(Where(path, *node) + "[" + name + "] must be a table, not " + TypeName(*node));
+}
+
+std::string ReadFile(const std::string& path) {
+  const std::string what = "cannot read config file '" + path + "': ";
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(what + "is a directory");
+  errno = 0;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(what + (errno ? std::strerror(errno) : "cannot open"));
+  std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  if (in.bad()) throw InputError(what + "read error");
+  return text;
+}
+
+}  // namespace
+
+std::pair<std::string, double> ParseParamAssignment(const std::string& text) {
+  const size_t eq = text.find('=');
+  if (eq == std::string::npos)
+    throw InputError("bad parameter assignment '" + text + "': expected NAME=VALUE");
+  const std::string name = text.substr(0, eq);
+  const std::string value = text.substr(eq + 1);
+  if (name.empty()) throw InputError("bad parameter assignment '" + text + "': empty name");
+  const char* first = value.data();
+  const char* last = value.data() + value.size();
+  if (first != last && *first == '+' && last - first > 1 && first[1] != '-') ++first;
+  double v = 0.0;
+  const auto [end, ec] = std::from_chars(first, last, v);
+  if (value.empty() || ec != std::errc() || end != last)
+    throw InputError("bad parameter assignment '" + text + "': value of '" + name +
+                     "' is not a number");
+  if (!std::isfinite(v))
+    throw InputError("bad parameter assignment '" + text + "': value of '" + name +
+                     "' must be finite");
+  return {name, v};
+}
+
+SystemConfig LoadConfigFile(const std::string& path) {
+  const std::string text = ReadFile(path);
+  toml::table root;
+  try {
+    root = toml::parse(text, path);
+  } catch (const toml::parse_error& e) {
+    std::string what(e.description());
+    for (char& c : what)
+      if (c == '\n' || c == '\r') c = ' ';
+    throw InputError("config file '" + path + "':" + std::to_string(e.source().begin.line) + ":" +
+                     std::to_string(e.source().begin.column) + ": " + what);
+  }
+  SystemConfig config;
+  if (const toml::table* system = Section(path, root, "system")) {
+    for (const auto& [key, node] : *system) {
+      const std::string k(key.str());
+      if (k == "name")
+        config.name = String(path, "[system] name", node);
+      else
+        config.params[k] = Number(path, "[system] " + k, node);
+    }
+  }
+  if (const toml::table* integ = Section(path, root, "integrator")) {
+    IntegratorOptions& o = config.integrator;
+    for (const auto& [key, node] : *integ) {
+      const std::string k(key.str());
+      const std::string full = "[integrator] " + k;
+      if (k == "method") {
+        o.method = String(path, full, node);
+      } else if (k == "rtol") {
+        o.rtol = Number(path, full, node);
+      } else if (k == "atol") {
+        o.atol = Number(path, full, node);
+      } else if (k == "initial_step") {
+        o.initial_step = Number(path, full, node);
+      } else if (k == "max_steps") {
+        const auto* v = node.as_integer();
+        if (!v)
+          throw InputError(Where(path, node) + full + " must be an integer, not " + TypeName(node));
+        o.max_steps = static_cast<long>(v->get());
+      } else {
+        throw InputError(Where(path, node) + "unknown key " + full +
+                         " (known: method, rtol, atol, initial_step, max_steps)");
+      }
+    }
+  }
+  return config;
+}
+
+SystemPtr BuildSystem(const SystemConfig& config) {
+  return MakeSystem(config.name, config.params);
+}
+
+}  // namespace attractor

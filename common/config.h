@@ -1,0 +1,55 @@
+// Configuration shared by the executables: the system (name and parameters by
+// name) and the integrator options, read from a TOML file and overridden from
+// the command line.
+//
+// Config file (TOML; every section and key is optional):
+//   [system]
+//   name = "duffing"        # a name known to MakeSystem
+//   gamma = 1.0             # parameters by name; integers are accepted
+//   [integrator]
+//   method = "dp5"          # see IntegratorOptions
+//   rtol = 2e-8
+//   atol = 2e-8
+//   initial_step = 0.05
+//   max_steps = 200000      # an integer
+// Other top-level sections are ignored here (they belong to other components);
+// unknown keys inside [integrator] are errors. Unknown parameter names in
+// [system] are reported by MakeSystem (BuildSystem).
+//
+// Precedence: command-line flags (--param NAME=VALUE, --rtol, ...) override the
+// config file, which overrides the built-in defaults. A later --param for the
+// same name overrides an earlier one.
+#pragma once
+
+#include <map>
+#include <string>
+#include <utility>
+
+#include "common/dynamical_system.h"
+#include "common/integrator.h"
+
+namespace attractor {
+
+// Parses "NAME=VALUE" (VALUE a finite decimal or scientific number). Throws
+// InputError with a one-line message quoting text on a missing '=', an empty
+// name, or a value that is not entirely a finite number.
+std::pair<std::string, double> ParseParamAssignment(const std::string& text);
+
+struct SystemConfig {
+  std::string name = "duffing";
+  std::map<std::string, double> params;  // overrides of the system's defaults
+  IntegratorOptions integrator;
+};
+
+// Reads a config file (format above) over the defaults. Throws InputError:
+// "cannot read config file 'PATH': reason" when it cannot be read, the file,
+// line, column and parser message on a TOML syntax error, or the key on a
+// value of the wrong type. Does not validate values (see BuildSystem and
+// Validate(IntegratorOptions)).
+SystemConfig LoadConfigFile(const std::string& path);
+
+// MakeSystem(config.name, config.params); the caller validates
+// config.integrator with Validate(IntegratorOptions).
+SystemPtr BuildSystem(const SystemConfig& config);
+
+}  // namespace attractor

@@ -1,0 +1,203 @@
+#include "common/episode.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "common/errors.h"
+#include "common/labeler.h"
+#include "common/systems.h"
+#include "fakes/fake_classifiers.h"
+
+namespace attractor {
+namespace {
+
+using testing::FunctionClassifier;
+using testing::TwoNamedAttractors;
+
+constexpr double kOmega = 1.4;
+
+// A classifier that says "initial basin" until told to say "target".
+struct Switchable {
+  bool target = false;
+  std::shared_ptr<FunctionClassifier> classifier;
+  Switchable()
+      : classifier(std::make_shared<FunctionClassifier>(
+            TwoNamedAttractors(), [this](std::span<const double>) { return target ? 1 : 0; }, 3)) {}
+};
+
+TEST(Episode, PhaseOneDurationIsT1PlusUpToOnePeriod) {
+  Switchable basins;
+  EnvBatch envs(MakeSystem("duffing"), basins.classifier, EpisodeConfig{}, 50);
+  std::vector<uint64_t> seeds(50);
+  for (int i = 0; i < 50; ++i) seeds[i] = i;
+  envs.Reset(seeds);
+  double lo = 1e9, hi = 0;
+  for (int i = 0; i < 50; ++i) {
+    const double t1 = envs.phase1_duration(i);
+    lo = std::min(lo, t1);
+    hi = std::max(hi, t1);
+    EXPECT_GE(t1, 15.0);
+    EXPECT_LT(t1, 15.0 + 2 * M_PI / kOmega);
+    // The observation's phase is the start phase advanced by T1'.
+    const double phi0 = envs.initial_state(i)[2];
+    EXPECT_NEAR(envs.obs(i)[2], AdvancePhase(phi0, kOmega, t1), 1e-12);
+    EXPECT_FALSE(envs.done(i));
+  }
+  EXPECT_GT(hi - lo, 2.0);  // spread over the period, not constant
+}
+
+TEST(Episode, ActionIsClippedAndRewardIsExactlyThePapers) {
+  Switchable basins;
+  EpisodeConfig cfg;
+  cfg.bound = 2.0;
+  Env env(MakeSystem("duffing"), basins.classifier, cfg);
+  env.Reset(3);
+  auto r = env.Step(10.0);
+  EXPECT_EQ(env.batch().applied_action(0), 2.0);
+  EXPECT_EQ(r.reward, -2.0 * 0.25);
+  r = env.Step(-0.5);
+  EXPECT_EQ(env.batch().applied_action(0), -0.5);
+  EXPECT_EQ(r.reward, -0.5 * 0.25);
+  EXPECT_FALSE(r.done);
+  basins.target = true;
+  r = env.Step(-7.0);
+  EXPECT_EQ(env.batch().applied_action(0), -2.0);
+  EXPECT_EQ(r.reward, -2.0 * 0.25 + 100.0);
+  EXPECT_TRUE(r.done);
+  EXPECT_TRUE(r.reached);
+  EXPECT_EQ(env.batch().steps(0), 3);
+  EXPECT_DOUBLE_EQ(env.batch().episode_return(0), -0.5 - 0.125 - 0.5 + 100.0);
+}
+
+TEST(Episode, EndsAfterT2WithoutReachingTheTarget) {
+  Switchable basins;
+  Env env(MakeSystem("duffing"), basins.classifier, EpisodeConfig{});
+  env.Reset(4);
+  int steps = 0;
+  Env::StepResult r;
+  do {
+    r = env.Step(1.0);
+    ++steps;
+  } while (!r.done && steps < 1000);
+  EXPECT_EQ(steps, 80);  // T2 / dt = 20 / 0.25
+  EXPECT_FALSE(r.reached);
+  EpisodeConfig c;
+  c.dt = 0.3;
+  c.t2 = 1.0;
+  EXPECT_EQ(MaxControlSteps(c), 4);  // ceil(3.33)
+  c.dt = 0.1;
+  c.t2 = 0.3;
+  EXPECT_EQ(MaxControlSteps(c), 3);  // 3 despite rounding
+}
+
+TEST(Episode, ControlDrivesTheIntegration) {
+  // A held action changes the trajectory; u = 0 in Phase 2 matches free
+  // simulation of the same duration.
+  Switchable basins;
+  auto sys = MakeSystem("duffing");
+  Env free(sys, basins.classifier, EpisodeConfig{}), pushed(sys, basins.classifier, EpisodeConfig{});
+  const auto start = free.Reset(5);
+  pushed.Reset(5);
+  for (int k = 0; k < 8; ++k) {
+    free.Step(0.0);
+    pushed.Step(4.0);
+  }
+  BatchIntegrator integ(sys);
+  std::vector<double> x = {start[0], start[1]}, phase = {start[2]}, u = {0.0};
+  for (int k = 0; k < 8; ++k) {
+    integ.Advance(x, phase, u, 0.25);
+    phase[0] = AdvancePhase(phase[0], kOmega, 0.25);
+  }
+  EXPECT_EQ(free.batch().obs(0)[0], x[0]);  // same calls, same bits
+  EXPECT_GT(std::abs(pushed.batch().obs(0)[0] - x[0]), 0.1);
+}
+
+TEST(Episode, SameSeedSameEpisodeBitForBit) {
+  auto sys = MakeSystem("duffing");
+  auto set = DiscoverAttractors(sys);
+  auto truth = std::make_shared<GroundTruthLabeler>(sys, set);
+  EpisodeConfig cfg;
+  cfg.from = set.Find("SA");
+  cfg.to = set.Find("LA");
+  auto run = [&](EnvBatch& envs, uint64_t seed) {
+    const uint64_t seeds[2] = {seed, seed + 1};
+    envs.Reset(seeds);
+    std::vector<double> trace;
+    for (int k = 0; k < 30; ++k) {
+      const double a[2] = {4.0 * std::sin(0.5 * k), -3.0};
+      envs.Step(a);
+      auto o = envs.observations();
+      trace.insert(trace.end(), o.begin(), o.end());
+      trace.push_back(envs.reward(0));
+    }
+    return trace;
+  };
+  EnvBatch a(sys, truth, cfg, 2), b(sys, truth, cfg, 2);
+  run(b, 99);  // an earlier, different episode must not matter
+  const auto ta = run(a, 7), tb = run(b, 7);
+  ASSERT_EQ(ta.size(), tb.size());
+  EXPECT_EQ(std::memcmp(ta.data(), tb.data(), ta.size() * sizeof(double)), 0);
+  const auto tc = run(a, 8);
+  EXPECT_NE(ta, tc);
+  // Initial states lie in the initial basin.
+  std::vector<int> label(1);
+  truth->Classify(a.initial_state(0), label);
+  EXPECT_EQ(label[0], cfg.from);
+}
+
+TEST(Episode, ReachingTheTrueTargetBasinEndsTheEpisode) {
+  // With the ground truth as the target test, a strong push from SA ends the
+  // episode with the +100 reward; the final state is really in the LA basin.
+  auto sys = MakeSystem("duffing");
+  auto set = DiscoverAttractors(sys);
+  auto truth = std::make_shared<GroundTruthLabeler>(sys, set);
+  EpisodeConfig cfg;
+  cfg.from = set.Find("SA");
+  cfg.to = set.Find("LA");
+  Env env(sys, truth, cfg);
+  auto obs = env.Reset(1);
+  Env::StepResult r;
+  // Bang-bang in phase with the velocity pumps energy in.
+  for (int k = 0; k < 80; ++k) {
+    r = env.Step(obs[1] >= 0 ? 4.0 : -4.0);
+    obs = r.obs;
+    if (r.done) break;
+  }
+  ASSERT_TRUE(r.reached);
+  EXPECT_EQ(r.reward, -4.0 * 0.25 + 100.0);
+  std::vector<int> label(1);
+  truth->Classify(r.obs, label);
+  EXPECT_EQ(label[0], cfg.to);
+}
+
+TEST(Episode, BadConfigAndActionsAreRefused) {
+  Switchable basins;
+  auto sys = MakeSystem("duffing");
+  auto refused = [&](auto edit, const char* name) {
+    EpisodeConfig c;
+    edit(c);
+    try {
+      EnvBatch e(sys, basins.classifier, c, 1);
+      ADD_FAILURE() << name << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  };
+  refused([](EpisodeConfig& c) { c.bound = 0.0; }, "bound");
+  refused([](EpisodeConfig& c) { c.bound = -1.0; }, "bound");
+  refused([](EpisodeConfig& c) { c.bound = NAN; }, "bound");
+  refused([](EpisodeConfig& c) { c.dt = 0.0; }, "dt");
+  refused([](EpisodeConfig& c) { c.t2 = -1.0; }, "t2");
+  refused([](EpisodeConfig& c) { c.t1 = -1.0; }, "t1");
+  refused([](EpisodeConfig& c) { c.from = 1; c.to = 1; }, "same");
+  refused([](EpisodeConfig& c) { c.to = 5; }, "range");
+  Env env(sys, basins.classifier, EpisodeConfig{});
+  env.Reset(1);
+  EXPECT_THROW(env.Step(NAN), std::invalid_argument);
+  EXPECT_THROW(env.Step(INFINITY), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace attractor
