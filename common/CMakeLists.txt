@@ -1,5 +1,5 @@
 # Pure simulation core: systems, SUNDIALS integration, attractors, ground-truth
-# labels, episodes. No DDS in its link line.
+# labels, episodes, conversions to the protobuf schema. No DDS in its link line.
 add_library(attractor_common STATIC
   attractors.cc
   config.cc
@@ -7,10 +7,11 @@ add_library(attractor_common STATIC
   episode.cc
   integrator.cc
   labeler.cc
+  proto_convert.cc
   systems.cc
 )
 target_include_directories(attractor_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attractor_common
-  PUBLIC SUNDIALS::arkode_shared SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+  PUBLIC attractor_proto SUNDIALS::arkode_shared SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
          SUNDIALS::sunnonlinsolfixedpoint_shared
   PRIVATE tomlplusplus::tomlplusplus attractor_warnings)

@@ -31,12 +31,12 @@ std::string Where(const std::string& path, const toml::node& node) {
 double Number(const std::string& path, const std::string& key, const toml::node& node) {
   if (const auto* v = node.as_floating_point()) return v->get();
   if (const auto* v = node.as_integer()) return static_cast<double>(v->get());
-  throw InputError(Where(path, node) + key + " must be a number, not " + TypeName(node));
+  throw InputError(Where(path, node) + key + " must be a number (got " + TypeName(node) + ")");
 }
 
 std::string String(const std::string& path, const std::string& key, const toml::node& node) {
   if (const auto* v = node.as_string()) return v->get();
-  throw InputError(Where(path, node) + key + " must be a string, not " + TypeName(node));
+  throw InputError(Where(path, node) + key + " must be a string (got " + TypeName(node) + ")");
 }
 
 const toml::table* Section(const std::string& path, const toml::table& root,
@@ -44,7 +44,8 @@ const toml::table* Section(const std::string& path, const toml::table& root,
   const toml::node* node = root.get(name);
   if (!node) return nullptr;
   if (const auto* t = node->as_table()) return t;
-  throw InputError(Where(path, *node) + "[" + name + "] must be a table, not " + TypeName(*node));
+  throw InputError(Where(path, *node) + "[" + name + "] must be a table (got " + TypeName(*node) +
+                   ")");
 }
 
 std::string ReadFile(const std::string& path) {
@@ -120,7 +121,8 @@ SystemConfig LoadConfigFile(const std::string& path) {
       } else if (k == "max_steps") {
         const auto* v = node.as_integer();
         if (!v)
-          throw InputError(Where(path, node) + full + " must be an integer, not " + TypeName(node));
+          throw InputError(Where(path, node) + full + " must be an integer (got " + TypeName(node) +
+                           ")");
         o.max_steps = static_cast<long>(v->get());
       } else {
         throw InputError(Where(path, node) + "unknown key " + full +
@@ -131,8 +133,6 @@ SystemConfig LoadConfigFile(const std::string& path) {
   return config;
 }
 
-SystemPtr BuildSystem(const SystemConfig& config) {
-  return MakeSystem(config.name, config.params);
-}
+SystemPtr BuildSystem(const SystemConfig& config) { return MakeSystem(config.name, config.params); }
 
 }  // namespace attractor

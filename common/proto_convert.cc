@@ -1,0 +1,98 @@
+#include "common/proto_convert.h"
+
+#include <cmath>
+
+#include "common/errors.h"
+#include "common/systems.h"
+
+namespace attractor {
+
+pb::SystemSpec ToProto(const DynamicalSystem& system, const Domain& domain) {
+  pb::SystemSpec s;
+  s.set_name(system.Name());
+  s.set_schema_version(kSystemSpecSchema);
+  for (const auto& p : system.Params()) {
+    auto* q = s.add_params();
+    q->set_name(p.name);
+    q->set_value(p.value);
+  }
+  for (const auto& iv : domain) {
+    auto* q = s.add_domain();
+    q->set_name(iv.name);
+    q->set_lo(iv.lo);
+    q->set_hi(iv.hi);
+    q->set_periodic(iv.periodic);
+  }
+  return s;
+}
+
+SystemPtr SystemFromProto(const pb::SystemSpec& spec, Domain* domain) {
+  if (spec.schema_version() != kSystemSpecSchema)
+    throw InputError("system spec has schema version " + std::to_string(spec.schema_version()) +
+                     ", this build reads " + std::to_string(kSystemSpecSchema));
+  std::map<std::string, double> params;
+  for (const auto& p : spec.params()) params[p.name()] = p.value();
+  SystemPtr sys = MakeSystem(spec.name(), params);
+  Domain d;
+  for (const auto& iv : spec.domain()) d.push_back({iv.name(), iv.lo(), iv.hi(), iv.periodic()});
+  if (!d.empty()) ValidateDomain(d, *sys);
+  if (domain) *domain = d.empty() ? sys->DefaultDomain() : d;
+  return sys;
+}
+
+void CheckSameSystem(const pb::SystemSpec& expected, const pb::SystemSpec& got) {
+  if (expected.name() != got.name())
+    throw InputError("made for system '" + got.name() + "', expected '" + expected.name() + "'");
+  if (expected.params_size() != got.params_size())
+    throw InputError("made for " + std::to_string(got.params_size()) + " parameters of '" +
+                     got.name() + "', expected " + std::to_string(expected.params_size()));
+  for (int i = 0; i < expected.params_size(); ++i) {
+    const auto &e = expected.params(i), &g = got.params(i);
+    if (e.name() != g.name() || e.value() != g.value())
+      throw InputError("made for " + g.name() + "=" + std::to_string(g.value()) + ", expected " +
+                       e.name() + "=" + std::to_string(e.value()));
+  }
+}
+
+pb::EpisodeConfig ToProto(const EpisodeConfig& c, const AttractorSet& attractors) {
+  pb::EpisodeConfig e;
+  e.set_bound(c.bound);
+  e.set_dt(c.dt);
+  e.set_t1(c.t1);
+  e.set_t2(c.t2);
+  e.set_success_reward(c.success_reward);
+  e.set_from_attractor(attractors.attractors.at(c.from).name);
+  e.set_to_attractor(attractors.attractors.at(c.to).name);
+  return e;
+}
+
+TrajectoryRecorder::TrajectoryRecorder(const pb::SystemSpec& system,
+                                       const pb::EpisodeConfig& episode)
+    : system_(system), episode_(episode) {}
+
+void TrajectoryRecorder::Begin(const EnvBatch& envs, int i, uint64_t seed) {
+  t_.Clear();
+  *t_.mutable_system() = system_;
+  *t_.mutable_episode() = episode_;
+  t_.set_seed(seed);
+  for (double v : envs.initial_state(i)) t_.add_initial_state(v);
+  t_.set_phase1_duration(envs.phase1_duration(i));
+}
+
+void TrajectoryRecorder::Add(std::span<const double> observation, const EnvBatch& envs, int i) {
+  auto* s = t_.add_steps();
+  for (double v : observation) s->add_observation(v);
+  s->set_action(envs.applied_action(i));
+  s->set_reward(envs.reward(i));
+}
+
+pb::Trajectory TrajectoryRecorder::End(const EnvBatch& envs, int i) {
+  for (double v : envs.obs(i)) t_.add_final_observation(v);
+  t_.set_reached_target(envs.reached(i));
+  t_.set_total_reward(envs.episode_return(i));
+  pb::Trajectory out = std::move(t_);
+  t_.Clear();
+  return out;
+}
+
+}  // namespace attractor

@@ -1,0 +1,45 @@
+// Conversions between the core's types and the protobuf messages of
+// idl/attractor.proto (the schema of every payload and file).
+#pragma once
+
+#include <cstdint>
+#include <span>
+
+#include "attractor.pb.h"
+#include "common/attractors.h"
+#include "common/dynamical_system.h"
+#include "common/episode.h"
+
+namespace attractor {
+
+// Schema version written into SystemSpec; readers refuse other versions.
+inline constexpr uint32_t kSystemSpecSchema = 1;
+
+pb::SystemSpec ToProto(const DynamicalSystem& system, const Domain& domain);
+// Rebuilds the system a spec describes. Throws InputError naming what is wrong:
+// another schema version, an unknown system or parameter, a bad domain.
+SystemPtr SystemFromProto(const pb::SystemSpec& spec, Domain* domain = nullptr);
+// Throws InputError naming the first parameter that differs (for files and
+// samples made for another system or other parameters).
+void CheckSameSystem(const pb::SystemSpec& expected, const pb::SystemSpec& got);
+
+pb::EpisodeConfig ToProto(const EpisodeConfig& config, const AttractorSet& attractors);
+
+// Records env i of an EnvBatch as a Trajectory: Begin after Reset, Add once per
+// Step (before the env moves on to the next step), End when done.
+class TrajectoryRecorder {
+ public:
+  TrajectoryRecorder(const pb::SystemSpec& system, const pb::EpisodeConfig& episode);
+  void Begin(const EnvBatch& envs, int i, uint64_t seed);
+  // observation: the one the action was chosen from.
+  void Add(std::span<const double> observation, const EnvBatch& envs, int i);
+  // Returns the finished trajectory and starts afresh.
+  pb::Trajectory End(const EnvBatch& envs, int i);
+
+ private:
+  pb::Trajectory t_;
+  pb::SystemSpec system_;
+  pb::EpisodeConfig episode_;
+};
+
+}  // namespace attractor
