@@ -1,1 +1,6 @@
-# attractor-evaluator arrives with the Distributed runtime issue.
+# Evaluation and basin tools (library) and the attractor-evaluator executable.
+add_library(attractor_evaluator STATIC commands.cc)
+target_link_libraries(attractor_evaluator PUBLIC attractor_common PRIVATE attractor_warnings)
+
+add_executable(attractor-evaluator main.cc)
+target_link_libraries(attractor-evaluator PRIVATE attractor_evaluator CLI11::CLI11 attractor_warnings)

@@ -139,8 +139,9 @@ void BM_GroundTruthLabel(benchmark::State& state) {
     states += n;
   }
   state.SetItemsProcessed(states);
-  state.counters["ms_per_state"] = benchmark::Counter(
-      static_cast<double>(states) * 1e-3, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  // Printed in seconds with an SI prefix (e.g. 190us).
+  state.counters["time_per_state"] = benchmark::Counter(
+      static_cast<double>(states), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["mean_sim_time"] = simulated / static_cast<double>(states);
 }
 BENCHMARK(BM_GroundTruthLabel)->Unit(benchmark::kMillisecond);

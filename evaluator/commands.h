@@ -1,0 +1,64 @@
+// The attractor-evaluator subcommands as plain functions, so that they run and
+// are tested without the command-line front end (main.cc). Each validates its
+// inputs and throws InputError with a one-line message on bad input.
+#pragma once
+
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+
+#include "common/config.h"
+#include "common/episode.h"
+
+namespace attractor {
+
+// 95% Wilson score interval of a binomial proportion k / n (n > 0).
+struct ProportionInterval {
+  double lo = 0.0;
+  double hi = 1.0;
+};
+ProportionInterval WilsonInterval(int k, int n, double z = 1.959963984540054);
+
+// `attractors`: discovers the attractors and prints each one's name, period,
+// stroboscopic points, max|x| and basin fraction (with its 95% Wilson
+// interval), the undecided count and the wall time; as one JSON object when
+// json is set.
+struct AttractorsCommand {
+  SystemConfig system;
+  int samples = 200;
+  uint64_t seed = 1;
+  bool json = false;
+};
+void RunAttractors(const AttractorsCommand& command, std::ostream& out);
+
+// `label`: discovers the attractors (default discovery options), reads
+// observations "x v phi" one per line from in (blank lines and lines starting
+// with '#' skipped) and prints "NAME TIME" per observation (NAME the
+// attractor's name or "undecided", TIME the simulated time until the
+// decision); one JSON object when json is set. A malformed line is an
+// InputError naming its line number.
+struct LabelCommand {
+  SystemConfig system;
+  double horizon = 1000.0;  // LabelerOptions::horizon
+  bool json = false;
+};
+void RunLabel(const LabelCommand& command, std::istream& in, std::ostream& out);
+
+// `episode`: one paper episode from attractor `from` to `to` with the
+// ground-truth labeler as the target-basin test and the constant action
+// `action` (clipped to [-bound, bound] by the environment). Prints the CSV
+// header "step,t,x,v,phi,action,reward", row 0 = the Phase-2 start
+// observation (t = 0, action and reward empty), one row per control step
+// (t = time since Phase 2 began), then "# s0=x,v,phi phase1=T1" and
+// "# reached=0|1 steps=N return=R".
+struct EpisodeCommand {
+  SystemConfig system;
+  std::string from = "SA";
+  std::string to = "LA";
+  EpisodeConfig episode;  // from/to are set from the names
+  uint64_t seed = 1;
+  double action = 0.0;
+};
+void RunEpisode(const EpisodeCommand& command, std::ostream& out);
+
+}  // namespace attractor

@@ -1,0 +1,106 @@
+#!/usr/bin/env bash
+# Shell-level tests of attractor-evaluator: cli_test.sh BINARY CASE.
+# Error cases check the exit status and that stderr is exactly one line naming
+# the offending input; positive cases check exit status 0 and the output.
+set -u
+bin=$1
+case_name=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+fail() {
+  echo "FAIL [$case_name]: $*" >&2
+  echo "--- stdout:" >&2; head -n 20 "$tmp/out" >&2
+  echo "--- stderr:" >&2; cat "$tmp/err" >&2
+  exit 1
+}
+
+# run [ARGS...]: runs the binary with stdin from $tmp/in (empty by default).
+run() {
+  [[ -f "$tmp/in" ]] || : >"$tmp/in"
+  "$bin" "$@" <"$tmp/in" >"$tmp/out" 2>"$tmp/err"
+  status=$?
+}
+
+# expect_error PATTERN ARGS...: exit 2, one stderr line matching PATTERN (ERE).
+expect_error() {
+  local pattern=$1
+  shift
+  run "$@"
+  [[ $status -eq 2 ]] || fail "exit status $status, expected 2"
+  [[ $(wc -l <"$tmp/err") -eq 1 ]] || fail "stderr is not exactly one line"
+  grep -Eq "$pattern" "$tmp/err" || fail "stderr does not match '$pattern'"
+}
+
+expect_ok() {
+  run "$@"
+  [[ $status -eq 0 ]] || fail "exit status $status, expected 0"
+}
+
+# attractor_count ARGS...: number of attractors in `attractors --json` output.
+attractor_count() {
+  expect_ok attractors --json "$@"
+  grep -o '"name":' "$tmp/out" | wc -l
+}
+
+case $case_name in
+  unknown_param) expect_error "'foo'" attractors --param foo=1 ;;
+  non_numeric_param) expect_error "delta|abc" attractors --param delta=abc ;;
+  param_without_value) expect_error "gamma" attractors --param gamma ;;
+  omega_zero) expect_error "omega" attractors --param omega=0 ;;
+  rtol_zero) expect_error "rtol" attractors --rtol 0 ;;
+  rtol_negative) expect_error "rtol" attractors --rtol -1 ;;
+  episode_bound_zero) expect_error "bound" episode --bound 0 ;;
+  episode_bound_negative) expect_error "bound" episode --bound -1 ;;
+  episode_dt_zero) expect_error "dt" episode --dt 0 ;;
+  episode_same_attractors) expect_error "same" episode --from SA --to SA ;;
+  episode_unknown_attractor) expect_error "XX.*SA, LA" episode --from XX ;;
+  config_wrong_type)
+    printf '[system]\ndelta = "x"\n' >"$tmp/bad.toml"
+    expect_error "delta" attractors --config "$tmp/bad.toml" ;;
+  config_syntax_error)
+    printf '[system\ngamma = 0.1\n' >"$tmp/syntax.toml"
+    expect_error "syntax\.toml':1:" attractors --config "$tmp/syntax.toml" ;;
+  config_missing) expect_error "missing\.toml" attractors --config "$tmp/missing.toml" ;;
+  config_unknown_integrator_key)
+    printf '[integrator]\nfoo = 1\n' >"$tmp/integ.toml"
+    expect_error "foo" attractors --config "$tmp/integ.toml" ;;
+  label_wrong_count)
+    printf '1 2\n' >"$tmp/in"
+    expect_error "line 1" label ;;
+  label_nan)
+    printf '# comment\n\nnan 0 0\n' >"$tmp/in"
+    expect_error "line 3" label ;;
+  attractors_json)
+    expect_ok attractors --json
+    grep -q '"name":"SA"' "$tmp/out" || fail "no attractor SA"
+    grep -q '"name":"LA"' "$tmp/out" || fail "no attractor LA"
+    [[ $(grep -o '"name":' "$tmp/out" | wc -l) -eq 2 ]] || fail "not two attractors" ;;
+  label_sa_la)
+    printf -- '-1.05 0.22 0\n3.18 6.9 0\n' >"$tmp/in"
+    expect_ok label
+    [[ $(wc -l <"$tmp/out") -eq 2 ]] || fail "expected two output lines"
+    [[ $(sed -n 1p "$tmp/out") == "SA "* ]] || fail "line 1 is not SA"
+    [[ $(sed -n 2p "$tmp/out") == "LA "* ]] || fail "line 2 is not LA" ;;
+  weak_forcing_one_attractor)
+    [[ $(attractor_count --param gamma=0.1) -eq 1 ]] || fail "expected one attractor" ;;
+  config_one_attractor)
+    printf '[system]\ngamma = 0.1\n' >"$tmp/weak.toml"
+    [[ $(attractor_count --config "$tmp/weak.toml") -eq 1 ]] || fail "expected one attractor" ;;
+  param_overrides_config)
+    printf '[system]\ngamma = 0.1\n' >"$tmp/weak.toml"
+    [[ $(attractor_count --config "$tmp/weak.toml" --param gamma=1) -eq 2 ]] ||
+      fail "expected two attractors" ;;
+  episode_no_action)
+    expect_ok episode --action 0
+    [[ $(sed -n 1p "$tmp/out") == "step,t,x,v,phi,action,reward" ]] || fail "bad CSV header"
+    rows=$(grep -Ec '^[1-9][0-9]*,' "$tmp/out")
+    [[ $rows -eq 80 ]] || fail "$rows control-step rows, expected 80"
+    tail -n 1 "$tmp/out" | grep -Eq '^# reached=0 steps=80 return=' || fail "bad summary line" ;;
+  help_main) expect_ok --help ;;
+  help_attractors) expect_ok attractors --help ;;
+  help_label) expect_ok label --help ;;
+  help_episode) expect_ok episode --help ;;
+  *) echo "unknown case '$case_name'" >&2; exit 1 ;;
+esac
+exit 0
