@@ -11,6 +11,7 @@
 
 #include <toml++/toml.h>
 
+#include "common/attractors.h"
 #include "common/errors.h"
 #include "common/systems.h"
 
@@ -83,6 +84,44 @@ std::pair<std::string, double> ParseParamAssignment(const std::string& text) {
   return {name, v};
 }
 
+std::pair<std::string, Interval> ParseDomainAssignment(const std::string& text) {
+  const size_t eq = text.find('=');
+  const size_t colon = text.find(':', eq == std::string::npos ? 0 : eq);
+  if (eq == std::string::npos || eq == 0 || colon == std::string::npos)
+    throw InputError("bad domain interval '" + text + "': expected NAME=LO:HI");
+  const std::string name = text.substr(0, eq);
+  auto number = [&](const std::string& s) {
+    double v = 0.0;
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (s.empty() || ec != std::errc() || end != s.data() + s.size() || !std::isfinite(v))
+      throw InputError("bad domain interval '" + text + "': '" + s + "' is not a finite number");
+    return v;
+  };
+  Interval iv;
+  iv.name = name;
+  iv.lo = number(text.substr(eq + 1, colon - eq - 1));
+  iv.hi = number(text.substr(colon + 1));
+  return {name, iv};
+}
+
+Domain ResolveDomain(const DynamicalSystem& system, const SystemConfig& config) {
+  Domain d = system.DefaultDomain();
+  for (const auto& [name, bounds] : config.domain) {
+    Interval* found = nullptr;
+    std::string known;
+    for (auto& iv : d) {
+      known += (known.empty() ? "" : ", ") + iv.name;
+      if (iv.name == name) found = &iv;
+    }
+    if (!found)
+      throw InputError("unknown domain coordinate '" + name + "' (known: " + known + ")");
+    found->lo = bounds.first;
+    found->hi = bounds.second;
+  }
+  ValidateDomain(d, system);
+  return d;
+}
+
 SystemConfig LoadConfigFile(const std::string& path) {
   const std::string text = ReadFile(path);
   toml::table root;
@@ -128,6 +167,16 @@ SystemConfig LoadConfigFile(const std::string& path) {
         throw InputError(Where(path, node) + "unknown key " + full +
                          " (known: method, rtol, atol, initial_step, max_steps)");
       }
+    }
+  }
+  if (const toml::table* domain = Section(path, root, "domain")) {
+    for (const auto& [key, node] : *domain) {
+      const std::string k(key.str());
+      const toml::array* a = node.as_array();
+      if (!a || a->size() != 2)
+        throw InputError(Where(path, node) + "[domain] " + k + " must be [lo, hi]");
+      config.domain[k] = {Number(path, "[domain] " + k, (*a)[0]),
+                          Number(path, "[domain] " + k, (*a)[1])};
     }
   }
   return config;

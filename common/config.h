@@ -12,6 +12,8 @@
 //   atol = 2e-8
 //   initial_step = 0.05
 //   max_steps = 200000      # an integer
+//   [domain]                # sampling domain overrides, by coordinate name
+//   x = [-5.0, 5.0]         # [lo, hi]; Duffing's names: x, v, phi
 // Other top-level sections are ignored here (they belong to other components);
 // unknown keys inside [integrator] are errors. Unknown parameter names in
 // [system] are reported by MakeSystem (BuildSystem).
@@ -35,11 +37,21 @@ namespace attractor {
 // name, or a value that is not entirely a finite number.
 std::pair<std::string, double> ParseParamAssignment(const std::string& text);
 
+// Parses "NAME=LO:HI" (a --domain flag). Throws InputError quoting text when it
+// is malformed or a bound is not a finite number.
+std::pair<std::string, Interval> ParseDomainAssignment(const std::string& text);
+
 struct SystemConfig {
   std::string name = "duffing";
   std::map<std::string, double> params;  // overrides of the system's defaults
   IntegratorOptions integrator;
+  // Overrides of the default domain's intervals, by coordinate name.
+  std::map<std::string, std::pair<double, double>> domain;
 };
+
+// The system's default domain with config.domain applied. Throws InputError
+// naming an unknown coordinate, or an empty or inverted interval.
+Domain ResolveDomain(const DynamicalSystem& system, const SystemConfig& config);
 
 // Reads a config file (format above) over the defaults. Throws InputError:
 // "cannot read config file 'PATH': reason" when it cannot be read, the file,
