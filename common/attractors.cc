@@ -10,12 +10,6 @@
 namespace attractor {
 namespace {
 
-double Distance(const double* a, const double* b, int dim) {
-  double s = 0.0;
-  for (int j = 0; j < dim; ++j) s += (a[j] - b[j]) * (a[j] - b[j]);
-  return std::sqrt(s);
-}
-
 // A state followed period by period, with its recent stroboscopic points.
 struct Tracked {
   int sample = 0;
@@ -28,8 +22,8 @@ int SettledPeriod(const std::deque<std::vector<double>>& h, int max_period, doub
   const int dim = static_cast<int>(h.back().size());
   for (int k = 1; k <= max_period; ++k) {
     if (n < k + 2) break;
-    if (Distance(h[n - 1].data(), h[n - 1 - k].data(), dim) < tol &&
-        Distance(h[n - 2].data(), h[n - 2 - k].data(), dim) < tol)
+    if (StateDistance(h[n - 1].data(), h[n - 1 - k].data(), dim) < tol &&
+        StateDistance(h[n - 2].data(), h[n - 2 - k].data(), dim) < tol)
       return k;
   }
   return 0;
@@ -84,7 +78,7 @@ bool SameOrbit(const std::vector<std::vector<double>>& a, const std::vector<std:
                double tol) {
   if (a.size() != b.size()) return false;
   for (const auto& q : b)
-    if (Distance(a[0].data(), q.data(), static_cast<int>(q.size())) < tol) return true;
+    if (StateDistance(a[0].data(), q.data(), static_cast<int>(q.size())) < tol) return true;
   return false;
 }
 
@@ -97,7 +91,7 @@ void ReduceToMinimalPeriod(Settled& s, double tol) {
     if (k % d != 0) continue;
     bool repeats = true;
     for (int i = 0; i + d < k && repeats; ++i)
-      repeats = Distance(s.points[i].data(), s.points[i + d].data(),
+      repeats = StateDistance(s.points[i].data(), s.points[i + d].data(),
                          static_cast<int>(s.points[i].size())) < tol;
     if (repeats) {
       s.period = d;
@@ -108,6 +102,12 @@ void ReduceToMinimalPeriod(Settled& s, double tol) {
 }
 
 }  // namespace
+
+double StateDistance(const double* a, const double* b, int dim) {
+  double s = 0.0;
+  for (int j = 0; j < dim; ++j) s += (a[j] - b[j]) * (a[j] - b[j]);
+  return std::sqrt(s);
+}
 
 int AttractorSet::Find(const std::string& name) const {
   for (size_t i = 0; i < attractors.size(); ++i)

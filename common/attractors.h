@@ -58,6 +58,9 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& option
 double OrbitMaxAbs(BatchIntegrator& integrator, const std::vector<double>& p, int period,
                    int samples_per_period);
 
+// Euclidean distance between two states of dimension dim.
+double StateDistance(const double* a, const double* b, int dim);
+
 // Advances each state to its next phase phi = 0 (by (2 pi - phi) / omega, or
 // not at all when phi = 0). x: n * Dim() values; phase: n phases in [0, 2 pi).
 void AdvanceToPhaseZero(BatchIntegrator& integrator, std::vector<double>& x,

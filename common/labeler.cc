@@ -7,16 +7,6 @@
 #include "common/errors.h"
 
 namespace attractor {
-namespace {
-
-double Distance(const double* a, const double* b, int dim) {
-  double s = 0.0;
-  for (int j = 0; j < dim; ++j) s += (a[j] - b[j]) * (a[j] - b[j]);
-  return std::sqrt(s);
-}
-
-}  // namespace
-
 void Validate(const LabelerOptions& o) {
   if (!(o.horizon > 0.0)) throw InputError("labeler horizon must be > 0");
   if (!(o.capture_radius > 0.0)) throw InputError("labeler capture_radius must be > 0");
@@ -40,7 +30,7 @@ GroundTruthLabeler::GroundTruthLabeler(SystemPtr system, AttractorSet attractors
     for (size_t b = a + 1; b < as.size(); ++b)
       for (const auto& p : as[a].points)
         for (const auto& q : as[b].points)
-          radius_ = std::min(radius_, 0.1 * Distance(p.data(), q.data(), dim));
+          radius_ = std::min(radius_, 0.1 * StateDistance(p.data(), q.data(), dim));
 }
 
 void GroundTruthLabeler::Classify(std::span<const double> obs, std::span<int> labels) {
@@ -124,7 +114,7 @@ void GroundTruthLabeler::LabelChunk(std::span<const double> obs,
       double dist = 0.0;
       for (size_t k = 0; k < as.size() && near == kUndecided; ++k)
         for (const auto& q : as[k].points)
-          if ((dist = Distance(p, q.data(), dim)) < radius_) {
+          if ((dist = StateDistance(p, q.data(), dim)) < radius_) {
             near = static_cast<int>(k);
             break;
           }
