@@ -25,6 +25,13 @@ if(ATTRACTOR_SANITIZER)
   add_link_options(-fsanitize=${_san})
 endif()
 
+# Target ISA (-march) for every target; the learner's networks need AVX2+FMA
+# (x86-64-v3) for their throughput targets. Empty: the compiler's default.
+set(ATTRACTOR_ARCH "x86-64-v3" CACHE STRING "Value of -march (empty: compiler default)")
+if(ATTRACTOR_ARCH)
+  add_compile_options(-march=${ATTRACTOR_ARCH})
+endif()
+
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -1,6 +1,7 @@
 # Pure simulation core: systems, SUNDIALS integration, attractors, ground-truth
 # labels, episodes, conversions to the protobuf schema. No DDS in its link line.
 add_library(attractor_common STATIC
+  atomic_file.cc
   attractors.cc
   config.cc
   duffing.cc

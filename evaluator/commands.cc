@@ -11,9 +11,17 @@
 #include <sstream>
 #include <vector>
 
+#include <filesystem>
+#include <functional>
+#include <span>
+
+#include "common/atomic_file.h"
 #include "common/attractors.h"
 #include "common/errors.h"
 #include "common/labeler.h"
+#include "common/proto_convert.h"
+#include "evaluator/basin_grid.h"
+#include "evaluator/basin_model.h"
 
 namespace attractor {
 namespace {
@@ -59,6 +67,7 @@ SystemPtr Build(const SystemConfig& config) {
 AttractorSet Discover(SystemPtr system, const SystemConfig& config) {
   DiscoveryOptions options;
   options.integrator = config.integrator;
+  if (!config.domain.empty()) options.domain = ResolveDomain(*system, config);
   return DiscoverAttractors(system, options);
 }
 
@@ -73,6 +82,98 @@ double ParseValue(const std::string& token, int line) {
   if (ec != std::errc() || end != last) throw InputError(where + "'" + token + "' is not a number");
   if (!std::isfinite(v)) throw InputError(where + "value '" + token + "' is not finite");
   return v;
+}
+
+// Reads observations from in as `label` does, calling flush(obs, lines) per
+// batch of up to 4096.
+void ReadObservations(std::istream& in, int od, const std::string& names,
+                      const std::function<void(std::vector<double>&, std::vector<int>&)>& flush) {
+  std::vector<double> obs;
+  std::vector<int> lines;
+  std::string text;
+  for (int line = 1; std::getline(in, text); ++line) {
+    const size_t start = text.find_first_not_of(" \t\r");
+    if (start == std::string::npos || text[start] == '#') continue;
+    std::istringstream fields(text);
+    std::vector<std::string> tokens;
+    for (std::string t; fields >> t;) tokens.push_back(t);
+    if (static_cast<int>(tokens.size()) != od)
+      throw InputError("stdin line " + std::to_string(line) + ": expected " + std::to_string(od) +
+                       " values '" + names + "', got " + std::to_string(tokens.size()));
+    for (const std::string& t : tokens) obs.push_back(ParseValue(t, line));
+    lines.push_back(line);
+    if (lines.size() >= 4096) {
+      flush(obs, lines);
+      obs.clear();
+      lines.clear();
+    }
+  }
+  flush(obs, lines);
+}
+
+// The ground-truth labeler's integrator options: its own defaults (looser
+// than the episode's, labeler.h), except where the user changed a setting.
+IntegratorOptions LabelerIntegrator(const IntegratorOptions& given) {
+  const IntegratorOptions d;
+  IntegratorOptions o = LabelerOptions{}.integrator;
+  if (given.method != d.method) o.method = given.method;
+  if (given.rtol != d.rtol) o.rtol = given.rtol;
+  if (given.atol != d.atol) o.atol = given.atol;
+  if (given.max_steps != d.max_steps) o.max_steps = given.max_steps;
+  if (given.initial_step != d.initial_step) o.initial_step = given.initial_step;
+  return o;
+}
+
+// "N" (every axis) or "N1,N2,...": one size per axis.
+std::vector<int> ParseGridSizes(const std::string& text, size_t axes) {
+  std::vector<int> sizes;
+  size_t pos = 0;
+  while (true) {
+    const size_t comma = text.find(',', pos);
+    const std::string token = text.substr(pos, comma == std::string::npos ? comma : comma - pos);
+    long long v = 0;
+    const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), v);
+    if (token.empty() || ec != std::errc() || end != token.data() + token.size())
+      throw InputError("grid size '" + text + "' is not N or N1,N2,...: '" + token +
+                       "' is not an integer");
+    if (v < 2) throw InputError("grid size must be >= 2, got " + token);
+    if (v > (1 << 30)) throw InputError("grid size " + token + " is too large");
+    sizes.push_back(static_cast<int>(v));
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
+  }
+  if (sizes.size() == 1) sizes.assign(axes, sizes[0]);
+  if (sizes.size() != axes)
+    throw InputError("grid size '" + text + "' gives " + std::to_string(sizes.size()) +
+                     " sizes for " + std::to_string(axes) + " axes");
+  return sizes;
+}
+
+
+std::string SizesText(const GridSpec& grid) {
+  std::string s;
+  for (int n : grid.sizes) s += (s.empty() ? "" : "x") + std::to_string(n);
+  return s;
+}
+
+std::string Duration(double seconds) {
+  if (!std::isfinite(seconds)) return "?";
+  if (seconds < 60) return Fmt("%.0f s", seconds);
+  return Fmt("%.0f min ", std::floor(seconds / 60)) + Fmt("%.0f s", std::fmod(seconds, 60));
+}
+
+std::string AccuracyText(const Accuracy& a) {
+  const ProportionInterval ci = WilsonInterval(a.correct, a.samples);
+  return Fmt("%.4f", a.accuracy()) + " (" + std::to_string(a.correct) + "/" +
+         std::to_string(a.samples) + ", 95% CI [" + Fmt("%.4f", ci.lo) + ", " + Fmt("%.4f", ci.hi) +
+         "])";
+}
+
+std::string AccuracyJson(const Accuracy& a) {
+  const ProportionInterval ci = WilsonInterval(a.correct, a.samples);
+  return "{\"accuracy\":" + Num(a.accuracy()) + ",\"correct\":" + std::to_string(a.correct) +
+         ",\"samples\":" + std::to_string(a.samples) + ",\"ci95\":[" + Num(ci.lo) + "," +
+         Num(ci.hi) + "]}";
 }
 
 }  // namespace
@@ -218,6 +319,7 @@ void RunEpisode(const EpisodeCommand& command, std::ostream& out) {
   SystemPtr system = Build(command.system);
   const AttractorSet set = Discover(system, command.system);
   EpisodeConfig config = command.episode;
+  if (!command.system.domain.empty()) config.domain = ResolveDomain(*system, command.system);
   config.from = set.Find(command.from);
   config.to = set.Find(command.to);
   if (config.from < 0)
@@ -254,6 +356,172 @@ void RunEpisode(const EpisodeCommand& command, std::ostream& out) {
   out << " phase1=" << Num(batch.phase1_duration(0)) << "\n";
   out << "# reached=" << (batch.reached(0) ? 1 : 0) << " steps=" << batch.steps(0)
       << " return=" << Num(batch.episode_return(0)) << "\n";
+}
+
+int RunBasinsBuild(const BasinsBuildCommand& command, std::ostream& out, std::ostream& err) {
+  SystemPtr system = Build(command.system);
+  const ClassifierKind kind = ParseClassifierKind(command.classifier);
+  if (command.threads < 1 || command.threads > 256)
+    throw InputError("threads must be in [1, 256], got " + std::to_string(command.threads));
+  if (command.check_samples < 1)
+    throw InputError("check samples must be >= 1, got " + std::to_string(command.check_samples));
+  if (command.chunk < 1) throw InputError("chunk must be >= 1");
+  if (command.out_path.empty()) throw InputError("--out FILE is required");
+  GridSpec grid;
+  grid.domain = system->DefaultDomain();
+  grid.sizes = ParseGridSizes(command.grid, grid.domain.size());
+  SystemConfig with_domain = command.system;
+  for (const std::string& d : command.domain) {
+    const auto [name, iv] = ParseDomainAssignment(d);
+    with_domain.domain[name] = {iv.lo, iv.hi};
+  }
+  grid.domain = ResolveDomain(*system, with_domain);
+  Validate(grid, *system);
+  CheckWritableDirectory(command.out_path);
+  if (std::filesystem::is_directory(command.out_path))
+    throw InputError("cannot write '" + command.out_path + "': is a directory");
+
+  DiscoveryOptions discovery;
+  discovery.integrator = command.system.integrator;
+  LabelingOptions labeling;
+  labeling.threads = command.threads;
+  labeling.chunk = command.chunk;
+  labeling.labeler.integrator = LabelerIntegrator(command.system.integrator);
+  labeling.stop = command.stop;
+  labeling.max_chunks = command.max_chunks;
+  Validate(labeling);
+
+  pb::PartialGrid partial;
+  *partial.mutable_system() = ToProto(*system, system->DefaultDomain());
+  *partial.mutable_grid() = ToProto(grid);
+  *partial.mutable_labeler() = ToProto(labeling.labeler, discovery);
+  partial.set_chunk(static_cast<uint32_t>(command.chunk));
+  const std::string partial_path = command.out_path + ".partial";
+  const uint64_t total = GridPoints(grid);
+  std::vector<int8_t> labels(total, kNotLabeled);
+  uint64_t resumed = 0;
+  if (std::filesystem::exists(partial_path)) {
+    const pb::PartialGrid p = LoadPartialGrid(partial_path, partial);
+    labels.assign(p.labels().begin(), p.labels().end());
+    for (int8_t l : labels) resumed += l != kNotLabeled;
+    err << "resuming from '" << partial_path << "': " << resumed << "/" << total
+        << " points labeled\n";
+  }
+
+  const AttractorSet set = DiscoverAttractors(system, discovery);
+  auto save = [&](std::span<const int8_t> snapshot) {
+    uint64_t done = 0;
+    for (int8_t l : snapshot) done += l != kNotLabeled;
+    partial.set_labels(std::string(snapshot.begin(), snapshot.end()));
+    partial.set_done(done);
+    SavePartialGrid(partial_path, partial);
+  };
+  labeling.on_save = save;
+  if (command.progress) {
+    labeling.on_progress = [&](const LabelingProgress& p) {
+      const double left = p.rate > 0 ? static_cast<double>(p.total - p.done) / p.rate : NAN;
+      err << "\rlabeling " << p.done << "/" << p.total
+          << Fmt(" (%.1f%%)", 100.0 * static_cast<double>(p.done) / static_cast<double>(p.total))
+          << Fmt("  %.0f points/s", p.rate) << "  " << Duration(left) << " left   " << std::flush;
+    };
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const bool complete = LabelGrid(system, set, grid, labeling, labels);
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (command.progress) err << "\n";
+  if (!complete) {
+    save(labels);
+    err << "interrupted: " << partial.done() << "/" << total << " points labeled, saved to '"
+        << partial_path << "'; rerun the same command to resume\n";
+    return 130;
+  }
+
+  pb::BasinModel model;
+  *model.mutable_system() = partial.system();
+  *model.mutable_grid() = partial.grid();
+  *model.mutable_labeler() = partial.labeler();
+  for (pb::Attractor& a : ToProto(set)) *model.add_attractors() = std::move(a);
+  model.set_classifier_kind(ClassifierKindName(kind));
+  model.set_labels(std::string(labels.begin(), labels.end()));
+  uint64_t undecided = 0;
+  for (int8_t l : labels) undecided += l == kUndecided;
+
+  std::unique_ptr<BasinClassifier> classifier = MakeClassifier(model);
+  const AccuracyReport r =
+      MeasureAccuracy(model, *classifier, command.check_samples, command.seed, command.threads);
+  model.set_accuracy_random(r.random.accuracy());
+  model.set_samples_random(static_cast<uint32_t>(r.random.samples));
+  model.set_accuracy_boundary(r.boundary.accuracy());
+  model.set_samples_boundary(static_cast<uint32_t>(r.boundary.samples));
+  model.set_latency_ns(r.latency_ns);
+  if (command.stop && command.stop->load()) {
+    save(labels);
+    err << "interrupted while measuring accuracy: the labeled grid is saved to '" << partial_path
+        << "'; rerun the same command to finish\n";
+    return 130;
+  }
+  SaveBasinModel(command.out_path, model);
+  std::error_code ec;
+  std::filesystem::remove(partial_path, ec);
+
+  out << "labeled " << total << " grid points (" << SizesText(grid) << ") in " << Fmt("%.1f", wall)
+      << " s with " << command.threads << " thread(s)";
+  if (resumed > 0) out << " (" << resumed << " resumed)";
+  out << ", " << undecided << " undecided\n"
+      << "classifier " << model.classifier_kind() << ": accuracy random " << AccuracyText(r.random)
+      << ", boundary " << AccuracyText(r.boundary) << ", latency " << Fmt("%.1f", r.latency_ns)
+      << " ns\n"
+      << "wrote '" << command.out_path << "'\n";
+  return 0;
+}
+
+void RunBasinsCheck(const BasinsCheckCommand& command, std::ostream& out) {
+  SystemPtr system = Build(command.system);
+  if (command.samples < 1)
+    throw InputError("samples must be >= 1, got " + std::to_string(command.samples));
+  if (command.threads < 1 || command.threads > 256)
+    throw InputError("threads must be in [1, 256], got " + std::to_string(command.threads));
+  const pb::SystemSpec expected = ToProto(*system, system->DefaultDomain());
+  const pb::BasinModel model = LoadBasinModel(command.path, &expected);
+  std::unique_ptr<BasinClassifier> classifier = MakeClassifier(model);
+  const AccuracyReport r =
+      MeasureAccuracy(model, *classifier, command.samples, command.seed, command.threads);
+  const GridSpec grid = GridFromProto(model.grid());
+  if (command.json) {
+    out << "{\"file\":" << JsonString(command.path)
+        << ",\"classifier\":" << JsonString(model.classifier_kind())
+        << ",\"grid\":" << JsonString(SizesText(grid)) << ",\"seed\":" << command.seed
+        << ",\"random\":" << AccuracyJson(r.random) << ",\"boundary\":" << AccuracyJson(r.boundary)
+        << ",\"latency_ns\":" << Num(r.latency_ns)
+        << ",\"built\":{\"accuracy_random\":" << Num(model.accuracy_random())
+        << ",\"accuracy_boundary\":" << Num(model.accuracy_boundary())
+        << ",\"latency_ns\":" << Num(model.latency_ns()) << "}}\n";
+    return;
+  }
+  out << "model '" << command.path << "': classifier " << model.classifier_kind() << ", grid "
+      << SizesText(grid) << ", seed " << command.seed << "\n"
+      << "accuracy random   " << AccuracyText(r.random) << "\n"
+      << "accuracy boundary " << AccuracyText(r.boundary) << "\n"
+      << "latency " << Fmt("%.1f", r.latency_ns) << " ns per query\n";
+}
+
+void RunBasinsClassify(const BasinsClassifyCommand& command, std::istream& in, std::ostream& out) {
+  SystemPtr system = Build(command.system);
+  const pb::SystemSpec expected = ToProto(*system, system->DefaultDomain());
+  const pb::BasinModel model = LoadBasinModel(command.path, &expected);
+  std::unique_ptr<BasinClassifier> classifier = MakeClassifier(model);
+  const AttractorSet& set = classifier->attractors();
+  std::string names;
+  for (const Interval& c : system->DefaultDomain()) names += (names.empty() ? "" : " ") + c.name;
+  ReadObservations(in, system->Dim() + 1, names,
+                   [&](std::vector<double>& obs, std::vector<int>& lines) {
+                     std::vector<int> labels(lines.size());
+                     classifier->Classify(obs, labels);
+                     for (int l : labels)
+                       out << (l == kUndecided ? "undecided" : set.attractors[l].name) << "\n";
+                     out.flush();
+                   });
 }
 
 }  // namespace attractor

@@ -3,9 +3,11 @@
 // inputs and throws InputError with a one-line message on bad input.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <iosfwd>
 #include <string>
+#include <vector>
 
 #include "common/config.h"
 #include "common/episode.h"
@@ -60,5 +62,56 @@ struct EpisodeCommand {
   double action = 0.0;
 };
 void RunEpisode(const EpisodeCommand& command, std::ostream& out);
+
+// `basins build`: discovers the attractors, labels the grid (sizes "N" or
+// "N1,N2,N3"; domain overrides "NAME=LO:HI") with threads workers and progress
+// on err, measures the classifier's accuracy against the ground truth on
+// check_samples fresh random and near-boundary states, prints the figures on
+// out and writes the model to out_path atomically. While labeling, the partial
+// grid is saved to out_path + ".partial" every few seconds; a rerun with the
+// same options continues it (a partial for other options is refused). When
+// *stop becomes set, labeling stops between chunks, the partial grid is saved
+// and 130 is returned (after a message on err); 0 otherwise. Labels use the
+// labeler's integrator tolerances (LabelerOptions, looser than the episode's)
+// unless the integrator options were changed from their defaults.
+struct BasinsBuildCommand {
+  SystemConfig system;
+  std::string out_path;
+  std::string grid = "50";
+  std::vector<std::string> domain;
+  std::string classifier = "fast";
+  int threads = 2;
+  int check_samples = 2000;
+  uint64_t seed = 1;
+  int chunk = 4096;
+  bool progress = true;
+  // Not owned; may be null.
+  const std::atomic<bool>* stop = nullptr;
+  // Tests: stop (as on *stop) after this many chunks; < 0: never.
+  int64_t max_chunks = -1;
+};
+int RunBasinsBuild(const BasinsBuildCommand& command, std::ostream& out, std::ostream& err);
+
+// `basins check`: loads a model (refused when made for another system than
+// command.system), prints its accuracy against the ground truth on samples
+// fresh uniform random states and on as many near-boundary states, and the
+// mean latency of a one-observation query in ns; one JSON object when json.
+struct BasinsCheckCommand {
+  SystemConfig system;
+  std::string path;
+  int samples = 2000;
+  uint64_t seed = 1;
+  int threads = 2;
+  bool json = false;
+};
+void RunBasinsCheck(const BasinsCheckCommand& command, std::ostream& out);
+
+// `basins classify`: loads a model, reads observations "x v phi" from in (as
+// `label` does) and prints the attractor name (or "undecided") per line.
+struct BasinsClassifyCommand {
+  SystemConfig system;
+  std::string path;
+};
+void RunBasinsClassify(const BasinsClassifyCommand& command, std::istream& in, std::ostream& out);
 
 }  // namespace attractor

@@ -1,5 +1,9 @@
-// attractor-evaluator: attractors, ground-truth basin labels and single
-// episodes of a forced dynamical system. Thin front end over commands.h.
+// attractor-evaluator: attractors, ground-truth basin labels, single episodes
+// and basin models of a forced dynamical system. Thin front end over
+// commands.h.
+#include <atomic>
+#include <csignal>
+#include <cstdlib>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -7,6 +11,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cli_flags.h"
 #include "common/config.h"
 #include "common/errors.h"
 #include "evaluator/commands.h"
@@ -17,85 +22,35 @@ using attractor::SystemConfig;
 
 constexpr char kProgram[] = "attractor-evaluator";
 
-// Unsigned options: CLI11 would wrap "-1" around.
-const CLI::Validator kNonNegative(
-    [](std::string& s) { return s.find('-') == std::string::npos ? "" : "must be >= 0"; }, "");
-
-// Flags every subcommand shares: the system and the integrator.
-struct SystemFlags {
-  std::string config;
-  std::vector<std::string> params;
-  double rtol = 0.0, atol = 0.0;
-  std::string method;
-  CLI::Option* rtol_opt = nullptr;
-  CLI::Option* atol_opt = nullptr;
-  CLI::Option* method_opt = nullptr;
-};
-
-std::string Str(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
+// Set by SIGINT/SIGTERM; long commands stop at their next check. A second
+// signal exits at once (files are written atomically, so none is left torn).
+std::atomic<bool> g_stop{false};
+extern "C" void OnSignal(int) {
+  if (g_stop.exchange(true)) std::_Exit(130);
 }
 
-void AddSystemFlags(CLI::App* app, SystemFlags& f) {
-  const attractor::IntegratorOptions d;
-  app->add_option("--config", f.config,
-                  "TOML config file ([system] name and parameters, [integrator]); "
-                  "command-line flags override it")
-      ->type_name("FILE");
-  app->add_option("--param", f.params,
-                  "system parameter, repeatable (duffing: delta alpha beta gamma omega); "
-                  "overrides the config file")
-      ->type_name("NAME=VALUE")
-      ->allow_extra_args(false);
-  f.rtol_opt = app->add_option(
-      "--rtol", f.rtol,
-      "integrator relative tolerance for every simulation (default " + Str(d.rtol) + ")");
-  f.atol_opt = app->add_option(
-      "--atol", f.atol,
-      "integrator absolute tolerance for every simulation (default " + Str(d.atol) + ")");
-  f.method_opt = app->add_option(
-      "--method", f.method, "integrator: dp5, fehlberg8 or cvode-adams (default " + d.method + ")");
-}
+using attractor::cli::AddSystemFlags;
+using attractor::cli::kNonNegative;
+using attractor::cli::OneLine;
+using attractor::cli::Resolve;
+using attractor::cli::SystemFlags;
 
-// Defaults, then the config file, then the command line.
-SystemConfig Resolve(const SystemFlags& f) {
-  SystemConfig c = f.config.empty() ? SystemConfig{} : attractor::LoadConfigFile(f.config);
-  for (const std::string& text : f.params) {
-    const auto [name, value] = attractor::ParseParamAssignment(text);
-    c.params[name] = value;
-  }
-  if (f.rtol_opt->count()) c.integrator.rtol = f.rtol;
-  if (f.atol_opt->count()) c.integrator.atol = f.atol;
-  if (f.method_opt->count()) c.integrator.method = f.method;
-  return c;
-}
-
-std::string OneLine(std::string s) {
-  for (char& c : s)
-    if (c == '\n' || c == '\r') c = ' ';
-  while (!s.empty() && s.back() == ' ') s.pop_back();
-  return s;
-}
-
-int Fail(const std::string& message) {
-  std::cerr << kProgram << ": " << OneLine(message) << std::endl;
-  return 2;
-}
+int Fail(const std::string& message) { return attractor::cli::Fail(kProgram, message); }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Attractors, ground-truth basin labels and single episodes of a forced system.",
-               kProgram};
+  CLI::App app{
+      "Attractors, ground-truth basin labels, single episodes and basin models of a forced "
+      "system.",
+      kProgram};
   app.require_subcommand(1);
 
   attractor::AttractorsCommand attractors;
   SystemFlags attractors_flags;
   CLI::App* attractors_cmd = app.add_subcommand(
       "attractors", "Find the attractors of the uncontrolled system and their basin fractions");
-  AddSystemFlags(attractors_cmd, attractors_flags);
+  AddSystemFlags(attractors_cmd, attractors_flags, /*with_domain=*/true);
   attractors_cmd->add_option("--samples", attractors.samples, "random initial states")
       ->capture_default_str();
   attractors_cmd->add_option("--seed", attractors.seed, "random seed")
@@ -123,7 +78,7 @@ int main(int argc, char** argv) {
       "print CSV 'step,t,x,v,phi,action,reward': row 0 is the Phase-2 start (action and reward "
       "empty), then one row per control step, t = time since Phase 2 began; then the comment "
       "lines '# s0=x,v,phi phase1=T1' and '# reached=0|1 steps=N return=R'");
-  AddSystemFlags(episode_cmd, episode_flags);
+  AddSystemFlags(episode_cmd, episode_flags, /*with_domain=*/true);
   episode_cmd->add_option("--from", episode.from, "initial attractor")->capture_default_str();
   episode_cmd->add_option("--to", episode.to, "target attractor")->capture_default_str();
   episode_cmd->add_option("--bound", episode.episode.bound, "action bound F (> 0)")
@@ -139,6 +94,70 @@ int main(int argc, char** argv) {
   episode_cmd->add_option("--action", episode.action, "constant action, clipped to [-F, F]")
       ->type_name("U")
       ->capture_default_str();
+
+  CLI::App* basins_cmd =
+      app.add_subcommand("basins", "Build, check and use basin models (labeled grids)");
+  basins_cmd->require_subcommand(1);
+
+  attractor::BasinsBuildCommand build;
+  SystemFlags build_flags;
+  CLI::App* build_cmd = basins_cmd->add_subcommand(
+      "build",
+      "Label a grid of observations with the ground truth (progress on stderr; Ctrl-C saves "
+      "FILE.partial, rerunning continues it), measure the classifier's accuracy and write the "
+      "model atomically. Labels use the labeler's integrator tolerances (rtol = atol = 1e-6) "
+      "unless --rtol, --atol or --method are given");
+  AddSystemFlags(build_cmd, build_flags);
+  build_cmd->add_option("--out", build.out_path, "model file to write")
+      ->type_name("FILE")
+      ->required();
+  build_cmd->add_option("--grid", build.grid, "points per axis: N, or N1,N2,N3 per axis")
+      ->type_name("N")
+      ->capture_default_str();
+  build_cmd
+      ->add_option("--domain", build.domain,
+                   "grid range of a coordinate, repeatable (default: the system's domain)")
+      ->type_name("NAME=LO:HI")
+      ->allow_extra_args(false);
+  build_cmd->add_option("--classifier", build.classifier, "classifier kind: fast or truth")
+      ->capture_default_str();
+  build_cmd->add_option("--threads", build.threads, "labeling threads")->capture_default_str();
+  build_cmd
+      ->add_option("--check-samples", build.check_samples,
+                   "ground-truth states for each accuracy figure (random, boundary)")
+      ->capture_default_str();
+  build_cmd->add_option("--seed", build.seed, "seed of the accuracy states")
+      ->check(kNonNegative)
+      ->capture_default_str();
+  build_cmd->add_option("--chunk", build.chunk, "grid points per labeling chunk")
+      ->capture_default_str();
+  bool no_progress = false;
+  build_cmd->add_flag("--no-progress", no_progress, "no progress line on stderr");
+
+  attractor::BasinsCheckCommand check;
+  SystemFlags check_flags;
+  CLI::App* check_cmd = basins_cmd->add_subcommand(
+      "check",
+      "Accuracy of a model's classifier against the ground truth on fresh uniform random states "
+      "and near-boundary states, and its query latency");
+  AddSystemFlags(check_cmd, check_flags);
+  check_cmd->add_option("FILE", check.path, "model file")->required();
+  check_cmd->add_option("--samples", check.samples, "states for each accuracy figure")
+      ->capture_default_str();
+  check_cmd->add_option("--seed", check.seed, "random seed")
+      ->check(kNonNegative)
+      ->capture_default_str();
+  check_cmd->add_option("--threads", check.threads, "ground-truth threads")->capture_default_str();
+  check_cmd->add_flag("--json", check.json, "print one JSON object");
+
+  attractor::BasinsClassifyCommand classify;
+  SystemFlags classify_flags;
+  CLI::App* classify_cmd = basins_cmd->add_subcommand(
+      "classify",
+      "Read observations 'x v phi' from stdin (one per line; blank and # lines skipped) and print "
+      "the name of the basin's attractor (or 'undecided') per line, by the model's classifier");
+  AddSystemFlags(classify_cmd, classify_flags);
+  classify_cmd->add_option("FILE", classify.path, "model file")->required();
 
   try {
     app.parse(argc, argv);
@@ -157,6 +176,19 @@ int main(int argc, char** argv) {
     } else if (episode_cmd->parsed()) {
       episode.system = Resolve(episode_flags);
       attractor::RunEpisode(episode, std::cout);
+    } else if (build_cmd->parsed()) {
+      build.system = Resolve(build_flags);
+      build.progress = !no_progress;
+      build.stop = &g_stop;
+      std::signal(SIGINT, OnSignal);
+      std::signal(SIGTERM, OnSignal);
+      return attractor::RunBasinsBuild(build, std::cout, std::cerr);
+    } else if (check_cmd->parsed()) {
+      check.system = Resolve(check_flags);
+      attractor::RunBasinsCheck(check, std::cout);
+    } else if (classify_cmd->parsed()) {
+      classify.system = Resolve(classify_flags);
+      attractor::RunBasinsClassify(classify, std::cin, std::cout);
     }
   } catch (const attractor::InputError& e) {
     return Fail(e.what());

@@ -14,6 +14,7 @@
 #include "common/labeler.h"
 #include "common/rng.h"
 #include "common/systems.h"
+#include "evaluator/fast_classifier.h"
 #include "fakes/fake_classifiers.h"
 
 namespace attractor {
@@ -146,7 +147,130 @@ void BM_GroundTruthLabel(benchmark::State& state) {
 }
 BENCHMARK(BM_GroundTruthLabel)->Unit(benchmark::kMillisecond);
 
+// Fast basin classifier: time per single-observation query over uniform
+// random states of the paper's domain, on a 20^3 grid whose labels are
+// synthesized (a spiral-like two-basin pattern; the query cost does not
+// depend on the label values). The 50^3 grid costs the same per query, up
+// to cache effects (its smoothed field is 1 MB).
+void BM_FastClassify(benchmark::State& state) {
+  auto sys = MakeSystem("duffing");
+  const GridSpec grid = MakeGrid(*sys, static_cast<int>(state.range(0)));
+  std::vector<int8_t> labels(GridPoints(grid));
+  double p[3];
+  for (uint64_t i = 0; i < labels.size(); ++i) {
+    GridPoint(grid, i, p);
+    labels[i] = std::sin(0.3 * std::hypot(p[0], p[1]) + std::atan2(p[1], p[0]) + p[2]) > 0;
+  }
+  AttractorSet set;
+  set.attractors.push_back({"SA", 1, {{-1.06, 0.23}}, 1.07, 1});
+  set.attractors.push_back({"LA", 1, {{3.18, 6.90}}, 6.0, 1});
+  FastClassifier classifier(grid, labels, set);
+  const int n = 4096;
+  Rng rng(5);
+  std::vector<double> obs(3 * n);
+  for (int i = 0; i < n; ++i) {
+    obs[3 * i] = rng.Uniform(-10, 10);
+    obs[3 * i + 1] = rng.Uniform(-15, 15);
+    obs[3 * i + 2] = rng.Uniform(0, 2 * M_PI);
+  }
+  int label = 0;
+  long queries = 0;
+  for (auto _ : state) {
+    for (int i = 0; i < n; ++i) {
+      classifier.Classify(std::span<const double>(obs).subspan(3 * i, 3),
+                          std::span<int>(&label, 1));
+      benchmark::DoNotOptimize(label);
+    }
+    queries += n;
+  }
+  state.SetItemsProcessed(queries);
+  // Printed in seconds with an SI prefix (e.g. 60n).
+  state.counters["time_per_query"] = benchmark::Counter(
+      static_cast<double>(queries), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_FastClassify)->Arg(20)->Arg(50);
+
 }  // namespace
 }  // namespace attractor
+
+// ---- Learner networks (learner/). Self-contained block: its own includes and
+// namespace. Each benchmark runs for float and double (learner/scalar.h picks
+// float from these figures). Eigen runs single-threaded.
+#include "learner/cem_fit.h"
+#include "learner/ddpg_update.h"
+#include "learner/mlp.h"
+
+namespace attractor::learner {
+namespace {
+
+// n random states of the paper's domain, one column each.
+template <typename T>
+Matrix<T> BenchStates(int n, Rng& rng) {
+  Matrix<T> s(3, n);
+  for (int j = 0; j < n; ++j)
+    s.col(j) << T(rng.Uniform(-10, 10)), T(rng.Uniform(-15, 15)), T(rng.Uniform(0, 2 * M_PI));
+  return s;
+}
+
+// DDPG updates per second: the paper's networks (actor 3-128-128-1, critic
+// 3-128-[128+1]-128-1), minibatch 64, cycling over 16 prepared minibatches.
+template <typename T>
+void BM_DdpgUpdate(benchmark::State& state) {
+  const DdpgOptions options;
+  BasicDdpg<T> ddpg(options);
+  Rng rng(1);
+  std::vector<BasicTransitionBatch<T>> batches(16);
+  for (auto& b : batches) {
+    b.s = BenchStates<T>(options.minibatch, rng);
+    b.s2 = BenchStates<T>(options.minibatch, rng);
+    b.a = Matrix<T>::NullaryExpr(1, options.minibatch, [&] { return T(rng.Uniform(-1, 1)); });
+    b.r = -b.a.cwiseAbs();
+    b.done = Matrix<T>::Zero(1, options.minibatch);
+  }
+  size_t k = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(ddpg.Update(batches[k++ % batches.size()]));
+  state.SetItemsProcessed(state.iterations());
+  if (ddpg.refused() != 0) state.SkipWithError("refused updates");
+}
+BENCHMARK_TEMPLATE(BM_DdpgUpdate, float)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_DdpgUpdate, double)->Unit(benchmark::kMicrosecond);
+
+// One CEM fit of an episode's elite set: 30 trajectories x 80 steps x 0.8 =
+// 1,920 (s, a/F) pairs, 3-64-64-1 policy, default options (10 passes,
+// minibatch 128). items_per_second = fits per second.
+template <typename T>
+void BM_CemFit(benchmark::State& state) {
+  const int n = 30 * 80 * 8 / 10;
+  Rng rng(2);
+  const Matrix<T> s = BenchStates<T>(n, rng);
+  const Matrix<T> a = (s.row(0) / T(10)).array().tanh();
+  BasicMlp<T> policy(CemPolicySizes(), Activation::kTanh);
+  policy.Init(3);
+  BasicAdam<T> adam(policy.num_params(), {});
+  for (auto _ : state)
+    benchmark::DoNotOptimize(FitCemPolicy(s, a, CemFitOptions{}, &policy, &adam, &rng));
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK_TEMPLATE(BM_CemFit, float)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_CemFit, double)->Unit(benchmark::kMillisecond);
+
+// Batched DDPG actor (3-128-128-1, tanh) forward: states per second. Arg:
+// batch size.
+template <typename T>
+void BM_ActorInference(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  BasicMlp<T> actor({3, 128, 128, 1}, Activation::kTanh);
+  actor.Init(4);
+  Rng rng(5);
+  const Matrix<T> s = BenchStates<T>(n, rng);
+  for (auto _ : state) benchmark::DoNotOptimize(actor.Forward(s).data());
+  state.SetItemsProcessed(state.iterations() * n);
+}
+BENCHMARK_TEMPLATE(BM_ActorInference, float)->Arg(1)->Arg(64)->Arg(1024)->Arg(4096);
+BENCHMARK_TEMPLATE(BM_ActorInference, double)->Arg(1)->Arg(64)->Arg(1024)->Arg(4096);
+
+}  // namespace
+}  // namespace attractor::learner
+// ---- end of learner block.
 
 BENCHMARK_MAIN();

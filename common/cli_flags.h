@@ -1,0 +1,96 @@
+// Command-line pieces every executable shares (CLI11, header-only): the system
+// and integrator flags, their resolution over a --config file, and the one-line
+// error convention (program: message, exit 2).
+#pragma once
+
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "common/config.h"
+
+namespace attractor::cli {
+
+// Unsigned options: CLI11 would wrap "-1" around.
+inline const CLI::Validator kNonNegative(
+    [](std::string& s) { return s.find('-') == std::string::npos ? "" : "must be >= 0"; }, "");
+
+// Flags for the system (--config, --param, --domain) and the integrator.
+struct SystemFlags {
+  std::string config;
+  std::vector<std::string> params;
+  std::vector<std::string> domain;
+  double rtol = 0.0, atol = 0.0;
+  std::string method;
+  CLI::Option* rtol_opt = nullptr;
+  CLI::Option* atol_opt = nullptr;
+  CLI::Option* method_opt = nullptr;
+};
+
+inline std::string Str(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+// with_domain: also add --domain NAME=LO:HI (sampling domain overrides).
+inline void AddSystemFlags(CLI::App* app, SystemFlags& f, bool with_domain = false) {
+  const IntegratorOptions d;
+  app->add_option("--config", f.config,
+                  "TOML config file ([system] name and parameters, [integrator], [domain]); "
+                  "command-line flags override it")
+      ->type_name("FILE");
+  app->add_option("--param", f.params,
+                  "system parameter, repeatable (duffing: delta alpha beta gamma omega); "
+                  "overrides the config file")
+      ->type_name("NAME=VALUE")
+      ->allow_extra_args(false);
+  if (with_domain)
+    app->add_option("--domain", f.domain,
+                    "sampling domain interval, repeatable (duffing: x v phi); overrides the config")
+        ->type_name("NAME=LO:HI")
+        ->allow_extra_args(false);
+  f.rtol_opt = app->add_option(
+      "--rtol", f.rtol,
+      "integrator relative tolerance for every simulation (default " + Str(d.rtol) + ")");
+  f.atol_opt = app->add_option(
+      "--atol", f.atol,
+      "integrator absolute tolerance for every simulation (default " + Str(d.atol) + ")");
+  f.method_opt = app->add_option(
+      "--method", f.method, "integrator: dp5, fehlberg8 or cvode-adams (default " + d.method + ")");
+}
+
+// Defaults, then the config file, then the command line.
+inline SystemConfig Resolve(const SystemFlags& f) {
+  SystemConfig c = f.config.empty() ? SystemConfig{} : LoadConfigFile(f.config);
+  for (const std::string& text : f.params) {
+    const auto [name, value] = ParseParamAssignment(text);
+    c.params[name] = value;
+  }
+  for (const std::string& text : f.domain) {
+    const auto [name, iv] = ParseDomainAssignment(text);
+    c.domain[name] = {iv.lo, iv.hi};
+  }
+  if (f.rtol_opt->count()) c.integrator.rtol = f.rtol;
+  if (f.atol_opt->count()) c.integrator.atol = f.atol;
+  if (f.method_opt->count()) c.integrator.method = f.method;
+  return c;
+}
+
+inline std::string OneLine(std::string s) {
+  for (char& c : s)
+    if (c == '\n' || c == '\r') c = ' ';
+  while (!s.empty() && s.back() == ' ') s.pop_back();
+  return s;
+}
+
+// Prints "program: message" on one line to stderr; returns exit status 2.
+inline int Fail(const char* program, const std::string& message) {
+  std::cerr << program << ": " << OneLine(message) << std::endl;
+  return 2;
+}
+
+}  // namespace attractor::cli

@@ -1,0 +1,129 @@
+#!/usr/bin/env bash
+# Shell-level tests of `attractor-evaluator basins`: basins_cli_test.sh BINARY CASE.
+# Error cases check exit status 2, a one-line stderr naming the offending input
+# and that no model is left under the final name; positive cases check exit
+# status 0 and the output; interrupt_resume sends SIGINT to the real process.
+set -u
+bin=$1
+case_name=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+fail() {
+  echo "FAIL [$case_name]: $*" >&2
+  echo "--- stdout:" >&2; head -n 20 "$tmp/out" >&2
+  echo "--- stderr:" >&2; cat "$tmp/err" >&2
+  exit 1
+}
+
+run() {
+  [[ -f "$tmp/in" ]] || : >"$tmp/in"
+  "$bin" "$@" <"$tmp/in" >"$tmp/out" 2>"$tmp/err"
+  status=$?
+}
+
+# expect_error PATTERN ARGS...: exit 2, one stderr line matching PATTERN (ERE).
+expect_error() {
+  local pattern=$1
+  shift
+  run "$@"
+  [[ $status -eq 2 ]] || fail "exit status $status, expected 2"
+  [[ $(wc -l <"$tmp/err") -eq 1 ]] || fail "stderr is not exactly one line"
+  grep -Eq "$pattern" "$tmp/err" || fail "stderr does not match '$pattern'"
+}
+
+expect_ok() {
+  run "$@"
+  [[ $status -eq 0 ]] || fail "exit status $status, expected 0"
+}
+
+no_model() { [[ ! -e "$tmp/m.pb" ]] || fail "a model was left at $tmp/m.pb"; }
+
+build_small() {
+  expect_ok basins build --grid 6 --check-samples 20 --no-progress --out "$tmp/m.pb" "$@"
+}
+
+# Starts a build of a 24^3 grid in chunks of 64 points (about 1.5 s on 2
+# cores) and interrupts it with SIGINT after 0.6 s.
+build_interrupted() {
+  "$bin" basins build --grid 24 --chunk 64 --check-samples 100 --out "$tmp/m.pb" "$@" \
+    >"$tmp/out" 2>"$tmp/err" &
+  local pid=$!
+  sleep 0.6
+  kill -INT "$pid"
+  wait "$pid"
+  status=$?
+  [[ $status -eq 130 ]] || fail "exit status $status after SIGINT, expected 130"
+  grep -q "rerun the same command to resume" "$tmp/err" || fail "no resume hint"
+  [[ -f "$tmp/m.pb.partial" ]] || fail "no partial grid saved"
+  no_model
+}
+
+case $case_name in
+  grid_one) expect_error "grid size must be >= 2" basins build --grid 1 --out "$tmp/m.pb"; no_model ;;
+  grid_zero) expect_error "grid size must be >= 2" basins build --grid 0 --out "$tmp/m.pb"; no_model ;;
+  grid_not_number) expect_error "'abc'" basins build --grid abc --out "$tmp/m.pb"; no_model ;;
+  grid_too_large)
+    expect_error "too large.*[0-9.]+ GiB" basins build --grid 2000 --out "$tmp/m.pb"; no_model ;;
+  grid_wrong_axes) expect_error "2 sizes for 3 axes" basins build --grid 10,10 --out "$tmp/m.pb" ;;
+  unknown_classifier)
+    expect_error "'svm'.*fast, truth" basins build --classifier svm --out "$tmp/m.pb"; no_model ;;
+  unwritable_dir)
+    expect_error "cannot write.*/nonexistent-dir" basins build --grid 4 --out /nonexistent-dir/m.pb ;;
+  out_is_directory) expect_error "is a directory" basins build --grid 4 --out "$tmp" ;;
+  domain_unknown)
+    expect_error "'q'.*x, v, phi" basins build --grid 4 --domain q=1:2 --out "$tmp/m.pb" ;;
+  build_check_classify)
+    expect_ok basins build --grid 10 --check-samples 200 --domain x=-8:8 --out "$tmp/m.pb"
+    grep -q "labeled 1000 grid points (10x10x10)" "$tmp/out" || fail "no labeling summary"
+    grep -Eq "accuracy random 0\.[0-9]+ \(.*/200" "$tmp/out" || fail "no accuracy figures"
+    grep -q "labeling 1000/1000 (100.0%)" "$tmp/err" || fail "no progress line"
+    [[ ! -e "$tmp/m.pb.partial" ]] || fail "partial grid left behind"
+    expect_ok basins check "$tmp/m.pb" --samples 100 --json
+    grep -Eq '"random":\{"accuracy":[0-9.]+,"correct":[0-9]+,"samples":100' "$tmp/out" ||
+      fail "no random accuracy in JSON"
+    grep -q '"boundary":' "$tmp/out" || fail "no boundary accuracy in JSON"
+    grep -Eq '"latency_ns":[0-9.]+' "$tmp/out" || fail "no latency in JSON"
+    printf -- '-1.05 0.22 0\n# comment\n3.18 6.9 0\n' >"$tmp/in"
+    expect_ok basins classify "$tmp/m.pb"
+    [[ $(cat "$tmp/out") == $'SA\nLA' ]] || fail "classify did not print SA, LA"
+    expect_ok basins build --grid 4 --classifier truth --check-samples 10 --out "$tmp/t.pb"
+    expect_ok basins classify "$tmp/t.pb"
+    [[ $(cat "$tmp/out") == $'SA\nLA' ]] || fail "truth classify did not print SA, LA" ;;
+  interrupt_resume)
+    build_interrupted
+    expect_ok basins build --grid 24 --chunk 64 --check-samples 100 --out "$tmp/m.pb"
+    grep -q "resuming from" "$tmp/err" || fail "did not resume"
+    grep -Eq "\([0-9]+ resumed\)" "$tmp/out" || fail "no resumed count"
+    [[ -f "$tmp/m.pb" ]] || fail "no model written"
+    [[ ! -e "$tmp/m.pb.partial" ]] || fail "partial grid left behind" ;;
+  partial_mismatch)
+    build_interrupted
+    expect_error "partial.*gamma.*delete it" basins build --grid 24 --chunk 64 --param gamma=0.9 \
+      --out "$tmp/m.pb"
+    expect_error "partial.*another grid" basins build --grid 25 --chunk 64 --out "$tmp/m.pb"
+    no_model ;;
+  check_other_param)
+    build_small
+    expect_error "gamma" basins check "$tmp/m.pb" --param gamma=0.9 ;;
+  check_corrupted)
+    build_small
+    printf '\xff' | dd of="$tmp/m.pb" bs=1 seek=150 conv=notrunc status=none
+    expect_error "m\.pb.*corrupted" basins check "$tmp/m.pb" ;;
+  check_truncated)
+    build_small
+    head -c 200 "$tmp/m.pb" >"$tmp/cut.pb"
+    expect_error "cut\.pb.*truncated" basins check "$tmp/cut.pb" ;;
+  check_missing) expect_error "cannot read.*none\.pb" basins check "$tmp/none.pb" ;;
+  classify_wrong_count)
+    build_small
+    printf '1 2\n' >"$tmp/in"
+    expect_error "line 1" basins classify "$tmp/m.pb" ;;
+  help_basins)
+    expect_ok basins --help
+    for word in build check classify; do grep -q "$word" "$tmp/out" || fail "no $word"; done
+    expect_ok basins build --help
+    grep -q -- "--grid" "$tmp/out" || fail "no --grid in build help" ;;
+  *) echo "unknown case $case_name" >&2; exit 1 ;;
+esac
+exit 0
