@@ -1,8 +1,26 @@
 # Unit tests of the learner library, a file per source file.
-foreach(name mlp critic adam ddpg_update cem_fit network_proto)
+foreach(name mlp critic adam ddpg_update cem_fit network_proto replay_buffer cem ddpg trainer)
   add_executable(learner_${name}_test ${name}_test.cc)
   target_include_directories(learner_${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(learner_${name}_test PRIVATE attractor_learner GTest::gtest_main
                                                      attractor_warnings)
   gtest_discover_tests(learner_${name}_test TEST_PREFIX "learner." PROPERTIES TIMEOUT 120)
+endforeach()
+
+# End-to-end in-process training at F = 4, both algorithms and directions,
+# against one basin model built once for these tests (a CTest fixture).
+add_test(NAME learner.basin_model_fixture
+         COMMAND attractor-evaluator basins build --no-progress --check-samples 500
+                 --out ${CMAKE_CURRENT_BINARY_DIR}/basins.pb)
+set_tests_properties(learner.basin_model_fixture PROPERTIES FIXTURES_SETUP basin_model TIMEOUT 180)
+foreach(run "cem;SA;LA" "cem;LA;SA" "ddpg;SA;LA" "ddpg;LA;SA")
+  list(GET run 0 algo)
+  list(GET run 1 from)
+  list(GET run 2 to)
+  add_test(NAME learner.training.${algo}_${from}_${to}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/training_test.sh
+                   $<TARGET_FILE:attractor-learner> ${CMAKE_CURRENT_BINARY_DIR}/basins.pb
+                   ${algo} ${from} ${to})
+  set_tests_properties(learner.training.${algo}_${from}_${to}
+                       PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 300)
 endforeach()

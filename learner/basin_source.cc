@@ -1,0 +1,59 @@
+#include "learner/basin_source.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "common/atomic_file.h"
+#include "common/errors.h"
+#include "common/proto_convert.h"
+#include "evaluator/basin_model.h"
+#include "evaluator/commands.h"
+
+namespace attractor {
+
+std::string DefaultBasinModelPath(const SystemConfig& system) {
+  std::filesystem::path dir;
+  if (const char* d = std::getenv("ATTRACTOR_CACHE_DIR"); d && *d) {
+    dir = d;
+  } else if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) {
+    dir = std::filesystem::path(x) / "attractor-selection";
+  } else {
+    const char* home = std::getenv("HOME");
+    dir = std::filesystem::path(home && *home ? home : ".") / ".cache" / "attractor-selection";
+  }
+  SystemPtr sys = BuildSystem(system);
+  const Domain domain = ResolveDomain(*sys, system);
+  const std::string spec = ToProto(*sys, domain).SerializeAsString();
+  char name[64];
+  std::snprintf(name, sizeof name, "basins-%s-%016llx.pb", sys->Name().c_str(),
+                static_cast<unsigned long long>(Fnv1a64(spec)));
+  return (dir / name).string();
+}
+
+RewardBasins LoadRewardBasins(const SystemConfig& system, const std::string& model_path) {
+  RewardBasins r;
+  r.path = model_path.empty() ? DefaultBasinModelPath(system) : model_path;
+  if (model_path.empty() && !std::filesystem::exists(r.path)) {
+    std::error_code ec;
+    std::filesystem::create_directories(std::filesystem::path(r.path).parent_path(), ec);
+    if (ec) throw InputError("cannot create cache directory for '" + r.path + "': " + ec.message());
+    std::cerr << "building the basin model " << r.path << " (once per system)\n";
+    BasinsBuildCommand build;
+    build.system = system;
+    build.out_path = r.path;
+    for (const auto& [name, b] : system.domain)
+      build.domain.push_back(name + "=" + std::to_string(b.first) + ":" + std::to_string(b.second));
+    if (RunBasinsBuild(build, std::cerr, std::cerr) != 0)
+      throw InputError("building the basin model was interrupted; rerun to resume");
+  }
+  SystemPtr sys = BuildSystem(system);
+  const pb::SystemSpec expected = ToProto(*sys, ResolveDomain(*sys, system));
+  const pb::BasinModel model = LoadBasinModel(r.path, &expected);
+  r.classifier = MakeClassifier(model);
+  r.truth = std::make_unique<GroundTruthLabeler>(
+      sys, AttractorsFromProto(model.attractors(), sys->Dim()), LabelerFromProto(model.labeler()));
+  return r;
+}
+
+}  // namespace attractor

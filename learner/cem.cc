@@ -1,0 +1,86 @@
+#include "learner/cem.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/errors.h"
+
+namespace attractor::learner {
+
+void Validate(const CemOptions& o) {
+  if (o.trajectories < 1) throw InputError("cem trajectories per episode must be >= 1");
+  if (!(o.elite_fraction > 0.0 && o.elite_fraction <= 1.0))
+    throw InputError("cem elite_fraction must be in (0, 1]");
+  if (o.fit.epochs < 1) throw InputError("cem fit epochs must be >= 1");
+  if (o.fit.minibatch < 1) throw InputError("cem fit minibatch must be >= 1");
+  if (!(o.lr > 0.0) || !std::isfinite(o.lr)) throw InputError("cem learning rate must be > 0");
+}
+
+std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim) {
+  const double bound = t.episode().bound();
+  if (!(bound > 0.0) || !std::isfinite(bound)) return "bad bound";
+  if (t.steps_size() == 0) return "no steps";
+  for (const auto& s : t.steps()) {
+    if (s.observation_size() != obs_dim) return "observation size";
+    for (double v : s.observation())
+      if (!std::isfinite(v)) return "non-finite observation";
+    if (!std::isfinite(s.action()) || !std::isfinite(s.reward())) return "non-finite action or reward";
+    if (std::abs(s.action()) > bound * (1 + 1e-12)) return "action beyond the bound";
+  }
+  if (!std::isfinite(t.total_reward())) return "non-finite return";
+  return "";
+}
+
+CemLearner::CemLearner(const CemOptions& options, ObservationScaler scaler)
+    : options_(options),
+      scaler_(std::move(scaler)),
+      policy_(CemPolicySizes(), Activation::kTanh),
+      adam_(0, AdamOptions{.lr = options.lr}),
+      rng_(options.seed ^ 0x63656dULL) {
+  Validate(options_);
+  policy_.Init(options_.seed);
+  adam_ = Adam(policy_.num_params(), AdamOptions{.lr = options_.lr});
+}
+
+CemEpisodeResult CemLearner::Learn(const std::vector<pb::Trajectory>& trajectories) {
+  CemEpisodeResult r;
+  struct Pair {
+    double ret;
+    const pb::Step* step;
+    double bound;
+  };
+  std::vector<Pair> pairs;
+  for (const auto& t : trajectories) {
+    if (t.policy_version() != version_) {
+      ++stale_;
+      continue;
+    }
+    if (!CheckTrajectory(t, scaler_.dim()).empty()) {
+      ++rejected_;
+      continue;
+    }
+    ++r.used;
+    if (!t.reached_target()) continue;
+    ++r.successful;
+    for (const auto& s : t.steps()) pairs.push_back({t.total_reward(), &s, t.episode().bound()});
+  }
+  if (pairs.empty()) return r;
+  // Elite: the pairs with the largest returns (stable: ties keep arrival order).
+  std::stable_sort(pairs.begin(), pairs.end(),
+                   [](const Pair& a, const Pair& b) { return a.ret > b.ret; });
+  const size_t k = std::max<size_t>(
+      1, static_cast<size_t>(std::ceil(options_.elite_fraction * static_cast<double>(pairs.size()))));
+  Matrix<Scalar> states(scaler_.dim(), static_cast<Eigen::Index>(k)), targets(1, static_cast<Eigen::Index>(k));
+  for (size_t i = 0; i < k; ++i) {
+    const auto& obs = pairs[i].step->observation();
+    scaler_.Scale(std::span<const double>(obs.data(), obs.size()), states.col(i).data());
+    targets(0, i) = static_cast<Scalar>(pairs[i].step->action() / pairs[i].bound);
+  }
+  r.elite_pairs = static_cast<int>(k);
+  r.fit = FitCemPolicy(states, targets, options_.fit, &policy_, &adam_, &rng_);
+  r.fitted = true;
+  ++version_;
+  return r;
+}
+
+}  // namespace attractor::learner

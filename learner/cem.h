@@ -1,0 +1,70 @@
+// The CEM learner of the paper's CEM table, as a plain library: each episode
+// the actors roll out N trajectories of policy version v (plus exploration
+// noise); Learn() keeps the successful ones, labels each of their (s, a) pairs
+// with its trajectory's return, takes the elite fraction p of the pairs with
+// the largest returns, fits the policy to them (MSE on a / F) and publishes
+// version v + 1. Trajectories of another version are stale: counted, not used.
+// Malformed trajectories (sizes, non-finite values, actions beyond the bound)
+// are rejected and counted, never learned from.
+// Not thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "attractor.pb.h"
+#include "common/rng.h"
+#include "learner/adam.h"
+#include "learner/cem_fit.h"
+#include "learner/mlp.h"
+#include "learner/mlp_policy.h"
+
+namespace attractor::learner {
+
+struct CemOptions {
+  int trajectories = 30;        // N per episode, > 0
+  double elite_fraction = 0.8;  // p in (0, 1]
+  CemFitOptions fit;
+  double lr = 1e-3;
+  uint64_t seed = 0;
+};
+
+struct CemEpisodeResult {
+  int used = 0;        // trajectories of the current version
+  int successful = 0;  // of which reached the target basin
+  int elite_pairs = 0;
+  bool fitted = false;  // false when no trajectory succeeded
+  CemFitResult fit;
+};
+
+// Throws InputError naming the field.
+void Validate(const CemOptions& options);
+// Why a trajectory is unusable ("" if it is fine): sizes, non-finite values,
+// |action| beyond the bound.
+std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim);
+
+class CemLearner {
+ public:
+  CemLearner(const CemOptions& options, ObservationScaler scaler);
+
+  CemEpisodeResult Learn(const std::vector<pb::Trajectory>& trajectories);
+
+  const Mlp& policy() const { return policy_; }
+  Mlp& mutable_policy() { return policy_; }  // warm starts, checkpoint restore
+  Adam& optimizer() { return adam_; }
+  uint64_t version() const { return version_; }
+  int64_t stale() const { return stale_; }
+  int64_t rejected() const { return rejected_; }
+  const CemOptions& options() const { return options_; }
+
+ private:
+  CemOptions options_;
+  ObservationScaler scaler_;
+  Mlp policy_;
+  Adam adam_;
+  Rng rng_;
+  uint64_t version_ = 0;
+  int64_t stale_ = 0, rejected_ = 0;
+};
+
+}  // namespace attractor::learner

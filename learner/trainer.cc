@@ -1,0 +1,231 @@
+#include "learner/trainer.h"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "actor/rollout.h"
+#include "common/atomic_file.h"
+#include "common/errors.h"
+#include "learner/mlp_policy.h"
+
+namespace attractor::learner {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+void Progress(std::ostream* out, const EvalRow& row, long steps_per_second) {
+  if (!out) return;
+  char line[256];
+  std::snprintf(line, sizeof line,
+                "[F=%g episode %d] success %.2f verified %.2f return %.1f +- %.1f  "
+                "env steps %ld (%ld/s)  %.1fs",
+                row.bound, row.episode, row.eval.success, row.eval.verified_success,
+                row.eval.mean_return, row.eval.std_return, row.env_steps, steps_per_second,
+                row.wall_seconds);
+  *out << line << '\n' << std::flush;
+}
+
+}  // namespace
+
+void Validate(const TrainerConfig& c, const AttractorSet& attractors) {
+  if (c.algo != "cem" && c.algo != "ddpg")
+    throw InputError("unknown algorithm '" + c.algo + "' (known: cem, ddpg)");
+  if (c.bounds.empty()) throw InputError("the curriculum (bounds) is empty");
+  for (double b : c.bounds)
+    if (!(b > 0.0) || !std::isfinite(b))
+      throw InputError("bound " + std::to_string(b) + " must be a finite number > 0");
+  if (c.episodes < 1) throw InputError("episodes per bound must be >= 1");
+  if (attractors.Find(c.from) < 0)
+    throw InputError("unknown initial attractor '" + c.from + "' (known: " + attractors.Names() + ")");
+  if (attractors.Find(c.to) < 0)
+    throw InputError("unknown target attractor '" + c.to + "' (known: " + attractors.Names() + ")");
+  if (c.from == c.to) throw InputError("initial and target attractor are the same");
+  if (!(c.updates_per_step > 0.0) || !std::isfinite(c.updates_per_step))
+    throw InputError("updates_per_step must be > 0");
+  if (c.eval.rollouts < 1) throw InputError("evaluation rollouts must be >= 1");
+  Validate(c.noise);
+  Validate(c.cem);
+  Validate(c.ddpg);
+  Validate(c.integrator);
+}
+
+TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                  GroundTruthLabeler& truth, const TrainerConfig& config, std::ostream* progress,
+                  const std::atomic<bool>* stop) {
+  const AttractorSet& attractors = reward_basins->attractors();
+  Validate(config, attractors);
+  const auto t0 = Clock::now();
+  const Domain domain = config.episode.domain.empty() ? system->DefaultDomain() : config.episode.domain;
+  const ObservationScaler scaler(domain);
+
+  std::unique_ptr<CemLearner> cem;
+  std::unique_ptr<DdpgLearner> ddpg;
+  if (config.algo == "cem") {
+    CemOptions o = config.cem;
+    o.seed = config.seed;
+    cem = std::make_unique<CemLearner>(o, scaler);
+  } else {
+    DdpgLearnerOptions o = config.ddpg;
+    o.seed = config.seed;
+    ddpg = std::make_unique<DdpgLearner>(o, scaler);
+  }
+  auto current = [&]() -> const Mlp& { return cem ? cem->policy() : ddpg->policy(); };
+  auto version = [&] { return cem ? cem->version() : ddpg->version(); };
+
+  TrainResult result;
+  long env_steps = 0;
+  int global_episode = 0;
+  for (size_t stage = 0; stage < config.bounds.size(); ++stage) {
+    EpisodeConfig ep = config.episode;
+    ep.bound = config.bounds[stage];
+    ep.from = attractors.Find(config.from);
+    ep.to = attractors.Find(config.to);
+    RolloutConfig rc;
+    rc.envs = cem ? config.cem.trajectories : 1;
+    rc.noise = config.noise;
+    rc.seed = config.seed + 1000 * stage;
+    RolloutWorker worker(system, reward_basins, ep, rc, config.integrator);
+    if (ddpg) ddpg->replay().Clear();
+    MlpPolicy policy(current(), scaler);
+    StageSummary summary;
+    summary.bound = ep.bound;
+    const long stage_start_steps = env_steps;
+    double credit = 0.0;
+    int e = 1;
+    for (; e <= config.episodes && !(stop && stop->load()); ++e) {
+      const auto te = Clock::now();
+      const long steps_before = env_steps;
+      if (cem) {
+        const auto trajectories = worker.RunEpisodes(policy, cem->version());
+        for (const auto& t : trajectories) env_steps += t.steps_size();
+        cem->Learn(trajectories);
+      } else {
+        std::vector<Transition> transitions;
+        for (bool done = false; !done;) {
+          transitions.clear();
+          done = !worker.Step(policy, ddpg->version(), &transitions).empty();
+          for (const auto& t : transitions) {
+            ddpg->Observe(t);
+            ++env_steps;
+            for (credit += config.updates_per_step; credit >= 1.0; credit -= 1.0) ddpg->Step();
+          }
+          policy.Assign(ddpg->policy());  // act with the newest weights
+        }
+      }
+      policy.Assign(current());
+      EvalRow row;
+      row.stage = static_cast<int>(stage);
+      row.bound = ep.bound;
+      row.episode = e;
+      row.global_episode = ++global_episode;
+      row.env_steps = env_steps;
+      row.policy_version = version();
+      row.eval = Evaluate(policy, system, reward_basins, truth, ep, config.eval, config.integrator);
+      row.wall_seconds = Since(t0);
+      const double dt = Since(te);
+      Progress(progress, row, dt > 0 ? static_cast<long>((env_steps - steps_before) / dt) : 0);
+      if (summary.episodes_to_90 < 0 && row.eval.verified_success >= 0.9) {
+        summary.episodes_to_90 = e;
+        summary.env_steps_to_90 = env_steps - stage_start_steps;
+      }
+      result.curve.push_back(row);
+    }
+    if (e == 1) break;  // stopped before this stage began
+    const EvalRow& last = result.curve.back();
+    summary.episodes = e - 1;
+    summary.env_steps = env_steps - stage_start_steps;
+    summary.success = last.eval.success;
+    summary.verified_success = last.eval.verified_success;
+    summary.final_eval = last.eval;
+    result.stages.push_back(summary);
+    if (stop && stop->load()) break;
+  }
+  result.stopped = stop && stop->load();
+  result.wall_seconds = Since(t0);
+  result.rejected = cem ? cem->rejected() : ddpg->rejected();
+  result.refused_updates = ddpg ? ddpg->refused_updates() : 0;
+  return result;
+}
+
+void CheckRunDirectoryFree(const std::string& dir) {
+  for (const char* f : {"eval.csv", "summary.json"})
+    if (std::filesystem::exists(std::filesystem::path(dir) / f))
+      throw InputError("run directory '" + dir + "' already holds a run (" + f +
+                       "); choose another --run-dir");
+}
+
+void WriteRun(const std::string& dir, const TrainerConfig& c, const std::string& system_name,
+              const TrainResult& r) {
+  CheckRunDirectoryFree(dir);
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError("cannot create run directory '" + dir + "': " + ec.message());
+  const std::filesystem::path p(dir);
+
+  std::ostringstream cfg;
+  cfg << "# effective configuration of this run\n[run]\nalgo = \"" << c.algo << "\"\nfrom = \""
+      << c.from << "\"\nto = \"" << c.to << "\"\nseed = " << c.seed << "\nepisodes = " << c.episodes
+      << "\nbounds = [";
+  for (size_t i = 0; i < c.bounds.size(); ++i) cfg << (i ? ", " : "") << c.bounds[i];
+  cfg << "]\neval_rollouts = " << c.eval.rollouts << "\nupdates_per_step = " << c.updates_per_step
+      << "\n[noise]\nkind = \"" << c.noise.kind << "\"\ntheta = " << c.noise.theta
+      << "\nsigma = " << c.noise.sigma << "\n[system]\nname = \"" << system_name << "\"\n";
+  WriteFileAtomically((p / "config.toml").string(), cfg.str());
+
+  std::ostringstream csv;
+  csv << std::setprecision(10);
+  csv << "stage,bound,episode,global_episode,env_steps,policy_version,success,verified_success,"
+         "mean_return,std_return,mean_control_time,mean_impulse,wall_seconds\n";
+  for (const auto& row : r.curve)
+    csv << row.stage << ',' << row.bound << ',' << row.episode << ',' << row.global_episode << ','
+        << row.env_steps << ',' << row.policy_version << ',' << row.eval.success << ','
+        << row.eval.verified_success << ',' << row.eval.mean_return << ',' << row.eval.std_return
+        << ',' << row.eval.mean_control_time << ',' << row.eval.mean_impulse << ','
+        << row.wall_seconds << '\n';
+  WriteFileAtomically((p / "eval.csv").string(), csv.str());
+
+  std::ostringstream js;
+  js << std::setprecision(10);
+  js << "{\"algo\":\"" << c.algo << "\",\"from\":\"" << c.from << "\",\"to\":\"" << c.to
+     << "\",\"seed\":" << c.seed << ",\"eval_rollouts\":" << c.eval.rollouts
+     << ",\"wall_seconds\":" << r.wall_seconds << ",\"rejected\":" << r.rejected
+     << ",\"refused_updates\":" << r.refused_updates << ",\"stages\":[";
+  for (size_t i = 0; i < r.stages.size(); ++i) {
+    const auto& s = r.stages[i];
+    js << (i ? "," : "") << "{\"bound\":" << s.bound << ",\"success\":" << s.success
+       << ",\"verified_success\":" << s.verified_success << ",\"episodes\":" << s.episodes
+       << ",\"env_steps\":" << s.env_steps << ",\"episodes_to_90\":" << s.episodes_to_90
+       << ",\"env_steps_to_90\":" << s.env_steps_to_90
+       << ",\"mean_return\":" << s.final_eval.mean_return
+       << ",\"mean_control_time\":" << s.final_eval.mean_control_time
+       << ",\"mean_impulse\":" << s.final_eval.mean_impulse << "}";
+  }
+  js << "]}\n";
+  WriteFileAtomically((p / "summary.json").string(), js.str());
+}
+
+std::string SuccessTable(const TrainerConfig& c, const TrainResult& r) {
+  std::ostringstream out;
+  char line[256];
+  std::snprintf(line, sizeof line, "%s %s->%s, %d evaluation rollouts, %.1f s\n", c.algo.c_str(),
+                c.from.c_str(), c.to.c_str(), c.eval.rollouts, r.wall_seconds);
+  out << line;
+  out << "bound  success  verified  episodes  env_steps  episodes_to_90  control_time  impulse\n";
+  for (const auto& s : r.stages) {
+    std::snprintf(line, sizeof line, "%5g  %7.2f  %8.2f  %8d  %9ld  %14d  %12.2f  %7.2f\n", s.bound,
+                  s.success, s.verified_success, s.episodes, s.env_steps, s.episodes_to_90,
+                  s.final_eval.mean_control_time, s.final_eval.mean_impulse);
+    out << line;
+  }
+  return out.str();
+}
+
+}  // namespace attractor::learner

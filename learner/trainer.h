@@ -1,0 +1,100 @@
+// The in-process trainer: rollout workers, a learner and evaluation joined by
+// in-memory hand-offs, with the curriculum F = 4 -> 2 -> 1 (each stage warm-
+// started from the previous one). The distributed runtime runs the same
+// RolloutWorker, CemLearner/DdpgLearner and Evaluate, with DDS in between.
+//
+// Per episode (the paper's tables):
+//   cem : one batch of N trajectories of policy version v (plus noise), the
+//         elite fit, then evaluation;
+//   ddpg: one trajectory; after every control step the transition enters the
+//         replay buffer and `updates_per_step` updates are applied (the paper:
+//         1), the actor acting with the newest weights; then evaluation.
+// At a stage change DDPG clears its replay buffer (rewards and a / F mean
+// something else under another bound) and keeps its networks and optimizers.
+//
+// Not thread-safe; runs on the calling thread.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <iosfwd>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "actor/noise.h"
+#include "common/basin_classifier.h"
+#include "common/episode.h"
+#include "common/labeler.h"
+#include "evaluator/evaluation.h"
+#include "learner/cem.h"
+#include "learner/ddpg.h"
+
+namespace attractor::learner {
+
+struct TrainerConfig {
+  std::string algo = "ddpg";  // cem or ddpg
+  std::string from = "SA";
+  std::string to = "LA";
+  std::vector<double> bounds = {4.0, 2.0, 1.0};  // the curriculum, non-empty
+  int episodes = 100;                            // per bound
+  uint64_t seed = 1;
+  EpisodeConfig episode;  // bound, from and to are set per stage
+  NoiseConfig noise;
+  EvalConfig eval;
+  CemOptions cem;
+  DdpgLearnerOptions ddpg;
+  double updates_per_step = 1.0;  // ddpg: learner updates per environment step
+  IntegratorOptions integrator;
+};
+
+// Throws InputError naming the offending field (empty curriculum, bound <= 0,
+// unknown algorithm or attractor, ...).
+void Validate(const TrainerConfig& config, const AttractorSet& attractors);
+
+struct EvalRow {
+  int stage = 0;
+  double bound = 0.0;
+  int episode = 0;         // within the stage, from 1
+  int global_episode = 0;  // across stages, from 1
+  long env_steps = 0;      // training environment steps so far (not evaluation)
+  uint64_t policy_version = 0;
+  EvalResult eval;
+  double wall_seconds = 0.0;
+};
+
+struct StageSummary {
+  double bound = 0.0;
+  int episodes = 0;
+  long env_steps = 0;             // in this stage
+  double success = 0.0;           // final evaluation
+  double verified_success = 0.0;  // final evaluation
+  int episodes_to_90 = -1;        // first episode with verified success >= 0.9
+  long env_steps_to_90 = -1;
+  EvalResult final_eval;
+};
+
+struct TrainResult {
+  std::vector<EvalRow> curve;
+  std::vector<StageSummary> stages;
+  double wall_seconds = 0.0;
+  int64_t rejected = 0;  // malformed trajectories or transitions
+  int64_t refused_updates = 0;
+  bool stopped = false;  // interrupted before the last episode
+};
+
+// progress (may be null) gets one line per episode. When *stop (may be null)
+// becomes true the run ends after the current episode (result.stopped).
+TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                  GroundTruthLabeler& truth, const TrainerConfig& config, std::ostream* progress,
+                  const std::atomic<bool>* stop = nullptr);
+
+// Run-directory files (DESIGN §5): eval.csv, summary.json, config.toml.
+// WriteRun refuses (InputError) a directory that already holds a run.
+void CheckRunDirectoryFree(const std::string& dir);
+void WriteRun(const std::string& dir, const TrainerConfig& config, const std::string& system_name,
+              const TrainResult& result);
+// The success table printed at the end of a run.
+std::string SuccessTable(const TrainerConfig& config, const TrainResult& result);
+
+}  // namespace attractor::learner

@@ -1,0 +1,82 @@
+#include "learner/cem.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "common/errors.h"
+#include "common/systems.h"
+
+namespace attractor::learner {
+namespace {
+
+// A trajectory of n steps at observation (x, 0, 0) with action a (bound 4).
+pb::Trajectory Make(int n, double x, double a, bool reached, double ret, uint64_t version) {
+  pb::Trajectory t;
+  t.mutable_episode()->set_bound(4.0);
+  for (int i = 0; i < n; ++i) {
+    auto* s = t.add_steps();
+    s->add_observation(x);
+    s->add_observation(0.0);
+    s->add_observation(1.0);
+    s->set_action(a);
+    s->set_reward(ret / n);
+  }
+  t.set_reached_target(reached);
+  t.set_total_reward(ret);
+  t.set_policy_version(version);
+  return t;
+}
+
+ObservationScaler Scaler() { return ObservationScaler(MakeSystem("duffing")->DefaultDomain()); }
+
+TEST(Cem, FitsTheEliteOfTheSuccessfulTrajectories) {
+  CemOptions o;
+  o.elite_fraction = 0.5;
+  o.fit.epochs = 200;
+  CemLearner cem(o, Scaler());
+  // Two successful trajectories, the better one pushes +4 at x = 5; the worse
+  // one (outside the elite half) pushes -4 at x = -5; the failed one is ignored.
+  const std::vector<pb::Trajectory> ts = {Make(20, 5.0, 4.0, true, 90.0, 0),
+                                          Make(20, -5.0, -4.0, true, 50.0, 0),
+                                          Make(20, 0.0, -4.0, false, -20.0, 0)};
+  const auto r = cem.Learn(ts);
+  EXPECT_TRUE(r.fitted);
+  EXPECT_EQ(r.used, 3);
+  EXPECT_EQ(r.successful, 2);
+  EXPECT_EQ(r.elite_pairs, 20);
+  EXPECT_EQ(cem.version(), 1u);
+  MlpPolicy pi(cem.policy(), Scaler());
+  const std::vector<double> obs = {5.0, 0.0, 1.0};
+  double a = 0.0;
+  pi.Act(obs, 3, std::span(&a, 1));
+  EXPECT_GT(a, 0.9);  // fitted to a / F = 1
+}
+
+TEST(Cem, StaleAndMalformedTrajectoriesAreCountedNotUsed) {
+  CemLearner cem(CemOptions{}, Scaler());
+  auto nan = Make(5, 1.0, 1.0, true, 50.0, 0);
+  nan.mutable_steps(2)->set_observation(0, NAN);
+  auto beyond = Make(5, 1.0, 4.5, true, 50.0, 0);  // |a| > F
+  auto short_obs = Make(5, 1.0, 1.0, true, 50.0, 0);
+  short_obs.mutable_steps(0)->mutable_observation()->RemoveLast();
+  const auto r = cem.Learn({Make(5, 1.0, 1.0, true, 50.0, 7), nan, beyond, short_obs});
+  EXPECT_FALSE(r.fitted);
+  EXPECT_EQ(cem.stale(), 1);
+  EXPECT_EQ(cem.rejected(), 3);
+  EXPECT_EQ(cem.version(), 0u);
+  EXPECT_NE(CheckTrajectory(beyond, 3), "");
+  EXPECT_EQ(CheckTrajectory(Make(5, 1.0, 1.0, true, 50.0, 0), 3), "");
+}
+
+TEST(Cem, BadOptionsAreRefused) {
+  CemOptions o;
+  o.elite_fraction = 0.0;
+  EXPECT_THROW(CemLearner(o, Scaler()), InputError);
+  o = {};
+  o.trajectories = 0;
+  EXPECT_THROW(CemLearner(o, Scaler()), InputError);
+}
+
+}  // namespace
+}  // namespace attractor::learner

@@ -1,0 +1,118 @@
+#include "learner/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "common/errors.h"
+#include "common/systems.h"
+#include "fakes/fake_classifiers.h"
+
+namespace attractor::learner {
+namespace {
+
+class TrainerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    system_ = MakeSystem("duffing");
+    set_ = new AttractorSet(DiscoverAttractors(system_));
+  }
+  static void TearDownTestSuite() { delete set_; }
+  // Reward basins from the ground truth itself (slow but exact).
+  std::shared_ptr<GroundTruthLabeler> Truth() {
+    return std::make_shared<GroundTruthLabeler>(system_, *set_);
+  }
+  static SystemPtr system_;
+  static AttractorSet* set_;
+};
+SystemPtr TrainerTest::system_;
+AttractorSet* TrainerTest::set_ = nullptr;
+
+TrainerConfig Short(const std::string& algo) {
+  TrainerConfig c;
+  c.algo = algo;
+  c.bounds = {4.0, 2.0};
+  c.episodes = 2;
+  c.eval.rollouts = 6;
+  c.cem.trajectories = 6;
+  return c;
+}
+
+TEST_F(TrainerTest, SameSeedSameLearningCurveBitForBit) {
+  for (const char* algo : {"ddpg", "cem"}) {
+    auto run = [&](uint64_t seed) {
+      TrainerConfig c = Short(algo);
+      c.seed = seed;
+      auto truth = Truth();
+      GroundTruthLabeler verify(system_, *set_);
+      return Train(system_, truth, verify, c, nullptr);
+    };
+    const auto a = run(3), b = run(3), other = run(4);
+    ASSERT_EQ(a.curve.size(), 4u) << algo;
+    bool differs = false;
+    for (size_t i = 0; i < a.curve.size(); ++i) {
+      const auto &x = a.curve[i], &y = b.curve[i];
+      EXPECT_EQ(x.env_steps, y.env_steps) << algo;
+      EXPECT_EQ(x.policy_version, y.policy_version) << algo;
+      EXPECT_EQ(x.eval.mean_return, y.eval.mean_return) << algo;  // exact
+      EXPECT_EQ(x.eval.verified_success, y.eval.verified_success) << algo;
+      differs |= x.env_steps != other.curve[i].env_steps ||
+                 x.eval.mean_return != other.curve[i].eval.mean_return;
+    }
+    EXPECT_TRUE(differs) << algo << ": another seed gave the same curve";
+    ASSERT_EQ(a.stages.size(), 2u);
+    EXPECT_EQ(a.stages[1].bound, 2.0);
+  }
+}
+
+TEST_F(TrainerTest, RunDirectoryIsWrittenOnceAndNeverOverwritten) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("trainer_test_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  TrainerConfig c = Short("ddpg");
+  c.bounds = {4.0};
+  c.episodes = 1;
+  auto truth = Truth();
+  GroundTruthLabeler verify(system_, *set_);
+  const auto r = Train(system_, truth, verify, c, nullptr);
+  WriteRun(dir.string(), c, "duffing", r);
+  std::ifstream csv(dir / "eval.csv");
+  std::string header, row;
+  std::getline(csv, header);
+  std::getline(csv, row);
+  EXPECT_EQ(header.rfind("stage,bound,episode", 0), 0u);
+  EXPECT_FALSE(row.empty());
+  std::ifstream js(dir / "summary.json");
+  const std::string summary((std::istreambuf_iterator<char>(js)), {});
+  for (const char* key : {"\"wall_seconds\"", "\"stages\"", "\"bound\"", "\"success\"",
+                          "\"verified_success\"", "\"episodes\"", "\"env_steps\""})
+    EXPECT_NE(summary.find(key), std::string::npos) << key;
+  EXPECT_THROW(WriteRun(dir.string(), c, "duffing", r), InputError);
+  EXPECT_THROW(CheckRunDirectoryFree(dir.string()), InputError);
+  std::filesystem::remove_all(dir);
+}
+
+TEST_F(TrainerTest, BadConfigsAreRefusedByName) {
+  auto refused = [&](auto edit, const char* what) {
+    TrainerConfig c;
+    edit(c);
+    try {
+      Validate(c, *set_);
+      ADD_FAILURE() << what << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  refused([](TrainerConfig& c) { c.bounds.clear(); }, "empty");
+  refused([](TrainerConfig& c) { c.bounds = {4.0, 0.0}; }, "bound");
+  refused([](TrainerConfig& c) { c.bounds = {-1.0}; }, "bound");
+  refused([](TrainerConfig& c) { c.algo = "ppo"; }, "ppo");
+  refused([](TrainerConfig& c) { c.to = "XX"; }, "XX");
+  refused([](TrainerConfig& c) { c.to = "SA"; }, "same");
+  refused([](TrainerConfig& c) { c.episodes = 0; }, "episodes");
+}
+
+}  // namespace
+}  // namespace attractor::learner
