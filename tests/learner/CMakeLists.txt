@@ -24,3 +24,15 @@ foreach(run "cem;SA;LA" "cem;LA;SA" "ddpg;SA;LA" "ddpg;LA;SA")
   set_tests_properties(learner.training.${algo}_${from}_${to}
                        PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 300)
 endforeach()
+
+# attractor-learner's command line: bad input exits 2 with one line.
+set(learner_cli_cases
+  not_in_process bound_zero bound_negative bound_not_number empty_curriculum unknown_algo
+  unknown_attractor episodes_zero unknown_noise model_other_parameters model_corrupted
+  run_dir_taken json_summary help)
+foreach(case IN LISTS learner_cli_cases)
+  add_test(NAME learner.cli.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/learner_cli_test.sh
+                   $<TARGET_FILE:attractor-learner> ${CMAKE_CURRENT_BINARY_DIR}/basins.pb ${case})
+  set_tests_properties(learner.cli.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 60)
+endforeach()

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Shell-level tests of attractor-learner: learner_cli_test.sh BINARY MODEL CASE.
+# Error cases check exit status 2 and one stderr line naming the input; MODEL is
+# the basin model of the test fixture.
+set -u
+bin=$1 model=$2 case_name=$3
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+fail() {
+  echo "FAIL [$case_name]: $*" >&2
+  echo "--- stdout:" >&2; head -n 20 "$tmp/out" >&2
+  echo "--- stderr:" >&2; cat "$tmp/err" >&2
+  exit 1
+}
+run() {
+  "$bin" "$@" >"$tmp/out" 2>"$tmp/err"
+  status=$?
+}
+expect_error() {
+  local pattern=$1
+  shift
+  run "$@"
+  [[ $status -eq 2 ]] || fail "exit status $status, expected 2"
+  [[ $(wc -l <"$tmp/err") -eq 1 ]] || fail "stderr is not exactly one line"
+  grep -Eq "$pattern" "$tmp/err" || fail "stderr does not match '$pattern'"
+}
+quick=(--in-process --basin-model "$model" --episodes 1 --eval-rollouts 2 --run-dir "$tmp/run")
+
+case $case_name in
+  not_in_process) expect_error "in-process" --basin-model "$model" ;;
+  bound_zero) expect_error "bound" "${quick[@]}" --bounds 4,0 ;;
+  bound_negative) expect_error "bound" "${quick[@]}" --bounds -1 ;;
+  bound_not_number) expect_error "'x'" "${quick[@]}" --bounds 4,x ;;
+  empty_curriculum) expect_error "empty" "${quick[@]}" --bounds "" ;;
+  unknown_algo) expect_error "ppo" "${quick[@]}" --algo ppo ;;
+  unknown_attractor) expect_error "'XX'.*SA, LA" "${quick[@]}" --to XX ;;
+  episodes_zero) expect_error "episodes" "${quick[@]}" --episodes 0 ;;
+  unknown_noise) expect_error "pink" "${quick[@]}" --noise pink ;;
+  model_other_parameters) expect_error "gamma" "${quick[@]}" --param gamma=0.9 ;;
+  model_corrupted)
+    cp "$model" "$tmp/bad.pb"
+    printf 'x' | dd of="$tmp/bad.pb" bs=1 seek=100 conv=notrunc status=none
+    expect_error "bad.pb" --in-process --basin-model "$tmp/bad.pb" --run-dir "$tmp/run" ;;
+  run_dir_taken)
+    run "${quick[@]}" --bounds 4
+    [[ $status -eq 0 ]] || fail "first run failed ($status)"
+    cp "$tmp/run/summary.json" "$tmp/summary.before"
+    expect_error "already holds a run" "${quick[@]}" --bounds 4
+    cmp -s "$tmp/run/summary.json" "$tmp/summary.before" || fail "the first run was overwritten" ;;
+  json_summary)
+    run "${quick[@]}" --bounds 4,2 --json
+    [[ $status -eq 0 ]] || fail "exit status $status"
+    grep -q '"stages":\[{"bound":4' "$tmp/out" || fail "no stages in the JSON"
+    grep -q '"wall_seconds"' "$tmp/out" || fail "no wall_seconds" ;;
+  help) run --help; [[ $status -eq 0 ]] || fail "--help exit $status" ;;
+  *) echo "unknown case $case_name" >&2; exit 1 ;;
+esac
