@@ -145,6 +145,7 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
     summary.success = last.eval.success;
     summary.verified_success = last.eval.verified_success;
     summary.final_eval = last.eval;
+    summary.policy = ToProto(current());
     result.stages.push_back(summary);
     if (stop && stop->load()) break;
   }
@@ -209,6 +210,11 @@ void WriteRun(const std::string& dir, const TrainerConfig& c, const std::string&
        << ",\"mean_impulse\":" << s.final_eval.mean_impulse << "}";
   }
   js << "]}\n";
+  for (const auto& s : r.stages) {
+    std::ostringstream name;
+    name << "policy-F" << s.bound << ".pb";
+    WriteFileAtomically((p / name.str()).string(), s.policy.SerializeAsString());
+  }
   WriteFileAtomically((p / "summary.json").string(), js.str());
 }
 

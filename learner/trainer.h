@@ -29,6 +29,7 @@
 #include "evaluator/evaluation.h"
 #include "learner/cem.h"
 #include "learner/ddpg.h"
+#include "learner/network_proto.h"
 
 namespace attractor::learner {
 
@@ -72,6 +73,7 @@ struct StageSummary {
   int episodes_to_90 = -1;        // first episode with verified success >= 0.9
   long env_steps_to_90 = -1;
   EvalResult final_eval;
+  pb::NetworkParams policy;  // the policy at the end of the stage
 };
 
 struct TrainResult {
@@ -89,7 +91,8 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
                   GroundTruthLabeler& truth, const TrainerConfig& config, std::ostream* progress,
                   const std::atomic<bool>* stop = nullptr);
 
-// Run-directory files (DESIGN §5): eval.csv, summary.json, config.toml.
+// Run-directory files (DESIGN §5): eval.csv, summary.json, config.toml and
+// policy-F<bound>.pb (the stage's final policy, pb::NetworkParams).
 // WriteRun refuses (InputError) a directory that already holds a run.
 void CheckRunDirectoryFree(const std::string& dir);
 void WriteRun(const std::string& dir, const TrainerConfig& config, const std::string& system_name,

@@ -8,6 +8,7 @@
 
 #include "common/errors.h"
 #include "common/systems.h"
+#include "learner/network_proto.h"
 #include "fakes/fake_classifiers.h"
 
 namespace attractor::learner {
@@ -89,6 +90,13 @@ TEST_F(TrainerTest, RunDirectoryIsWrittenOnceAndNeverOverwritten) {
   for (const char* key : {"\"wall_seconds\"", "\"stages\"", "\"bound\"", "\"success\"",
                           "\"verified_success\"", "\"episodes\"", "\"env_steps\""})
     EXPECT_NE(summary.find(key), std::string::npos) << key;
+  pb::NetworkParams saved;
+  std::ifstream pf(dir / "policy-F4.pb", std::ios::binary);
+  ASSERT_TRUE(saved.ParseFromIstream(&pf));
+  Mlp loaded({3, 128, 128, 1}, Activation::kTanh);
+  FromProto(saved, &loaded);
+  ASSERT_EQ(saved.values_size(), loaded.num_params());
+  EXPECT_EQ(saved.SerializeAsString(), r.stages[0].policy.SerializeAsString());
   EXPECT_THROW(WriteRun(dir.string(), c, "duffing", r), InputError);
   EXPECT_THROW(CheckRunDirectoryFree(dir.string()), InputError);
   std::filesystem::remove_all(dir);
