@@ -16,3 +16,4 @@ target_link_libraries(attractor_common
   PUBLIC attractor_proto SUNDIALS::arkode_shared SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
          SUNDIALS::sunnonlinsolfixedpoint_shared
   PRIVATE tomlplusplus::tomlplusplus attractor_warnings)
+add_subdirectory(dds)

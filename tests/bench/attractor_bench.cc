@@ -273,4 +273,70 @@ BENCHMARK_TEMPLATE(BM_ActorInference, double)->Arg(1)->Arg(64)->Arg(1024)->Arg(4
 }  // namespace attractor::learner
 // ---- end of learner block.
 
+// ---- DDS (common/dds/). Self-contained block: its own includes and
+// namespace. Loopback-only default participants on a domain derived from the
+// process id.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+
+#include "common/dds/topics.h"
+
+namespace attractor::dds {
+namespace {
+
+// Policy broadcast latency: Publish of a DDPG actor policy (3-128-128-1,
+// 17,153 float32, ~69 KB body) until a reader in another participant of the
+// same process pops it (validated and parsed). Counters p50_us / p99_us.
+void BM_PolicyBroadcastLatency(benchmark::State& state) {
+  ParticipantOptions o;
+  o.domain_id = static_cast<std::uint32_t>(getpid() % 200 + 10);
+  o.run_id = "bench." + std::to_string(getpid());
+  o.name = "bench-learner";
+  auto wp = MakeParticipant(o);
+  o.name = "bench-actor";
+  auto rp = MakeParticipant(o);
+  EnvelopeWriter writer(wp, pb::PAYLOAD_KIND_POLICY);
+  EnvelopeReader reader(rp, pb::PAYLOAD_KIND_POLICY);
+  if (!writer.WaitForReaders(1, std::chrono::seconds(10)) ||
+      !reader.WaitForWriters(1, std::chrono::seconds(10))) {
+    state.SkipWithError("DDS endpoints did not match");
+    return;
+  }
+  pb::PolicySnapshot policy;
+  policy.set_algorithm("ddpg");
+  for (int s : {3, 128, 128, 1}) policy.mutable_actor()->add_layer_sizes(s);
+  for (int i = 0; i < 3 * 128 + 128 + 128 * 128 + 128 + 128 + 1; ++i)
+    policy.mutable_actor()->add_values(0.001f * static_cast<float>(i % 997));
+  std::vector<double> us;
+  std::uint64_t version = 0;
+  for (auto _ : state) {
+    policy.set_version(++version);
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!writer.Publish(version, policy)) {
+      state.SkipWithError("publish failed");
+      return;
+    }
+    auto got = reader.WaitPop(std::chrono::seconds(5));
+    const auto t1 = std::chrono::steady_clock::now();
+    if (!got || got->As<pb::PolicySnapshot>().version() != version) {
+      state.SkipWithError("policy not received");
+      return;
+    }
+    us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+  }
+  std::sort(us.begin(), us.end());
+  auto pct = [&](double q) { return us[static_cast<std::size_t>(q * (us.size() - 1))]; };
+  state.counters["p50_us"] = pct(0.50);
+  state.counters["p99_us"] = pct(0.99);
+  state.counters["body_bytes"] = static_cast<double>(policy.ByteSizeLong());
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_PolicyBroadcastLatency)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+}  // namespace
+}  // namespace attractor::dds
+// ---- end of DDS block.
+
 BENCHMARK_MAIN();
