@@ -8,6 +8,8 @@
 #include "common/proto_convert.h"
 #include "common/rng.h"
 #include "evaluator/fast_classifier.h"
+#include "evaluator/grid_refinement.h"
+#include "evaluator/svm_classifier.h"
 
 namespace attractor {
 namespace {
@@ -51,11 +53,20 @@ void CheckSystem(const std::string& path, const pb::SystemSpec& expected,
 ClassifierKind ParseClassifierKind(const std::string& name) {
   if (name == "fast") return ClassifierKind::kFast;
   if (name == "truth") return ClassifierKind::kTruth;
-  throw InputError("unknown classifier kind '" + name + "' (known: fast, truth)");
+  if (name == "svm") return ClassifierKind::kSvm;
+  throw InputError("unknown classifier kind '" + name + "' (known: fast, truth, svm)");
 }
 
 std::string ClassifierKindName(ClassifierKind kind) {
-  return kind == ClassifierKind::kFast ? "fast" : "truth";
+  switch (kind) {
+    case ClassifierKind::kFast:
+      return "fast";
+    case ClassifierKind::kTruth:
+      return "truth";
+    case ClassifierKind::kSvm:
+      return "svm";
+  }
+  return "?";
 }
 
 std::vector<pb::Attractor> ToProto(const AttractorSet& set) {
@@ -134,12 +145,18 @@ pb::BasinModel LoadBasinModel(const std::string& path, const pb::SystemSpec* exp
   try {
     SystemPtr system = SystemFromProto(m.system());
     Validate(GridFromProto(m.grid()), *system);
-    ParseClassifierKind(m.classifier_kind());
+    if (ParseClassifierKind(m.classifier_kind()) == ClassifierKind::kSvm &&
+        m.svm().libsvm_model().empty())
+      throw InputError("svm classifier without an SVM model");
     LabelerFromProto(m.labeler());
     if (m.labels().size() != GridPoints(GridFromProto(m.grid())))
       throw InputError(std::to_string(m.labels().size()) + " labels for " +
                        std::to_string(GridPoints(GridFromProto(m.grid()))) + " grid points");
     AttractorsFromProto(m.attractors(), system->Dim());
+    if (m.refine() > static_cast<uint32_t>(kMaxRefine))
+      throw InputError("refine factor " + std::to_string(m.refine()) + " out of range");
+    if (m.refined_labels().size() != static_cast<size_t>(m.refined_points_size()))
+      throw InputError("refined labels do not match the refined points");
   } catch (const InputError& e) {
     throw InputError("'" + path + "': " + e.what());
   }
@@ -188,10 +205,23 @@ pb::PartialGrid LoadPartialGrid(const std::string& path, const pb::PartialGrid& 
 std::unique_ptr<BasinClassifier> MakeClassifier(const pb::BasinModel& model) {
   SystemPtr system = SystemFromProto(model.system());
   AttractorSet set = AttractorsFromProto(model.attractors(), system->Dim());
-  if (ParseClassifierKind(model.classifier_kind()) == ClassifierKind::kTruth)
+  const ClassifierKind kind = ParseClassifierKind(model.classifier_kind());
+  if (kind == ClassifierKind::kTruth)
     return std::make_unique<GroundTruthLabeler>(system, set, LabelerFromProto(model.labeler()));
+  if (kind == ClassifierKind::kSvm)
+    return std::make_unique<SvmClassifier>(model.svm(), GridFromProto(model.grid()), set);
   std::vector<int8_t> labels(model.labels().begin(), model.labels().end());
-  return std::make_unique<FastClassifier>(GridFromProto(model.grid()), std::move(labels), set);
+  const GridSpec grid = GridFromProto(model.grid());
+  if (model.refine() <= 1) return std::make_unique<FastClassifier>(grid, std::move(labels), set);
+  const int factor = static_cast<int>(model.refine());
+  const std::vector<uint64_t> points = DeltaDecode(std::vector<uint64_t>(
+      model.refined_points().begin(), model.refined_points().end()));
+  const std::vector<int8_t> point_labels(model.refined_labels().begin(),
+                                         model.refined_labels().end());
+  // Smoothing sigma: 1 fine step (measured on 50^3 refined 2x, 20000 states:
+  // 0.7 / 1.0 / 1.5 / 2.0 gave 99.58 / 99.74 / 99.74 / 99.65% random).
+  return std::make_unique<FastClassifier>(
+      RefineGrid(grid, factor), RefinedLabels(grid, labels, factor, points, point_labels), set);
 }
 
 AccuracyReport MeasureAccuracy(const pb::BasinModel& model, BasinClassifier& classifier,

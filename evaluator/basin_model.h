@@ -27,8 +27,8 @@ namespace attractor {
 inline constexpr uint32_t kBasinModelSchema = 1;
 inline constexpr uint32_t kPartialGridSchema = 1;
 
-// Kinds of classifier a model makes; "svm" will join them.
-enum class ClassifierKind { kFast, kTruth };
+// Kinds of classifier a model makes.
+enum class ClassifierKind { kFast, kTruth, kSvm };
 // Throws InputError naming the known kinds.
 ClassifierKind ParseClassifierKind(const std::string& name);
 std::string ClassifierKindName(ClassifierKind kind);
@@ -55,8 +55,9 @@ void SavePartialGrid(const std::string& path, pb::PartialGrid partial);
 // settings or chunk size (compared with expected, whose labels are ignored).
 pb::PartialGrid LoadPartialGrid(const std::string& path, const pb::PartialGrid& expected);
 
-// The classifier a model describes: kFast from its grid, kTruth a
-// GroundTruthLabeler with the model's attractors and labeler settings.
+// The classifier a model describes: kFast from its grid (refined where the
+// model says so), kTruth a GroundTruthLabeler with the model's attractors and
+// labeler settings, kSvm an SvmClassifier of the model's svm field.
 std::unique_ptr<BasinClassifier> MakeClassifier(const pb::BasinModel& model);
 
 struct Accuracy {

@@ -22,6 +22,8 @@
 #include "common/proto_convert.h"
 #include "evaluator/basin_grid.h"
 #include "evaluator/basin_model.h"
+#include "evaluator/grid_refinement.h"
+#include "evaluator/svm_classifier.h"
 
 namespace attractor {
 namespace {
@@ -366,6 +368,9 @@ int RunBasinsBuild(const BasinsBuildCommand& command, std::ostream& out, std::os
   if (command.check_samples < 1)
     throw InputError("check samples must be >= 1, got " + std::to_string(command.check_samples));
   if (command.chunk < 1) throw InputError("chunk must be >= 1");
+  if (command.refine < 1 || command.refine > kMaxRefine)
+    throw InputError("refine must be in [1, " + std::to_string(kMaxRefine) + "], got " +
+                     std::to_string(command.refine));
   if (command.out_path.empty()) throw InputError("--out FILE is required");
   GridSpec grid;
   grid.domain = system->DefaultDomain();
@@ -377,6 +382,8 @@ int RunBasinsBuild(const BasinsBuildCommand& command, std::ostream& out, std::os
   }
   grid.domain = ResolveDomain(*system, with_domain);
   Validate(grid, *system);
+  if (kind == ClassifierKind::kFast && command.refine > 1)
+    Validate(RefineGrid(grid, command.refine), *system);
   CheckWritableDirectory(command.out_path);
   if (std::filesystem::is_directory(command.out_path))
     throw InputError("cannot write '" + command.out_path + "': is a directory");
@@ -390,6 +397,7 @@ int RunBasinsBuild(const BasinsBuildCommand& command, std::ostream& out, std::os
   labeling.stop = command.stop;
   labeling.max_chunks = command.max_chunks;
   Validate(labeling);
+  if (kind == ClassifierKind::kSvm) Validate(command.svm);
 
   pb::PartialGrid partial;
   *partial.mutable_system() = ToProto(*system, system->DefaultDomain());
@@ -447,6 +455,49 @@ int RunBasinsBuild(const BasinsBuildCommand& command, std::ostream& out, std::os
   uint64_t undecided = 0;
   for (int8_t l : labels) undecided += l == kUndecided;
 
+  std::string refine_text;
+  if (kind == ClassifierKind::kFast && command.refine > 1) {
+    const auto refine_start = std::chrono::steady_clock::now();
+    const std::vector<uint64_t> points = RefinementPoints(grid, labels, command.refine);
+    std::vector<int8_t> point_labels;
+    if (command.progress)
+      err << "refining boundary cells " << command.refine << "x per axis: labeling "
+          << points.size() << " more points\n";
+    if (!LabelPoints(system, set, RefineGrid(grid, command.refine), points, labeling,
+                     point_labels)) {
+      save(labels);
+      err << "interrupted while refining: the labeled grid is saved to '" << partial_path
+          << "'; rerun the same command to finish\n";
+      return 130;
+    }
+    model.set_refine(static_cast<uint32_t>(command.refine));
+    for (uint64_t d : DeltaEncode(points)) model.add_refined_points(d);
+    model.set_refined_labels(std::string(point_labels.begin(), point_labels.end()));
+    refine_text = "refined boundary cells " + std::to_string(command.refine) +
+                  "x per axis: " + std::to_string(points.size()) + " more points labeled in " +
+                  Fmt("%.1f", std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                                           refine_start)
+                                  .count()) +
+                  " s\n";
+  }
+
+  if (kind == ClassifierKind::kSvm) {
+    if (command.progress)
+      err << "fitting the SVM (" << command.svm.train_points << " training, "
+          << command.svm.search_points << " search, "
+          << command.svm.validation_points << " validation points, "
+          << command.svm.c_values.size() * command.svm.gamma_values.size()
+          << " (C, gamma) candidates)\n";
+    *model.mutable_svm() = FitSvm(grid, labels, command.svm);
+    const pb::SvmModel& s = model.svm();
+    refine_text += "svm: C " + Num(s.c()) + ", gamma " + Num(s.gamma()) + ", " +
+                   std::to_string(s.support_vectors()) + " support vectors from " +
+                   std::to_string(s.train_points()) + " training points, search validation accuracy " +
+                   Fmt("%.4f", s.validation_accuracy()) + " on " +
+                   std::to_string(s.validation_points()) + ", fit " +
+                   Fmt("%.1f", s.fit_seconds()) + " s\n";
+  }
+
   std::unique_ptr<BasinClassifier> classifier = MakeClassifier(model);
   const AccuracyReport r =
       MeasureAccuracy(model, *classifier, command.check_samples, command.seed, command.threads);
@@ -469,7 +520,7 @@ int RunBasinsBuild(const BasinsBuildCommand& command, std::ostream& out, std::os
       << " s with " << command.threads << " thread(s)";
   if (resumed > 0) out << " (" << resumed << " resumed)";
   out << ", " << undecided << " undecided\n"
-      << "classifier " << model.classifier_kind() << ": accuracy random " << AccuracyText(r.random)
+      << refine_text << "classifier " << model.classifier_kind() << ": accuracy random " << AccuracyText(r.random)
       << ", boundary " << AccuracyText(r.boundary) << ", latency " << Fmt("%.1f", r.latency_ns)
       << " ns\n"
       << "wrote '" << command.out_path << "'\n";

@@ -11,6 +11,7 @@
 
 #include "common/config.h"
 #include "common/episode.h"
+#include "evaluator/svm_classifier.h"
 
 namespace attractor {
 
@@ -84,6 +85,11 @@ struct BasinsBuildCommand {
   int check_samples = 2000;
   uint64_t seed = 1;
   int chunk = 4096;
+  // fast: boundary cells refined this many times per axis (1: none), their
+  // new points labeled by the ground truth (grid_refinement.h).
+  int refine = 2;
+  // svm: training subsample and hyperparameter search (svm_classifier.h).
+  SvmFitOptions svm;
   bool progress = true;
   // Not owned; may be null.
   const std::atomic<bool>* stop = nullptr;

@@ -14,6 +14,7 @@
 #include "common/cli_flags.h"
 #include "common/config.h"
 #include "common/errors.h"
+#include "evaluator/basin_plot.h"
 #include "evaluator/commands.h"
 
 namespace {
@@ -119,7 +120,27 @@ int main(int argc, char** argv) {
                    "grid range of a coordinate, repeatable (default: the system's domain)")
       ->type_name("NAME=LO:HI")
       ->allow_extra_args(false);
-  build_cmd->add_option("--classifier", build.classifier, "classifier kind: fast or truth")
+  build_cmd->add_option("--classifier", build.classifier, "classifier kind: fast, truth or svm")
+      ->capture_default_str();
+  build_cmd
+      ->add_option("--svm-train", build.svm.train_points,
+                   "svm: random grid points the final model trains on")
+      ->capture_default_str();
+  build_cmd
+      ->add_option("--svm-search", build.svm.search_points,
+                   "svm: the first of them, to train each (C, gamma) candidate on")
+      ->capture_default_str();
+  build_cmd
+      ->add_option("--svm-validation", build.svm.validation_points,
+                   "svm: further held-out grid points to choose C and gamma on")
+      ->capture_default_str();
+  build_cmd->add_option("--svm-c", build.svm.c_values, "svm: candidate C values")
+      ->delimiter(',')
+      ->capture_default_str();
+  build_cmd
+      ->add_option("--svm-gamma", build.svm.gamma_values,
+                   "svm: candidate RBF gamma values (features scaled to [-1, 1])")
+      ->delimiter(',')
       ->capture_default_str();
   build_cmd->add_option("--threads", build.threads, "labeling threads")->capture_default_str();
   build_cmd
@@ -130,6 +151,11 @@ int main(int argc, char** argv) {
       ->check(kNonNegative)
       ->capture_default_str();
   build_cmd->add_option("--chunk", build.chunk, "grid points per labeling chunk")
+      ->capture_default_str();
+  build_cmd
+      ->add_option("--refine", build.refine,
+                   "fast: refine boundary cells (mixed corner labels) this many times per axis, "
+                   "labeling their new points with the ground truth; 1 = no refinement")
       ->capture_default_str();
   bool no_progress = false;
   build_cmd->add_flag("--no-progress", no_progress, "no progress line on stderr");
@@ -159,6 +185,27 @@ int main(int argc, char** argv) {
   AddSystemFlags(classify_cmd, classify_flags);
   classify_cmd->add_option("FILE", classify.path, "model file")->required();
 
+  attractor::BasinsPlotCommand plot;
+  SystemFlags plot_flags;
+  CLI::App* plot_cmd = basins_cmd->add_subcommand(
+      "plot",
+      "Plot x-x' slices of a model's basins at several phases (the model's classifier on a "
+      "raster, the attractors' orbits on top) with gnuplot to a PNG, and the raster as CSV "
+      "'phi,x,v,label,name'");
+  AddSystemFlags(plot_cmd, plot_flags);
+  plot_cmd->add_option("FILE", plot.path, "model file")->required();
+  plot_cmd->add_option("--out", plot.out_path, "PNG to write (atomically)")
+      ->type_name("PNG")
+      ->required();
+  plot_cmd->add_option("--csv", plot.csv_path, "raster CSV to write (default: PNG path with .csv)")
+      ->type_name("FILE");
+  plot_cmd->add_option("--slices", plot.slices, "phases 2 pi k / N, k < N")
+      ->type_name("N")
+      ->capture_default_str();
+  plot_cmd->add_option("--resolution", plot.resolution, "raster points per axis of a slice")
+      ->capture_default_str();
+  plot_cmd->add_option("--gnuplot", plot.gnuplot, "gnuplot program")->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -186,6 +233,9 @@ int main(int argc, char** argv) {
     } else if (check_cmd->parsed()) {
       check.system = Resolve(check_flags);
       attractor::RunBasinsCheck(check, std::cout);
+    } else if (plot_cmd->parsed()) {
+      plot.system = Resolve(plot_flags);
+      attractor::RunBasinsPlot(plot, std::cout);
     } else if (classify_cmd->parsed()) {
       classify.system = Resolve(classify_flags);
       attractor::RunBasinsClassify(classify, std::cin, std::cout);

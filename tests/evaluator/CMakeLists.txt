@@ -1,7 +1,7 @@
 # Unit tests of the evaluator library (basin grid, model files, fast
 # classifier), a file per source file, and shell-level tests of the basins
 # subcommands (basins_cli_test.sh).
-foreach(name basin_grid basin_model fast_classifier)
+foreach(name basin_grid basin_model fast_classifier evaluation grid_refinement svm_classifier)
   add_executable(${name}_test ${name}_test.cc)
   target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name}_test PRIVATE attractor_evaluator GTest::gtest_main
@@ -13,7 +13,8 @@ set(basins_cli_cases
   grid_one grid_zero grid_not_number grid_too_large grid_wrong_axes unknown_classifier
   unwritable_dir out_is_directory domain_unknown build_check_classify interrupt_resume
   partial_mismatch check_other_param check_corrupted check_truncated check_missing
-  classify_wrong_count help_basins)
+  classify_wrong_count help_basins refine_bad svm_bad_gamma
+  svm_build_check_classify plot_png)
 foreach(case IN LISTS basins_cli_cases)
   add_test(NAME evaluator.basins_cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/basins_cli_test.sh

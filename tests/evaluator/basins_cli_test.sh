@@ -67,7 +67,23 @@ case $case_name in
     expect_error "too large.*[0-9.]+ GiB" basins build --grid 2000 --out "$tmp/m.pb"; no_model ;;
   grid_wrong_axes) expect_error "2 sizes for 3 axes" basins build --grid 10,10 --out "$tmp/m.pb" ;;
   unknown_classifier)
-    expect_error "'svm'.*fast, truth" basins build --classifier svm --out "$tmp/m.pb"; no_model ;;
+    expect_error "'knn'.*fast, truth, svm" basins build --classifier knn --out "$tmp/m.pb"; no_model ;;
+  refine_bad) expect_error "refine must be in" basins build --refine 9 --out "$tmp/m.pb"; no_model ;;
+  svm_bad_gamma)
+    expect_error "gamma" basins build --classifier svm --svm-gamma 0 --out "$tmp/m.pb"; no_model ;;
+  svm_build_check_classify)
+    expect_ok basins build --grid 12 --classifier svm --svm-c 10,100 --svm-gamma 3,10 --svm-train 1296 \
+      --svm-validation 432 --check-samples 200 --no-progress --out "$tmp/m.pb"
+    grep -Eq "svm: C [0-9.e+]+, gamma [0-9.e+]+, [0-9]+ support vectors from 1296 training" \
+      "$tmp/out" || fail "no svm summary"
+    grep -Eq "classifier svm: accuracy random 0\.[0-9]+ \(.*/200" "$tmp/out" ||
+      fail "no svm accuracy figures"
+    expect_ok basins check "$tmp/m.pb" --samples 100 --json
+    grep -q '"classifier":"svm"' "$tmp/out" || fail "check did not load an svm model"
+    grep -Eq '"random":\{"accuracy":0\.([89]|7[5-9])' "$tmp/out" || fail "svm accuracy below 0.75"
+    printf -- '-1.05 0.22 0\n3.18 6.9 0\n' >"$tmp/in"
+    expect_ok basins classify "$tmp/m.pb"
+    [[ $(cat "$tmp/out") == $'SA\nLA' ]] || fail "svm classify did not print SA, LA" ;;
   unwritable_dir)
     expect_error "cannot write.*/nonexistent-dir" basins build --grid 4 --out /nonexistent-dir/m.pb ;;
   out_is_directory) expect_error "is a directory" basins build --grid 4 --out "$tmp" ;;
@@ -124,6 +140,18 @@ case $case_name in
     for word in build check classify; do grep -q "$word" "$tmp/out" || fail "no $word"; done
     expect_ok basins build --help
     grep -q -- "--grid" "$tmp/out" || fail "no --grid in build help" ;;
+  plot_png)
+    build_small
+    expect_ok basins plot "$tmp/m.pb" --out "$tmp/b.png" --slices 4 --resolution 60
+    [[ -s "$tmp/b.png" ]] || fail "no PNG written"
+    [[ $(head -c 8 "$tmp/b.png" | od -An -tx1 | tr -d ' \n') == 89504e470d0a1a0a ]] ||
+      fail "not a PNG signature"
+    [[ $(head -n 1 "$tmp/b.csv") == phi,x,v,label,name ]] || fail "no CSV header"
+    [[ $(wc -l <"$tmp/b.csv") -eq $((4 * 60 * 60 + 1)) ]] || fail "CSV row count"
+    ls "$tmp" | grep -q 'tmp\.' && fail "temporary PNG left behind"
+    expect_error "gnuplot not found.*gnuplot-nox" basins plot "$tmp/m.pb" --out "$tmp/c.png" \
+      --gnuplot /nonexistent/gnuplot
+    [[ ! -e "$tmp/c.png" ]] || fail "PNG written without gnuplot" ;;
   *) echo "unknown case $case_name" >&2; exit 1 ;;
 esac
 exit 0

@@ -1,0 +1,229 @@
+#include "evaluator/basin_plot.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <ostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "common/atomic_file.h"
+#include "common/errors.h"
+#include "common/integrator.h"
+#include "common/proto_convert.h"
+#include "common/systems.h"
+#include "evaluator/basin_grid.h"
+#include "evaluator/basin_model.h"
+
+namespace attractor {
+namespace {
+
+// Full path of program on PATH (or as given when it holds a '/'); "" if none.
+std::string FindProgram(const std::string& program) {
+  if (program.find('/') != std::string::npos)
+    return access(program.c_str(), X_OK) == 0 ? program : "";
+  const char* path = std::getenv("PATH");
+  std::stringstream dirs(path ? path : "");
+  for (std::string dir; std::getline(dirs, dir, ':');) {
+    const std::string candidate = (dir.empty() ? "." : dir) + "/" + program;
+    if (access(candidate.c_str(), X_OK) == 0 && !std::filesystem::is_directory(candidate))
+      return candidate;
+  }
+  return "";
+}
+
+// A gnuplot single-quoted string literal.
+std::string Quoted(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
+  return out + "'";
+}
+
+// A shell single-quoted word.
+std::string ShellWord(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    std::string pattern =
+        (std::filesystem::temp_directory_path() / "attractor-plot-XXXXXX").string();
+    if (!mkdtemp(pattern.data())) throw std::runtime_error("cannot create a temporary directory");
+    path_ = pattern;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+const char* kColours[] = {"#4477aa", "#ee6677", "#228833", "#ccbb44", "#66ccee", "#aa3377"};
+
+}  // namespace
+
+void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
+  if (command.slices < 1 || command.slices > 16)
+    throw InputError("slices must be in [1, 16], got " + std::to_string(command.slices));
+  if (command.resolution < 2 || command.resolution > 2000)
+    throw InputError("resolution must be in [2, 2000], got " +
+                     std::to_string(command.resolution));
+  if (command.out_path.empty()) throw InputError("--out PNG is required");
+  SystemPtr system = BuildSystem(command.system);
+  const pb::SystemSpec expected = ToProto(*system, system->DefaultDomain());
+  const pb::BasinModel model = LoadBasinModel(command.path, &expected);
+  if (system->Dim() != 2) throw InputError("basins plot needs a system with a 2-d state (x, v)");
+  const std::string gnuplot = FindProgram(command.gnuplot);
+  if (gnuplot.empty())
+    throw InputError("gnuplot not found ('" + command.gnuplot +
+                     "' on PATH); install it (Debian: apt-get install gnuplot-nox)");
+  CheckWritableDirectory(command.out_path);
+  std::filesystem::path csv_path = command.csv_path;
+  if (csv_path.empty()) csv_path = std::filesystem::path(command.out_path).replace_extension(".csv");
+  CheckWritableDirectory(csv_path.string());
+
+  auto classifier = MakeClassifier(model);
+  const AttractorSet& set = classifier->attractors();
+  const GridSpec grid = GridFromProto(model.grid());
+  const Interval& xi = grid.domain[0];
+  const Interval& vi = grid.domain[1];
+  const Interval& pi = grid.domain[2];
+  const int n = command.resolution, k = static_cast<int>(set.attractors.size());
+  TempDir tmp;
+
+  // Raster, one data file per slice ("x v label", blank line per x row).
+  std::string csv = "phi,x,v,label,name\n";
+  std::vector<double> obs(static_cast<size_t>(n) * n * 3);
+  std::vector<int> labels(static_cast<size_t>(n) * n);
+  std::vector<double> phis;
+  for (int s = 0; s < command.slices; ++s) {
+    const double phi = pi.lo + (pi.hi - pi.lo) * s / command.slices;
+    phis.push_back(phi);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        double* o = &obs[(static_cast<size_t>(i) * n + j) * 3];
+        o[0] = xi.lo + (xi.hi - xi.lo) * i / (n - 1);
+        o[1] = vi.lo + (vi.hi - vi.lo) * j / (n - 1);
+        o[2] = phi;
+      }
+    classifier->Classify(obs, labels);
+    std::ofstream data(tmp / ("slice" + std::to_string(s) + ".dat"));
+    char line[160];
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) {
+        const double* o = &obs[(static_cast<size_t>(i) * n + j) * 3];
+        const int l = labels[static_cast<size_t>(i) * n + j];
+        std::snprintf(line, sizeof line, "%.6g %.6g %d\n", o[0], o[1], l);
+        data << line;
+        std::snprintf(line, sizeof line, "%.6g,%.6g,%.6g,%d,%s\n", phi, o[0], o[1], l,
+                      l == kUndecided ? "undecided" : set.attractors[l].name.c_str());
+        csv += line;
+      }
+      data << "\n";
+    }
+    if (!data) throw std::runtime_error("cannot write the plot data");
+  }
+
+  // Orbits: each attractor from its stroboscopic points (phase 0) over its
+  // period, sampled finely (line) and at every slice phase (dots).
+  const double omega = system->ForcingFrequency();
+  const double period = 2.0 * M_PI / omega;
+  BatchIntegrator integrator(system);
+  const int samples = 200;
+  for (int a = 0; a < k; ++a) {
+    const Attractor& att = set.attractors[a];
+    std::ofstream line_file(tmp / ("orbit" + std::to_string(a) + ".dat"));
+    std::vector<std::ofstream> dots;
+    for (int s = 0; s < command.slices; ++s)
+      dots.emplace_back(tmp / ("dots" + std::to_string(a) + "_" + std::to_string(s) + ".dat"));
+    std::vector<double> x = att.points[0];
+    const double zero = 0.0;
+    auto advance = [&](std::vector<double>& state, double phase, double duration) {
+      integrator.Advance(state, std::span<const double>(&phase, 1),
+                         std::span<const double>(&zero, 1), duration);
+    };
+    // Per forcing period (each starting at phase 0): the samples, then the
+    // points at the slice phases in order.
+    for (int p = 0; p < att.period; ++p) {
+      const std::vector<double> start = x;
+      for (int i = 0; i < samples; ++i) {
+        line_file << x[0] << " " << x[1] << "\n";
+        advance(x, 2.0 * M_PI * i / samples, period / samples);
+      }
+      std::vector<double> y = start;
+      double t = 0.0;
+      for (int s = 0; s < command.slices; ++s) {
+        const double target = (phis[s] - pi.lo) / omega;
+        if (target > t) advance(y, omega * t, target - t);
+        t = target;
+        dots[s] << y[0] << " " << y[1] << "\n";
+      }
+    }
+    line_file << x[0] << " " << x[1] << "\n";
+  }
+
+  // Script: a grid of slices, one legend entry per attractor.
+  const int cols = static_cast<int>(std::ceil(std::sqrt(command.slices)));
+  const int rows = (command.slices + cols - 1) / cols;
+  const std::string png_tmp =
+      command.out_path + ".tmp." + std::to_string(getpid()) + ".png";
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size " << 520 * cols << "," << 480 * rows
+     << " font 'sans,10'\nset output " << Quoted(png_tmp) << "\n"
+     << "set palette defined (-1 '#bbbbbb'";
+  for (int a = 0; a < k; ++a) gp << ", " << a << " '" << kColours[a % 6] << "'";
+  gp << ")\nset cbrange [-1:" << std::max(k - 1, 0) << "]\nunset colorbox\n"
+     << "set xrange [" << xi.lo << ":" << xi.hi << "]\nset yrange [" << vi.lo << ":" << vi.hi
+     << "]\nset xlabel 'x'\nset ylabel \"x'\"\nset key top right opaque\n"
+     << "set multiplot layout " << rows << "," << cols << " title "
+     << Quoted("basins of attraction (" + model.classifier_kind() + " classifier)") << "\n";
+  for (int s = 0; s < command.slices; ++s) {
+    char title[64];
+    std::snprintf(title, sizeof title, "phi = %.3f", phis[s]);
+    gp << "set title " << Quoted(title) << "\nplot "
+       << Quoted(tmp / ("slice" + std::to_string(s) + ".dat")) << " with image notitle";
+    for (int a = 0; a < k; ++a) {
+      gp << ", " << Quoted(tmp / ("orbit" + std::to_string(a) + ".dat"))
+         << " with lines lw 1 lc rgb '#000000' notitle, "
+         << Quoted(tmp / ("dots" + std::to_string(a) + "_" + std::to_string(s) + ".dat"))
+         << " with points pt 7 ps 2.2 lc rgb '#000000' notitle, "
+         << Quoted(tmp / ("dots" + std::to_string(a) + "_" + std::to_string(s) + ".dat"))
+         << " with points pt 7 ps 1.3 lc rgb '" << kColours[a % 6] << "' title "
+         << Quoted(set.attractors[a].name + " basin; orbit, point at this phase");
+    }
+    gp << "\n";
+  }
+  gp << "unset multiplot\nset output\n";
+  const std::string script = tmp / "plot.gp";
+  WriteFileAtomically(script, gp.str());
+  const std::string log = tmp / "gnuplot.log";
+  const int rc = std::system((ShellWord(gnuplot) + " " + ShellWord(script) + " >" +
+                              ShellWord(log) + " 2>&1")
+                                 .c_str());
+  std::error_code ec;
+  if (rc != 0 || !std::filesystem::exists(png_tmp)) {
+    std::filesystem::remove(png_tmp, ec);
+    std::string first;
+    std::ifstream in(log);
+    for (std::string l; std::getline(in, l);)
+      if (l.find_first_not_of(" \t^") != std::string::npos) first = l;
+    throw std::runtime_error("gnuplot failed (status " + std::to_string(rc) + "): " + first);
+  }
+  std::filesystem::rename(png_tmp, command.out_path);
+  WriteFileAtomically(csv_path.string(), csv);
+  out << "wrote '" << command.out_path << "' (" << command.slices << " slices, " << n << "x" << n
+      << " " << model.classifier_kind() << " raster) and '" << csv_path.string() << "'\n";
+}
+
+}  // namespace attractor
