@@ -4,11 +4,13 @@
 // at 3 steps) once, at construction; a query interpolates the smoothed
 // indicators multilinearly from the 2^D corners of its grid cell and takes
 // the argmax (the lowest index on a tie; kUndecided when all are zero, i.e.
-// no labeled point nearby). Measured on the paper's 50^3 grid (20000 random
-// states): 99.5% accurate, 97% on states in cells with mixed corner labels,
-// against 98.6% and 90% for interpolating the raw indicators (whose errors
-// all lie in such cells; smoothing places the boundary inside them better;
-// sigma 0.8 and 1.2 and cubic interpolation measured no better). Periodic axes wrap (grid point k
+// no labeled point nearby). Measured on the paper's 50^3 grid alone (20000
+// random states): 99.35-99.5% accurate, 96-97% on states in cells with mixed
+// corner labels, against 98.6% and 90% for interpolating the raw indicators
+// (whose errors all lie in such cells; sigma 0.8 and 1.2 and cubic
+// interpolation measured no better). The model builder therefore refines the
+// boundary cells (evaluator/grid_refinement.h) and hands this class the finer
+// grid: 99.7% and 98.2% (README). Periodic axes wrap (grid point k
 // at lo + (hi - lo) k / n; the cell after point n - 1 ends at point 0); on non-periodic axes
 // queries are clamped to the domain and the smoothing repeats the edge points beyond it.
 //
