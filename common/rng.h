@@ -4,6 +4,7 @@
 // Not thread-safe: one Rng per thread or per environment.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 
@@ -32,6 +33,13 @@ class Rng {
   double Uniform() { return static_cast<double>(NextU64() >> 11) * 0x1.0p-53; }
   // Uniform in [lo, hi).
   double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }
+  // The generator's whole state, for checkpoints: SetState(State()) resumes
+  // the stream exactly.
+  std::array<uint64_t, 4> State() const { return {s_[0], s_[1], s_[2], s_[3]}; }
+  void SetState(const std::array<uint64_t, 4>& s) {
+    for (int i = 0; i < 4; ++i) s_[i] = s[i];
+  }
+
   // Standard normal (Box-Muller; one value per call, the pair's second is dropped
   // so that the stream position depends only on the number of calls).
   double Normal() {

@@ -6,6 +6,7 @@ add_library(attractor_learner STATIC
   adam.cc
   basin_source.cc
   cem.cc
+  checkpoint.cc
   cem_fit.cc
   critic.cc
   ddpg.cc

@@ -55,6 +55,11 @@ class CemLearner {
   uint64_t version() const { return version_; }
   int64_t stale() const { return stale_; }
   int64_t rejected() const { return rejected_; }
+  Rng& rng() { return rng_; }
+  // Checkpoint restore.
+  void SetCounters(uint64_t version, int64_t stale, int64_t rejected) {
+    version_ = version, stale_ = stale, rejected_ = rejected;
+  }
   const CemOptions& options() const { return options_; }
 
  private:

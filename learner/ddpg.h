@@ -41,6 +41,7 @@ class DdpgLearner {
   uint64_t version() const { return static_cast<uint64_t>(ddpg_.applied()); }
   int64_t refused_updates() const { return ddpg_.refused(); }
   int64_t rejected() const { return rejected_; }
+  void SetRejected(int64_t rejected) { rejected_ = rejected; }  // checkpoint restore
   double last_critic_loss() const { return last_.critic_loss; }
 
  private:

@@ -85,6 +85,8 @@ class BasicDdpg {
   const BasicCritic<T>& target_critic() const { return target_critic_; }
   int64_t applied() const { return applied_; }
   int64_t refused() const { return refused_; }
+  // Checkpoint restore.
+  void SetCounters(int64_t applied, int64_t refused) { applied_ = applied, refused_ = refused; }
 
  private:
   DdpgOptions options_;

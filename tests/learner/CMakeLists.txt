@@ -1,5 +1,5 @@
 # Unit tests of the learner library, a file per source file.
-foreach(name mlp critic adam ddpg_update cem_fit network_proto replay_buffer cem ddpg trainer)
+foreach(name mlp critic adam ddpg_update cem_fit network_proto replay_buffer cem ddpg trainer checkpoint)
   add_executable(learner_${name}_test ${name}_test.cc)
   target_include_directories(learner_${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(learner_${name}_test PRIVATE attractor_learner GTest::gtest_main
