@@ -6,6 +6,7 @@ add_library(attractor_evaluator STATIC
   commands.cc
   evaluation.cc
   fast_classifier.cc
+  gnuplot.cc
   grid_refinement.cc
   svm_classifier.cc
 )
@@ -18,5 +19,11 @@ find_library(LIBSVM_LIBRARY svm REQUIRED)
 target_include_directories(attractor_evaluator PRIVATE ${LIBSVM_INCLUDE_DIR})
 target_link_libraries(attractor_evaluator PRIVATE ${LIBSVM_LIBRARY})
 
+# Run reports: figures of a training run, which replay its saved policies (so
+# this part links the learner, which itself links attractor_evaluator).
+add_library(attractor_report STATIC run_report.cc)
+target_link_libraries(attractor_report PUBLIC attractor_evaluator attractor_learner
+                      PRIVATE tomlplusplus::tomlplusplus attractor_warnings)
+
 add_executable(attractor-evaluator main.cc)
-target_link_libraries(attractor-evaluator PRIVATE attractor_evaluator CLI11::CLI11 attractor_warnings)
+target_link_libraries(attractor-evaluator PRIVATE attractor_report CLI11::CLI11 attractor_warnings)

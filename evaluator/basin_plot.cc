@@ -19,55 +19,10 @@
 #include "common/systems.h"
 #include "evaluator/basin_grid.h"
 #include "evaluator/basin_model.h"
+#include "evaluator/gnuplot.h"
 
 namespace attractor {
 namespace {
-
-// Full path of program on PATH (or as given when it holds a '/'); "" if none.
-std::string FindProgram(const std::string& program) {
-  if (program.find('/') != std::string::npos)
-    return access(program.c_str(), X_OK) == 0 ? program : "";
-  const char* path = std::getenv("PATH");
-  std::stringstream dirs(path ? path : "");
-  for (std::string dir; std::getline(dirs, dir, ':');) {
-    const std::string candidate = (dir.empty() ? "." : dir) + "/" + program;
-    if (access(candidate.c_str(), X_OK) == 0 && !std::filesystem::is_directory(candidate))
-      return candidate;
-  }
-  return "";
-}
-
-// A gnuplot single-quoted string literal.
-std::string Quoted(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
-  return out + "'";
-}
-
-// A shell single-quoted word.
-std::string ShellWord(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern =
-        (std::filesystem::temp_directory_path() / "attractor-plot-XXXXXX").string();
-    if (!mkdtemp(pattern.data())) throw std::runtime_error("cannot create a temporary directory");
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
-};
 
 const char* kColours[] = {"#4477aa", "#ee6677", "#228833", "#ccbb44", "#66ccee", "#aa3377"};
 
@@ -84,10 +39,7 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
   const pb::SystemSpec expected = ToProto(*system, system->DefaultDomain());
   const pb::BasinModel model = LoadBasinModel(command.path, &expected);
   if (system->Dim() != 2) throw InputError("basins plot needs a system with a 2-d state (x, v)");
-  const std::string gnuplot = FindProgram(command.gnuplot);
-  if (gnuplot.empty())
-    throw InputError("gnuplot not found ('" + command.gnuplot +
-                     "' on PATH); install it (Debian: apt-get install gnuplot-nox)");
+  const std::string gnuplot = FindGnuplot(command.gnuplot);
   CheckWritableDirectory(command.out_path);
   std::filesystem::path csv_path = command.csv_path;
   if (csv_path.empty()) csv_path = std::filesystem::path(command.out_path).replace_extension(".csv");
@@ -180,47 +132,32 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
       command.out_path + ".tmp." + std::to_string(getpid()) + ".png";
   std::ostringstream gp;
   gp << "set terminal pngcairo size " << 520 * cols << "," << 480 * rows
-     << " font 'sans,10'\nset output " << Quoted(png_tmp) << "\n"
+     << " font 'sans,10'\nset output " << GnuplotQuoted(png_tmp) << "\n"
      << "set palette defined (-1 '#bbbbbb'";
   for (int a = 0; a < k; ++a) gp << ", " << a << " '" << kColours[a % 6] << "'";
   gp << ")\nset cbrange [-1:" << std::max(k - 1, 0) << "]\nunset colorbox\n"
      << "set xrange [" << xi.lo << ":" << xi.hi << "]\nset yrange [" << vi.lo << ":" << vi.hi
      << "]\nset xlabel 'x'\nset ylabel \"x'\"\nset key top right opaque\n"
      << "set multiplot layout " << rows << "," << cols << " title "
-     << Quoted("basins of attraction (" + model.classifier_kind() + " classifier)") << "\n";
+     << GnuplotQuoted("basins of attraction (" + model.classifier_kind() + " classifier)") << "\n";
   for (int s = 0; s < command.slices; ++s) {
     char title[64];
     std::snprintf(title, sizeof title, "phi = %.3f", phis[s]);
-    gp << "set title " << Quoted(title) << "\nplot "
-       << Quoted(tmp / ("slice" + std::to_string(s) + ".dat")) << " with image notitle";
+    gp << "set title " << GnuplotQuoted(title) << "\nplot "
+       << GnuplotQuoted(tmp / ("slice" + std::to_string(s) + ".dat")) << " with image notitle";
     for (int a = 0; a < k; ++a) {
-      gp << ", " << Quoted(tmp / ("orbit" + std::to_string(a) + ".dat"))
+      gp << ", " << GnuplotQuoted(tmp / ("orbit" + std::to_string(a) + ".dat"))
          << " with lines lw 1 lc rgb '#000000' notitle, "
-         << Quoted(tmp / ("dots" + std::to_string(a) + "_" + std::to_string(s) + ".dat"))
+         << GnuplotQuoted(tmp / ("dots" + std::to_string(a) + "_" + std::to_string(s) + ".dat"))
          << " with points pt 7 ps 2.2 lc rgb '#000000' notitle, "
-         << Quoted(tmp / ("dots" + std::to_string(a) + "_" + std::to_string(s) + ".dat"))
+         << GnuplotQuoted(tmp / ("dots" + std::to_string(a) + "_" + std::to_string(s) + ".dat"))
          << " with points pt 7 ps 1.3 lc rgb '" << kColours[a % 6] << "' title "
-         << Quoted(set.attractors[a].name + " basin; orbit, point at this phase");
+         << GnuplotQuoted(set.attractors[a].name + " basin; orbit, point at this phase");
     }
     gp << "\n";
   }
   gp << "unset multiplot\nset output\n";
-  const std::string script = tmp / "plot.gp";
-  WriteFileAtomically(script, gp.str());
-  const std::string log = tmp / "gnuplot.log";
-  const int rc = std::system((ShellWord(gnuplot) + " " + ShellWord(script) + " >" +
-                              ShellWord(log) + " 2>&1")
-                                 .c_str());
-  std::error_code ec;
-  if (rc != 0 || !std::filesystem::exists(png_tmp)) {
-    std::filesystem::remove(png_tmp, ec);
-    std::string first;
-    std::ifstream in(log);
-    for (std::string l; std::getline(in, l);)
-      if (l.find_first_not_of(" \t^") != std::string::npos) first = l;
-    throw std::runtime_error("gnuplot failed (status " + std::to_string(rc) + "): " + first);
-  }
-  std::filesystem::rename(png_tmp, command.out_path);
+  RunGnuplot(gnuplot, gp.str(), tmp, png_tmp, command.out_path);
   WriteFileAtomically(csv_path.string(), csv);
   out << "wrote '" << command.out_path << "' (" << command.slices << " slices, " << n << "x" << n
       << " " << model.classifier_kind() << " raster) and '" << csv_path.string() << "'\n";

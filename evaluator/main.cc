@@ -16,6 +16,7 @@
 #include "common/errors.h"
 #include "evaluator/basin_plot.h"
 #include "evaluator/commands.h"
+#include "evaluator/run_report.h"
 
 namespace {
 
@@ -187,6 +188,24 @@ int main(int argc, char** argv) {
 
   attractor::BasinsPlotCommand plot;
   SystemFlags plot_flags;
+  attractor::ReportCommand report;
+  SystemFlags report_flags;
+  CLI::App* report_cmd = app.add_subcommand(
+      "report",
+      "Figures and report of a training run directory: learning_curve.png, switch.png (+ csv, "
+      "one controlled switch per stage policy, replayed) and report.md");
+  AddSystemFlags(report_cmd, report_flags, /*with_domain=*/true);
+  report_cmd->add_option("RUN_DIR", report.run_dir, "run directory (eval.csv, config.toml, "
+                                                    "policy-F*.pb)")
+      ->required();
+  report_cmd->add_option("--basin-model", report.basin_model,
+                         "basin model of the run (default: the cached model of the system)")
+      ->type_name("FILE");
+  report_cmd->add_option("--seed", report.seed, "initial state of the replayed switches")
+      ->check(kNonNegative)
+      ->capture_default_str();
+  report_cmd->add_option("--gnuplot", report.gnuplot, "gnuplot program")->capture_default_str();
+
   CLI::App* plot_cmd = basins_cmd->add_subcommand(
       "plot",
       "Plot x-x' slices of a model's basins at several phases (the model's classifier on a "
@@ -233,6 +252,9 @@ int main(int argc, char** argv) {
     } else if (check_cmd->parsed()) {
       check.system = Resolve(check_flags);
       attractor::RunBasinsCheck(check, std::cout);
+    } else if (report_cmd->parsed()) {
+      report.system = Resolve(report_flags);
+      attractor::RunReport(report, std::cout);
     } else if (plot_cmd->parsed()) {
       plot.system = Resolve(plot_flags);
       attractor::RunBasinsPlot(plot, std::cout);

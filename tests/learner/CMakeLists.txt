@@ -29,10 +29,11 @@ endforeach()
 set(learner_cli_cases
   not_in_process bound_zero bound_negative bound_not_number empty_curriculum unknown_algo
   unknown_attractor episodes_zero unknown_noise model_other_parameters model_corrupted
-  run_dir_taken json_summary help)
+  run_dir_taken json_summary report help)
 foreach(case IN LISTS learner_cli_cases)
   add_test(NAME learner.cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/learner_cli_test.sh
-                   $<TARGET_FILE:attractor-learner> ${CMAKE_CURRENT_BINARY_DIR}/basins.pb ${case})
+                   $<TARGET_FILE:attractor-learner> ${CMAKE_CURRENT_BINARY_DIR}/basins.pb ${case}
+                   $<TARGET_FILE:attractor-evaluator>)
   set_tests_properties(learner.cli.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 60)
 endforeach()

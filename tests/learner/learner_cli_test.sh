@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Shell-level tests of attractor-learner: learner_cli_test.sh BINARY MODEL CASE.
+# Shell-level tests of attractor-learner (and of `attractor-evaluator report`
+# on its run directory): learner_cli_test.sh BINARY MODEL CASE EVALUATOR.
 # Error cases check exit status 2 and one stderr line naming the input; MODEL is
 # the basin model of the test fixture.
 set -u
-bin=$1 model=$2 case_name=$3
+bin=$1 model=$2 case_name=$3 evaluator=${4:-}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
@@ -53,6 +54,24 @@ case $case_name in
     [[ $status -eq 0 ]] || fail "exit status $status"
     grep -q '"stages":\[{"bound":4' "$tmp/out" || fail "no stages in the JSON"
     grep -q '"wall_seconds"' "$tmp/out" || fail "no wall_seconds" ;;
+  report)
+    run --in-process --basin-model "$model" --episodes 3 --eval-rollouts 2 --run-dir "$tmp/run" \
+      --bounds 4,2
+    [[ $status -eq 0 ]] || fail "training exit status $status"
+    "$evaluator" report "$tmp/run" --basin-model "$model" >"$tmp/out" 2>"$tmp/err" ||
+      fail "report exit status $?"
+    for f in report.md learning_curve.png switch.png switch.csv; do
+      [[ -s "$tmp/run/$f" ]] || fail "no $f"
+    done
+    for f in learning_curve.png switch.png; do
+      [[ $(head -c 8 "$tmp/run/$f" | od -An -tx1 | tr -d ' \n') == 89504e470d0a1a0a ]] ||
+        fail "$f is not a PNG"
+    done
+    grep -q "| 4 |" "$tmp/run/report.md" || fail "no F=4 row in report.md"
+    # Two stages: switch.csv holds both.
+    cut -d, -f2 "$tmp/run/switch.csv" | sort -u | grep -qx 2 || fail "no F=2 switch"
+    "$evaluator" report "$tmp/missing" --basin-model "$model" >"$tmp/out" 2>"$tmp/err"
+    [[ $? -eq 2 ]] || fail "missing run directory: exit status not 2" ;;
   help) run --help; [[ $status -eq 0 ]] || fail "--help exit $status" ;;
   *) echo "unknown case $case_name" >&2; exit 1 ;;
 esac

@@ -1,0 +1,279 @@
+#include "evaluator/run_report.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <ostream>
+#include <sstream>
+#include <vector>
+
+#include <toml++/toml.h>
+
+#include "common/atomic_file.h"
+#include "common/errors.h"
+#include "common/episode.h"
+#include "common/integrator.h"
+#include "common/systems.h"
+#include "evaluator/gnuplot.h"
+#include "learner/basin_source.h"
+#include "learner/mlp_policy.h"
+#include "learner/network_proto.h"
+
+namespace attractor {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CurveRow {
+  int stage = 0, episode = 0, global_episode = 0;
+  double bound = 0, env_steps = 0, success = 0, verified = 0, ret = 0, ret_std = 0, time = 0,
+         impulse = 0;
+};
+
+std::vector<CurveRow> ReadCurve(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot read '" + path + "'");
+  std::string line;
+  std::getline(in, line);
+  if (line.rfind("stage,bound,episode,global_episode,env_steps", 0) != 0)
+    throw InputError("'" + path + "' is not an eval.csv (header)");
+  std::vector<CurveRow> rows;
+  for (int n = 2; std::getline(in, line); ++n) {
+    std::vector<double> v;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) {
+      char* end = nullptr;
+      v.push_back(std::strtod(cell.c_str(), &end));
+      if (cell.empty() || *end != '\0' || !std::isfinite(v.back()))
+        throw InputError("'" + path + "' line " + std::to_string(n) + ": '" + cell +
+                         "' is not a number");
+    }
+    if (v.size() != 13)
+      throw InputError("'" + path + "' line " + std::to_string(n) + ": expected 13 columns, got " +
+                       std::to_string(v.size()));
+    rows.push_back({static_cast<int>(v[0]), static_cast<int>(v[2]), static_cast<int>(v[3]), v[1],
+                    v[4], v[6], v[7], v[8], v[9], v[10], v[11]});
+  }
+  if (rows.empty()) throw InputError("'" + path + "' has no episodes");
+  return rows;
+}
+
+// A controlled switch, finely sampled.
+struct Sample {
+  double t, x, v, action;
+  int phase;  // 1 = uncontrolled Phase 1, 2 = control, 3 = free afterwards
+};
+
+std::vector<Sample> SimulateSwitch(SystemPtr system, BasinClassifier& basins,
+                                   const learner::MlpPolicy& policy, const EpisodeConfig& ep,
+                                   uint64_t seed, const IntegratorOptions& integ) {
+  // s0 and T1' exactly as an episode with this seed draws them.
+  std::shared_ptr<BasinClassifier> shared(&basins, [](BasinClassifier*) {});
+  EnvBatch env(system, shared, ep, 1, integ);
+  const uint64_t seeds[1] = {seed};
+  env.Reset(seeds);
+  const auto s0 = env.initial_state(0);
+  const double t1 = env.phase1_duration(0);
+  const double omega = system->ForcingFrequency();
+  BatchIntegrator integrator(system, integ);
+  std::vector<double> x = {s0[0], s0[1]};
+  double phase = s0[2], t = 0.0;
+  std::vector<Sample> out = {{0.0, x[0], x[1], 0.0, 1}};
+  auto advance = [&](double u, double d, int part) {
+    integrator.Advance(x, std::span<const double>(&phase, 1), std::span<const double>(&u, 1), d);
+    phase = AdvancePhase(phase, omega, d);
+    t += d;
+    out.push_back({t, x[0], x[1], u, part});
+  };
+  const double fine = 0.05;
+  for (int k = 0, n = static_cast<int>(std::ceil(t1 / fine)); k < n; ++k)
+    advance(0.0, std::min(fine, t1 - k * fine), 1);
+  for (int step = 0; step < MaxControlSteps(ep); ++step) {
+    const double obs[3] = {x[0], x[1], phase};
+    double a = 0.0;
+    policy.Act(obs, 3, std::span(&a, 1));
+    const double u = std::clamp(ep.bound * a, -ep.bound, ep.bound);
+    for (int k = 0; k < 5; ++k) advance(u, ep.dt / 5, 2);
+    const double next[3] = {x[0], x[1], phase};
+    int label = kUndecided;
+    basins.Classify(next, std::span(&label, 1));
+    if (label == ep.to) break;
+  }
+  for (int k = 0; k < 800; ++k) advance(0.0, fine, 3);
+  return out;
+}
+
+std::string Fmt(double v, int digits = 2) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+void RunReport(const ReportCommand& command, std::ostream& out) {
+  const fs::path dir = command.run_dir;
+  if (!fs::is_directory(dir)) throw InputError("run directory '" + command.run_dir + "' not found");
+  const auto rows = ReadCurve((dir / "eval.csv").string());
+  toml::table run;
+  try {
+    run = toml::parse_file((dir / "config.toml").string());
+  } catch (const toml::parse_error& e) {
+    throw InputError("cannot read '" + (dir / "config.toml").string() + "': " +
+                     std::string(e.description()));
+  }
+  const std::string algo = run["run"]["algo"].value_or(std::string("?"));
+  const std::string from = run["run"]["from"].value_or(std::string("SA"));
+  const std::string to = run["run"]["to"].value_or(std::string("LA"));
+  const std::string gnuplot = FindGnuplot(command.gnuplot);
+
+  // Stage summaries from the curve.
+  struct Stage {
+    double bound;
+    CurveRow last;
+    int to90 = -1;
+    double steps_at_start = 0;
+  };
+  std::vector<Stage> stages;
+  double prev_steps = 0;
+  for (const auto& r : rows) {
+    if (stages.empty() || stages.back().last.stage != r.stage)
+      stages.push_back({r.bound, r, -1, prev_steps});
+    auto& s = stages.back();
+    s.last = r;
+    if (s.to90 < 0 && r.verified >= 0.9) s.to90 = r.episode;
+    prev_steps = r.env_steps;
+  }
+
+  TempDir tmp;
+  // Learning curve data: one block per stage (gnuplot's "index").
+  {
+    std::ostringstream d;
+    for (const auto& r : rows)
+      d << r.global_episode << ' ' << r.env_steps << ' ' << r.success << ' ' << r.verified << ' '
+        << r.ret << ' ' << r.ret_std << '\n';
+    WriteFileAtomically(tmp / "curve.dat", d.str());
+  }
+  const std::string curve_png = (dir / "learning_curve.png").string();
+  const std::string curve_tmp = curve_png + ".tmp." + std::to_string(getpid()) + ".png";
+  std::ostringstream gp;
+  const std::string data = GnuplotQuoted(tmp / "curve.dat");
+  gp << "set terminal pngcairo size 1100,800 font 'sans,10'\nset output "
+     << GnuplotQuoted(curve_tmp) << "\nset multiplot layout 2,2 title "
+     << GnuplotQuoted(algo + " " + from + " -> " + to + ": bounds " + [&] {
+          std::string b;
+          for (const auto& s : stages) b += (b.empty() ? "" : ", ") + Fmt(s.bound, 0);
+          return b;
+        }()) << "\nset grid\nset key bottom right\n";
+  for (size_t i = 1; i < stages.size(); ++i) {
+    gp << "set arrow " << i << " from " << stages[i].last.global_episode - stages[i].last.episode + 0.5
+       << ", graph 0 to " << stages[i].last.global_episode - stages[i].last.episode + 0.5
+       << ", graph 1 nohead dt 2 lc rgb '#888888'\n";
+  }
+  gp << "set xlabel 'episode'\nset ylabel 'success rate'\nset yrange [0:1.05]\n"
+     << "plot " << data << " using 1:3 with lines lw 1.5 title 'success (classifier)', " << data
+     << " using 1:4 with lines lw 1.5 title 'verified (ground truth)'\n";
+  gp << "unset arrow\nset xlabel 'training samples (control steps)'\n"
+     << "plot " << data << " using 2:3 with lines lw 1.5 title 'success (classifier)', " << data
+     << " using 2:4 with lines lw 1.5 title 'verified (ground truth)'\n";
+  for (size_t i = 1; i < stages.size(); ++i)
+    gp << "set arrow " << i << " from " << stages[i].last.global_episode - stages[i].last.episode + 0.5
+       << ", graph 0 to " << stages[i].last.global_episode - stages[i].last.episode + 0.5
+       << ", graph 1 nohead dt 2 lc rgb '#888888'\n";
+  gp << "set xlabel 'episode'\nset ylabel 'return'\nset autoscale y\n"
+     << "plot " << data << " using 1:($5-$6):($5+$6) with filledcurves fc rgb '#cccccc' "
+     << "title 'mean +- std', " << data << " using 1:5 with lines lw 1.5 title 'mean return'\n";
+  gp << "unset arrow\nset xlabel 'training samples (control steps)'\n"
+     << "plot " << data << " using 2:($5-$6):($5+$6) with filledcurves fc rgb '#cccccc' "
+     << "title 'mean +- std', " << data << " using 2:5 with lines lw 1.5 title 'mean return'\n"
+     << "unset multiplot\nset output\n";
+  RunGnuplot(gnuplot, gp.str(), tmp, curve_tmp, curve_png);
+
+  // Switch time series, one row of panels per stage policy.
+  SystemPtr system = BuildSystem(command.system);
+  RewardBasins basins = LoadRewardBasins(command.system, command.basin_model);
+  const AttractorSet& set = basins.classifier->attractors();
+  EpisodeConfig ep;
+  ep.from = set.Find(from);
+  ep.to = set.Find(to);
+  if (ep.from < 0 || ep.to < 0)
+    throw InputError("config.toml names attractors " + from + ", " + to + " (model has " +
+                     set.Names() + ")");
+  ep.domain = ResolveDomain(*system, command.system);
+  const learner::ObservationScaler scaler(ep.domain);
+  std::ostringstream csv, sgp;
+  csv << "stage,bound,t,x,v,action,phase\n";
+  const std::string switch_png = (dir / "switch.png").string();
+  const std::string switch_tmp = switch_png + ".tmp." + std::to_string(getpid()) + ".png";
+  sgp << "set terminal pngcairo size 1100," << 330 * stages.size()
+      << " font 'sans,10'\nset output " << GnuplotQuoted(switch_tmp) << "\nset multiplot layout "
+      << stages.size() << ",1 title " << GnuplotQuoted(algo + " " + from + " -> " + to)
+      << "\nset grid\n";
+  int drawn = 0;
+  for (size_t i = 0; i < stages.size(); ++i) {
+    std::ostringstream name;
+    name << "policy-F" << stages[i].bound << ".pb";
+    const fs::path pf = dir / name.str();
+    if (!fs::exists(pf)) continue;
+    pb::NetworkParams params;
+    {
+      std::ifstream in(pf, std::ios::binary);
+      if (!params.ParseFromIstream(&in)) throw InputError("'" + pf.string() + "' does not parse");
+    }
+    const learner::MlpPolicy policy(learner::MlpFromProto(params), scaler);
+    ep.bound = stages[i].bound;
+    const auto trace = SimulateSwitch(system, *basins.classifier, policy, ep, command.seed,
+                                      command.system.integrator);
+    std::ostringstream d;
+    double c0 = -1, c1 = -1;
+    for (const auto& s : trace) {
+      d << s.t << ' ' << s.x << ' ' << s.action << '\n';
+      csv << i << ',' << stages[i].bound << ',' << s.t << ',' << s.x << ',' << s.v << ','
+          << s.action << ',' << s.phase << '\n';
+      if (s.phase == 2 && c0 < 0) c0 = s.t - 0.05;
+      if (s.phase == 2) c1 = s.t;
+    }
+    const std::string file = tmp / ("switch" + std::to_string(i) + ".dat");
+    WriteFileAtomically(file, d.str());
+    sgp << "set title " << GnuplotQuoted("F = " + Fmt(ep.bound, 0) + ": control " +
+                                         Fmt(std::max(0.0, c1 - c0)) + " time units")
+        << "\nset xlabel 't'\nset ylabel 'x'\nset y2label 'action'\nset y2tics\nset ytics nomirror\n"
+        << "set y2range [" << -1.2 * ep.bound << ":" << 1.2 * ep.bound << "]\n"
+        << "set object 1 rect from " << c0 << ", graph 0 to " << c1
+        << ", graph 1 fc rgb '#ffe0b0' fs solid 0.6 behind\n"
+        << "plot " << GnuplotQuoted(file) << " using 1:2 with lines lw 1.2 lc rgb '#4477aa' title 'x', "
+        << GnuplotQuoted(file) << " using 1:3 axes x1y2 with steps lw 1 lc rgb '#ee6677' "
+        << "title 'action (shaded: control)'\nunset object 1\n";
+    ++drawn;
+  }
+  sgp << "unset multiplot\nset output\n";
+  if (drawn > 0) {
+    RunGnuplot(gnuplot, sgp.str(), tmp, switch_tmp, switch_png);
+    WriteFileAtomically((dir / "switch.csv").string(), csv.str());
+  }
+
+  std::ostringstream md;
+  md << "# " << algo << " " << from << " -> " << to << "\n\n"
+     << "| bound | success | verified | episodes | episodes to 90% verified | samples | "
+        "control time | impulse |\n|---|---|---|---|---|---|---|---|\n";
+  for (const auto& s : stages)
+    md << "| " << s.bound << " | " << Fmt(s.last.success) << " | " << Fmt(s.last.verified) << " | "
+       << s.last.episode << " | " << (s.to90 < 0 ? std::string("never") : std::to_string(s.to90))
+       << " | " << static_cast<long>(s.last.env_steps - s.steps_at_start) << " | "
+       << Fmt(s.last.time) << " | " << Fmt(s.last.impulse) << " |\n";
+  md << "\nSuccess: the reward classifier said the target basin was reached; verified: the "
+        "ground truth agrees. Final evaluation of each stage.\n\n"
+     << "![learning curve](learning_curve.png)\n\n";
+  if (drawn > 0) md << "![controlled switch](switch.png)\n";
+  WriteFileAtomically((dir / "report.md").string(), md.str());
+  out << "wrote " << (dir / "report.md").string() << ", " << curve_png
+      << (drawn > 0 ? ", " + switch_png : std::string()) << "\n";
+}
+
+}  // namespace attractor
