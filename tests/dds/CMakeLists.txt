@@ -4,3 +4,11 @@
 add_executable(dds_test dds_test.cc)
 target_link_libraries(dds_test PRIVATE attractor_dds GTest::gtest_main attractor_warnings)
 gtest_discover_tests(dds_test TEST_PREFIX "dds." PROPERTIES TIMEOUT 30)
+
+# Defence in depth: default participants in a namespace whose only exit leads
+# to a sink namespace send it zero packets (needs root and iproute2; skipped
+# otherwise).
+add_test(NAME dds.zero_packets_off_loopback
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/zero_packets_test.sh $<TARGET_FILE:dds_test>)
+set_tests_properties(dds.zero_packets_off_loopback PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
+                     LABELS netns RUN_SERIAL TRUE)

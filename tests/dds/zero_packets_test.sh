@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# Network safety, defence in depth (DESIGN §4): default DDS participants send
+# nothing off loopback. The test makes a network namespace whose only exit
+# (its default route, IPv4 and multicast) is a veth pair into a sink namespace,
+# runs real DDS traffic inside it (the dds_test binary: discovery, policies,
+# 1000 trajectories), and asserts that the sink received zero packets. A
+# positive control first sends one UDP multicast datagram from the same
+# namespace and checks that the sink counts it, so a zero is a real zero.
+# Everything is created here and removed on exit, also on failure.
+#   zero_packets_test.sh DDS_TEST_BINARY
+set -euo pipefail
+dds_test=$1
+[[ $EUID -eq 0 ]] || { echo "SKIP: needs root for ip netns"; exit 77; }
+command -v ip >/dev/null || { echo "SKIP: needs iproute2"; exit 77; }
+
+id=$$
+ns=attr-src-$id sink=attr-sink-$id
+va=attr-a-$id vb=attr-b-$id
+cleanup() {
+  ip netns del "$ns" 2>/dev/null || true
+  ip netns del "$sink" 2>/dev/null || true
+}
+trap cleanup EXIT INT TERM
+
+ip netns add "$ns"
+ip netns add "$sink"
+ip link add "$va" type veth peer name "$vb"
+ip link set "$va" netns "$ns"
+ip link set "$vb" netns "$sink"
+for n in "$ns" "$sink"; do
+  ip netns exec "$n" sysctl -qw net.ipv6.conf.all.disable_ipv6=1
+  ip netns exec "$n" sysctl -qw net.ipv6.conf.default.disable_ipv6=1
+  ip netns exec "$n" ip link set lo up
+done
+# Test addresses of our own, on the veth pair only.
+ip netns exec "$ns" ip addr add 10.213.0.1/30 dev "$va"
+ip netns exec "$sink" ip addr add 10.213.0.2/30 dev "$vb"
+ip netns exec "$ns" ip link set "$va" up
+ip netns exec "$sink" ip link set "$vb" up
+ip netns exec "$ns" ip route add default via 10.213.0.2 dev "$va"
+ip netns exec "$ns" ip route add 224.0.0.0/4 dev "$va"
+
+rx() { ip netns exec "$sink" cat "/sys/class/net/$vb/statistics/rx_packets"; }
+settle() { sleep 0.5; }
+
+settle
+base=$(rx)
+# Positive control: one multicast datagram (to the RTPS discovery group).
+ip netns exec "$ns" bash -c 'echo probe >/dev/udp/239.255.0.1/7400' || true
+settle
+control=$(rx)
+((control > base)) || { echo "FAIL: the sink did not see the control packet ($base -> $control)"; exit 1; }
+
+before=$(rx)
+ip netns exec "$ns" timeout 120 "$dds_test" \
+  --gtest_filter='Topics.PolicyReachesReaderAndLateJoinerGetsLatest:Topics.ThousandTrajectoriesInOrderNoneLost:Participant.DefaultAnnouncesLoopbackAndShmOnly'
+settle
+after=$(rx)
+echo "sink packets: control +$((control - base)), during DDS traffic +$((after - before))"
+((after == before)) || { echo "FAIL: default participants sent $((after - before)) packets off loopback"; exit 1; }
