@@ -102,4 +102,21 @@ std::vector<pb::Trajectory> RolloutWorker::Step(const Policy& policy, uint64_t p
   return out;
 }
 
+std::vector<Transition> ToTransitions(const pb::Trajectory& t) {
+  std::vector<Transition> out(t.steps_size());
+  const double bound = t.episode().bound();
+  for (int k = 0; k < t.steps_size(); ++k) {
+    const pb::Step& s = t.steps(k);
+    Transition& tr = out[k];
+    tr.obs.assign(s.observation().begin(), s.observation().end());
+    tr.action = bound > 0.0 ? s.action() / bound : 0.0;
+    tr.reward = s.reward();
+    const auto& next =
+        k + 1 < t.steps_size() ? t.steps(k + 1).observation() : t.final_observation();
+    tr.next_obs.assign(next.begin(), next.end());
+    tr.terminal = k + 1 == t.steps_size() && t.reached_target();
+  }
+  return out;
+}
+
 }  // namespace attractor

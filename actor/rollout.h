@@ -35,6 +35,12 @@ struct Transition {
   bool terminal = false;
 };
 
+// The transitions of a recorded trajectory, in step order (what Step() would
+// have appended): s' of the last step is the final observation, and it is
+// terminal iff the trajectory reached the target. Sizes are not checked here
+// (learner/cem.h CheckTrajectory does).
+std::vector<Transition> ToTransitions(const pb::Trajectory& t);
+
 struct RolloutConfig {
   int envs = 1;           // environments stepped together
   NoiseConfig noise;      // exploration (none for evaluation)

@@ -22,5 +22,11 @@ target_compile_definitions(attractor_learner PUBLIC EIGEN_DONT_PARALLELIZE)
 target_link_libraries(attractor_learner PUBLIC attractor_proto attractor_actor attractor_evaluator
                       Eigen3::Eigen PRIVATE attractor_warnings)
 
+# The distributed learner: the trainer's loop with actors over DDS.
+add_library(attractor_learner_dds STATIC dds_trainer.cc)
+target_link_libraries(attractor_learner_dds PUBLIC attractor_learner attractor_dds
+                      PRIVATE attractor_warnings)
+
 add_executable(attractor-learner main.cc)
-target_link_libraries(attractor-learner PRIVATE attractor_learner CLI11::CLI11 attractor_warnings)
+target_link_libraries(attractor-learner PRIVATE attractor_learner_dds CLI11::CLI11
+                      attractor_warnings)

@@ -1,7 +1,8 @@
 // attractor-learner: trains attractor-selection policies (CEM or DDPG) over
-// the curriculum of action bounds. Today: --in-process (rollouts, learner and
-// evaluation in this process); the distributed learner over DDS comes with the
-// distributed runtime.
+// the curriculum of action bounds. --in-process: rollouts, learner and
+// evaluation in this process; otherwise (--run-id) the distributed learner:
+// attractor-actor processes roll out over DDS (learner/dds_trainer.h) and
+// evaluation runs here.
 #include <atomic>
 #include <csignal>
 #include <cstdlib>
@@ -16,6 +17,7 @@
 #include "common/errors.h"
 #include "common/systems.h"
 #include "learner/basin_source.h"
+#include "learner/dds_trainer.h"
 #include "learner/trainer.h"
 
 namespace {
@@ -53,7 +55,31 @@ int main(int argc, char** argv) {
   bool in_process = false, json = false;
   std::string bounds = "4,2,1", run_dir, basin_model;
   app.add_flag("--in-process", in_process,
-               "run rollouts, learner and evaluation in this process (required for now)");
+               "run rollouts, learner and evaluation in this process (no DDS)");
+  learner::DdsRunOptions dds;
+  app.add_option("--run-id", dds.participant.run_id,
+                 "distributed run over DDS: the run id (DDS partition) actors join");
+  app.add_option("--dds-domain", dds.participant.domain_id,
+                 "DDS domain id (--domain is the sampling domain)")
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
+  app.add_option("--dds-profile", dds.participant.profile_file,
+                 "Fast DDS XML profile (default: built-in loopback-only participant)")
+      ->type_name("FILE");
+  app.add_option("--idle-timeout", dds.idle_timeout,
+                 "distributed: fail after this many seconds without any trajectory")
+      ->capture_default_str();
+  app.add_option("--publish-every", dds.publish_every,
+                 "distributed ddpg: updates between policy publications")
+      ->capture_default_str();
+  app.add_option("--max-staleness", dds.max_staleness,
+                 "distributed ddpg: drop trajectories more than this many publications behind "
+                 "(negative: never)")
+      ->capture_default_str();
+  app.add_option("--max-per-version", dds.max_trajectories_per_version,
+                 "distributed ddpg: trajectories an actor publishes per policy version before "
+                 "it waits for a newer one (0: no limit)")
+      ->capture_default_str();
   app.add_option("--algo", config.algo, "cem or ddpg")->capture_default_str();
   app.add_option("--from", config.from, "initial attractor")->capture_default_str();
   app.add_option("--to", config.to, "target attractor")->capture_default_str();
@@ -81,6 +107,10 @@ int main(int argc, char** argv) {
                  "on first use)")
       ->type_name("FILE");
   app.add_flag("--json", json, "print summary.json instead of the success table");
+  bool prepare_basins = false;
+  app.add_flag("--prepare-basins", prepare_basins,
+               "load (or build and cache) the basin model of this system, print its path and "
+               "exit (deploy/train runs this before it starts actors)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -88,9 +118,14 @@ int main(int argc, char** argv) {
     return cli::Fail(kProgram, e.what());
   }
   try {
-    if (!in_process)
-      throw InputError("only --in-process training exists yet (the DDS learner comes with the "
-                       "distributed runtime)");
+    if (prepare_basins) {
+      const SystemConfig system_config = cli::Resolve(flags);
+      std::cout << LoadRewardBasins(system_config, basin_model).path << "\n";
+      return 0;
+    }
+    if (in_process == !dds.participant.run_id.empty())
+      throw InputError("give either --in-process or --run-id ID (distributed learner over DDS)");
+    learner::Validate(dds);
     config.bounds = ParseBounds(bounds);
     const SystemConfig system_config = cli::Resolve(flags);
     SystemPtr system = BuildSystem(system_config);
@@ -105,9 +140,22 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
     std::cerr << "reward basins: " << basins.path << "\n";
-    const auto result = learner::Train(system, basins.classifier, *basins.truth, config, &std::cerr,
-                                       &g_stop);
-    learner::WriteRun(run_dir, config, system->Name(), result);
+    learner::TrainResult result;
+    if (in_process) {
+      result =
+          learner::Train(system, basins.classifier, *basins.truth, config, &std::cerr, &g_stop);
+      learner::WriteRun(run_dir, config, system->Name(), result);
+    } else {
+      dds.participant.name = "attractor-learner";
+      std::cerr << "distributed run '" << dds.participant.run_id << "' on DDS domain "
+                << dds.participant.domain_id << "\n";
+      auto out = learner::TrainOverDds(system, basins.classifier, *basins.truth, config, dds,
+                                       &std::cerr, &g_stop);
+      result = std::move(out.train);
+      learner::WriteRun(run_dir, config, system->Name(), result);
+      WriteFileAtomically((std::filesystem::path(run_dir) / "dds.json").string(),
+                          learner::StatsJson(out.stats));
+    }
     if (json) {
       std::cout << ReadWholeFile((std::filesystem::path(run_dir) / "summary.json").string());
     } else {

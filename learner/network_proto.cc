@@ -86,4 +86,21 @@ void FromProto(const pb::NetworkParams& msg, Critic* net) {
   CopyValues(msg, &net->params());
 }
 
+Mlp MlpFromProto(const pb::NetworkParams& msg) {
+  if (msg.kind() != "mlp")
+    throw InputError("network params: kind '" + msg.kind() + "', expected 'mlp'");
+  if (msg.layer_sizes_size() < 2 || msg.layer_sizes_size() > 16)
+    throw InputError("network params: " + std::to_string(msg.layer_sizes_size()) +
+                     " layer sizes, expected 2..16");
+  std::vector<int> sizes;
+  for (uint32_t n : msg.layer_sizes()) {
+    if (n < 1 || n > 4096)
+      throw InputError("network params: layer size " + std::to_string(n) + " not in 1..4096");
+    sizes.push_back(static_cast<int>(n));
+  }
+  Mlp net(sizes, ParseActivation(msg.output_activation()));
+  FromProto(msg, &net);
+  return net;
+}
+
 }  // namespace attractor::learner

@@ -17,6 +17,9 @@ inline constexpr uint32_t kNetworkParamsSchemaVersion = 1;
 pb::NetworkParams ToProto(const Mlp& net);
 pb::NetworkParams ToProto(const Critic& net);
 void FromProto(const pb::NetworkParams& msg, Mlp* net);
+// An MLP of the message's shape with its values (kind "mlp"; at most 16
+// layers of at most 4096 units, so a hostile sample cannot exhaust memory).
+Mlp MlpFromProto(const pb::NetworkParams& msg);
 void FromProto(const pb::NetworkParams& msg, Critic* net);
 
 }  // namespace attractor::learner

@@ -57,14 +57,83 @@ void Validate(const TrainerConfig& c, const AttractorSet& attractors) {
   Validate(c.integrator);
 }
 
+namespace {
+
+// The in-process source: one RolloutWorker per stage in this thread; DDPG
+// acts with the newest weights after every control step.
+class InProcessSource final : public ExperienceSource {
+ public:
+  InProcessSource(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                  const TrainerConfig& config, ObservationScaler scaler)
+      : system_(std::move(system)),
+        basins_(std::move(reward_basins)),
+        config_(config),
+        scaler_(scaler) {}
+
+  void BeginStage(int stage, const EpisodeConfig& ep, Learners l) override {
+    RolloutConfig rc;
+    rc.envs = l.cem ? config_.cem.trajectories : 1;
+    rc.noise = config_.noise;
+    rc.seed = config_.seed + 1000 * static_cast<uint64_t>(stage);
+    worker_ = std::make_unique<RolloutWorker>(system_, basins_, ep, rc, config_.integrator);
+    policy_ = std::make_unique<MlpPolicy>(l.policy(), scaler_);
+    credit_ = 0.0;
+  }
+
+  long RunEpisode(Learners l) override {
+    long steps = 0;
+    if (l.cem) {
+      const auto trajectories = worker_->RunEpisodes(*policy_, l.cem->version());
+      for (const auto& t : trajectories) steps += t.steps_size();
+      l.cem->Learn(trajectories);
+    } else {
+      std::vector<Transition> transitions;
+      for (bool done = false; !done;) {
+        transitions.clear();
+        done = !worker_->Step(*policy_, l.ddpg->version(), &transitions).empty();
+        for (const auto& t : transitions) {
+          l.ddpg->Observe(t);
+          ++steps;
+          for (credit_ += config_.updates_per_step; credit_ >= 1.0; credit_ -= 1.0) l.ddpg->Step();
+        }
+        policy_->Assign(l.ddpg->policy());  // act with the newest weights
+      }
+    }
+    policy_->Assign(l.policy());
+    return steps;
+  }
+
+ private:
+  SystemPtr system_;
+  std::shared_ptr<BasinClassifier> basins_;
+  const TrainerConfig& config_;
+  ObservationScaler scaler_;
+  std::unique_ptr<RolloutWorker> worker_;
+  std::unique_ptr<MlpPolicy> policy_;
+  double credit_ = 0.0;
+};
+
+Domain DomainOf(const DynamicalSystem& system, const TrainerConfig& config) {
+  return config.episode.domain.empty() ? system.DefaultDomain() : config.episode.domain;
+}
+
+}  // namespace
+
 TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
                   GroundTruthLabeler& truth, const TrainerConfig& config, std::ostream* progress,
                   const std::atomic<bool>* stop) {
+  InProcessSource source(system, reward_basins, config,
+                         ObservationScaler(DomainOf(*system, config)));
+  return Train(system, reward_basins, truth, config, source, progress, stop);
+}
+
+TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                  GroundTruthLabeler& truth, const TrainerConfig& config, ExperienceSource& source,
+                  std::ostream* progress, const std::atomic<bool>* stop) {
   const AttractorSet& attractors = reward_basins->attractors();
   Validate(config, attractors);
   const auto t0 = Clock::now();
-  const Domain domain = config.episode.domain.empty() ? system->DefaultDomain() : config.episode.domain;
-  const ObservationScaler scaler(domain);
+  const ObservationScaler scaler(DomainOf(*system, config));
 
   std::unique_ptr<CemLearner> cem;
   std::unique_ptr<DdpgLearner> ddpg;
@@ -77,79 +146,60 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
     o.seed = config.seed;
     ddpg = std::make_unique<DdpgLearner>(o, scaler);
   }
-  auto current = [&]() -> const Mlp& { return cem ? cem->policy() : ddpg->policy(); };
-  auto version = [&] { return cem ? cem->version() : ddpg->version(); };
+  const Learners learners{cem.get(), ddpg.get()};
 
   TrainResult result;
   long env_steps = 0;
   int global_episode = 0;
-  for (size_t stage = 0; stage < config.bounds.size(); ++stage) {
+  auto stopped = [&] { return stop && stop->load(); };
+  for (size_t stage = 0; stage < config.bounds.size() && !stopped(); ++stage) {
     EpisodeConfig ep = config.episode;
     ep.bound = config.bounds[stage];
     ep.from = attractors.Find(config.from);
     ep.to = attractors.Find(config.to);
-    RolloutConfig rc;
-    rc.envs = cem ? config.cem.trajectories : 1;
-    rc.noise = config.noise;
-    rc.seed = config.seed + 1000 * stage;
-    RolloutWorker worker(system, reward_basins, ep, rc, config.integrator);
     if (ddpg) ddpg->replay().Clear();
-    MlpPolicy policy(current(), scaler);
+    source.BeginStage(static_cast<int>(stage), ep, learners);
+    MlpPolicy policy(learners.policy(), scaler);
     StageSummary summary;
     summary.bound = ep.bound;
     const long stage_start_steps = env_steps;
-    double credit = 0.0;
-    int e = 1;
-    for (; e <= config.episodes && !(stop && stop->load()); ++e) {
+    int done = 0;
+    for (int e = 1; e <= config.episodes && !stopped(); ++e) {
       const auto te = Clock::now();
-      const long steps_before = env_steps;
-      if (cem) {
-        const auto trajectories = worker.RunEpisodes(policy, cem->version());
-        for (const auto& t : trajectories) env_steps += t.steps_size();
-        cem->Learn(trajectories);
-      } else {
-        std::vector<Transition> transitions;
-        for (bool done = false; !done;) {
-          transitions.clear();
-          done = !worker.Step(policy, ddpg->version(), &transitions).empty();
-          for (const auto& t : transitions) {
-            ddpg->Observe(t);
-            ++env_steps;
-            for (credit += config.updates_per_step; credit >= 1.0; credit -= 1.0) ddpg->Step();
-          }
-          policy.Assign(ddpg->policy());  // act with the newest weights
-        }
-      }
-      policy.Assign(current());
+      const long steps = source.RunEpisode(learners);
+      if (steps < 0) break;  // stopped while collecting
+      env_steps += steps;
+      done = e;
+      policy.Assign(learners.policy());
       EvalRow row;
       row.stage = static_cast<int>(stage);
       row.bound = ep.bound;
       row.episode = e;
       row.global_episode = ++global_episode;
       row.env_steps = env_steps;
-      row.policy_version = version();
+      row.policy_version = learners.version();
       row.eval = Evaluate(policy, system, reward_basins, truth, ep, config.eval, config.integrator);
       row.wall_seconds = Since(t0);
       const double dt = Since(te);
-      Progress(progress, row, dt > 0 ? static_cast<long>((env_steps - steps_before) / dt) : 0);
+      Progress(progress, row, dt > 0 ? static_cast<long>(steps / dt) : 0);
       if (summary.episodes_to_90 < 0 && row.eval.verified_success >= 0.9) {
         summary.episodes_to_90 = e;
         summary.env_steps_to_90 = env_steps - stage_start_steps;
       }
       result.curve.push_back(row);
+      source.Evaluated(row);
     }
-    if (e == 1) break;  // stopped before this stage began
+    if (done == 0) break;  // stopped before this stage's first episode
     const EvalRow& last = result.curve.back();
-    summary.episodes = e - 1;
+    summary.episodes = done;
     summary.env_steps = env_steps - stage_start_steps;
     summary.success = last.eval.success;
     summary.verified_success = last.eval.verified_success;
     summary.final_eval = last.eval;
-    summary.policy = ToProto(current());
+    summary.policy = ToProto(learners.policy());
     result.stages.push_back(summary);
-    if (stop && stop->load()) break;
   }
-  result.stopped = stop && stop->load();
+  result.stopped = stopped();
   result.wall_seconds = Since(t0);
   result.rejected = cem ? cem->rejected() : ddpg->rejected();
   result.refused_updates = ddpg ? ddpg->refused_updates() : 0;

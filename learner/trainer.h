@@ -85,8 +85,38 @@ struct TrainResult {
   bool stopped = false;  // interrupted before the last episode
 };
 
+// The learner of a run: exactly one of the two is set.
+struct Learners {
+  CemLearner* cem = nullptr;
+  DdpgLearner* ddpg = nullptr;
+  const Mlp& policy() const { return cem ? cem->policy() : ddpg->policy(); }
+  uint64_t version() const { return cem ? cem->version() : ddpg->version(); }
+};
+
+// Where the experience of one episode comes from: the in-process rollout
+// workers or, in the distributed runtime (learner/dds_trainer.h), actors over
+// DDS. Train() owns the learners, the curriculum, evaluation and the result;
+// a source collects one episode of the current stage and lets the learner
+// learn from it. Called on Train's thread only.
+class ExperienceSource {
+ public:
+  virtual ~ExperienceSource() = default;
+  // Stage `stage` (bound ep.bound) begins; the learners hold its warm start
+  // (DDPG's replay buffer is already cleared).
+  virtual void BeginStage(int stage, const EpisodeConfig& ep, Learners learners) = 0;
+  // Collects one episode and learns from it. Returns the environment steps
+  // the learner used, or -1 if it stopped first (*stop set); throws on failure.
+  virtual long RunEpisode(Learners learners) = 0;
+  // After each episode's evaluation.
+  virtual void Evaluated(const EvalRow& row) { (void)row; }
+};
+
 // progress (may be null) gets one line per episode. When *stop (may be null)
 // becomes true the run ends after the current episode (result.stopped).
+TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                  GroundTruthLabeler& truth, const TrainerConfig& config, ExperienceSource& source,
+                  std::ostream* progress, const std::atomic<bool>* stop = nullptr);
+// The in-process run: Train with RolloutWorkers in this thread as the source.
 TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
                   GroundTruthLabeler& truth, const TrainerConfig& config, std::ostream* progress,
                   const std::atomic<bool>* stop = nullptr);

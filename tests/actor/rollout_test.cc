@@ -96,5 +96,28 @@ TEST(Rollout, ContinuousStepsGiveConsistentTransitions) {
   EXPECT_DOUBLE_EQ(total, t.total_reward());
 }
 
+// The distributed learner replays a published trajectory: its transitions
+// are the ones Step() produced online.
+TEST(Rollout, TrajectoryTransitionsMatchTheOnlineOnes) {
+  auto sys = MakeSystem("duffing");
+  RolloutConfig rc;
+  rc.envs = 1;
+  PumpPolicy pi;
+  RolloutWorker w(sys, CrudeBasins(), EpisodeConfig{}, rc);
+  std::vector<Transition> online;
+  std::vector<pb::Trajectory> done;
+  for (int k = 0; k < 300 && done.empty(); ++k) done = w.Step(pi, 7, &online);
+  ASSERT_EQ(done.size(), 1u);
+  const auto replayed = ToTransitions(done.front());
+  ASSERT_EQ(replayed.size(), online.size());
+  for (size_t k = 0; k < online.size(); ++k) {
+    EXPECT_EQ(replayed[k].obs, online[k].obs);
+    EXPECT_DOUBLE_EQ(replayed[k].action, online[k].action);
+    EXPECT_EQ(replayed[k].reward, online[k].reward);
+    EXPECT_EQ(replayed[k].next_obs, online[k].next_obs);
+    EXPECT_EQ(replayed[k].terminal, online[k].terminal);
+  }
+}
+
 }  // namespace
 }  // namespace attractor

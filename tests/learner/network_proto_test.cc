@@ -96,5 +96,21 @@ TEST(NetworkProto, CriticRefusesMismatches) {
   ExpectRefused(m, &net, "value 5 is not finite");
 }
 
+// Actors build their policy network from the snapshot alone.
+TEST(NetworkProto, MlpFromProtoTakesTheMessageShape) {
+  Mlp a({3, 64, 64, 1}, Activation::kTanh);
+  a.Init(2);
+  const Mlp b = MlpFromProto(ToProto(a));
+  EXPECT_EQ(b.sizes(), a.sizes());
+  EXPECT_EQ(b.output_activation(), Activation::kTanh);
+  EXPECT_EQ(b.params(), a.params());
+  pb::NetworkParams huge = ToProto(a);
+  huge.set_layer_sizes(1, 1u << 20);
+  EXPECT_THROW(MlpFromProto(huge), InputError);
+  pb::NetworkParams critic = ToProto(a);
+  critic.set_kind("critic");
+  EXPECT_THROW(MlpFromProto(critic), InputError);
+}
+
 }  // namespace
 }  // namespace attractor::learner

@@ -1,0 +1,205 @@
+#include "actor/actor_process.h"
+
+#include <chrono>
+#include <cmath>
+#include <optional>
+#include <ostream>
+#include <string>
+
+#include "actor/rollout.h"
+#include "common/dds/topics.h"
+#include "common/errors.h"
+#include "common/proto_convert.h"
+#include "learner/mlp_policy.h"
+#include "learner/network_proto.h"
+
+namespace attractor {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+bool SameEpisode(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b) {
+  return a.bound() == b.bound() && a.dt() == b.dt() && a.t1() == b.t1() && a.t2() == b.t2() &&
+         a.success_reward() == b.success_reward() && a.from_attractor() == b.from_attractor() &&
+         a.to_attractor() == b.to_attractor();
+}
+
+class Actor {
+ public:
+  Actor(SystemPtr system, std::shared_ptr<BasinClassifier> basins, const ActorOptions& options,
+        std::ostream* log, ActorStats* stats)
+      : system_(std::move(system)),
+        basins_(std::move(basins)),
+        options_(options),
+        log_(log),
+        stats_(stats),
+        expected_system_(ToProto(*system_, system_->DefaultDomain())),
+        participant_(dds::MakeParticipant(options.participant)),
+        policy_reader_(participant_, pb::PAYLOAD_KIND_POLICY),
+        writer_(participant_, pb::PAYLOAD_KIND_TRAJECTORY,
+                dds::WriterOptions{.sender_id = options.actor_id}) {}
+
+  ActorExit Run(const std::atomic<bool>* stop) {
+    auto stopped = [&] { return stop && stop->load(); };
+    last_new_version_ = Clock::now();
+    Log("waiting for a policy (domain " + std::to_string(options_.participant.domain_id) +
+        ", run " + options_.participant.run_id + ")");
+    auto last_status = Clock::now();
+    while (!stopped()) {
+      while (auto r = policy_reader_.TryPop())
+        if (Apply(r->As<pb::PolicySnapshot>())) return ActorExit::kFinal;
+      if (Since(last_new_version_) > options_.idle_timeout) {
+        Log("no new policy for " + std::to_string(options_.idle_timeout) + " s: exiting");
+        return ActorExit::kIdle;
+      }
+      if (!policy_ || AtLimit()) {
+        // Wait for a (newer) policy without spinning.
+        if (auto r = policy_reader_.WaitPop(std::chrono::milliseconds(100))) {
+          if (Apply(r->As<pb::PolicySnapshot>())) return ActorExit::kFinal;
+        } else if (policy_ && Since(limit_reached_) > options_.throttle_wait) {
+          per_version_ = 0;  // the learner wants more of this version
+        }
+        continue;
+      }
+      const bool was_at_limit = AtLimit();
+      std::vector<pb::Trajectory> done;
+      if (algorithm_ == "cem") {
+        done = worker_->RunEpisodes(*policy_, version_);
+      } else {
+        done = worker_->Step(*policy_, version_, nullptr);
+      }
+      stats_->env_steps = worker_->env_steps() + steps_before_worker_;
+      for (const auto& t : done) {
+        if (writer_.Publish(static_cast<uint64_t>(stats_->trajectories), t)) {
+          ++stats_->trajectories;
+        } else {
+          ++stats_->publish_failures;
+        }
+        ++per_version_;
+      }
+      if (!was_at_limit && AtLimit()) limit_reached_ = Clock::now();
+      if (Since(last_status) > 5.0) {
+        last_status = Clock::now();
+        Log("status: version " + std::to_string(version_) + ", " +
+            std::to_string(stats_->versions) + " versions received, " +
+            std::to_string(stats_->trajectories) + " trajectories, " +
+            std::to_string(stats_->env_steps) + " env steps");
+      }
+    }
+    return ActorExit::kStopped;
+  }
+
+ private:
+  bool AtLimit() const { return limit_ > 0 && per_version_ >= limit_; }
+
+  void Log(const std::string& line) {
+    if (log_) *log_ << "[actor " << options_.actor_id << "] " << line << std::endl;
+  }
+
+  // Takes a snapshot in; returns true if it is final.
+  bool Apply(const pb::PolicySnapshot& s) {
+    if (s.final()) {
+      Log("final policy (version " + std::to_string(s.version()) + "): exiting after " +
+          std::to_string(stats_->trajectories) + " trajectories");
+      return true;
+    }
+    const bool new_stage = !policy_ || !SameEpisode(s.episode(), episode_);
+    limit_ = static_cast<int64_t>(s.max_trajectories_per_version());
+    if (!new_stage && s.version() < version_) return false;  // old
+    if (!new_stage && s.version() == version_) {
+      per_version_ = 0;  // republished: the learner wants more of this version
+      return false;
+    }
+    CheckSameSystem(expected_system_, s.system());
+    Domain domain;
+    SystemFromProto(s.system(), &domain);
+    const learner::Mlp net = learner::MlpFromProto(s.actor());
+    if (policy_ && policy_->network().sizes() == net.sizes() && !new_stage &&
+        s.algorithm() == algorithm_) {
+      policy_->Assign(net);
+    } else {
+      policy_.emplace(net, learner::ObservationScaler(domain));
+    }
+    algorithm_ = s.algorithm();
+    if (new_stage) {
+      const AttractorSet& attractors = basins_->attractors();
+      EpisodeConfig ep;
+      ep.bound = s.episode().bound();
+      ep.dt = s.episode().dt();
+      ep.t1 = s.episode().t1();
+      ep.t2 = s.episode().t2();
+      ep.success_reward = s.episode().success_reward();
+      ep.from = attractors.Find(s.episode().from_attractor());
+      ep.to = attractors.Find(s.episode().to_attractor());
+      ep.domain = domain;
+      if (ep.from < 0 || ep.to < 0)
+        throw InputError("policy for attractors " + s.episode().from_attractor() + "->" +
+                         s.episode().to_attractor() +
+                         " unknown to this basin model (known: " + attractors.Names() + ")");
+      Validate(ep, *system_, attractors);
+      RolloutConfig rc;
+      rc.envs = options_.envs;
+      rc.noise = options_.noise;
+      rc.seed = options_.seed + options_.actor_id + 1000 * static_cast<uint64_t>(stages_);
+      rc.actor_id = options_.actor_id;
+      if (worker_) steps_before_worker_ += worker_->env_steps();
+      worker_ = std::make_unique<RolloutWorker>(system_, basins_, ep, rc, options_.integrator);
+      episode_ = s.episode();
+      stats_->stage_changes = stages_++;
+      Log("policy version " + std::to_string(s.version()) + " (" + s.algorithm() +
+          ", F=" + std::to_string(ep.bound) + ", " + s.episode().from_attractor() + "->" +
+          s.episode().to_attractor() + "): new stage, rollout worker rebuilt");
+    }
+    if (stats_->versions == 0) {
+      stats_->first_version = s.version();
+      Log("first policy: version " + std::to_string(s.version()));
+    }
+    ++stats_->versions;
+    stats_->last_version = s.version();
+    version_ = s.version();
+    per_version_ = 0;
+    last_new_version_ = Clock::now();
+    return false;
+  }
+
+  SystemPtr system_;
+  std::shared_ptr<BasinClassifier> basins_;
+  ActorOptions options_;
+  std::ostream* log_;
+  ActorStats* stats_;
+  pb::SystemSpec expected_system_;
+  std::shared_ptr<dds::Participant> participant_;
+  dds::EnvelopeReader policy_reader_;
+  dds::EnvelopeWriter writer_;
+  std::optional<learner::MlpPolicy> policy_;
+  std::string algorithm_;
+  pb::EpisodeConfig episode_;
+  std::unique_ptr<RolloutWorker> worker_;
+  uint64_t version_ = 0;
+  int stages_ = 0;
+  long steps_before_worker_ = 0;
+  int64_t limit_ = 0;        // trajectories per version, 0 = none
+  int64_t per_version_ = 0;  // published under version_
+  Clock::time_point limit_reached_ = Clock::now();
+  Clock::time_point last_new_version_ = Clock::now();
+};
+
+}  // namespace
+
+ActorExit RunActor(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                   const ActorOptions& options, std::ostream* log, ActorStats* stats,
+                   const std::atomic<bool>* stop) {
+  if (options.envs < 1) throw InputError("--envs must be >= 1");
+  if (!(options.idle_timeout > 0.0) || !std::isfinite(options.idle_timeout))
+    throw InputError("--idle-timeout must be > 0 seconds");
+  Validate(options.noise);
+  ActorStats local;
+  Actor actor(std::move(system), std::move(reward_basins), options, log, stats ? stats : &local);
+  return actor.Run(stop);
+}
+
+}  // namespace attractor

@@ -1,0 +1,63 @@
+// The attractor-actor process body (DESIGN §3): subscribes to the learner's
+// Policy topic, rolls out with the newest snapshot through a RolloutWorker and
+// publishes every finished Trajectory (policy_version and actor_id set).
+//
+// - A newer snapshot replaces the policy between rollout steps (DDPG,
+//   continuous mode) or between batches (CEM: a batch of `envs` episodes is
+//   one version); a snapshot with another episode config (a new curriculum
+//   stage) rebuilds the RolloutWorker, with episode seeds
+//   seed + actor_id + 1000 * stage_changes.
+// - Rate limit: after snapshot.max_trajectories_per_version trajectories under
+//   one version the actor waits for a newer one, at most throttle_wait
+//   seconds, then goes on (a learner that waits for more never deadlocks);
+//   the same version published again also lets it go on.
+// - Ends on a snapshot flagged final, on *stop, or after idle_timeout seconds
+//   without a new policy version.
+//
+// Thread safety: RunActor runs on the calling thread; DDS threads only queue.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <iosfwd>
+#include <memory>
+
+#include "actor/noise.h"
+#include "attractor.pb.h"
+#include "common/basin_classifier.h"
+#include "common/dds/participant.h"
+#include "common/dynamical_system.h"
+#include "common/integrator.h"
+
+namespace attractor {
+
+struct ActorOptions {
+  dds::ParticipantOptions participant;  // domain, run id, profile
+  uint32_t actor_id = 0;
+  int envs = 1;       // environments stepped together, > 0
+  uint64_t seed = 1;  // base seed; episode seeds use seed + actor_id
+  NoiseConfig noise;  // exploration
+  IntegratorOptions integrator;
+  double idle_timeout = 30.0;  // seconds without a new policy version: exit
+  double throttle_wait = 1.0;  // seconds, see the rate limit above
+};
+
+enum class ActorExit { kFinal, kIdle, kStopped };
+
+struct ActorStats {
+  int64_t versions = 0;  // distinct policy versions received
+  uint64_t first_version = 0;
+  uint64_t last_version = 0;
+  int64_t trajectories = 0;  // published
+  int64_t publish_failures = 0;
+  long env_steps = 0;
+  int stage_changes = 0;
+};
+
+// Throws InputError on bad options or a snapshot for another system (the
+// learner and this actor disagree on --param), std::runtime_error from DDS.
+ActorExit RunActor(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                   const ActorOptions& options, std::ostream* log, ActorStats* stats,
+                   const std::atomic<bool>* stop);
+
+}  // namespace attractor

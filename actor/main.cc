@@ -1,0 +1,93 @@
+// attractor-actor: one actor process of the distributed runtime. Rolls out
+// the learner's newest policy (topic Policy) and publishes trajectories
+// (topic Trajectory) on local DDS, or per --dds-profile. See
+// actor/actor_process.h.
+#include <atomic>
+#include <csignal>
+#include <cstdlib>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "actor/actor_process.h"
+#include "common/cli_flags.h"
+#include "common/errors.h"
+#include "common/systems.h"
+#include "learner/basin_source.h"
+
+namespace {
+
+constexpr char kProgram[] = "attractor-actor";
+
+std::atomic<bool> g_stop{false};
+extern "C" void OnSignal(int) {
+  if (g_stop.exchange(true)) std::_Exit(130);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace attractor;
+  CLI::App app{"Roll out the learner's newest policy and publish trajectories over DDS.", kProgram};
+  cli::SystemFlags flags;
+  cli::AddSystemFlags(&app, flags);
+  ActorOptions options;
+  std::string basin_model;
+  app.add_option("--run-id", options.participant.run_id, "run id (DDS partition)")->required();
+  app.add_option("--dds-domain", options.participant.domain_id,
+                 "DDS domain id (as the learner's --dds-domain)")
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
+  app.add_option("--dds-profile", options.participant.profile_file,
+                 "Fast DDS XML profile (default: built-in loopback-only participant)")
+      ->type_name("FILE");
+  app.add_option("--actor-id", options.actor_id, "this actor's id (trajectories, seeds)")
+      ->check(cli::kNonNegative)
+      ->capture_default_str();
+  app.add_option("--envs", options.envs, "environments stepped together in this process")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  app.add_option("--seed", options.seed, "base seed; episode seeds use seed + actor id")
+      ->check(cli::kNonNegative)
+      ->capture_default_str();
+  app.add_option("--noise", options.noise.kind, "exploration noise: ou, gaussian or none")
+      ->capture_default_str();
+  app.add_option("--noise-sigma", options.noise.sigma, "noise standard deviation per step (a / F)")
+      ->capture_default_str();
+  app.add_option("--noise-theta", options.noise.theta, "OU mean reversion per step")
+      ->capture_default_str();
+  app.add_option("--idle-timeout", options.idle_timeout,
+                 "exit after this many seconds without a new policy version")
+      ->capture_default_str();
+  app.add_option("--basin-model", basin_model,
+                 "basin model for the reward (default: the cached model of this system)")
+      ->type_name("FILE");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
+    return cli::Fail(kProgram, e.what());
+  }
+  try {
+    options.participant.name = "attractor-actor-" + std::to_string(options.actor_id);
+    const SystemConfig system_config = cli::Resolve(flags);
+    SystemPtr system = BuildSystem(system_config);
+    options.integrator = system_config.integrator;
+    RewardBasins basins = LoadRewardBasins(system_config, basin_model);
+    std::signal(SIGINT, OnSignal);
+    std::signal(SIGTERM, OnSignal);
+    ActorStats stats;
+    const ActorExit how = RunActor(system, basins.classifier, options, &std::cerr, &stats, &g_stop);
+    std::cerr << "[actor " << options.actor_id << "] done: " << stats.trajectories
+              << " trajectories, " << stats.env_steps << " env steps, versions "
+              << stats.first_version << ".." << stats.last_version << " (" << stats.versions
+              << " received)\n";
+    if (how == ActorExit::kStopped) return 130;
+  } catch (const InputError& e) {
+    return cli::Fail(kProgram, e.what());
+  } catch (const std::exception& e) {
+    std::cerr << kProgram << ": error: " << cli::OneLine(e.what()) << std::endl;
+    return 1;
+  }
+  return 0;
+}

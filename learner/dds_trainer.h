@@ -1,0 +1,85 @@
+// The distributed learner (DESIGN §3): the in-process trainer's loop
+// (learner/trainer.h Train: learners, curriculum, evaluation, run result) with
+// actors over DDS as its ExperienceSource.
+//
+//   Policy      learner -> actors: PolicySnapshot {version, episode config,
+//               actor network, rate limit}; the last one is flagged final.
+//   Trajectory  actors -> learner: finished rollouts, policy_version set.
+//   EvalReport  learner -> anyone: one per evaluation.
+//
+// CEM: version v is published; the first N trajectories of version v (and of
+// the current stage) are the episode's batch; other versions are stale
+// (counted, not used). Each actor is asked to publish at most ceil(N / actors)
+// trajectories per version.
+// DDPG (Ape-X-DPG style): one ingested trajectory = one episode. Its
+// transitions enter the replay buffer and the rate limiter applies
+// updates_per_step updates per ingested environment step (credit carried
+// over); the actor is published every publish_every updates, and at the end of
+// an episode that published nothing (the same version again before the replay
+// buffer allows updates: rate-limited actors take it as "go on"). Staleness of a trajectory = the
+// number of publications newer than its policy version; beyond max_staleness it is dropped (counted
+// stale). Actors publish at most max_trajectories_per_version trajectories per version before
+// waiting for a newer one.
+//
+// Thread safety: TrainOverDds runs on the calling thread; DDS threads only
+// queue samples (common/dds/topics.h).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <iosfwd>
+#include <memory>
+#include <string>
+
+#include "common/dds/participant.h"
+#include "learner/trainer.h"
+
+namespace attractor::learner {
+
+struct DdsRunOptions {
+  dds::ParticipantOptions participant;   // domain, run id (partition), profile
+  double idle_timeout = 30.0;            // seconds without any trajectory: error
+  int publish_every = 50;                // ddpg: updates between publications, > 0
+  int max_staleness = 4;                 // ddpg: publications behind before a drop; < 0: never
+  int max_trajectories_per_version = 1;  // ddpg: sent to actors; 0 = no limit
+};
+
+// Throws InputError naming the field.
+void Validate(const DdsRunOptions& options);
+
+// Measured over the whole run.
+struct DdsRunStats {
+  int64_t trajectories = 0;  // received and valid (used or stale)
+  int64_t used = 0;          // learned from
+  int64_t stale = 0;         // other version (cem), other stage, or too old (ddpg)
+  int64_t rejected = 0;      // refused by the reader (other run/system/schema, bad body)
+  int64_t used_env_steps = 0;
+  int64_t updates = 0;  // ddpg: applied updates
+  int64_t publications = 0;
+  double mean_staleness = 0.0;  // ddpg: publications behind, over used trajectories
+  int max_staleness = 0;
+  double mean_staleness_updates = 0.0;  // ddpg: updates behind, over used trajectories
+  int max_actors = 0;                   // most trajectory writers matched at once
+  double UpdatesPerEnvStep() const {
+    return used_env_steps > 0 ? static_cast<double>(updates) / used_env_steps : 0.0;
+  }
+};
+
+struct DdsTrainResult {
+  TrainResult train;
+  DdsRunStats stats;
+};
+
+// Runs the curriculum with actors over DDS and publishes a final snapshot at
+// the end (also when it throws). progress gets Train's episode lines plus a
+// "[dds] ..." line every 10 episodes. Throws std::runtime_error when no
+// trajectory arrives for idle_timeout seconds, InputError on bad options.
+DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                            GroundTruthLabeler& truth, const TrainerConfig& config,
+                            const DdsRunOptions& options, std::ostream* progress,
+                            const std::atomic<bool>* stop = nullptr);
+
+// stats as one JSON object (dds.json in the run directory).
+std::string StatsJson(const DdsRunStats& stats);
+
+}  // namespace attractor::learner

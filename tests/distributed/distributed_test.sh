@@ -1,0 +1,146 @@
+#!/usr/bin/env bash
+# Multi-process tests of the distributed runtime on local DDS (default,
+# loopback-only participants; no profile):
+#   distributed_test.sh LEARNER ACTOR MODEL CASE
+# CASE:
+#   cem          CEM, F = 4, 30 episodes, 2 actors x 15 envs
+#   ddpg         DDPG, F = 4, 100 episodes, 2 actors
+#   late_actor   CEM; actor 1 starts after episode 10: it gets version v > 0
+#                within 5 s and contributes trajectories
+#   killed_actor DDPG, 3 actors; actor 2 is SIGKILLed after episode 20
+# Each run must reach >= 90% verified success at some evaluation (eval.csv
+# column 8). The domain id comes from this shell's pid, the run id from the
+# case; every process started here is killed on exit, also on failure, and
+# the whole case is bounded by a 100 s deadline (CTest's TIMEOUT is 150 s).
+set -euo pipefail
+learner=$1 actor=$2 model=$3 case=$4
+domain=$(($$ % 200 + 10))
+run_id="distributed-$case-$$"
+tmp=$(mktemp -d)
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+fail() {
+  echo "FAIL: $*" >&2
+  for f in "$tmp"/*.log; do [[ -e $f ]] && { echo "--- $f" >&2; tail -n 20 "$f" >&2; }; done
+  exit 1
+}
+
+deadline=$((SECONDS + 100))
+common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20)
+
+start_learner() {  # ALGO EPISODES
+  "$learner" "${common[@]}" --algo "$1" --bounds 4 --episodes "$2" --eval-rollouts 30 \
+    --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
+  learner_pid=$!
+  pids+=("$learner_pid")
+}
+
+start_actor() {  # ID ENVS
+  "$actor" "${common[@]}" --actor-id "$1" --envs "$2" --seed 1 \
+    2>"$tmp/actor$1.log" &
+  pids+=($!)
+}
+
+wait_for_episode() {  # N: the learner's progress reached episode N
+  while ((SECONDS < deadline)); do
+    grep -q "episode $1\]" "$tmp/learner.log" 2>/dev/null && return 0
+    kill -0 "$learner_pid" 2>/dev/null || return 1
+    sleep 0.1
+  done
+  return 1
+}
+
+wait_learner() {  # the learner's exit status, or failure at the deadline
+  while kill -0 "$learner_pid" 2>/dev/null; do
+    ((SECONDS < deadline)) || fail "the learner still runs after 100 s"
+    sleep 0.1
+  done
+  local rc=0
+  wait "$learner_pid" || rc=$?
+  ((rc == 0)) || fail "learner exited with $rc"
+}
+
+check_run() {
+  wait_learner
+  cat "$tmp/learner.out"
+  grep '^\[dds\]' "$tmp/learner.log" | tail -n 1
+  for f in eval.csv summary.json config.toml dds.json; do
+    [[ -s "$tmp/run/$f" ]] || fail "missing $f"
+  done
+  awk -F, 'NR > 1 { if ($8 > best) { best = $8; at = $3 } last = $8 }
+           END { printf "best verified success %.2f at episode %d, final %.2f\n", best, at, last;
+                 exit !(best >= 0.9) }' "$tmp/run/eval.csv" || fail "verified success < 0.9"
+}
+
+# An actor exits 0 after the learner's final snapshot.
+check_actor_done() {  # ID
+  for _ in $(seq 1 50); do
+    grep -q "final policy" "$tmp/actor$1.log" && return 0
+    sleep 0.1
+  done
+  fail "actor $1 did not see the final policy"
+}
+
+case "$case" in
+  cem)
+    start_learner cem 30
+    start_actor 0 15
+    start_actor 1 15
+    check_run
+    check_actor_done 0
+    check_actor_done 1
+    ;;
+  ddpg)
+    start_learner ddpg 100
+    start_actor 0 1
+    start_actor 1 1
+    check_run
+    check_actor_done 0
+    check_actor_done 1
+    ;;
+  late_actor)
+    start_learner cem 150
+    start_actor 0 15
+    wait_for_episode 10 || fail "the learner did not reach episode 10"
+    start_actor 1 15
+    got=""
+    for _ in $(seq 1 50); do
+      got=$(sed -n 's/.*first policy: version \([0-9]*\).*/\1/p' "$tmp/actor1.log")
+      [[ -n $got ]] && break
+      sleep 0.1
+    done
+    [[ -n $got ]] || fail "the late actor got no policy within 5 s"
+    ((got > 0)) || fail "the late actor got version $got, expected the current one (> 0)"
+    echo "late actor: first policy version $got"
+    check_run
+    check_actor_done 1
+    n=$(sed -n 's/.*done: \([0-9]*\) trajectories.*/\1/p' "$tmp/actor1.log")
+    ((${n:-0} > 0)) || fail "the late actor contributed no trajectories"
+    echo "late actor: $n trajectories"
+    ;;
+  killed_actor)
+    start_learner ddpg 100
+    start_actor 0 1
+    start_actor 1 1
+    start_actor 2 1
+    victim=${pids[-1]}
+    wait_for_episode 20 || fail "the learner did not reach episode 20"
+    kill -KILL "$victim"
+    echo "killed actor 2 at episode 20"
+    check_run
+    check_actor_done 0
+    ! kill -0 "$victim" 2>/dev/null || fail "the killed actor still runs"
+    ! grep -q "final policy" "$tmp/actor2.log" || fail "the killed actor saw the end of the run"
+    ;;
+  *)
+    echo "unknown case $case" >&2
+    exit 2
+    ;;
+esac
