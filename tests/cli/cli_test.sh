@@ -8,34 +8,7 @@ case_name=$2
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
-fail() {
-  echo "FAIL [$case_name]: $*" >&2
-  echo "--- stdout:" >&2; head -n 20 "$tmp/out" >&2
-  echo "--- stderr:" >&2; cat "$tmp/err" >&2
-  exit 1
-}
-
-# run [ARGS...]: runs the binary with stdin from $tmp/in (empty by default).
-run() {
-  [[ -f "$tmp/in" ]] || : >"$tmp/in"
-  "$bin" "$@" <"$tmp/in" >"$tmp/out" 2>"$tmp/err"
-  status=$?
-}
-
-# expect_error PATTERN ARGS...: exit 2, one stderr line matching PATTERN (ERE).
-expect_error() {
-  local pattern=$1
-  shift
-  run "$@"
-  [[ $status -eq 2 ]] || fail "exit status $status, expected 2"
-  [[ $(wc -l <"$tmp/err") -eq 1 ]] || fail "stderr is not exactly one line"
-  grep -Eq "$pattern" "$tmp/err" || fail "stderr does not match '$pattern'"
-}
-
-expect_ok() {
-  run "$@"
-  [[ $status -eq 0 ]] || fail "exit status $status, expected 0"
-}
+source "$(dirname "${BASH_SOURCE[0]}")/../cli_lib.sh"
 
 # attractor_count ARGS...: number of attractors in `attractors --json` output.
 attractor_count() {

@@ -3,7 +3,9 @@
 # nothing off loopback. The test makes a network namespace whose only exit
 # (its default route, IPv4 and multicast) is a veth pair into a sink namespace,
 # runs real DDS traffic inside it (the dds_test binary: discovery, policies,
-# 1000 trajectories), and asserts that the sink received zero packets. A
+# 1000 trajectories, and default participants created while a stock
+# multicast profile sits in FASTRTPS_DEFAULT_PROFILES_FILE), and asserts that
+# the sink received zero packets. A
 # positive control first sends one UDP multicast datagram from the same
 # namespace and checks that the sink counts it, so a zero is a real zero.
 # Everything is created here and removed on exit, also on failure.
@@ -45,15 +47,15 @@ settle() { sleep 0.5; }
 
 settle
 base=$(rx)
-# Positive control: one multicast datagram (to the RTPS discovery group).
-ip netns exec "$ns" bash -c 'echo probe >/dev/udp/239.255.0.1/7400' || true
+# Positive control: one multicast datagram (any group; it can only reach the sink).
+ip netns exec "$ns" bash -c 'echo probe >/dev/udp/239.1.1.1/7400' || true
 settle
 control=$(rx)
 ((control > base)) || { echo "FAIL: the sink did not see the control packet ($base -> $control)"; exit 1; }
 
 before=$(rx)
 ip netns exec "$ns" timeout 120 "$dds_test" \
-  --gtest_filter='Topics.PolicyReachesReaderAndLateJoinerGetsLatest:Topics.ThousandTrajectoriesInOrderNoneLost:Participant.DefaultAnnouncesLoopbackAndShmOnly'
+  --gtest_filter='Topics.PolicyReachesReaderAndLateJoinerGetsLatest:Topics.ThousandTrajectoriesInOrderNoneLost:Participant.DefaultAnnouncesLoopbackAndShmOnly:Participant.ProfilesEnvironmentDoesNotChangeDefault'
 settle
 after=$(rx)
 echo "sink packets: control +$((control - base)), during DDS traffic +$((after - before))"

@@ -8,24 +8,7 @@ bin=$1 model=$2 case_name=$3 evaluator=${4:-}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
-fail() {
-  echo "FAIL [$case_name]: $*" >&2
-  echo "--- stdout:" >&2; head -n 20 "$tmp/out" >&2
-  echo "--- stderr:" >&2; cat "$tmp/err" >&2
-  exit 1
-}
-run() {
-  "$bin" "$@" >"$tmp/out" 2>"$tmp/err"
-  status=$?
-}
-expect_error() {
-  local pattern=$1
-  shift
-  run "$@"
-  [[ $status -eq 2 ]] || fail "exit status $status, expected 2"
-  [[ $(wc -l <"$tmp/err") -eq 1 ]] || fail "stderr is not exactly one line"
-  grep -Eq "$pattern" "$tmp/err" || fail "stderr does not match '$pattern'"
-}
+source "$(dirname "${BASH_SOURCE[0]}")/../cli_lib.sh"
 quick=(--in-process --basin-model "$model" --episodes 1 --eval-rollouts 2 --run-dir "$tmp/run")
 
 case $case_name in
