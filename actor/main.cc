@@ -10,7 +10,9 @@
 #include <CLI/CLI.hpp>
 
 #include "actor/actor_process.h"
+#include "actor/noise_flags.h"
 #include "common/cli_flags.h"
+#include "common/dds/cli_flags.h"
 #include "common/errors.h"
 #include "common/systems.h"
 #include "learner/basin_source.h"
@@ -33,14 +35,7 @@ int main(int argc, char** argv) {
   cli::AddSystemFlags(&app, flags);
   ActorOptions options;
   std::string basin_model;
-  app.add_option("--run-id", options.participant.run_id, "run id (DDS partition)")->required();
-  app.add_option("--dds-domain", options.participant.domain_id,
-                 "DDS domain id (as the learner's --dds-domain)")
-      ->check(CLI::Range(0, 232))
-      ->capture_default_str();
-  app.add_option("--dds-profile", options.participant.profile_file,
-                 "Fast DDS XML profile (default: built-in loopback-only participant)")
-      ->type_name("FILE");
+  dds::AddParticipantFlags(&app, options.participant, "run id (DDS partition)")->required();
   app.add_option("--actor-id", options.actor_id, "this actor's id (trajectories, seeds)")
       ->check(cli::kNonNegative)
       ->capture_default_str();
@@ -50,12 +45,7 @@ int main(int argc, char** argv) {
   app.add_option("--seed", options.seed, "base seed; episode seeds use seed + actor id")
       ->check(cli::kNonNegative)
       ->capture_default_str();
-  app.add_option("--noise", options.noise.kind, "exploration noise: ou, gaussian or none")
-      ->capture_default_str();
-  app.add_option("--noise-sigma", options.noise.sigma, "noise standard deviation per step (a / F)")
-      ->capture_default_str();
-  app.add_option("--noise-theta", options.noise.theta, "OU mean reversion per step")
-      ->capture_default_str();
+  AddNoiseFlags(&app, options.noise);
   app.add_option("--idle-timeout", options.idle_timeout,
                  "exit after this many seconds without a new policy version")
       ->capture_default_str();

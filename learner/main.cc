@@ -12,8 +12,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include "actor/noise_flags.h"
 #include "common/atomic_file.h"
 #include "common/cli_flags.h"
+#include "common/dds/cli_flags.h"
 #include "common/errors.h"
 #include "common/systems.h"
 #include "learner/basin_source.h"
@@ -57,15 +59,8 @@ int main(int argc, char** argv) {
   app.add_flag("--in-process", in_process,
                "run rollouts, learner and evaluation in this process (no DDS)");
   learner::DdsRunOptions dds;
-  app.add_option("--run-id", dds.participant.run_id,
-                 "distributed run over DDS: the run id (DDS partition) actors join");
-  app.add_option("--dds-domain", dds.participant.domain_id,
-                 "DDS domain id (--domain is the sampling domain)")
-      ->check(CLI::Range(0, 232))
-      ->capture_default_str();
-  app.add_option("--dds-profile", dds.participant.profile_file,
-                 "Fast DDS XML profile (default: built-in loopback-only participant)")
-      ->type_name("FILE");
+  dds::AddParticipantFlags(&app, dds.participant,
+                           "distributed run over DDS: the run id (DDS partition) actors join");
   app.add_option("--idle-timeout", dds.idle_timeout,
                  "distributed: fail after this many seconds without any trajectory")
       ->capture_default_str();
@@ -93,12 +88,7 @@ int main(int argc, char** argv) {
                                        "(default runs/<algo>-<from>-<to>-seed<N>)");
   app.add_option("--eval-rollouts", config.eval.rollouts, "evaluation rollouts per episode")
       ->capture_default_str();
-  app.add_option("--noise", config.noise.kind, "exploration noise: ou, gaussian or none")
-      ->capture_default_str();
-  app.add_option("--noise-sigma", config.noise.sigma, "noise standard deviation per step (a / F)")
-      ->capture_default_str();
-  app.add_option("--noise-theta", config.noise.theta, "OU mean reversion per step")
-      ->capture_default_str();
+  AddNoiseFlags(&app, config.noise);
   app.add_option("--updates-per-step", config.updates_per_step,
                  "ddpg: learner updates per environment step")
       ->capture_default_str();
