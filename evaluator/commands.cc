@@ -195,7 +195,7 @@ void RunAttractors(const AttractorsCommand& command, std::ostream& out) {
   DiscoveryOptions options;
   options.samples = command.samples;
   options.seed = command.seed;
-  options.integrator = command.system.integrator;
+  options.integrator = LabelerIntegrator(command.system.integrator);
   Validate(options, *system);
   const auto start = std::chrono::steady_clock::now();
   const AttractorSet set = DiscoverAttractors(system, options);
@@ -261,7 +261,7 @@ void RunLabel(const LabelCommand& command, std::istream& in, std::ostream& out) 
   SystemPtr system = Build(command.system);
   LabelerOptions options;
   options.horizon = command.horizon;
-  options.integrator = command.system.integrator;
+  options.integrator = LabelerIntegrator(command.system.integrator);
   Validate(options);
   const AttractorSet set = Discover(system, command.system);
   GroundTruthLabeler labeler(system, set, options);
@@ -269,10 +269,8 @@ void RunLabel(const LabelCommand& command, std::istream& in, std::ostream& out) 
   const int od = system->Dim() + 1;
   std::string names;
   for (const Interval& c : system->DefaultDomain()) names += (names.empty() ? "" : " ") + c.name;
-  std::vector<double> obs;
-  std::vector<int> lines;
   bool first = true;
-  auto flush = [&] {
+  auto flush = [&](std::vector<double>& obs, std::vector<int>& lines) {
     std::vector<Label> labels(lines.size());
     labeler.Label(obs, labels);
     for (size_t i = 0; i < labels.size(); ++i) {
@@ -288,8 +286,6 @@ void RunLabel(const LabelCommand& command, std::istream& in, std::ostream& out) 
       first = false;
     }
     out.flush();
-    obs.clear();
-    lines.clear();
   };
 
   if (command.json) {
@@ -298,21 +294,7 @@ void RunLabel(const LabelCommand& command, std::istream& in, std::ostream& out) 
       out << (i ? "," : "") << JsonString(set.attractors[i].name);
     out << "],\"labels\":[";
   }
-  std::string text;
-  for (int line = 1; std::getline(in, text); ++line) {
-    const size_t start = text.find_first_not_of(" \t\r");
-    if (start == std::string::npos || text[start] == '#') continue;
-    std::istringstream fields(text);
-    std::vector<std::string> tokens;
-    for (std::string t; fields >> t;) tokens.push_back(t);
-    if (static_cast<int>(tokens.size()) != od)
-      throw InputError("stdin line " + std::to_string(line) + ": expected " + std::to_string(od) +
-                       " values '" + names + "', got " + std::to_string(tokens.size()));
-    for (const std::string& t : tokens) obs.push_back(ParseValue(t, line));
-    lines.push_back(line);
-    if (lines.size() >= 4096) flush();
-  }
-  flush();
+  ReadObservations(in, od, names, flush);
   if (command.json) out << "]}\n";
 }
 
@@ -331,7 +313,7 @@ void RunEpisode(const EpisodeCommand& command, std::ostream& out) {
     throw InputError("unknown target attractor '" + command.to + "' (known: " + set.Names() + ")");
   Validate(config, *system, set);
   LabelerOptions options;
-  options.integrator = command.system.integrator;
+  options.integrator = LabelerIntegrator(command.system.integrator);
   auto labeler = std::make_shared<GroundTruthLabeler>(system, set, options);
   Env env(system, labeler, config, command.system.integrator);
 
