@@ -195,7 +195,7 @@ void RunAttractors(const AttractorsCommand& command, std::ostream& out) {
   DiscoveryOptions options;
   options.samples = command.samples;
   options.seed = command.seed;
-  options.integrator = LabelerIntegrator(command.system.integrator);
+  options.integrator = command.system.integrator;
   Validate(options, *system);
   const auto start = std::chrono::steady_clock::now();
   const AttractorSet set = DiscoverAttractors(system, options);
