@@ -1,7 +1,8 @@
-// The in-process trainer: rollout workers, a learner and evaluation joined by
-// in-memory hand-offs, with the curriculum F = 4 -> 2 -> 1 (each stage warm-
-// started from the previous one). The distributed runtime runs the same
-// RolloutWorker, CemLearner/DdpgLearner and Evaluate, with DDS in between.
+// The trainer: the curriculum F = 4 -> 2 -> 1 (each stage warm-started from
+// the previous one), the CEM or DDPG learner, evaluation after every episode
+// and the run directory. Where experience comes from is an ExperienceSource:
+// RolloutWorkers in this thread (the in-process run, below) or actors over DDS
+// (learner/dds_trainer.h); everything else is the same code.
 //
 // Per episode (the paper's tables):
 //   cem : one batch of N trajectories of policy version v (plus noise), the
