@@ -3,7 +3,11 @@
 # id and a run id (partition) from the test name keep parallel tests apart.
 add_executable(dds_test dds_test.cc)
 target_link_libraries(dds_test PRIVATE attractor_dds GTest::gtest_main attractor_warnings)
-gtest_discover_tests(dds_test TEST_PREFIX "dds." PROPERTIES TIMEOUT 30)
+# Under AddressSanitizer, libfastrtps 2.9 itself deletes a StatisticsReaderImpl
+# through its base (new-delete-type-mismatch inside the library); that check
+# is off for these tests, every other ASan check stays on.
+gtest_discover_tests(dds_test TEST_PREFIX "dds." PROPERTIES TIMEOUT 30
+                     ENVIRONMENT "ASAN_OPTIONS=new_delete_type_mismatch=0")
 
 # Defence in depth: default participants in a namespace whose only exit leads
 # to a sink namespace send it zero packets (needs root and iproute2; skipped
