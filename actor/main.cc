@@ -52,12 +52,8 @@ int main(int argc, char** argv) {
   app.add_option("--basin-model", basin_model,
                  "basin model for the reward (default: the cached model of this system)")
       ->type_name("FILE");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
-    return cli::Fail(kProgram, e.what());
-  }
+  if (const int status = attractor::cli::Parse(app, argc, argv, kProgram); status >= 0)
+    return status;
   try {
     options.participant.name = "attractor-actor-" + std::to_string(options.actor_id);
     const SystemConfig system_config = cli::Resolve(flags);

@@ -93,4 +93,16 @@ inline int Fail(const char* program, const std::string& message) {
   return 2;
 }
 
+// Parses the command line. Returns -1 to go on, else the exit status: 0 for
+// --help, 2 (after one line on stderr) for bad flags.
+inline int Parse(CLI::App& app, int argc, char** argv, const char* program) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
+    return Fail(program, e.what());
+  }
+  return -1;
+}
+
 }  // namespace attractor::cli

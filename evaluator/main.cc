@@ -225,12 +225,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   plot_cmd->add_option("--gnuplot", plot.gnuplot, "gnuplot program")->capture_default_str();
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
-    return Fail(e.what());
-  }
+  if (const int status = attractor::cli::Parse(app, argc, argv, kProgram); status >= 0)
+    return status;
 
   try {
     if (attractors_cmd->parsed()) {

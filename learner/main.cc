@@ -101,12 +101,8 @@ int main(int argc, char** argv) {
   app.add_flag("--prepare-basins", prepare_basins,
                "load (or build and cache) the basin model of this system, print its path and "
                "exit (deploy/train runs this before it starts actors)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
-    return cli::Fail(kProgram, e.what());
-  }
+  if (const int status = attractor::cli::Parse(app, argc, argv, kProgram); status >= 0)
+    return status;
   try {
     if (prepare_basins) {
       const SystemConfig system_config = cli::Resolve(flags);

@@ -1,4 +1,5 @@
 #include "evaluator/fast_classifier.h"
+#include "fakes/grid_labels.h"
 
 #include <gtest/gtest.h>
 
@@ -14,24 +15,9 @@
 namespace attractor {
 namespace {
 
-AttractorSet TwoAttractors() {
-  AttractorSet set;
-  set.attractors.push_back({"SA", 1, {{-1.0, 0.2}}, 1.0, 1});
-  set.attractors.push_back({"LA", 1, {{3.0, 6.9}}, 6.0, 1});
-  return set;
-}
+using testing::LabelsOf;
+using testing::TwoAttractors;
 
-// Labels from a function of the grid point's observation.
-template <typename F>
-std::vector<int8_t> LabelsOf(const GridSpec& grid, F f) {
-  std::vector<int8_t> labels(GridPoints(grid));
-  double obs[3];
-  for (uint64_t i = 0; i < labels.size(); ++i) {
-    GridPoint(grid, i, obs);
-    labels[i] = static_cast<int8_t>(f(obs));
-  }
-  return labels;
-}
 
 TEST(FastClassifier, HalfSpaceBoundaryMidwayBetweenPoints) {
   auto sys = MakeSystem("duffing");

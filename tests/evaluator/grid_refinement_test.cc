@@ -13,30 +13,17 @@
 #include "common/systems.h"
 #include "evaluator/basin_model.h"
 #include "evaluator/fast_classifier.h"
+#include "fakes/grid_labels.h"
 
 namespace attractor {
 namespace {
 
-AttractorSet TwoAttractors() {
-  AttractorSet set;
-  set.attractors.push_back({"SA", 1, {{-1.0, 0.2}}, 1.0, 1});
-  set.attractors.push_back({"LA", 1, {{3.0, 6.9}}, 6.0, 1});
-  return set;
-}
+using testing::LabelsOf;
+using testing::TwoAttractors;
 
 // A curved two-basin pattern with bands narrower than a coarse cell.
 int Truth(const double* o) { return std::sin(0.9 * o[0] + 0.3 * o[1] + o[2]) > 0.3 ? 1 : 0; }
 
-template <typename F>
-std::vector<int8_t> LabelsOf(const GridSpec& grid, F f) {
-  std::vector<int8_t> labels(GridPoints(grid));
-  double obs[3];
-  for (uint64_t i = 0; i < labels.size(); ++i) {
-    GridPoint(grid, i, obs);
-    labels[i] = static_cast<int8_t>(f(obs));
-  }
-  return labels;
-}
 
 TEST(GridRefinement, FineGridSharesCoarsePoints) {
   auto sys = MakeSystem("duffing");
