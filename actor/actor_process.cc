@@ -127,19 +127,7 @@ class Actor {
     algorithm_ = s.algorithm();
     if (new_stage) {
       const AttractorSet& attractors = basins_->attractors();
-      EpisodeConfig ep;
-      ep.bound = s.episode().bound();
-      ep.dt = s.episode().dt();
-      ep.t1 = s.episode().t1();
-      ep.t2 = s.episode().t2();
-      ep.success_reward = s.episode().success_reward();
-      ep.from = attractors.Find(s.episode().from_attractor());
-      ep.to = attractors.Find(s.episode().to_attractor());
-      ep.domain = domain;
-      if (ep.from < 0 || ep.to < 0)
-        throw InputError("policy for attractors " + s.episode().from_attractor() + "->" +
-                         s.episode().to_attractor() +
-                         " unknown to this basin model (known: " + attractors.Names() + ")");
+      EpisodeConfig ep = FromProto(s.episode(), attractors, domain);
       Validate(ep, *system_, attractors);
       RolloutConfig rc;
       rc.envs = options_.envs;

@@ -66,6 +66,23 @@ pb::EpisodeConfig ToProto(const EpisodeConfig& c, const AttractorSet& attractors
   return e;
 }
 
+EpisodeConfig FromProto(const pb::EpisodeConfig& e, const AttractorSet& attractors,
+                        const Domain& domain) {
+  EpisodeConfig c;
+  c.bound = e.bound();
+  c.dt = e.dt();
+  c.t1 = e.t1();
+  c.t2 = e.t2();
+  c.success_reward = e.success_reward();
+  c.from = attractors.Find(e.from_attractor());
+  c.to = attractors.Find(e.to_attractor());
+  c.domain = domain;
+  if (c.from < 0 || c.to < 0)
+    throw InputError("episode for attractors " + e.from_attractor() + "->" + e.to_attractor() +
+                     " unknown to this basin model (known: " + attractors.Names() + ")");
+  return c;
+}
+
 TrajectoryRecorder::TrajectoryRecorder(const pb::SystemSpec& system,
                                        const pb::EpisodeConfig& episode)
     : system_(system), episode_(episode) {}

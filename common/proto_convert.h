@@ -24,6 +24,10 @@ SystemPtr SystemFromProto(const pb::SystemSpec& spec, Domain* domain = nullptr);
 void CheckSameSystem(const pb::SystemSpec& expected, const pb::SystemSpec& got);
 
 pb::EpisodeConfig ToProto(const EpisodeConfig& config, const AttractorSet& attractors);
+// The inverse, with the attractors looked up by name and the given domain.
+// Throws InputError for an attractor the set does not know.
+EpisodeConfig FromProto(const pb::EpisodeConfig& episode, const AttractorSet& attractors,
+                        const Domain& domain);
 
 // Records env i of an EnvBatch as a Trajectory: Begin after Reset, Add once per
 // Step (before the env moves on to the next step), End when done.

@@ -25,5 +25,11 @@ add_library(attractor_report STATIC run_report.cc)
 target_link_libraries(attractor_report PUBLIC attractor_evaluator attractor_learner
                       PRIVATE tomlplusplus::tomlplusplus attractor_warnings)
 
+# The evaluator process of the distributed runtime (DDS).
+add_library(attractor_evaluator_dds STATIC eval_process.cc)
+target_link_libraries(attractor_evaluator_dds PUBLIC attractor_report attractor_dds
+                      PRIVATE attractor_warnings)
+
 add_executable(attractor-evaluator main.cc)
-target_link_libraries(attractor-evaluator PRIVATE attractor_report CLI11::CLI11 attractor_warnings)
+target_link_libraries(attractor-evaluator PRIVATE attractor_evaluator_dds CLI11::CLI11
+                      attractor_warnings)

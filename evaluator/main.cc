@@ -16,7 +16,11 @@
 #include "common/errors.h"
 #include "evaluator/basin_plot.h"
 #include "evaluator/commands.h"
+#include "evaluator/eval_process.h"
 #include "evaluator/run_report.h"
+#include "common/dds/cli_flags.h"
+#include "common/systems.h"
+#include "learner/basin_source.h"
 
 namespace {
 
@@ -206,6 +210,31 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   report_cmd->add_option("--gnuplot", report.gnuplot, "gnuplot program")->capture_default_str();
 
+  attractor::EvaluatorOptions run;
+  SystemFlags run_flags;
+  bool run_no_report = false;
+  CLI::App* run_cmd = app.add_subcommand(
+      "run",
+      "The evaluator process of a distributed run: evaluates the learner's policy after every "
+      "episode (over DDS), publishes EvalReport, appends to eval.csv and at the end writes "
+      "summary.json and the report");
+  AddSystemFlags(run_cmd, run_flags, /*with_domain=*/true);
+  attractor::dds::AddParticipantFlags(run_cmd, run.participant, "run id (DDS partition)")
+      ->required();
+  run_cmd->add_option("--run-dir", run.run_dir, "where eval.csv, summary.json and the report go")
+      ->required();
+  run_cmd->add_option("--eval-rollouts", run.eval.rollouts, "evaluation rollouts per policy")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  run_cmd->add_option("--idle-timeout", run.idle_timeout,
+                      "fail after this many seconds without a policy from the learner")
+      ->capture_default_str();
+  run_cmd->add_option("--basin-model", run.basin_model,
+                      "basin model for the reward (default: the cached model of the system)")
+      ->type_name("FILE");
+  run_cmd->add_flag("--no-report", run_no_report, "no figures and report.md at the end");
+  run_cmd->add_option("--gnuplot", run.gnuplot, "gnuplot program")->capture_default_str();
+
   CLI::App* plot_cmd = basins_cmd->add_subcommand(
       "plot",
       "Plot x-x' slices of a model's basins at several phases (the model's classifier on a "
@@ -251,6 +280,28 @@ int main(int argc, char** argv) {
     } else if (report_cmd->parsed()) {
       report.system = Resolve(report_flags);
       attractor::RunReport(report, std::cout);
+    } else if (run_cmd->parsed()) {
+      run.system = Resolve(run_flags);
+      run.report = !run_no_report;
+      run.participant.name = "attractor-evaluator";
+      attractor::Validate(run);
+      attractor::SystemPtr system = attractor::BuildSystem(run.system);
+      attractor::RewardBasins basins = attractor::LoadRewardBasins(run.system, run.basin_model);
+      std::signal(SIGINT, OnSignal);
+      std::signal(SIGTERM, OnSignal);
+      std::cerr << "evaluator: run '" << run.participant.run_id << "' on DDS domain "
+                << run.participant.domain_id << ", " << run.eval.rollouts
+                << " rollouts per evaluation\n";
+      const auto out =
+          attractor::RunEvaluator(system, basins.classifier, *basins.truth, run, &std::cerr, &g_stop);
+      std::cout << attractor::learner::SuccessTable(out.run, out.result);
+      std::cout << "evaluated " << out.evaluated << " of " << out.received << " policies (skipped "
+                << out.skipped_versions.size() << ", rejected " << out.rejected
+                << ")\nrun directory: " << run.run_dir << "\n";
+      if (!out.finished) {
+        std::cerr << kProgram << ": interrupted; the run directory holds the evaluations done\n";
+        return 130;
+      }
     } else if (plot_cmd->parsed()) {
       plot.system = Resolve(plot_flags);
       attractor::RunBasinsPlot(plot, std::cout);

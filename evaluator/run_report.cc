@@ -121,16 +121,19 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
   const fs::path dir = command.run_dir;
   if (!fs::is_directory(dir)) throw InputError("run directory '" + command.run_dir + "' not found");
   const auto rows = ReadCurve((dir / "eval.csv").string());
-  toml::table run;
-  try {
-    run = toml::parse_file((dir / "config.toml").string());
-  } catch (const toml::parse_error& e) {
-    throw InputError("cannot read '" + (dir / "config.toml").string() + "': " +
-                     std::string(e.description()));
+  std::string algo = command.algo, from = command.from, to = command.to;
+  if (algo.empty()) {
+    toml::table run;
+    try {
+      run = toml::parse_file((dir / "config.toml").string());
+    } catch (const toml::parse_error& e) {
+      throw InputError("cannot read '" + (dir / "config.toml").string() + "': " +
+                       std::string(e.description()));
+    }
+    algo = run["run"]["algo"].value_or(std::string("?"));
+    from = run["run"]["from"].value_or(std::string("SA"));
+    to = run["run"]["to"].value_or(std::string("LA"));
   }
-  const std::string algo = run["run"]["algo"].value_or(std::string("?"));
-  const std::string from = run["run"]["from"].value_or(std::string("SA"));
-  const std::string to = run["run"]["to"].value_or(std::string("LA"));
   const std::string gnuplot = FindGnuplot(command.gnuplot);
 
   // Stage summaries from the curve.

@@ -27,6 +27,9 @@ struct ReportCommand {
   std::string basin_model;  // empty: the cached model of the system
   uint64_t seed = 1;        // initial state of the plotted switches
   std::string gnuplot = "gnuplot";
+  // The run's algorithm and direction; if algo is empty they come from the
+  // run directory's config.toml.
+  std::string algo, from, to;
 };
 // Throws InputError for a missing or malformed run directory (naming the
 // file and line) or a missing gnuplot.

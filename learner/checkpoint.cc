@@ -35,6 +35,7 @@ pb::Checkpoint Base(const std::string& algorithm, const pb::SystemSpec& system,
   c.set_stage(at.stage);
   c.set_episode(at.episode);
   c.set_env_steps(at.env_steps);
+  c.set_incarnation(at.incarnation);
   for (uint64_t w : rng.State()) c.add_rng_state(w);
   return c;
 }
@@ -42,7 +43,7 @@ pb::Checkpoint Base(const std::string& algorithm, const pb::SystemSpec& system,
 RunPosition Position(const pb::Checkpoint& c, Rng& rng) {
   if (c.rng_state_size() != 4) throw InputError("checkpoint RNG state is not 4 words");
   rng.SetState({c.rng_state(0), c.rng_state(1), c.rng_state(2), c.rng_state(3)});
-  return {c.stage(), c.episode(), c.env_steps()};
+  return {c.stage(), c.episode(), c.env_steps(), c.incarnation()};
 }
 
 void CheckAlgorithm(const pb::Checkpoint& c, const std::string& algorithm) {

@@ -23,6 +23,7 @@ struct RunPosition {
   uint32_t stage = 0;
   uint32_t episode = 0;  // episodes done in the stage
   uint64_t env_steps = 0;
+  uint32_t incarnation = 0;  // learner restarts (--resume) so far
 };
 
 pb::Checkpoint MakeCheckpoint(CemLearner& cem, const pb::SystemSpec& system,

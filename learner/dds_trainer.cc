@@ -37,11 +37,20 @@ class DdsSource final : public ExperienceSource {
         progress_(progress),
         stop_(stop),
         policy_writer_(participant, pb::PAYLOAD_KIND_POLICY),
+        episode_writer_(participant, pb::PAYLOAD_KIND_EPISODE_POLICY),
         eval_writer_(participant, pb::PAYLOAD_KIND_EVAL_REPORT),
-        reader_(participant, pb::PAYLOAD_KIND_TRAJECTORY, ReaderOptionsFor(system_)) {}
+        reader_(participant, pb::PAYLOAD_KIND_TRAJECTORY, ReaderOptionsFor(system_, obs_dim_)) {}
+
+  void Start(const RunPosition& at) override {
+    at_ = at;
+    if (progress_ && at.incarnation > 0)
+      *progress_ << "[dds] incarnation " << at.incarnation << ": published versions start at "
+                 << Wire(0) << "\n";
+  }
 
   void BeginStage(int stage, const EpisodeConfig& ep, Learners l) override {
-    (void)stage;
+    at_.stage = static_cast<uint32_t>(stage);
+    at_.episode = 0;
     episode_ = ToProto(ep, attractors_);
     credit_ = 0.0;
     last_arrival_ = Clock::now();
@@ -50,18 +59,28 @@ class DdsSource final : public ExperienceSource {
 
   long RunEpisode(Learners l) override { return l.cem ? CemEpisode(*l.cem) : DdpgEpisode(l); }
 
-  void Evaluated(const EvalRow& row) override {
-    pb::EvalReport r;
-    r.set_policy_version(row.policy_version);
-    *r.mutable_episode() = episode_;
-    r.set_episode_index(static_cast<uint32_t>(row.global_episode));
-    r.set_rollouts(static_cast<uint32_t>(row.eval.rollouts));
-    r.set_success(row.eval.success);
-    r.set_verified_success(row.eval.verified_success);
-    r.set_mean_return(row.eval.mean_return);
-    r.set_std_return(row.eval.std_return);
-    r.set_env_steps(static_cast<uint64_t>(row.env_steps));
-    eval_writer_.Publish(row.global_episode, r);
+  // The episode's policy to the evaluator (EpisodePolicy, kept for it), and
+  // its evaluation if this process evaluated.
+  void EpisodeDone(const EvalRow& row, Learners l) override {
+    at_.episode = static_cast<uint32_t>(row.episode);
+    at_.env_steps = static_cast<uint64_t>(row.env_steps);
+    global_episode_ = row.global_episode;
+    pb::PolicySnapshot s = Snapshot(l, /*final=*/false);
+    episode_writer_.Publish(s.version(), s);
+    last_episode_snapshot_ = std::move(s);
+    if (row.evaluated) {
+      pb::EvalReport r;
+      r.set_policy_version(Wire(row.policy_version));
+      *r.mutable_episode() = episode_;
+      r.set_episode_index(static_cast<uint32_t>(row.global_episode));
+      r.set_rollouts(static_cast<uint32_t>(row.eval.rollouts));
+      r.set_success(row.eval.success);
+      r.set_verified_success(row.eval.verified_success);
+      r.set_mean_return(row.eval.mean_return);
+      r.set_std_return(row.eval.std_return);
+      r.set_env_steps(static_cast<uint64_t>(row.env_steps));
+      eval_writer_.Publish(row.global_episode, r);
+    }
     if (progress_ && row.global_episode % 10 == 0) {
       *progress_ << StatsLine() << std::flush;
       stats_printed_at_ = stats_.trajectories;
@@ -75,9 +94,13 @@ class DdsSource final : public ExperienceSource {
     last_snapshot_->set_final(true);
     if (result && !result->stages.empty() && !result->curve.empty()) {
       *last_snapshot_->mutable_actor() = result->stages.back().policy;
-      last_snapshot_->set_version(result->curve.back().policy_version);
+      last_snapshot_->set_version(Wire(result->curve.back().policy_version));
     }
     policy_writer_.Publish(last_snapshot_->version(), *last_snapshot_);
+    // The evaluator's end of run: the last episode's snapshot, flagged final.
+    pb::PolicySnapshot end = last_episode_snapshot_ ? *last_episode_snapshot_ : *last_snapshot_;
+    end.set_final(true);
+    episode_writer_.Publish(end.version(), end);
   }
 
   std::string StatsLine() const {
@@ -105,29 +128,60 @@ class DdsSource final : public ExperienceSource {
   }
 
  private:
-  static dds::ReaderOptions ReaderOptionsFor(const pb::SystemSpec& system) {
+  // Trajectories of another system, or with sizes, values or actions that
+  // cannot be learned from, are rejected (and counted) by the reader.
+  static dds::ReaderOptions ReaderOptionsFor(const pb::SystemSpec& system, int obs_dim) {
     dds::ReaderOptions o;
-    o.validate = [system](const dds::Envelope&, const google::protobuf::Message& body,
-                          std::string* why) {
+    o.validate = [system, obs_dim](const dds::Envelope&, const google::protobuf::Message& body,
+                                   std::string* why) {
+      const auto& t = static_cast<const pb::Trajectory&>(body);
       try {
-        CheckSameSystem(system, static_cast<const pb::Trajectory&>(body).system());
-        return true;
+        CheckSameSystem(system, t.system());
       } catch (const InputError& e) {
         if (why) *why = std::string("trajectory ") + e.what();
         return false;
       }
+      const std::string bad = CheckTrajectory(t, obs_dim);
+      if (!bad.empty() && why) *why = "trajectory: " + bad;
+      return bad.empty();
     };
     return o;
   }
 
-  void Publish(Learners l, bool final) {
+  // Published versions: the incarnation (learner restarts) in the high bits,
+  // so that they keep increasing across --resume.
+  static constexpr int kIncarnationShift = 40;
+  uint64_t Wire(uint64_t version) const {
+    return (static_cast<uint64_t>(at_.incarnation) << kIncarnationShift) | version;
+  }
+  // The learner's version of a trajectory's policy, or nullopt if it is from
+  // another incarnation.
+  std::optional<uint64_t> Internal(uint64_t wire) const {
+    if ((wire >> kIncarnationShift) != at_.incarnation) return std::nullopt;
+    return wire & ((uint64_t{1} << kIncarnationShift) - 1);
+  }
+
+  pb::PolicySnapshot Snapshot(Learners l, bool final) const {
     pb::PolicySnapshot s;
-    s.set_version(l.version());
+    s.set_version(Wire(l.version()));
     s.set_algorithm(config_.algo);
     *s.mutable_system() = system_;
     *s.mutable_episode() = episode_;
     *s.mutable_actor() = ToProto(l.policy());
     s.set_final(final);
+    s.set_stage(at_.stage);
+    s.set_stage_episode(at_.episode);
+    s.set_global_episode(static_cast<uint32_t>(global_episode_));
+    s.set_env_steps(at_.env_steps);
+    s.set_stages(static_cast<uint32_t>(config_.bounds.size()));
+    s.set_episodes_per_stage(static_cast<uint32_t>(config_.episodes));
+    s.set_incarnation(at_.incarnation);
+    s.set_seed(config_.seed);
+    return s;
+  }
+
+  void Publish(Learners l, bool final) {
+    pb::PolicySnapshot s = Snapshot(l, final);
     if (l.cem) {
       const int actors = std::max(1, reader_.MatchedWriters());
       s.set_max_trajectories_per_version(
@@ -137,7 +191,7 @@ class DdsSource final : public ExperienceSource {
           static_cast<uint32_t>(std::max(0, options_.max_trajectories_per_version)));
     }
     policy_writer_.Publish(s.version(), s);
-    if (published_.empty() || published_.back() != s.version()) published_.push_back(s.version());
+    if (published_.empty() || published_.back() != l.version()) published_.push_back(l.version());
     last_snapshot_ = std::move(s);
     ++stats_.publications;
   }
@@ -178,10 +232,12 @@ class DdsSource final : public ExperienceSource {
     while (static_cast<int>(batch.size()) < config_.cem.trajectories) {
       auto t = Next();
       if (!t) return -1;
-      if (!SameStage(*t) || t->policy_version() != cem.version()) {
+      const auto version = Internal(t->policy_version());
+      if (!SameStage(*t) || version != cem.version()) {
         ++stats_.stale;
         continue;
       }
+      t->set_policy_version(*version);
       batch.push_back(std::move(*t));
     }
     long steps = 0;
@@ -197,27 +253,22 @@ class DdsSource final : public ExperienceSource {
     for (;;) {
       auto t = Next();
       if (!t) return -1;
-      if (!SameStage(*t)) {
+      const auto version = Internal(t->policy_version());
+      if (!SameStage(*t) || !version) {
         ++stats_.stale;
         continue;
       }
       // Publications newer than the trajectory's policy.
-      const int behind =
-          static_cast<int>(published_.end() - std::upper_bound(published_.begin(), published_.end(),
-                                                               t->policy_version()));
+      const int behind = static_cast<int>(
+          published_.end() - std::upper_bound(published_.begin(), published_.end(), *version));
       if (options_.max_staleness >= 0 && behind > options_.max_staleness) {
         ++stats_.stale;
-        continue;
-      }
-      const std::string why = CheckTrajectory(*t, obs_dim_);
-      if (!why.empty()) {
-        ++stats_.stale;  // counted as unusable; the learner counts transitions it rejects
         continue;
       }
       const double n = static_cast<double>(stats_.used);
       stats_.mean_staleness = (stats_.mean_staleness * n + behind) / (n + 1);
       const double behind_updates =
-          static_cast<double>(ddpg.version()) - static_cast<double>(t->policy_version());
+          static_cast<double>(ddpg.version()) - static_cast<double>(*version);
       stats_.mean_staleness_updates =
           (stats_.mean_staleness_updates * n + behind_updates) / (n + 1);
       stats_.max_staleness = std::max(stats_.max_staleness, behind);
@@ -248,6 +299,7 @@ class DdsSource final : public ExperienceSource {
   std::ostream* progress_;
   const std::atomic<bool>* stop_;
   dds::EnvelopeWriter policy_writer_;
+  dds::EnvelopeWriter episode_writer_;
   dds::EnvelopeWriter eval_writer_;
   dds::EnvelopeReader reader_;
   pb::EpisodeConfig episode_;
@@ -257,6 +309,9 @@ class DdsSource final : public ExperienceSource {
   DdsRunStats stats_;
   int64_t stats_printed_at_ = -1;
   std::optional<pb::PolicySnapshot> last_snapshot_;
+  std::optional<pb::PolicySnapshot> last_episode_snapshot_;
+  RunPosition at_;  // stage, episodes done in it, env steps, incarnation
+  int global_episode_ = 0;
 };
 
 }  // namespace
@@ -296,6 +351,30 @@ DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> r
   source.FinalStatsLine();
   finish(&out.train);
   return out;
+}
+
+std::string LearnerTable(const TrainerConfig& c, const DdsTrainResult& r) {
+  std::ostringstream out;
+  char line[256];
+  std::snprintf(line, sizeof line, "learner %s %s->%s, %.1f s%s\n", c.algo.c_str(), c.from.c_str(),
+                c.to.c_str(), r.train.wall_seconds,
+                r.train.start.incarnation > 0
+                    ? " (resumed: the first stage's counts start at the checkpoint)"
+                    : "");
+  out << line << "bound  episodes  env_steps\n";
+  for (const auto& s : r.train.stages) {
+    std::snprintf(line, sizeof line, "%5g  %8d  %9ld\n", s.bound, s.episodes, s.env_steps);
+    out << line;
+  }
+  const DdsRunStats& s = r.stats;
+  std::snprintf(line, sizeof line,
+                "trajectories %lld (used %lld, stale %lld, rejected %lld), updates/env step %.3f, "
+                "staleness %.2f (max %d) publications, checkpoints %d\n",
+                static_cast<long long>(s.trajectories), static_cast<long long>(s.used),
+                static_cast<long long>(s.stale), static_cast<long long>(s.rejected),
+                s.UpdatesPerEnvStep(), s.mean_staleness, s.max_staleness, r.train.checkpoints);
+  out << line;
+  return out.str();
 }
 
 std::string StatsJson(const DdsRunStats& s) {

@@ -2,10 +2,19 @@
 // (learner/trainer.h Train: learners, curriculum, evaluation, run result) with
 // actors over DDS as its ExperienceSource.
 //
-//   Policy      learner -> actors: PolicySnapshot {version, episode config,
-//               actor network, rate limit}; the last one is flagged final.
-//   Trajectory  actors -> learner: finished rollouts, policy_version set.
-//   EvalReport  learner -> anyone: one per evaluation.
+//   Policy        learner -> actors: PolicySnapshot {version, episode config,
+//                 actor network, rate limit, run position}; the last one is
+//                 flagged final.
+//   EpisodePolicy learner -> evaluator: the snapshot at the end of every
+//                 episode (kept for a late evaluator), then one flagged final.
+//   Trajectory    actors -> learner: finished rollouts, policy_version set;
+//                 rejected by the reader (and counted) if of another system or
+//                 with wrong sizes, non-finite values or |action| > bound.
+//   EvalReport    learner -> anyone: only if this process evaluates
+//                 (config.evaluate); normally attractor-evaluator publishes it.
+// Published versions carry the learner's incarnation (restarts with --resume)
+// in bits 40 and up, so they keep increasing across a restart; trajectories of
+// an earlier incarnation are stale.
 //
 // CEM: version v is published; the first N trajectories of version v (and of
 // the current stage) are the episode's batch; other versions are stale
@@ -78,6 +87,11 @@ DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> r
                             GroundTruthLabeler& truth, const TrainerConfig& config,
                             const DdsRunOptions& options, std::ostream* progress,
                             const std::atomic<bool>* stop = nullptr);
+
+// The distributed learner's end-of-run table: per stage episodes and
+// environment steps, then the run's DDS figures (no success rates: those are
+// the evaluator's).
+std::string LearnerTable(const TrainerConfig& config, const DdsTrainResult& result);
 
 // stats as one JSON object (dds.json in the run directory).
 std::string StatsJson(const DdsRunStats& stats);

@@ -45,6 +45,34 @@ std::vector<double> ParseBounds(const std::string& text) {
   return out;
 }
 
+// The distributed learner's files in the run directory: config.toml (this
+// run's configuration), checkpoint.pb, dds.json. A fresh run refuses a
+// directory that holds them; --resume needs them and the same configuration.
+void PrepareDistributedRunDir(const std::string& dir, const std::string& config_toml,
+                              bool resume) {
+  namespace fs = std::filesystem;
+  const fs::path p(dir);
+  if (!resume) {
+    for (const char* f : {"config.toml", "checkpoint.pb"})
+      if (fs::exists(p / f))
+        throw attractor::InputError("run directory '" + dir + "' already holds a run (" + f +
+                                    "); choose another --run-dir or --resume it");
+    std::error_code ec;
+    fs::create_directories(p, ec);
+    if (ec)
+      throw attractor::InputError("cannot create run directory '" + dir + "': " + ec.message());
+    attractor::WriteFileAtomically((p / "config.toml").string(), config_toml);
+    return;
+  }
+  for (const char* f : {"config.toml", "checkpoint.pb"})
+    if (!fs::exists(p / f))
+      throw attractor::InputError("--resume: run directory '" + dir + "' has no " + f);
+  if (attractor::ReadWholeFile((p / "config.toml").string()) != config_toml)
+    throw attractor::InputError("--resume: run directory '" + dir +
+                                "' holds a run with another configuration (config.toml differs "
+                                "from this command's)");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -74,6 +102,13 @@ int main(int argc, char** argv) {
   app.add_option("--max-per-version", dds.max_trajectories_per_version,
                  "distributed ddpg: trajectories an actor publishes per policy version before "
                  "it waits for a newer one (0: no limit)")
+      ->capture_default_str();
+  bool resume = false;
+  app.add_flag("--resume", resume,
+               "distributed: continue the run in --run-dir from its checkpoint.pb (same "
+               "configuration required)");
+  app.add_option("--checkpoint-every", config.checkpoint_every,
+                 "distributed: episodes between checkpoints (also at the end of every stage)")
       ->capture_default_str();
   app.add_option("--algo", config.algo, "cem or ddpg")->capture_default_str();
   app.add_option("--from", config.from, "initial attractor")->capture_default_str();
@@ -120,9 +155,17 @@ int main(int argc, char** argv) {
     if (run_dir.empty())
       run_dir = "runs/" + config.algo + "-" + config.from + "-" + config.to + "-seed" +
                 std::to_string(config.seed);
-    learner::CheckRunDirectoryFree(run_dir);
     RewardBasins basins = LoadRewardBasins(system_config, basin_model);
     learner::Validate(config, basins.classifier->attractors());
+    if (in_process) {
+      if (resume) throw InputError("--resume is for the distributed learner (--run-id)");
+      learner::CheckRunDirectoryFree(run_dir);
+    } else {
+      PrepareDistributedRunDir(run_dir, learner::ConfigToml(config, system->Name()), resume);
+      config.evaluate = false;  // attractor-evaluator evaluates
+      config.checkpoint_path = (std::filesystem::path(run_dir) / "checkpoint.pb").string();
+      config.resume = resume;
+    }
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
     std::cerr << "reward basins: " << basins.path << "\n";
@@ -137,10 +180,14 @@ int main(int argc, char** argv) {
                 << dds.participant.domain_id << "\n";
       auto out = learner::TrainOverDds(system, basins.classifier, *basins.truth, config, dds,
                                        &std::cerr, &g_stop);
-      result = std::move(out.train);
-      learner::WriteRun(run_dir, config, system->Name(), result);
       WriteFileAtomically((std::filesystem::path(run_dir) / "dds.json").string(),
                           learner::StatsJson(out.stats));
+      std::cout << learner::LearnerTable(config, out) << "run directory: " << run_dir << "\n";
+      if (out.train.stopped) {
+        std::cerr << kProgram << ": interrupted; checkpoint.pb holds the run so far (--resume)\n";
+        return 130;
+      }
+      return 0;
     }
     if (json) {
       std::cout << ReadWholeFile((std::filesystem::path(run_dir) / "summary.json").string());

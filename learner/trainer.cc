@@ -10,6 +10,7 @@
 #include "actor/rollout.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
+#include "common/proto_convert.h"
 #include "learner/mlp_policy.h"
 
 namespace attractor::learner {
@@ -24,6 +25,14 @@ double Since(Clock::time_point t0) {
 void Progress(std::ostream* out, const EvalRow& row, long steps_per_second) {
   if (!out) return;
   char line[256];
+  if (!row.evaluated) {
+    std::snprintf(line, sizeof line,
+                  "[F=%g episode %d] version %llu  env steps %ld (%ld/s)  %.1fs", row.bound,
+                  row.episode, static_cast<unsigned long long>(row.policy_version),
+                  row.env_steps, steps_per_second, row.wall_seconds);
+    *out << line << '\n' << std::flush;
+    return;
+  }
   std::snprintf(line, sizeof line,
                 "[F=%g episode %d] success %.2f verified %.2f return %.1f +- %.1f  "
                 "env steps %ld (%ld/s)  %.1fs",
@@ -51,6 +60,9 @@ void Validate(const TrainerConfig& c, const AttractorSet& attractors) {
   if (!(c.updates_per_step > 0.0) || !std::isfinite(c.updates_per_step))
     throw InputError("updates_per_step must be > 0");
   if (c.eval.rollouts < 1) throw InputError("evaluation rollouts must be >= 1");
+  if (c.checkpoint_every < 1) throw InputError("checkpoint_every must be >= 1 episode");
+  if (c.resume && c.checkpoint_path.empty())
+    throw InputError("resume needs a checkpoint path");
   Validate(c.noise);
   Validate(c.cem);
   Validate(c.ddpg);
@@ -133,7 +145,8 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
   const AttractorSet& attractors = reward_basins->attractors();
   Validate(config, attractors);
   const auto t0 = Clock::now();
-  const ObservationScaler scaler(DomainOf(*system, config));
+  const Domain domain = DomainOf(*system, config);
+  const ObservationScaler scaler(domain);
 
   std::unique_ptr<CemLearner> cem;
   std::unique_ptr<DdpgLearner> ddpg;
@@ -147,30 +160,56 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
     ddpg = std::make_unique<DdpgLearner>(o, scaler);
   }
   const Learners learners{cem.get(), ddpg.get()};
+  const pb::SystemSpec spec = ToProto(*system, domain);
 
   TrainResult result;
-  long env_steps = 0;
-  int global_episode = 0;
+  RunPosition at;  // stage, episodes done in it, env steps, incarnation
+  if (config.resume) {
+    const pb::Checkpoint c = LoadCheckpoint(config.checkpoint_path, spec, config.algo);
+    at = cem ? Restore(c, cem.get()) : Restore(c, ddpg.get());
+    if (at.stage >= config.bounds.size() || at.episode > static_cast<uint32_t>(config.episodes))
+      throw InputError("checkpoint '" + config.checkpoint_path + "' is at stage " +
+                       std::to_string(at.stage) + " episode " + std::to_string(at.episode) +
+                       ", beyond this run's curriculum");
+    ++at.incarnation;
+    if (progress)
+      *progress << "resumed from " << config.checkpoint_path << ": stage " << at.stage
+                << ", episode " << at.episode << ", " << at.env_steps << " env steps, version "
+                << learners.version() << ", replay " << (ddpg ? ddpg->replay().size() : 0)
+                << " transitions, incarnation " << at.incarnation << "\n";
+  }
+  result.start = at;
+  source.Start(at);
+  long env_steps = static_cast<long>(at.env_steps);
+  int global_episode = static_cast<int>(at.stage) * config.episodes + static_cast<int>(at.episode);
   auto stopped = [&] { return stop && stop->load(); };
-  for (size_t stage = 0; stage < config.bounds.size() && !stopped(); ++stage) {
+  auto checkpoint = [&](const RunPosition& where) {
+    if (config.checkpoint_path.empty()) return;
+    SaveCheckpoint(config.checkpoint_path, cem ? MakeCheckpoint(*cem, spec, where)
+                                               : MakeCheckpoint(*ddpg, spec, where));
+    ++result.checkpoints;
+  };
+  for (size_t stage = at.stage; stage < config.bounds.size() && !stopped(); ++stage) {
     EpisodeConfig ep = config.episode;
     ep.bound = config.bounds[stage];
     ep.from = attractors.Find(config.from);
     ep.to = attractors.Find(config.to);
-    if (ddpg) ddpg->replay().Clear();
+    // A resumed stage keeps the replay buffer of its checkpoint.
+    const int first = stage == at.stage ? static_cast<int>(at.episode) + 1 : 1;
+    if (ddpg && first == 1) ddpg->replay().Clear();
+    if (first > config.episodes) continue;  // the checkpoint ended this stage
     source.BeginStage(static_cast<int>(stage), ep, learners);
     MlpPolicy policy(learners.policy(), scaler);
     StageSummary summary;
     summary.bound = ep.bound;
     const long stage_start_steps = env_steps;
     int done = 0;
-    for (int e = 1; e <= config.episodes && !stopped(); ++e) {
+    for (int e = first; e <= config.episodes && !stopped(); ++e) {
       const auto te = Clock::now();
       const long steps = source.RunEpisode(learners);
       if (steps < 0) break;  // stopped while collecting
       env_steps += steps;
       done = e;
-      policy.Assign(learners.policy());
       EvalRow row;
       row.stage = static_cast<int>(stage);
       row.bound = ep.bound;
@@ -178,16 +217,25 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
       row.global_episode = ++global_episode;
       row.env_steps = env_steps;
       row.policy_version = learners.version();
-      row.eval = Evaluate(policy, system, reward_basins, truth, ep, config.eval, config.integrator);
+      if (config.evaluate) {
+        policy.Assign(learners.policy());
+        row.eval =
+            Evaluate(policy, system, reward_basins, truth, ep, config.eval, config.integrator);
+        row.evaluated = true;
+      }
       row.wall_seconds = Since(t0);
       const double dt = Since(te);
       Progress(progress, row, dt > 0 ? static_cast<long>(steps / dt) : 0);
-      if (summary.episodes_to_90 < 0 && row.eval.verified_success >= 0.9) {
+      if (summary.episodes_to_90 < 0 && row.evaluated && row.eval.verified_success >= 0.9) {
         summary.episodes_to_90 = e;
         summary.env_steps_to_90 = env_steps - stage_start_steps;
       }
       result.curve.push_back(row);
-      source.Evaluated(row);
+      source.EpisodeDone(row, learners);
+      const RunPosition here{static_cast<uint32_t>(stage), static_cast<uint32_t>(e),
+                             static_cast<uint64_t>(env_steps), at.incarnation};
+      if (e == config.episodes || global_episode % config.checkpoint_every == 0 || stopped())
+        checkpoint(here);
     }
     if (done == 0) break;  // stopped before this stage's first episode
     const EvalRow& last = result.curve.back();
@@ -213,14 +261,7 @@ void CheckRunDirectoryFree(const std::string& dir) {
                        "); choose another --run-dir");
 }
 
-void WriteRun(const std::string& dir, const TrainerConfig& c, const std::string& system_name,
-              const TrainResult& r) {
-  CheckRunDirectoryFree(dir);
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw InputError("cannot create run directory '" + dir + "': " + ec.message());
-  const std::filesystem::path p(dir);
-
+std::string ConfigToml(const TrainerConfig& c, const std::string& system_name) {
   std::ostringstream cfg;
   cfg << "# effective configuration of this run\n[run]\nalgo = \"" << c.algo << "\"\nfrom = \""
       << c.from << "\"\nto = \"" << c.to << "\"\nseed = " << c.seed << "\nepisodes = " << c.episodes
@@ -229,19 +270,42 @@ void WriteRun(const std::string& dir, const TrainerConfig& c, const std::string&
   cfg << "]\neval_rollouts = " << c.eval.rollouts << "\nupdates_per_step = " << c.updates_per_step
       << "\n[noise]\nkind = \"" << c.noise.kind << "\"\ntheta = " << c.noise.theta
       << "\nsigma = " << c.noise.sigma << "\n[system]\nname = \"" << system_name << "\"\n";
-  WriteFileAtomically((p / "config.toml").string(), cfg.str());
+  return cfg.str();
+}
 
+void WriteRun(const std::string& dir, const TrainerConfig& c, const std::string& system_name,
+              const TrainResult& r) {
+  CheckRunDirectoryFree(dir);
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError("cannot create run directory '" + dir + "': " + ec.message());
+  WriteFileAtomically((std::filesystem::path(dir) / "config.toml").string(),
+                      ConfigToml(c, system_name));
+  WriteResults(dir, c, r);
+}
+
+std::string EvalCsvHeader() {
+  return "stage,bound,episode,global_episode,env_steps,policy_version,success,verified_success,"
+         "mean_return,std_return,mean_control_time,mean_impulse,wall_seconds\n";
+}
+
+std::string EvalCsvLine(const EvalRow& row) {
   std::ostringstream csv;
   csv << std::setprecision(10);
-  csv << "stage,bound,episode,global_episode,env_steps,policy_version,success,verified_success,"
-         "mean_return,std_return,mean_control_time,mean_impulse,wall_seconds\n";
+  csv << row.stage << ',' << row.bound << ',' << row.episode << ',' << row.global_episode << ','
+      << row.env_steps << ',' << row.policy_version << ',' << row.eval.success << ','
+      << row.eval.verified_success << ',' << row.eval.mean_return << ',' << row.eval.std_return
+      << ',' << row.eval.mean_control_time << ',' << row.eval.mean_impulse << ','
+      << row.wall_seconds << '\n';
+  return csv.str();
+}
+
+void WriteResults(const std::string& dir, const TrainerConfig& c, const TrainResult& r) {
+  const std::filesystem::path p(dir);
+  std::string csv = EvalCsvHeader();
   for (const auto& row : r.curve)
-    csv << row.stage << ',' << row.bound << ',' << row.episode << ',' << row.global_episode << ','
-        << row.env_steps << ',' << row.policy_version << ',' << row.eval.success << ','
-        << row.eval.verified_success << ',' << row.eval.mean_return << ',' << row.eval.std_return
-        << ',' << row.eval.mean_control_time << ',' << row.eval.mean_impulse << ','
-        << row.wall_seconds << '\n';
-  WriteFileAtomically((p / "eval.csv").string(), csv.str());
+    if (row.evaluated) csv += EvalCsvLine(row);
+  WriteFileAtomically((p / "eval.csv").string(), csv);
 
   std::ostringstream js;
   js << std::setprecision(10);

@@ -13,6 +13,12 @@
 // At a stage change DDPG clears its replay buffer (rewards and a / F mean
 // something else under another bound) and keeps its networks and optimizers.
 //
+// Checkpoints (learner/checkpoint.h) go to checkpoint_path, if set, every
+// checkpoint_every episodes, at the end of every stage and when the run stops
+// early; with resume the run continues from that file (its learners, position
+// and counters; incarnation + 1). The distributed learner sets evaluate =
+// false: a separate evaluator process evaluates the policies it publishes.
+//
 // Not thread-safe; runs on the calling thread.
 #pragma once
 
@@ -29,6 +35,7 @@
 #include "common/labeler.h"
 #include "evaluator/evaluation.h"
 #include "learner/cem.h"
+#include "learner/checkpoint.h"
 #include "learner/ddpg.h"
 #include "learner/network_proto.h"
 
@@ -48,6 +55,10 @@ struct TrainerConfig {
   DdpgLearnerOptions ddpg;
   double updates_per_step = 1.0;  // ddpg: learner updates per environment step
   IntegratorOptions integrator;
+  bool evaluate = true;          // evaluate after every episode (in this process)
+  std::string checkpoint_path;   // empty: no checkpoints
+  int checkpoint_every = 10;     // episodes between checkpoints, >= 1
+  bool resume = false;           // continue from checkpoint_path
 };
 
 // Throws InputError naming the offending field (empty curriculum, bound <= 0,
@@ -61,6 +72,7 @@ struct EvalRow {
   int global_episode = 0;  // across stages, from 1
   long env_steps = 0;      // training environment steps so far (not evaluation)
   uint64_t policy_version = 0;
+  bool evaluated = false;  // eval holds this episode's evaluation
   EvalResult eval;
   double wall_seconds = 0.0;
 };
@@ -84,6 +96,8 @@ struct TrainResult {
   int64_t rejected = 0;  // malformed trajectories or transitions
   int64_t refused_updates = 0;
   bool stopped = false;  // interrupted before the last episode
+  RunPosition start;     // where the run began (a resumed run: the checkpoint's position)
+  int checkpoints = 0;   // checkpoints written
 };
 
 // The learner of a run: exactly one of the two is set.
@@ -102,14 +116,16 @@ struct Learners {
 class ExperienceSource {
  public:
   virtual ~ExperienceSource() = default;
+  // Once, before the first stage: where the run begins (0 unless resumed).
+  virtual void Start(const RunPosition& at) { (void)at; }
   // Stage `stage` (bound ep.bound) begins; the learners hold its warm start
   // (DDPG's replay buffer is already cleared).
   virtual void BeginStage(int stage, const EpisodeConfig& ep, Learners learners) = 0;
   // Collects one episode and learns from it. Returns the environment steps
   // the learner used, or -1 if it stopped first (*stop set); throws on failure.
   virtual long RunEpisode(Learners learners) = 0;
-  // After each episode's evaluation.
-  virtual void Evaluated(const EvalRow& row) { (void)row; }
+  // After each episode (and its evaluation, if the trainer evaluates).
+  virtual void EpisodeDone(const EvalRow& row, Learners learners) { (void)row, (void)learners; }
 };
 
 // progress (may be null) gets one line per episode. When *stop (may be null)
@@ -128,6 +144,12 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
 void CheckRunDirectoryFree(const std::string& dir);
 void WriteRun(const std::string& dir, const TrainerConfig& config, const std::string& system_name,
               const TrainResult& result);
+// The parts of WriteRun: config.toml's text; eval.csv (its header and one
+// line per evaluated row), summary.json and the policy files.
+std::string ConfigToml(const TrainerConfig& config, const std::string& system_name);
+std::string EvalCsvHeader();
+std::string EvalCsvLine(const EvalRow& row);
+void WriteResults(const std::string& dir, const TrainerConfig& config, const TrainResult& result);
 // The success table printed at the end of a run.
 std::string SuccessTable(const TrainerConfig& config, const TrainResult& result);
 

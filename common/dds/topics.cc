@@ -29,6 +29,8 @@ const TopicSpec kSpecs[] = {
     {pb::PAYLOAD_KIND_POLICY, "attractor/Policy", 1, &pb::PolicySnapshot::default_instance()},
     {pb::PAYLOAD_KIND_TRAJECTORY, "attractor/Trajectory", 1, &pb::Trajectory::default_instance()},
     {pb::PAYLOAD_KIND_EVAL_REPORT, "attractor/EvalReport", 1, &pb::EvalReport::default_instance()},
+    {pb::PAYLOAD_KIND_EPISODE_POLICY, "attractor/EpisodePolicy", 1,
+     &pb::PolicySnapshot::default_instance()},
 };
 
 // Instances are run ids; one is normal, a few leave room for rogue writers
@@ -52,6 +54,11 @@ void SetCommonQos(pb::PayloadKind kind, Qos* q) {
       q->durability().kind = fdds::VOLATILE_DURABILITY_QOS;
       q->history().kind = fdds::KEEP_ALL_HISTORY_QOS;
       depth = kTrajectoryHistory;
+      break;
+    case pb::PAYLOAD_KIND_EPISODE_POLICY:
+      q->durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q->history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+      depth = kEpisodePolicyHistory;
       break;
     default:  // EvalReport
       q->durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;

@@ -9,6 +9,8 @@
 //   Trajectory RELIABLE, VOLATILE, KEEP_ALL (writer blocks up to
 //              kTrajectoryBlockingSeconds when kTrajectoryHistory samples are unacknowledged)
 //   EvalReport RELIABLE, TRANSIENT_LOCAL, KEEP_LAST(kEvalReportHistory)
+//   EpisodePolicy (learner -> evaluator: the policy at the end of every
+//              episode) RELIABLE, TRANSIENT_LOCAL, KEEP_LAST(kEpisodePolicyHistory)
 //
 // Ownership: writers and readers hold their Participant (shared_ptr) and
 // delete their own DDS entities on destruction.
@@ -46,6 +48,7 @@ namespace attractor::dds {
 inline constexpr std::int32_t kTrajectoryHistory = 4096;    // samples
 inline constexpr double kTrajectoryBlockingSeconds = 10.0;  // writer blocking limit
 inline constexpr std::int32_t kEvalReportHistory = 1024;    // samples kept for late joiners
+inline constexpr std::int32_t kEpisodePolicyHistory = 4096;  // episode-end policies kept
 
 // The topic of a payload kind: its name, the proto message its body holds and
 // the schema version this build writes and accepts.

@@ -1,19 +1,23 @@
 #!/usr/bin/env bash
 # Multi-process tests of the distributed runtime on local DDS (default,
 # loopback-only participants; no profile):
-#   distributed_test.sh LEARNER ACTOR MODEL CASE
+#   distributed_test.sh LEARNER ACTOR EVALUATOR MODEL CASE
 # CASE:
 #   cem          CEM, F = 4, 30 episodes, 2 actors x 15 envs
 #   ddpg         DDPG, F = 4, 100 episodes, 2 actors
 #   late_actor   CEM; actor 1 starts after episode 10: it gets version v > 0
 #                within 5 s and contributes trajectories
 #   killed_actor DDPG, 3 actors; actor 2 is SIGKILLed after episode 20
-# Each run must reach >= 90% verified success at some evaluation (eval.csv
-# column 8). The domain id comes from this shell's pid, the run id from the
+#   killed_learner DDPG, F = 4 then 2; the learner is SIGKILLed after episode
+#                30 and restarted with --resume: it continues from its
+#                checkpoint (replay buffer restored), published versions keep
+#                increasing (eval.csv column 6), the run completes
+# Every case runs learner, actors and evaluator as separate processes; the
+# evaluator's eval.csv must reach >= 90% verified success (column 8) at F = 4. The domain id comes from this shell's pid, the run id from the
 # case; every process started here is killed on exit, also on failure, and
 # the whole case is bounded by a 100 s deadline (CTest's TIMEOUT is 150 s).
 set -euo pipefail
-learner=$1 actor=$2 model=$3 case=$4
+learner=$1 actor=$2 evaluator=$3 model=$4 case=$5
 domain=$(($$ % 200 + 10))
 run_id="distributed-$case-$$"
 tmp=$(mktemp -d)
@@ -35,11 +39,20 @@ fail() {
 deadline=$((SECONDS + 100))
 common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20)
 
-start_learner() {  # ALGO EPISODES
-  "$learner" "${common[@]}" --algo "$1" --bounds 4 --episodes "$2" --eval-rollouts 30 \
-    --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
+start_learner() {  # ALGO EPISODES [BOUNDS [MORE FLAGS...]]
+  local algo=$1 episodes=$2 bounds=${3:-4}
+  shift $(($# < 3 ? $# : 3))
+  "$learner" "${common[@]}" --algo "$algo" --bounds "$bounds" --episodes "$episodes" \
+    --seed 1 --run-dir "$tmp/run" "$@" >>"$tmp/learner.out" 2>>"$tmp/learner.log" &
   learner_pid=$!
   pids+=("$learner_pid")
+}
+
+start_evaluator() {
+  "$evaluator" run "${common[@]}" --eval-rollouts 30 --run-dir "$tmp/run" \
+    >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
+  evaluator_pid=$!
+  pids+=("$evaluator_pid")
 }
 
 start_actor() {  # ID ENVS
@@ -67,15 +80,28 @@ wait_learner() {  # the learner's exit status, or failure at the deadline
   ((rc == 0)) || fail "learner exited with $rc"
 }
 
+wait_evaluator() {
+  while kill -0 "$evaluator_pid" 2>/dev/null; do
+    ((SECONDS < deadline)) || fail "the evaluator still runs after 100 s"
+    sleep 0.1
+  done
+  local rc=0
+  wait "$evaluator_pid" || rc=$?
+  ((rc == 0)) || fail "evaluator exited with $rc"
+}
+
 check_run() {
   wait_learner
-  cat "$tmp/learner.out"
+  wait_evaluator
+  cat "$tmp/learner.out" "$tmp/evaluator.out"
   grep '^\[dds\]' "$tmp/learner.log" | tail -n 1
-  for f in eval.csv summary.json config.toml dds.json; do
+  for f in eval.csv summary.json config.toml dds.json checkpoint.pb evaluator.json report.md \
+    learning_curve.png; do
     [[ -s "$tmp/run/$f" ]] || fail "missing $f"
   done
-  awk -F, 'NR > 1 { if ($8 > best) { best = $8; at = $3 } last = $8 }
-           END { printf "best verified success %.2f at episode %d, final %.2f\n", best, at, last;
+  awk -F, 'NR > 1 && $2 == 4 { if ($8 > best) { best = $8; at = $3 } last = $8 }
+           END { printf "best verified success at F = 4: %.2f at episode %d, final %.2f\n",
+                        best, at, last;
                  exit !(best >= 0.9) }' "$tmp/run/eval.csv" || fail "verified success < 0.9"
 }
 
@@ -90,6 +116,7 @@ check_actor_done() {  # ID
 
 case "$case" in
   cem)
+    start_evaluator
     start_learner cem 30
     start_actor 0 15
     start_actor 1 15
@@ -98,6 +125,7 @@ case "$case" in
     check_actor_done 1
     ;;
   ddpg)
+    start_evaluator
     start_learner ddpg 100
     start_actor 0 1
     start_actor 1 1
@@ -106,6 +134,7 @@ case "$case" in
     check_actor_done 1
     ;;
   late_actor)
+    start_evaluator
     start_learner cem 150
     start_actor 0 15
     wait_for_episode 10 || fail "the learner did not reach episode 10"
@@ -126,6 +155,7 @@ case "$case" in
     echo "late actor: $n trajectories"
     ;;
   killed_actor)
+    start_evaluator
     start_learner ddpg 100
     start_actor 0 1
     start_actor 1 1
@@ -138,6 +168,35 @@ case "$case" in
     check_actor_done 0
     ! kill -0 "$victim" 2>/dev/null || fail "the killed actor still runs"
     ! grep -q "final policy" "$tmp/actor2.log" || fail "the killed actor saw the end of the run"
+    ;;
+  killed_learner)
+    start_evaluator
+    start_learner ddpg 100 4,2 --checkpoint-every 5
+    start_actor 0 1
+    start_actor 1 1
+    wait_for_episode 30 || fail "the learner did not reach episode 30"
+    kill -KILL "$learner_pid"
+    wait "$learner_pid" 2>/dev/null || true
+    echo "killed the learner after episode 30"
+    [[ -s $tmp/run/checkpoint.pb ]] || fail "no checkpoint after 30 episodes"
+    start_learner ddpg 100 4,2 --checkpoint-every 5 --resume
+    check_run
+    line=$(grep -m1 '^resumed from' "$tmp/learner.log") || fail "the learner did not resume"
+    echo "$line"
+    at=$(sed -n 's/.*stage \([0-9]*\), episode \([0-9]*\),.*/\1 \2/p' <<<"$line")
+    replay=$(sed -n 's/.*replay \([0-9]*\) transitions.*/\1/p' <<<"$line")
+    read -r stage episode <<<"$at"
+    ((stage == 0 && episode >= 25)) || fail "resumed at stage $stage episode $episode, expected stage 0 episode >= 25"
+    ((replay > 0)) || fail "the replay buffer was not restored (replay $replay)"
+    # Versions never decrease through the restart; the resumed ones carry incarnation 1.
+    awk -F, 'NR > 2 && $6 + 0 < prev + 0 { print "version " $6 " after " prev; bad = 1 }
+             NR > 1 { prev = $6; if ($6 + 0 >= 2^40) resumed++ }
+             END { printf "%d evaluations of the resumed learner\n", resumed;
+                   exit bad || resumed == 0 }' "$tmp/run/eval.csv" ||
+      fail "policy versions did not keep increasing across the restart"
+    awk -F, 'NR > 1 && $2 == 2 { n++ } END { exit !(n > 0) }' "$tmp/run/eval.csv" ||
+      fail "the resumed run did not reach stage F = 2"
+    check_actor_done 0
     ;;
   *)
     echo "unknown case $case" >&2

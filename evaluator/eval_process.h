@@ -1,0 +1,81 @@
+// The evaluator process of the distributed runtime (`attractor-evaluator run`):
+// subscribes to EpisodePolicy (the learner's policy at the end of every
+// episode), evaluates each one (learner/trainer.h's evaluation: the
+// deterministic policy from EvalConfig's initial states, success and verified
+// success), publishes an EvalReport per evaluation and appends it to the run
+// directory's eval.csv. When it falls behind it evaluates the newest policy of
+// the current stage and records the versions it skipped; the last policy of
+// every stage is always evaluated (it is the stage's result). At the learner's
+// final snapshot it writes summary.json, the stage policies
+// (policy-F<bound>.pb), evaluator.json (skipped versions, rejections) and the
+// report (report.md, learning_curve.png, switch.png; evaluator/run_report.h).
+//
+// A learner restarted with --resume (a higher incarnation) rewinds the run to
+// its checkpoint: the evaluations of the lost episodes move from eval.csv to
+// eval-rewound.csv and the curve continues from the checkpoint.
+//
+// Thread safety: RunEvaluator runs on the calling thread; DDS threads only
+// queue samples (common/dds/topics.h).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <deque>
+#include <iosfwd>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "attractor.pb.h"
+#include "common/basin_classifier.h"
+#include "common/config.h"
+#include "common/dds/participant.h"
+#include "common/labeler.h"
+#include "evaluator/evaluation.h"
+#include "learner/trainer.h"
+
+namespace attractor {
+
+struct EvaluatorOptions {
+  dds::ParticipantOptions participant;  // domain, run id, profile
+  std::string run_dir;                  // eval.csv, summary.json, report; must not hold a run
+  EvalConfig eval;
+  double idle_timeout = 60.0;  // seconds without a learner snapshot: error
+  bool report = true;          // figures and report.md at the end (needs gnuplot)
+  std::string gnuplot = "gnuplot";
+  SystemConfig system;      // the system (for the report's replayed switches)
+  std::string basin_model;  // the reward basin model file (report); empty: cached
+};
+
+// Throws InputError naming the field.
+void Validate(const EvaluatorOptions& options);
+
+struct EvaluatorResult {
+  learner::TrainerConfig run;  // what the snapshots said: algo, direction, seed, bounds
+  learner::TrainResult result;  // the evaluated curve and the stage summaries
+  int64_t received = 0;         // valid episode snapshots
+  int64_t evaluated = 0;
+  int64_t rejected = 0;  // refused by the reader (other run, system, schema; bad body)
+  std::vector<uint64_t> skipped_versions;  // received, not evaluated
+  int rewinds = 0;                         // learner restarts seen
+  int64_t rewound_rows = 0;                // evaluations moved to eval-rewound.csv
+  bool finished = false;                   // the learner's final snapshot arrived
+};
+
+// Which of the pending snapshots (in arrival order) to evaluate next: the
+// newest of the leading run of the same incarnation and stage, so that
+// falling behind skips within a stage but never a stage's last policy.
+// Snapshots of an older incarnation than a later pending one are dead (the
+// learner was restarted): the result then skips all of them. pending must be
+// non-empty.
+size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending);
+
+// Runs until the learner's final snapshot has been evaluated, *stop (may be
+// null) is set, or idle_timeout passes without a snapshot (std::runtime_error,
+// after writing what was evaluated). progress (may be null) gets one line per
+// evaluation.
+EvaluatorResult RunEvaluator(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                             GroundTruthLabeler& truth, const EvaluatorOptions& options,
+                             std::ostream* progress, const std::atomic<bool>* stop = nullptr);
+
+}  // namespace attractor
