@@ -111,6 +111,9 @@ EvaluatorResult RunEvaluator(SystemPtr system, std::shared_ptr<BasinClassifier> 
   const Domain domain = ResolveDomain(*system, o.system);
   const learner::ObservationScaler scaler(domain);
   auto participant = dds::MakeParticipant(o.participant);
+  if (progress)
+    *progress << "evaluator: run '" << o.participant.run_id << "' on DDS domain "
+              << o.participant.domain_id << ", " << o.eval.rollouts << " rollouts per evaluation\n";
   dds::EnvelopeReader reader(participant, pb::PAYLOAD_KIND_EPISODE_POLICY,
                              SnapshotChecks(ToProto(*system, domain), attractors));
   dds::EnvelopeWriter reports(participant, pb::PAYLOAD_KIND_EVAL_REPORT);

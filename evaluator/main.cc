@@ -289,9 +289,6 @@ int main(int argc, char** argv) {
       attractor::RewardBasins basins = attractor::LoadRewardBasins(run.system, run.basin_model);
       std::signal(SIGINT, OnSignal);
       std::signal(SIGTERM, OnSignal);
-      std::cerr << "evaluator: run '" << run.participant.run_id << "' on DDS domain "
-                << run.participant.domain_id << ", " << run.eval.rollouts
-                << " rollouts per evaluation\n";
       const auto out =
           attractor::RunEvaluator(system, basins.classifier, *basins.truth, run, &std::cerr, &g_stop);
       std::cout << attractor::learner::SuccessTable(out.run, out.result);

@@ -17,8 +17,10 @@
 #include "common/cli_flags.h"
 #include "common/dds/cli_flags.h"
 #include "common/errors.h"
+#include "common/proto_convert.h"
 #include "common/systems.h"
 #include "learner/basin_source.h"
+#include "learner/checkpoint.h"
 #include "learner/dds_trainer.h"
 #include "learner/trainer.h"
 
@@ -165,6 +167,10 @@ int main(int argc, char** argv) {
       config.evaluate = false;  // attractor-evaluator evaluates
       config.checkpoint_path = (std::filesystem::path(run_dir) / "checkpoint.pb").string();
       config.resume = resume;
+      // A bad checkpoint is refused before any DDS entity exists.
+      if (resume)
+        learner::LoadCheckpoint(config.checkpoint_path, ToProto(*system, config.episode.domain),
+                                config.algo);
     }
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);

@@ -9,6 +9,12 @@ foreach(name basin_grid basin_model fast_classifier evaluation grid_refinement s
   gtest_discover_tests(${name}_test TEST_PREFIX "evaluator." PROPERTIES TIMEOUT 120)
 endforeach()
 
+# The evaluator process's choice of what to evaluate next (pure logic).
+add_executable(eval_process_test eval_process_test.cc)
+target_link_libraries(eval_process_test PRIVATE attractor_evaluator_dds GTest::gtest_main
+                                                attractor_warnings)
+gtest_discover_tests(eval_process_test TEST_PREFIX "evaluator." PROPERTIES TIMEOUT 60)
+
 set(basins_cli_cases
   grid_one grid_zero grid_not_number grid_too_large grid_wrong_axes unknown_classifier
   unwritable_dir out_is_directory domain_unknown build_check_classify interrupt_resume

@@ -55,6 +55,39 @@ case $case_name in
     cut -d, -f2 "$tmp/run/switch.csv" | sort -u | grep -qx 2 || fail "no F=2 switch"
     "$evaluator" report "$tmp/missing" --basin-model "$model" >"$tmp/out" 2>"$tmp/err"
     [[ $? -eq 2 ]] || fail "missing run directory: exit status not 2" ;;
+  resume_in_process) expect_error "resume is for the distributed" "${quick[@]}" --resume ;;
+  dds_run_dir)
+    # The distributed learner's run directory: config.toml is written at the
+    # start (this one fails for lack of actors), a fresh run refuses the
+    # directory, --resume needs checkpoint.pb and the same configuration.
+    dds=(--run-id "cli-$$" --dds-domain $(($$ % 200 + 10)) --basin-model "$model" --bounds 4
+         --run-dir "$tmp/run")
+    run "${dds[@]}" --idle-timeout 0.3
+    [[ $status -eq 1 ]] || fail "no actors: exit status $status, expected 1"
+    grep -q "no trajectory arrived" "$tmp/err" || fail "no 'no trajectory' message"
+    [[ -s $tmp/run/config.toml ]] || fail "no config.toml"
+    cp "$tmp/run/config.toml" "$tmp/config.before"
+    expect_error "no checkpoint.pb" "${dds[@]}" --resume
+    expect_error "already holds a run \(config.toml\)" "${dds[@]}"
+    printf 'not a checkpoint' >"$tmp/run/checkpoint.pb"
+    expect_error "another configuration" "${dds[@]}" --resume --seed 2
+    expect_error "checkpoint" "${dds[@]}" --resume
+    cmp -s "$tmp/run/config.toml" "$tmp/config.before" || fail "config.toml was overwritten" ;;
+  evaluator_bad_input)
+    bin=$evaluator
+    ev=(run --run-id "cli-$$" --dds-domain $(($$ % 200 + 10)) --basin-model "$model")
+    expect_error "run-id" run --run-dir "$tmp/ev" --basin-model "$model"
+    expect_error "rollouts" "${ev[@]}" --run-dir "$tmp/ev" --eval-rollouts 0
+    expect_error "idle" "${ev[@]}" --run-dir "$tmp/ev" --idle-timeout -1
+    mkdir -p "$tmp/ev"
+    echo "kept" >"$tmp/ev/eval.csv"
+    expect_error "already holds evaluations" "${ev[@]}" --run-dir "$tmp/ev"
+    [[ $(cat "$tmp/ev/eval.csv") == kept ]] || fail "eval.csv was overwritten"
+    # No learner: a clear error after the idle timeout, what was done is kept.
+    run "${ev[@]}" --run-dir "$tmp/ev2" --idle-timeout 0.5
+    [[ $status -eq 1 ]] || fail "no learner: exit status $status, expected 1"
+    grep -q "no policy from the learner" "$tmp/err" || fail "no 'no policy' message"
+    [[ -s $tmp/ev2/evaluator.json ]] || fail "no evaluator.json" ;;
   help) run --help; [[ $status -eq 0 ]] || fail "--help exit $status" ;;
   *) echo "unknown case $case_name" >&2; exit 1 ;;
 esac

@@ -68,6 +68,56 @@ TEST_F(TrainerTest, SameSeedSameLearningCurveBitForBit) {
   }
 }
 
+// A run checkpoints at the end of its stage; a run resumed from that file
+// continues with the next stage, the restored policy and incarnation 1.
+TEST_F(TrainerTest, ResumeContinuesFromTheCheckpoint) {
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("trainer_resume_" + std::to_string(::getpid()) + ".pb");
+  std::filesystem::remove(path);
+  for (const char* algo : {"ddpg", "cem"}) {
+    TrainerConfig c = Short(algo);
+    c.bounds = {4.0};
+    c.episodes = 3;
+    c.checkpoint_path = path.string();
+    c.checkpoint_every = 2;
+    auto truth = Truth();
+    GroundTruthLabeler verify(system_, *set_);
+    const auto first = Train(system_, truth, verify, c, nullptr);
+    EXPECT_EQ(first.checkpoints, 2) << algo;  // after episode 2 and at the stage end (3)
+    ASSERT_TRUE(std::filesystem::exists(path));
+
+    TrainerConfig more = c;
+    more.bounds = {4.0, 2.0};
+    more.resume = true;
+    const auto second = Train(system_, truth, verify, more, nullptr);
+    EXPECT_EQ(second.start.stage, 0u) << algo;
+    EXPECT_EQ(second.start.episode, 3u) << algo;
+    EXPECT_EQ(second.start.env_steps, static_cast<uint64_t>(first.curve.back().env_steps));
+    EXPECT_EQ(second.start.incarnation, 1u) << algo;
+    ASSERT_EQ(second.curve.size(), 3u) << algo;  // stage F = 2 only
+    EXPECT_EQ(second.curve.front().stage, 1) << algo;
+    EXPECT_EQ(second.curve.front().global_episode, 4) << algo;
+    EXPECT_GT(second.curve.front().env_steps, first.curve.back().env_steps) << algo;
+    EXPECT_GE(second.curve.front().policy_version, first.curve.back().policy_version) << algo;
+    // The resumed run warm-starts from the checkpointed policy: F = 2 starts
+    // where F = 4 ended, not from a fresh network.
+    ASSERT_EQ(second.stages.size(), 1u);
+    EXPECT_NE(second.stages[0].policy.SerializeAsString(),
+              first.stages[0].policy.SerializeAsString());
+
+    // A checkpoint of the other algorithm is refused by name.
+    TrainerConfig other = more;
+    other.algo = std::string(algo) == "ddpg" ? "cem" : "ddpg";
+    EXPECT_THROW(Train(system_, truth, verify, other, nullptr), InputError) << algo;
+    std::filesystem::remove(path);
+  }
+  TrainerConfig none = Short("ddpg");
+  none.resume = true;  // no checkpoint path
+  auto truth = Truth();
+  GroundTruthLabeler verify(system_, *set_);
+  EXPECT_THROW(Train(system_, truth, verify, none, nullptr), InputError);
+}
+
 TEST_F(TrainerTest, RunDirectoryIsWrittenOnceAndNeverOverwritten) {
   const auto dir = std::filesystem::temp_directory_path() /
                    ("trainer_test_" + std::to_string(::getpid()));
