@@ -199,11 +199,14 @@ class DdsSource final : public ExperienceSource {
   bool Stopped() const { return stop_ && stop_->load(); }
 
   // The next valid trajectory; nullopt when stopped. Throws after
-  // idle_timeout seconds without any.
-  std::optional<pb::Trajectory> Next() {
+  // idle_timeout seconds without any. With go_on (ddpg), a learner that finds
+  // nothing queued publishes its version again: rate-limited actors waiting
+  // for a newer version take that as "go on".
+  std::optional<pb::Trajectory> Next(const Learners* go_on = nullptr) {
+    bool asked = false;
     while (!Stopped()) {
       stats_.max_actors = std::max(stats_.max_actors, reader_.MatchedWriters());
-      if (auto r = reader_.WaitPop(std::chrono::milliseconds(100))) {
+      if (auto r = reader_.WaitPop(std::chrono::milliseconds(asked || !go_on ? 100 : 5))) {
         last_arrival_ = Clock::now();
         ++stats_.trajectories;
         return r->As<pb::Trajectory>();
@@ -215,6 +218,11 @@ class DdsSource final : public ExperienceSource {
             << "running with the same --domain and --run-id?)";
         if (reader_.RejectedTotal() > 0) msg << "; last rejection: " << reader_.LastRejection();
         throw std::runtime_error(msg.str());
+      }
+      if (go_on && !asked) {
+        Publish(*go_on, false);
+        ++stats_.go_on;
+        asked = true;
       }
     }
     return std::nullopt;
@@ -251,7 +259,7 @@ class DdsSource final : public ExperienceSource {
   long DdpgEpisode(Learners l) {
     DdpgLearner& ddpg = *l.ddpg;
     for (;;) {
-      auto t = Next();
+      auto t = Next(&l);
       if (!t) return -1;
       const auto version = Internal(t->policy_version());
       if (!SameStage(*t) || !version) {
@@ -283,9 +291,13 @@ class DdsSource final : public ExperienceSource {
           if (ddpg.version() >= published_.back() + options_.publish_every) Publish(l, false);
         }
       }
-      // At least one publication per episode: a new version, or the same one
-      // again (before min_replay), which tells rate-limited actors to go on.
-      if (stats_.publications == publications_before) Publish(l, false);
+      // Production follows consumption: an episode that published nothing
+      // and left nothing queued lets the actors go on (the same version
+      // again; before min_replay the version does not change).
+      if (stats_.publications == publications_before && reader_.Queued() == 0) {
+        Publish(l, false);
+        ++stats_.go_on;
+      }
       stats_.used_env_steps += steps;
       return steps;
     }
@@ -385,7 +397,7 @@ std::string StatsJson(const DdsRunStats& s) {
      << ",\"publications\":" << s.publications << ",\"mean_staleness\":" << s.mean_staleness
      << ",\"max_staleness\":" << s.max_staleness
      << ",\"mean_staleness_updates\":" << s.mean_staleness_updates
-     << ",\"max_actors\":" << s.max_actors << "}\n";
+     << ",\"max_actors\":" << s.max_actors << ",\"go_on\":" << s.go_on << "}\n";
   return js.str();
 }
 

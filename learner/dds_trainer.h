@@ -23,12 +23,13 @@
 // DDPG (Ape-X-DPG style): one ingested trajectory = one episode. Its
 // transitions enter the replay buffer and the rate limiter applies
 // updates_per_step updates per ingested environment step (credit carried
-// over); the actor is published every publish_every updates, and at the end of
-// an episode that published nothing (the same version again before the replay
-// buffer allows updates: rate-limited actors take it as "go on"). Staleness of a trajectory = the
-// number of publications newer than its policy version; beyond max_staleness it is dropped (counted
-// stale). Actors publish at most max_trajectories_per_version trajectories per version before
-// waiting for a newer one.
+// over); the actor is published every publish_every updates. Actors publish
+// at most max_trajectories_per_version trajectories per version before waiting
+// for a newer one, so production follows consumption: when an episode
+// published nothing and nothing is queued, or the learner finds nothing to
+// learn from, it publishes the same version again ("go on"). Staleness of a
+// trajectory = the number of publications newer than its policy version;
+// beyond max_staleness it is dropped (counted stale).
 //
 // Thread safety: TrainOverDds runs on the calling thread; DDS threads only
 // queue samples (common/dds/topics.h).
@@ -69,6 +70,7 @@ struct DdsRunStats {
   int max_staleness = 0;
   double mean_staleness_updates = 0.0;  // ddpg: updates behind, over used trajectories
   int max_actors = 0;                   // most trajectory writers matched at once
+  int64_t go_on = 0;                    // ddpg: same version published again (actors go on)
   double UpdatesPerEnvStep() const {
     return used_env_steps > 0 ? static_cast<double>(updates) / used_env_steps : 0.0;
   }
