@@ -1,9 +1,11 @@
 #include "common/dds/participant.h"
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 #include <utility>
 
 #include <fastdds/rtps/common/Locator.h>
@@ -120,17 +122,34 @@ void AddLocators(const List& list, bool multicast, bool metatraffic,
   }
 }
 
+GuidPrefix BytesOf(const rtps::GuidPrefix_t& p) {
+  GuidPrefix out{};
+  static_assert(sizeof(p.value) == std::tuple_size_v<GuidPrefix>);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = p.value[i];
+  return out;
+}
+
 }  // namespace
 
-// Discovery callbacks (DDS thread): record the peer's locators, nothing else.
+std::string GuidPrefixText(const GuidPrefix& prefix) {
+  std::string s;
+  char byte[3];
+  for (std::size_t i = 0; i < prefix.size(); ++i) {
+    std::snprintf(byte, sizeof byte, "%02x", static_cast<unsigned>(prefix[i]));
+    if (i > 0) s += '.';
+    s += byte;
+  }
+  return s;
+}
+
+// Discovery callbacks (DDS thread): record the peer's name and locators,
+// nothing else.
 struct Participant::Listener : public fdds::DomainParticipantListener {
   void on_participant_discovery(fdds::DomainParticipant*,
                                 rtps::ParticipantDiscoveryInfo&& info) override {
     DiscoveredPeer peer;
     peer.name = info.info.m_participantName.to_string();
-    std::ostringstream guid;
-    guid << info.info.m_guid.guidPrefix;
-    peer.guid = guid.str();
+    peer.guid = GuidPrefixText(BytesOf(info.info.m_guid.guidPrefix));
     peer.alive = info.status == rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT ||
                  info.status == rtps::ParticipantDiscoveryInfo::CHANGED_QOS_PARTICIPANT;
     AddLocators(info.info.metatraffic_locators.unicast, false, true, &peer.locators);
@@ -163,6 +182,13 @@ std::vector<DiscoveredPeer> Participant::Peers() const {
   std::vector<DiscoveredPeer> out;
   for (const auto& [guid, peer] : listener_->peers) out.push_back(peer);
   return out;
+}
+
+std::string Participant::PeerName(const std::string& guid_prefix) const {
+  if (guid_prefix == guid_prefix_) return name_;
+  std::lock_guard<std::mutex> lock(listener_->mutex);
+  auto it = listener_->peers.find(guid_prefix);
+  return it == listener_->peers.end() ? std::string() : it->second.name;
 }
 
 fdds::Topic* Participant::TopicFor(pb::PayloadKind kind) {
@@ -199,11 +225,13 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
   std::shared_ptr<Participant> p(new Participant());
   p->run_id_ = options.run_id;
   p->domain_id_ = options.domain_id;
+  p->name_ = qos.name().to_string();
   p->participant_ = fdds::DomainParticipantFactory::get_instance()->create_participant(
       options.domain_id, qos, p->listener_.get(), fdds::StatusMask::none());
   if (p->participant_ == nullptr)
     throw std::runtime_error("DDS: cannot create participant on domain " +
                              std::to_string(options.domain_id));
+  p->guid_prefix_ = GuidPrefixText(BytesOf(p->participant_->guid().guidPrefix));
   fdds::TypeSupport type(new EnvelopePubSubType());
   if (type.register_type(p->participant_) != ReturnCode_t::RETCODE_OK)
     throw std::runtime_error("DDS: cannot register the Envelope type");

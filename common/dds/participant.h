@@ -9,11 +9,17 @@
 // discovery-server client) is refused. With a profile file the named
 // participant profile of that file is used as it is (multi-host runs).
 //
+// Peers: a DomainParticipantListener records every participant discovery
+// reports (name, GUID prefix, locators; Fast DDS calls it on its own thread);
+// Peers() and PeerName() read that record, so an EnvelopeReader can name the
+// participant a sample came from (its writer's GUID prefix, SampleInfo).
+//
 // Ownership: MakeParticipant returns a shared_ptr; writers and readers
 // (common/dds/topics.h) hold it, so a participant outlives its endpoints.
 // Thread safety: all methods may be called from any thread.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -55,10 +61,15 @@ struct PeerLocator {
   bool metatraffic = false;  // discovery traffic (else user data)
 };
 
+// The 12 bytes of an RTPS GUID prefix (one per participant).
+using GuidPrefix = std::array<std::uint8_t, 12>;
+// Fast DDS's text form of a GUID prefix: 12 two-digit hex bytes joined by '.'.
+std::string GuidPrefixText(const GuidPrefix& prefix);
+
 // A participant seen by discovery.
 struct DiscoveredPeer {
   std::string name;
-  std::string guid;   // Fast DDS GUID prefix, text
+  std::string guid;   // Fast DDS GUID prefix, text (GuidPrefixText)
   bool alive = true;  // false once removed or dropped (lease expired)
   std::vector<PeerLocator> locators;
 };
@@ -71,8 +82,14 @@ class Participant {
 
   const std::string& run_id() const { return run_id_; }
   std::uint32_t domain_id() const { return domain_id_; }
+  const std::string& name() const { return name_; }                // as peers see it
+  const std::string& guid_prefix() const { return guid_prefix_; }  // text (GuidPrefixText)
   // Every participant discovery has reported so far (latest state each).
   std::vector<DiscoveredPeer> Peers() const;
+  // The name of the participant with this GUID prefix (text form): the one
+  // discovery reported (kept after the peer left), this participant's own
+  // name for its own prefix; empty when not discovered (yet) or unnamed.
+  std::string PeerName(const std::string& guid_prefix) const;
 
   // Adapter internals (common/dds/topics.cc): the Fast DDS participant and
   // the topic of a payload kind (created on first use, owned here).
@@ -86,6 +103,8 @@ class Participant {
 
   std::string run_id_;
   std::uint32_t domain_id_ = 0;
+  std::string name_;
+  std::string guid_prefix_;
   std::unique_ptr<Listener> listener_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   std::mutex mutex_;  // guards topics_

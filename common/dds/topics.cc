@@ -1,6 +1,8 @@
 #include "common/dds/topics.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <iterator>
 #include <stdexcept>
 #include <utility>
 
@@ -169,6 +171,11 @@ bool EnvelopeWriter::WaitForReaders(int n, std::chrono::milliseconds timeout) co
   return matched_cv_.wait_for(lock, timeout, [&] { return matched_.load() >= n; });
 }
 
+bool EnvelopeWriter::WaitForAcknowledgments(std::chrono::milliseconds timeout) const {
+  const eprosima::fastrtps::Duration_t max_wait(static_cast<double>(timeout.count()) / 1000.0);
+  return writer_->wait_for_acknowledgments(max_wait) == ReturnCode_t::RETCODE_OK;
+}
+
 // ---------------------------------------------------------------- reader
 
 struct EnvelopeReader::Listener : public fdds::DataReaderListener {
@@ -214,44 +221,57 @@ EnvelopeReader::~EnvelopeReader() {
 }
 
 void EnvelopeReader::OnData(fdds::DataReader* reader) {
-  Envelope env;
+  Pending p;
   fdds::SampleInfo info;
   bool any = false;
-  while (reader->take_next_sample(&env, &info) == ReturnCode_t::RETCODE_OK) {
+  while (reader->take_next_sample(&p.envelope, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;  // dispose / unregister notifications
+    const rtps::GuidPrefix_t& writer = info.sample_identity.writer_guid().guidPrefix;
+    std::copy(std::begin(writer.value), std::end(writer.value), p.writer.begin());
     std::lock_guard<std::mutex> lock(mutex_);
-    queue_.push_back(std::move(env));
-    env = Envelope();
+    queue_.push_back(std::move(p));
+    p = Pending();
     any = true;
   }
   if (any) cv_.notify_all();
 }
 
-std::optional<Received> EnvelopeReader::Check(Envelope&& env) {
+std::optional<Received> EnvelopeReader::Check(Pending&& pending) {
+  Envelope& env = pending.envelope;
   RejectReason reason = RejectReason::kCount;
-  std::string why;
+  // The rejection text: what + " of|on TOPIC" + detail (LastRejection), and
+  // what + detail in the log line (which names the topic before).
+  std::string what, on = " on ", detail;
   std::unique_ptr<google::protobuf::Message> body;
   const auto& h = env.header();
   if (h.payload_kind() != static_cast<std::uint32_t>(spec_.kind)) {
     reason = RejectReason::kWrongKind;
-    why = "payload kind " + std::to_string(h.payload_kind());
+    what = "wrong payload kind " + std::to_string(h.payload_kind());
+    detail = " (ours " + std::to_string(static_cast<int>(spec_.kind)) + ")";
   } else if (h.schema_version() != spec_.schema_version) {
     reason = RejectReason::kWrongSchema;
-    why = "schema version " + std::to_string(h.schema_version()) + ", this build reads " +
-          std::to_string(spec_.schema_version);
+    what = "wrong schema version " + std::to_string(h.schema_version());
+    on = " of ";
+    detail = " (ours " + std::to_string(spec_.schema_version) + ")";
   } else if (env.run_id() != participant_->run_id()) {
     reason = RejectReason::kWrongRun;
-    why = "run id '" + env.run_id() + "'";
+    what = "wrong run id '" + env.run_id() + "'";
+    detail = " (ours '" + participant_->run_id() + "')";
   } else if (env.body().size() > options_.max_body_bytes) {
     reason = RejectReason::kBodyTooLarge;
-    why = std::to_string(env.body().size()) + " bytes";
+    what = "body too large";
+    detail = " (" + std::to_string(env.body().size()) + " bytes, limit " +
+             std::to_string(options_.max_body_bytes) + ")";
   } else {
     body.reset(spec_.prototype->New());
     if (!body->ParseFromArray(env.body().data(), static_cast<int>(env.body().size()))) {
       reason = RejectReason::kBadBody;
-      why = "not a " + spec_.prototype->GetTypeName();
-    } else if (options_.validate && !options_.validate(env, *body, &why)) {
+      what = "body does not parse";
+      detail = " (not a valid " + spec_.prototype->GetTypeName() + ")";
+    } else if (std::string why; options_.validate && !options_.validate(env, *body, &why)) {
       reason = RejectReason::kHook;
+      what = "rejected by validator";
+      if (!why.empty()) detail = ": " + why;
     }
   }
   if (reason == RejectReason::kCount) {
@@ -259,36 +279,53 @@ std::optional<Received> EnvelopeReader::Check(Envelope&& env) {
     return Received{std::move(env), std::move(body)};
   }
   rejected_[static_cast<int>(reason)].fetch_add(1);
-  std::lock_guard<std::mutex> lock(mutex_);
-  last_rejection_ = std::string(spec_.name) + " from sender " + std::to_string(h.sender_id()) +
-                    ": " + ReasonName(reason) + (why.empty() ? "" : " (" + why + ")");
+
+  const std::string guid = GuidPrefixText(pending.writer);
+  std::string peer = participant_->PeerName(guid);
+  if (peer.empty()) peer = guid;
+  bool first = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    last_rejection_ = "from '" + peer + "': " + what + on + spec_.name + detail;
+    ++rejected_peers_[peer];
+    first = logged_.emplace(peer, reason).second;
+  }
+  if (first) {
+    const std::string line = "attractor-dds: ignoring samples from peer '" + peer + "' on " +
+                             spec_.name + ": " + what + detail;
+    if (options_.log) {
+      options_.log(line);
+    } else {
+      std::fprintf(stderr, "%s\n", line.c_str());
+    }
+  }
   return std::nullopt;
 }
 
 std::optional<Received> EnvelopeReader::TryPop() {
   for (;;) {
-    Envelope env;
+    Pending p;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       if (queue_.empty()) return std::nullopt;
-      env = std::move(queue_.front());
+      p = std::move(queue_.front());
       queue_.pop_front();
     }
-    if (auto r = Check(std::move(env))) return r;
+    if (auto r = Check(std::move(p))) return r;
   }
 }
 
 std::optional<Received> EnvelopeReader::WaitPop(std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   for (;;) {
-    Envelope env;
+    Pending p;
     {
       std::unique_lock<std::mutex> lock(mutex_);
       if (!cv_.wait_until(lock, deadline, [&] { return !queue_.empty(); })) return std::nullopt;
-      env = std::move(queue_.front());
+      p = std::move(queue_.front());
       queue_.pop_front();
     }
-    if (auto r = Check(std::move(env))) return r;
+    if (auto r = Check(std::move(p))) return r;
   }
 }
 
@@ -315,6 +352,11 @@ std::size_t EnvelopeReader::Queued() const {
 std::string EnvelopeReader::LastRejection() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return last_rejection_;
+}
+
+std::map<std::string, std::uint64_t> EnvelopeReader::RejectedPeers() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return rejected_peers_;
 }
 
 }  // namespace attractor::dds

@@ -1,7 +1,17 @@
 // Typed envelope topics over DDS (DESIGN §3): one topic per payload kind, an
 // EnvelopeWriter that fills the routing header, and an EnvelopeReader whose
-// DDS listener only copies samples into a queue; validation runs on the
-// consumer's thread in TryPop/WaitPop.
+// DDS listener only copies samples (with their writer's GUID prefix) into a
+// queue; validation runs on the consumer's thread in TryPop/WaitPop.
+//
+// Rejected samples are counted by reason and by sending peer: the name of the
+// participant whose writer sent it (Participant::PeerName of the writer GUID
+// prefix in SampleInfo), or that GUID prefix when discovery has not named it.
+// The first rejection of each (peer, reason) is logged as one line
+//   attractor-dds: ignoring samples from peer 'NAME' on TOPIC: REASON
+// (to stderr unless ReaderOptions::log says otherwise); later ones of the same
+// peer and reason are only counted, so a hostile peer cannot flood the log.
+// (A peer rejected before discovery named it is counted and logged under its
+// GUID prefix until then.)
 //
 // QoS (all: partition = run id, history memory PREALLOCATED_WITH_REALLOC,
 // data sharing off since the body is unbounded):
@@ -14,8 +24,9 @@
 //
 // Ownership: writers and readers hold their Participant (shared_ptr) and
 // delete their own DDS entities on destruction.
-// Thread safety: Publish, TryPop, WaitPop and every counter may be called from
-// any thread.
+// Thread safety: Publish, TryPop, WaitPop, every counter, LastRejection and
+// RejectedPeers may be called from any thread. The validate hook and the log
+// sink run on whichever thread calls TryPop/WaitPop.
 #pragma once
 
 #include <array>
@@ -25,10 +36,13 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
+#include <utility>
 
 #include <google/protobuf/message.h>
 
@@ -45,9 +59,9 @@ class DataReader;
 
 namespace attractor::dds {
 
-inline constexpr std::int32_t kTrajectoryHistory = 4096;    // samples
-inline constexpr double kTrajectoryBlockingSeconds = 10.0;  // writer blocking limit
-inline constexpr std::int32_t kEvalReportHistory = 1024;    // samples kept for late joiners
+inline constexpr std::int32_t kTrajectoryHistory = 4096;     // samples
+inline constexpr double kTrajectoryBlockingSeconds = 10.0;   // writer blocking limit
+inline constexpr std::int32_t kEvalReportHistory = 1024;     // samples kept for late joiners
 inline constexpr std::int32_t kEpisodePolicyHistory = 4096;  // episode-end policies kept
 
 // The topic of a payload kind: its name, the proto message its body holds and
@@ -95,6 +109,9 @@ class EnvelopeWriter {
   int MatchedReaders() const { return matched_.load(); }
   // Waits until at least n readers are matched; false on timeout.
   bool WaitForReaders(int n, std::chrono::milliseconds timeout) const;
+  // Waits until every matched reader acknowledged every sample written so far
+  // (before a short-lived writer goes away); false on timeout.
+  bool WaitForAcknowledgments(std::chrono::milliseconds timeout) const;
 
  private:
   struct Listener;
@@ -126,6 +143,10 @@ struct ReaderOptions {
   // false (optionally with a reason in *why) to reject.
   std::function<bool(const Envelope&, const google::protobuf::Message& body, std::string* why)>
       validate;
+  // Sink of the one line logged per (peer, reason) (no trailing newline);
+  // empty: the line goes to stderr. Called on the consumer's thread, with no
+  // lock of the reader held.
+  std::function<void(const std::string& line)> log;
 };
 
 class EnvelopeReader {
@@ -147,13 +168,24 @@ class EnvelopeReader {
   std::uint64_t Accepted() const { return accepted_.load(); }
   std::uint64_t Rejected(RejectReason reason) const;
   std::uint64_t RejectedTotal() const;
-  std::size_t Queued() const;         // raw samples waiting for validation
-  std::string LastRejection() const;  // text of the most recent rejection
+  std::size_t Queued() const;  // raw samples waiting for validation
+  // Text of the most recent rejection, naming the peer, e.g.
+  //   from 'rogue-7': wrong schema version 9 of attractor/Trajectory (ours 1)
+  std::string LastRejection() const;
+  // Rejected samples by sending peer (name, else GUID prefix; see above).
+  // Peers sharing a name share an entry.
+  std::map<std::string, std::uint64_t> RejectedPeers() const;
 
  private:
   struct Listener;
+  // A sample as the DDS listener queued it: the envelope and the GUID prefix
+  // of the writer that sent it.
+  struct Pending {
+    Envelope envelope;
+    GuidPrefix writer{};
+  };
   void OnData(eprosima::fastdds::dds::DataReader* reader);  // DDS thread: copies into queue_
-  std::optional<Received> Check(Envelope&& envelope);
+  std::optional<Received> Check(Pending&& pending);         // consumer's thread
 
   std::shared_ptr<Participant> participant_;
   const TopicSpec& spec_;
@@ -161,10 +193,13 @@ class EnvelopeReader {
   std::atomic<int> matched_{0};
   std::atomic<std::uint64_t> accepted_{0};
   std::array<std::atomic<std::uint64_t>, static_cast<int>(RejectReason::kCount)> rejected_{};
-  mutable std::mutex mutex_;            // guards queue_, last_rejection_
+  // Guards queue_, last_rejection_, rejected_peers_ and logged_.
+  mutable std::mutex mutex_;
   mutable std::condition_variable cv_;  // queue_ grew or matched_ changed
-  std::deque<Envelope> queue_;
+  std::deque<Pending> queue_;
   std::string last_rejection_;
+  std::map<std::string, std::uint64_t> rejected_peers_;    // by peer name (or GUID prefix)
+  std::set<std::pair<std::string, RejectReason>> logged_;  // (peer, reason) already logged
   std::unique_ptr<Listener> listener_;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;

@@ -3,6 +3,14 @@
 # id and a run id (partition) from the test name keep parallel tests apart.
 add_executable(dds_test dds_test.cc)
 target_link_libraries(dds_test PRIVATE attractor_dds GTest::gtest_main attractor_warnings)
+
+# attractor-rogue (test tool): a hostile peer publishing malformed Trajectory
+# envelopes; dds_test runs it as a child process.
+add_executable(attractor-rogue rogue_publisher.cc)
+target_link_libraries(attractor-rogue PRIVATE attractor_dds attractor_proto attractor_common
+                      CLI11::CLI11 attractor_warnings)
+add_dependencies(dds_test attractor-rogue)
+target_compile_definitions(dds_test PRIVATE ATTRACTOR_ROGUE="$<TARGET_FILE:attractor-rogue>")
 # Under AddressSanitizer, libfastrtps 2.9 itself deletes a StatisticsReaderImpl
 # through its base (new-delete-type-mismatch inside the library); that check
 # is off for these tests, every other ASan check stays on.

@@ -1,14 +1,19 @@
 // In-process DDS tests of common/dds: participants, envelope topics, QoS,
 // validation, matching and the loopback-only default. Nothing leaves 127.0.0.1.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -66,6 +71,55 @@ pb::Trajectory MakeTrajectory(std::uint64_t seed, int steps) {
     s->set_reward(-0.0625);
   }
   return t;
+}
+
+// A valid Trajectory envelope of the test's run, as EnvelopeWriter::Publish
+// would write it (tests then break one thing and use PublishRaw).
+Envelope TrajectoryEnvelope(std::uint64_t seq) {
+  Envelope e;
+  e.run_id(TestRunId());
+  e.header().sender_id(9);
+  e.header().sequence_number(seq);
+  e.header().payload_kind(pb::PAYLOAD_KIND_TRAJECTORY);
+  e.header().schema_version(SpecOf(pb::PAYLOAD_KIND_TRAJECTORY).schema_version);
+  const std::string body = MakeTrajectory(seq, 3).SerializeAsString();
+  e.body().assign(body.begin(), body.end());
+  return e;
+}
+
+Envelope WithSchema(Envelope e, std::uint32_t version) {
+  e.header().schema_version(version);
+  return e;
+}
+
+Envelope WithRun(Envelope e, const std::string& run_id) {
+  e.run_id(run_id);
+  return e;
+}
+
+// Pops until `n` samples were accepted or rejected in all; the accepted ones.
+std::vector<Received> Drain(EnvelopeReader& reader, std::uint64_t n) {
+  std::vector<Received> out;
+  const auto deadline = std::chrono::steady_clock::now() + seconds(10);
+  while (reader.Accepted() + reader.RejectedTotal() < n &&
+         std::chrono::steady_clock::now() < deadline)
+    if (auto r = reader.WaitPop(milliseconds(50))) out.push_back(std::move(*r));
+  return out;
+}
+
+// Reader options whose rejection log goes nowhere.
+ReaderOptions Quiet() {
+  ReaderOptions o;
+  o.log = [](const std::string&) {};
+  return o;
+}
+
+// Lines of `text` that contain `what`.
+int CountLines(const std::string& text, const std::string& what) {
+  int n = 0;
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);) n += line.find(what) != std::string::npos;
+  return n;
 }
 
 // Waits until every writer/reader pair is matched both ways.
@@ -268,9 +322,211 @@ TEST(Topics, RogueSamplesRejectedAndCounted) {
   EXPECT_EQ(reader.Rejected(RejectReason::kHook), 1u);
   EXPECT_EQ(reader.RejectedTotal(), 6u);
   EXPECT_NE(reader.LastRejection().find("seed 666"), std::string::npos) << reader.LastRejection();
+  EXPECT_EQ(reader.RejectedPeers(), (std::map<std::string, std::uint64_t>{{"rogue", 6}}));
 
   // Publish refuses a body of the wrong message type.
   EXPECT_THROW(writer.Publish(1, MakePolicy(1, 1)), std::invalid_argument);
+}
+
+// A peer with another schema version is named in LastRejection and
+// RejectedPeers (from discovery: the writer GUID prefix of each sample);
+// samples of a good peer still arrive and name nobody.
+TEST(Topics, RejectionNamesPeerWithOtherSchema) {
+  auto rogue_p = MakeParticipant(Options("rogue-7"));
+  auto actor_p = MakeParticipant(Options("attractor-actor-3"));
+  auto rp = MakeParticipant(Options("learner"));
+  EnvelopeWriter rogue(rogue_p, pb::PAYLOAD_KIND_TRAJECTORY, {.sender_id = 7});
+  EnvelopeWriter actor(actor_p, pb::PAYLOAD_KIND_TRAJECTORY, {.sender_id = 3});
+  EnvelopeReader reader(rp, pb::PAYLOAD_KIND_TRAJECTORY, Quiet());
+  WaitMatched(rogue, reader);
+  ASSERT_TRUE(reader.WaitForWriters(2, seconds(10)));
+  ASSERT_TRUE(actor.WaitForReaders(1, seconds(10)));
+
+  for (std::uint64_t i = 1; i <= 3; ++i)
+    ASSERT_TRUE(rogue.PublishRaw(WithSchema(TrajectoryEnvelope(i), 9)));
+  ASSERT_TRUE(actor.Publish(4, MakeTrajectory(4, 3)));
+  const auto got = Drain(reader, 4);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].envelope.header().sender_id(), 3u);
+  EXPECT_EQ(reader.Rejected(RejectReason::kWrongSchema), 3u);
+  EXPECT_EQ(reader.LastRejection(),
+            "from 'rogue-7': wrong schema version 9 of attractor/Trajectory (ours 1)");
+  EXPECT_EQ(reader.RejectedPeers(), (std::map<std::string, std::uint64_t>{{"rogue-7", 3}}));
+}
+
+// The one-line log: once per (peer, reason), however many samples; to stderr
+// by default.
+TEST(Topics, RejectionLoggedOncePerPeerAndReason) {
+  auto a_p = MakeParticipant(Options("rogue-a"));
+  auto b_p = MakeParticipant(Options("rogue-b"));
+  auto rp = MakeParticipant(Options("learner"));
+  EnvelopeWriter a(a_p, pb::PAYLOAD_KIND_TRAJECTORY);
+  EnvelopeWriter b(b_p, pb::PAYLOAD_KIND_TRAJECTORY);
+  EnvelopeReader reader(rp, pb::PAYLOAD_KIND_TRAJECTORY);
+  WaitMatched(a, reader);
+  ASSERT_TRUE(reader.WaitForWriters(2, seconds(10)));
+  ASSERT_TRUE(b.WaitForReaders(1, seconds(10)));
+
+  const std::string other_run = TestRunId() + ".other";
+  for (std::uint64_t i = 0; i < 10; ++i) {
+    ASSERT_TRUE(a.PublishRaw(WithSchema(TrajectoryEnvelope(i), 9)));
+    ASSERT_TRUE(a.PublishRaw(WithRun(TrajectoryEnvelope(i), other_run)));
+    ASSERT_TRUE(b.PublishRaw(WithSchema(TrajectoryEnvelope(i), 2)));
+  }
+  testing::internal::CaptureStderr();
+  const auto got = Drain(reader, 30);
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_TRUE(got.empty());
+  EXPECT_EQ(reader.RejectedTotal(), 30u);
+  EXPECT_EQ(reader.RejectedPeers(),
+            (std::map<std::string, std::uint64_t>{{"rogue-a", 20}, {"rogue-b", 10}}));
+  EXPECT_EQ(CountLines(err, "attractor-dds: "), 3) << err;
+  EXPECT_EQ(CountLines(err,
+                       "attractor-dds: ignoring samples from peer 'rogue-a' on "
+                       "attractor/Trajectory: wrong schema version 9 (ours 1)"),
+            1)
+      << err;
+  EXPECT_EQ(CountLines(err,
+                       "attractor-dds: ignoring samples from peer 'rogue-a' on "
+                       "attractor/Trajectory: wrong run id '" +
+                           other_run + "' (ours '" + TestRunId() + "')"),
+            1)
+      << err;
+  EXPECT_EQ(CountLines(err,
+                       "attractor-dds: ignoring samples from peer 'rogue-b' on "
+                       "attractor/Trajectory: wrong schema version 2 (ours 1)"),
+            1)
+      << err;
+
+  // More of the same: counted, not logged again.
+  testing::internal::CaptureStderr();
+  ASSERT_TRUE(a.PublishRaw(WithSchema(TrajectoryEnvelope(99), 9)));
+  Drain(reader, 31);
+  EXPECT_EQ(CountLines(testing::internal::GetCapturedStderr(), "attractor-dds: "), 0);
+  EXPECT_EQ(reader.RejectedPeers().at("rogue-a"), 21u);
+}
+
+// ReaderOptions::log takes the lines instead of stderr.
+TEST(Topics, RejectionLogSinkIsInjectable) {
+  auto wp = MakeParticipant(Options("rogue-sink"));
+  auto rp = MakeParticipant(Options("learner"));
+  EnvelopeWriter writer(wp, pb::PAYLOAD_KIND_TRAJECTORY);
+  std::vector<std::string> lines;  // the sink runs on this (the consumer's) thread
+  ReaderOptions ro;
+  ro.log = [&lines](const std::string& line) { lines.push_back(line); };
+  EnvelopeReader reader(rp, pb::PAYLOAD_KIND_TRAJECTORY, ro);
+  WaitMatched(writer, reader);
+  for (std::uint64_t i = 0; i < 5; ++i) {
+    Envelope e = TrajectoryEnvelope(i);
+    e.body().assign(64, 0xff);
+    ASSERT_TRUE(writer.PublishRaw(e));
+  }
+  testing::internal::CaptureStderr();
+  Drain(reader, 5);
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(CountLines(err, "attractor-dds: "), 0) << err;
+  EXPECT_EQ(reader.Rejected(RejectReason::kBadBody), 5u);
+  EXPECT_EQ(lines,
+            (std::vector<std::string>{"attractor-dds: ignoring samples from peer 'rogue-sink' on "
+                                      "attractor/Trajectory: body does not parse (not a valid "
+                                      "attractor.pb.Trajectory)"}));
+}
+
+// A peer without a name shows as its GUID prefix; a writer of the reader's
+// own participant by that participant's name.
+TEST(Topics, UnnamedPeerShowsAsGuidPrefixAndOwnParticipantByName) {
+  auto unnamed = MakeParticipant(Options(""));
+  auto rp = MakeParticipant(Options("learner"));
+  EXPECT_EQ(rp->name(), "learner");
+  EXPECT_EQ(rp->PeerName(rp->guid_prefix()), "learner");
+  EXPECT_EQ(rp->PeerName("00.00.00.00.00.00.00.00.00.00.00.00"), "");
+  EnvelopeWriter stranger(unnamed, pb::PAYLOAD_KIND_TRAJECTORY);
+  EnvelopeWriter own(rp, pb::PAYLOAD_KIND_TRAJECTORY);
+  EnvelopeReader reader(rp, pb::PAYLOAD_KIND_TRAJECTORY, Quiet());
+  ASSERT_TRUE(reader.WaitForWriters(2, seconds(10)));
+  ASSERT_TRUE(stranger.WaitForReaders(1, seconds(10)));
+  ASSERT_TRUE(own.WaitForReaders(1, seconds(10)));
+  ASSERT_EQ(unnamed->guid_prefix().size(), 35u);  // 12 hex bytes joined by '.'
+  EXPECT_NE(unnamed->guid_prefix(), rp->guid_prefix());
+
+  ASSERT_TRUE(stranger.PublishRaw(WithSchema(TrajectoryEnvelope(1), 5)));
+  ASSERT_TRUE(own.PublishRaw(WithSchema(TrajectoryEnvelope(2), 5)));
+  Drain(reader, 2);
+  EXPECT_EQ(reader.RejectedPeers(),
+            (std::map<std::string, std::uint64_t>{{unnamed->guid_prefix(), 1}, {"learner", 1}}));
+}
+
+// The defect of a trajectory the rogue tool sent that passed the envelope
+// checks: "nan", "sizes", "bound", or "" (none found: the system kind, told
+// apart by its parameters).
+std::string DefectOf(const pb::Trajectory& t) {
+  const double bound = t.episode().bound();
+  bool nan = false, sizes = t.final_observation_size() != 3, outside = false;
+  for (const pb::Step& s : t.steps()) {
+    for (double v : s.observation()) nan |= std::isnan(v);
+    nan |= std::isnan(s.action()) || std::isnan(s.reward());
+    sizes |= s.observation_size() != 3;  // Duffing: [x, v, phi]
+    outside |= std::abs(s.action()) > bound;
+  }
+  if (nan + sizes + outside > 1) return "several";
+  return nan ? "nan" : sizes ? "sizes" : outside ? "bound" : "";
+}
+
+// The test tool attractor-rogue (tests/dds/rogue_publisher.cc), run as a
+// child process: the reader rejects its schema, run and body samples with
+// the right reasons under its participant name; its nan, sizes, bound and
+// system samples pass the envelope checks (they are for the learner's
+// validation hook) and each carries exactly its one defect.
+TEST(RogueTool, ReaderRejectsSchemaRunAndBodyByPeerName) {
+  auto rp = MakeParticipant(Options("learner"));
+  std::vector<std::string> lines;
+  ReaderOptions ro;
+  ro.log = [&lines](const std::string& line) { lines.push_back(line); };
+  EnvelopeReader reader(rp, pb::PAYLOAD_KIND_TRAJECTORY, ro);
+  const std::string command = std::string(ATTRACTOR_ROGUE) + " --run-id '" + TestRunId() +
+                              "' --dds-domain " + std::to_string(TestDomain()) +
+                              " --seconds 20 --count 14 --rate 200 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr) << command;
+  std::string out;
+  char buf[512];
+  while (std::fgets(buf, sizeof buf, pipe) != nullptr) out += buf;
+  const int status = pclose(pipe);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << command << "\n" << out;
+  EXPECT_NE(out.find("attractor-rogue: sent nan=2 sizes=2 bound=2 run=2 schema=2 body=2 "
+                     "system=2 total=14"),
+            std::string::npos)
+      << out;
+
+  const auto got = Drain(reader, 14);
+  EXPECT_EQ(reader.Rejected(RejectReason::kWrongSchema), 2u);
+  EXPECT_EQ(reader.Rejected(RejectReason::kWrongRun), 2u);
+  EXPECT_EQ(reader.Rejected(RejectReason::kBadBody), 2u);
+  EXPECT_EQ(reader.RejectedTotal(), 6u);
+  EXPECT_EQ(reader.RejectedPeers(), (std::map<std::string, std::uint64_t>{{"rogue-publisher", 6}}));
+  EXPECT_EQ(reader.LastRejection().rfind("from 'rogue-publisher': ", 0), 0u)
+      << reader.LastRejection();
+  EXPECT_EQ(lines.size(), 3u);  // one per reason
+  for (const std::string& line : lines)
+    EXPECT_EQ(line.rfind("attractor-dds: ignoring samples from peer 'rogue-publisher' on "
+                         "attractor/Trajectory: ",
+                         0),
+              0u)
+        << line;
+
+  ASSERT_EQ(got.size(), 8u);
+  std::map<std::string, int> defects;
+  std::map<double, int> first_param;  // the system kind changes params(0)
+  for (const Received& r : got) {
+    const auto& t = r.As<pb::Trajectory>();
+    EXPECT_EQ(t.system().name(), "duffing");
+    ASSERT_GT(t.system().params_size(), 0);
+    ++defects[DefectOf(t)];
+    ++first_param[t.system().params(0).value()];
+  }
+  EXPECT_EQ(defects, (std::map<std::string, int>{{"", 2}, {"bound", 2}, {"nan", 2}, {"sizes", 2}}));
+  ASSERT_EQ(first_param.size(), 2u);
+  EXPECT_EQ(std::min(first_param.begin()->second, first_param.rbegin()->second), 2);
 }
 
 // Waits until `observer` has discovered a participant named `name` and
