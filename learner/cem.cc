@@ -28,6 +28,9 @@ std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim) {
     if (std::abs(s.action()) > bound * (1 + 1e-12)) return "action beyond the bound";
   }
   if (!std::isfinite(t.total_reward())) return "non-finite return";
+  if (t.final_observation_size() != obs_dim) return "final observation size";
+  for (double v : t.final_observation())
+    if (!std::isfinite(v)) return "non-finite final observation";
   return "";
 }
 

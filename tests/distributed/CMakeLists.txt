@@ -1,11 +1,12 @@
 # Multi-process tests of the distributed runtime: the real attractor-learner
 # attractor-actor and attractor-evaluator executables on local DDS (default loopback-only
 # participants), against the basin model of learner.basin_model_fixture.
-foreach(case cem ddpg late_actor killed_actor killed_learner)
+foreach(case cem ddpg late_actor killed_actor killed_learner rogue)
   add_test(NAME distributed.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/distributed_test.sh
                    $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
                    $<TARGET_FILE:attractor-evaluator>
-                   ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
+                   ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case}
+                   $<TARGET_FILE:attractor-rogue>)
   set_tests_properties(distributed.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 150)
 endforeach()

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Multi-process tests of the distributed runtime on local DDS (default,
 # loopback-only participants; no profile):
-#   distributed_test.sh LEARNER ACTOR EVALUATOR MODEL CASE
+#   distributed_test.sh LEARNER ACTOR EVALUATOR MODEL CASE [ROGUE]
 # CASE:
 #   cem          CEM, F = 4, 30 episodes, 2 actors x 15 envs
 #   ddpg         DDPG, F = 4, 100 episodes, 2 actors
@@ -12,12 +12,16 @@
 #                30 and restarted with --resume: it continues from its
 #                checkpoint (replay buffer restored), published versions keep
 #                increasing (eval.csv column 6), the run completes
+#   rogue        DDPG, F = 4, 2, 1; attractor-rogue (ROGUE) publishes malformed
+#                trajectories of all seven kinds for 2 s during the run: every
+#                one is rejected and counted (dds.json), the peer is named in
+#                the learner's log, training still succeeds
 # Every case runs learner, actors and evaluator as separate processes; the
 # evaluator's eval.csv must reach >= 90% verified success (column 8) at F = 4. The domain id comes from this shell's pid, the run id from the
 # case; every process started here is killed on exit, also on failure, and
 # the whole case is bounded by a 100 s deadline (CTest's TIMEOUT is 150 s).
 set -euo pipefail
-learner=$1 actor=$2 evaluator=$3 model=$4 case=$5
+learner=$1 actor=$2 evaluator=$3 model=$4 case=$5 rogue=${6:-}
 domain=$(($$ % 200 + 10))
 run_id="distributed-$case-$$"
 tmp=$(mktemp -d)
@@ -197,6 +201,27 @@ case "$case" in
     awk -F, 'NR > 1 && $2 == 2 { n++ } END { exit !(n > 0) }' "$tmp/run/eval.csv" ||
       fail "the resumed run did not reach stage F = 2"
     check_actor_done 0
+    ;;
+  rogue)
+    start_evaluator
+    start_learner ddpg 100 4,2,1
+    start_actor 0 1
+    start_actor 1 1
+    wait_for_episode 5 || fail "the learner did not reach episode 5"
+    "$rogue" --run-id "$run_id" --dds-domain "$domain" --seconds 2 --rate 100 \
+      >"$tmp/rogue.out" 2>"$tmp/rogue.log" || fail "attractor-rogue failed"
+    cat "$tmp/rogue.out"
+    sent=$(sed -n 's/.*total=\([0-9]*\).*/\1/p' "$tmp/rogue.out")
+    kill -0 "$learner_pid" 2>/dev/null || fail "the learner ended before the rogue did; lengthen the run"
+    check_run
+    rejected=$(sed -n 's/.*"rejected":\([0-9]*\).*/\1/p' "$tmp/run/dds.json")
+    echo "rogue sent $sent, learner rejected $rejected"
+    ((sent >= 70)) || fail "the rogue sent only $sent samples"
+    ((rejected == sent)) || fail "the learner rejected $rejected of $sent rogue samples"
+    for reason in "wrong schema" "wrong run" "does not parse" "validator"; do
+      grep -q "ignoring samples from peer 'rogue-publisher'.*$reason" "$tmp/learner.log" ||
+        fail "no '$reason' rejection of rogue-publisher in the learner's log"
+    done
     ;;
   *)
     echo "unknown case $case" >&2

@@ -22,6 +22,7 @@ pb::Trajectory Make(int n, double x, double a, bool reached, double ret, uint64_
     s->set_action(a);
     s->set_reward(ret / n);
   }
+  for (double v : {x, 0.0, 1.0}) t.add_final_observation(v);
   t.set_reached_target(reached);
   t.set_total_reward(ret);
   t.set_policy_version(version);
@@ -67,6 +68,12 @@ TEST(Cem, StaleAndMalformedTrajectoriesAreCountedNotUsed) {
   EXPECT_EQ(cem.version(), 0u);
   EXPECT_NE(CheckTrajectory(beyond, 3), "");
   EXPECT_EQ(CheckTrajectory(Make(5, 1.0, 1.0, true, 50.0, 0), 3), "");
+  auto short_final = Make(5, 1.0, 1.0, true, 50.0, 0);
+  short_final.mutable_final_observation()->RemoveLast();
+  EXPECT_EQ(CheckTrajectory(short_final, 3), "final observation size");
+  auto nan_final = Make(5, 1.0, 1.0, true, 50.0, 0);
+  nan_final.set_final_observation(1, NAN);
+  EXPECT_EQ(CheckTrajectory(nan_final, 3), "non-finite final observation");
 }
 
 TEST(Cem, BadOptionsAreRefused) {

@@ -73,6 +73,7 @@ TEST(Checkpoint, CemResumesExactly) {
       for (double c : {x + 0.1 * i, 1.0, 2.0}) s->add_observation(c);
       s->set_action(i % 2 ? 4.0 : -2.0);
     }
+    for (double c : {x + 3.0, 1.0, 2.0}) t.add_final_observation(c);
     t.set_reached_target(true);
     t.set_total_reward(50 + x);
     t.set_policy_version(v);
