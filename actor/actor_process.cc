@@ -25,15 +25,15 @@ double Since(Clock::time_point t0) {
 bool SameEpisode(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b) {
   return a.bound() == b.bound() && a.dt() == b.dt() && a.t1() == b.t1() && a.t2() == b.t2() &&
          a.success_reward() == b.success_reward() && a.from_attractor() == b.from_attractor() &&
-         a.to_attractor() == b.to_attractor();
+         a.to_attractor() == b.to_attractor() && a.reward() == b.reward();
 }
 
 class Actor {
  public:
-  Actor(SystemPtr system, std::shared_ptr<BasinClassifier> basins, const ActorOptions& options,
-        std::ostream* log, ActorStats* stats)
+  Actor(SystemPtr system, RewardBasins& basins, const ActorOptions& options, std::ostream* log,
+        ActorStats* stats)
       : system_(std::move(system)),
-        basins_(std::move(basins)),
+        basins_(basins),
         options_(options),
         log_(log),
         stats_(stats),
@@ -126,7 +126,7 @@ class Actor {
     }
     algorithm_ = s.algorithm();
     if (new_stage) {
-      const AttractorSet& attractors = basins_->attractors();
+      const AttractorSet& attractors = basins_.classifier->attractors();
       EpisodeConfig ep = FromProto(s.episode(), attractors, domain);
       Validate(ep, *system_, attractors);
       RolloutConfig rc;
@@ -135,7 +135,8 @@ class Actor {
       rc.seed = options_.seed + options_.actor_id + 1000 * static_cast<uint64_t>(stages_);
       rc.actor_id = options_.actor_id;
       if (worker_) steps_before_worker_ += worker_->env_steps();
-      worker_ = std::make_unique<RolloutWorker>(system_, basins_, ep, rc, options_.integrator);
+      worker_ = std::make_unique<RolloutWorker>(system_, basins_.For(ep.reward), ep, rc,
+                                                options_.integrator);
       episode_ = s.episode();
       stats_->stage_changes = stages_++;
       Log("policy version " + std::to_string(s.version()) + " (" + s.algorithm() +
@@ -155,7 +156,7 @@ class Actor {
   }
 
   SystemPtr system_;
-  std::shared_ptr<BasinClassifier> basins_;
+  RewardBasins& basins_;
   ActorOptions options_;
   std::ostream* log_;
   ActorStats* stats_;
@@ -178,15 +179,14 @@ class Actor {
 
 }  // namespace
 
-ActorExit RunActor(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
-                   const ActorOptions& options, std::ostream* log, ActorStats* stats,
-                   const std::atomic<bool>* stop) {
+ActorExit RunActor(SystemPtr system, RewardBasins& basins, const ActorOptions& options,
+                   std::ostream* log, ActorStats* stats, const std::atomic<bool>* stop) {
   if (options.envs < 1) throw InputError("--envs must be >= 1");
   if (!(options.idle_timeout > 0.0) || !std::isfinite(options.idle_timeout))
     throw InputError("--idle-timeout must be > 0 seconds");
   Validate(options.noise);
   ActorStats local;
-  Actor actor(std::move(system), std::move(reward_basins), options, log, stats ? stats : &local);
+  Actor actor(std::move(system), basins, options, log, stats ? stats : &local);
   return actor.Run(stop);
 }
 

@@ -26,6 +26,7 @@
 #include "attractor.pb.h"
 #include "common/basin_classifier.h"
 #include "common/dds/participant.h"
+#include "learner/basin_source.h"
 #include "common/dynamical_system.h"
 #include "common/integrator.h"
 
@@ -56,8 +57,9 @@ struct ActorStats {
 
 // Throws InputError on bad options or a snapshot for another system (the
 // learner and this actor disagree on --param), std::runtime_error from DDS.
-ActorExit RunActor(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
-                   const ActorOptions& options, std::ostream* log, ActorStats* stats,
-                   const std::atomic<bool>* stop);
+// basins: the reward classifiers; each stage uses basins.For(the snapshot's
+// reward setting).
+ActorExit RunActor(SystemPtr system, RewardBasins& basins, const ActorOptions& options,
+                   std::ostream* log, ActorStats* stats, const std::atomic<bool>* stop);
 
 }  // namespace attractor

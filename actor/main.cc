@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
     ActorStats stats;
-    const ActorExit how = RunActor(system, basins.classifier, options, &std::cerr, &stats, &g_stop);
+    const ActorExit how = RunActor(system, basins, options, &std::cerr, &stats, &g_stop);
     std::cerr << "[actor " << options.actor_id << "] done: " << stats.trajectories
               << " trajectories, " << stats.env_steps << " env steps, versions "
               << stats.first_version << ".." << stats.last_version << " (" << stats.versions

@@ -11,6 +11,8 @@
 // the caller and must not be used concurrently elsewhere.
 #pragma once
 
+#include <string>
+
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -31,6 +33,9 @@ struct EpisodeConfig {
   int to = 1;                    // target attractor
   Domain domain;                 // where s0 is sampled; empty: system default
   int max_sample_tries = 100000; // rejection-sampling limit for s0
+  // The reward classifier setting (learner/basin_source.h): "" = the basin
+  // model's; carried to actors and the evaluator with the policy.
+  std::string reward;
 };
 
 // Throws InputError naming the offending field.

@@ -63,6 +63,7 @@ pb::EpisodeConfig ToProto(const EpisodeConfig& c, const AttractorSet& attractors
   e.set_success_reward(c.success_reward);
   e.set_from_attractor(attractors.attractors.at(c.from).name);
   e.set_to_attractor(attractors.attractors.at(c.to).name);
+  e.set_reward(c.reward);
   return e;
 }
 
@@ -76,6 +77,7 @@ EpisodeConfig FromProto(const pb::EpisodeConfig& e, const AttractorSet& attracto
   c.success_reward = e.success_reward();
   c.from = attractors.Find(e.from_attractor());
   c.to = attractors.Find(e.to_attractor());
+  c.reward = e.reward();
   c.domain = domain;
   if (c.from < 0 || c.to < 0)
     throw InputError("episode for attractors " + e.from_attractor() + "->" + e.to_attractor() +

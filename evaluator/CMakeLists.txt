@@ -3,6 +3,7 @@ add_library(attractor_evaluator STATIC
   basin_grid.cc
   basin_model.cc
   basin_plot.cc
+  boundary_truth.cc
   commands.cc
   evaluation.cc
   fast_classifier.cc
@@ -19,9 +20,10 @@ find_library(LIBSVM_LIBRARY svm REQUIRED)
 target_include_directories(attractor_evaluator PRIVATE ${LIBSVM_INCLUDE_DIR})
 target_link_libraries(attractor_evaluator PRIVATE ${LIBSVM_LIBRARY})
 
-# Run reports: figures of a training run, which replay its saved policies (so
-# this part links the learner, which itself links attractor_evaluator).
-add_library(attractor_report STATIC run_report.cc)
+# Run reports: figures of a training run, and of a reproduction (many runs),
+# which replay their saved policies (so this part links the learner, which
+# itself links attractor_evaluator).
+add_library(attractor_report STATIC run_report.cc reproduction_report.cc)
 target_link_libraries(attractor_report PUBLIC attractor_evaluator attractor_learner
                       PRIVATE tomlplusplus::tomlplusplus attractor_warnings)
 

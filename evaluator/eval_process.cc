@@ -82,11 +82,12 @@ void Validate(const EvaluatorOptions& o) {
   if (o.participant.run_id.empty()) throw InputError("the evaluator needs a --run-id");
 }
 
-size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending) {
+size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_episode) {
   uint32_t newest_incarnation = 0;
   for (const auto& s : pending) newest_incarnation = std::max(newest_incarnation, s.incarnation());
   size_t first = 0;  // the first snapshot of the newest incarnation
   while (pending[first].incarnation() < newest_incarnation) ++first;
+  if (every_episode) return first;
   size_t i = first;
   while (i + 1 < pending.size() && pending[i + 1].stage() == pending[first].stage() &&
          !pending[i].final())
@@ -94,8 +95,7 @@ size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending) {
   return i;
 }
 
-EvaluatorResult RunEvaluator(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
-                             GroundTruthLabeler& truth, const EvaluatorOptions& o,
+EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
                              std::ostream* progress, const std::atomic<bool>* stop) {
   Validate(o);
   const fs::path dir(o.run_dir);
@@ -107,7 +107,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, std::shared_ptr<BasinClassifier> 
   fs::create_directories(dir, ec);
   if (ec) throw InputError("cannot create run directory '" + o.run_dir + "': " + ec.message());
 
-  const AttractorSet& attractors = reward_basins->attractors();
+  const AttractorSet& attractors = basins.classifier->attractors();
   const Domain domain = ResolveDomain(*system, o.system);
   const learner::ObservationScaler scaler(domain);
   auto participant = dds::MakeParticipant(o.participant);
@@ -201,7 +201,8 @@ EvaluatorResult RunEvaluator(SystemPtr system, std::shared_ptr<BasinClassifier> 
     row.global_episode = static_cast<int>(s.global_episode());
     row.env_steps = static_cast<long>(s.env_steps());
     row.policy_version = s.version();
-    row.eval = Evaluate(policy, system, reward_basins, truth, ep, o.eval, o.system.integrator);
+    row.eval = Evaluate(policy, system, basins.For(ep.reward), *basins.truth, ep, o.eval,
+                        o.system.integrator);
     row.evaluated = true;
     row.wall_seconds = Since(t0);
     csv << learner::EvalCsvLine(row) << std::flush;
@@ -249,6 +250,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, std::shared_ptr<BasinClassifier> 
     out.run.to = s.episode().to_attractor();
     out.run.seed = s.seed();
     out.run.episodes = static_cast<int>(s.episodes_per_stage());
+    out.run.episode.reward = s.episode().reward();
   };
 
   // Writes what was evaluated: summary.json, the stage policies,
@@ -276,6 +278,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, std::shared_ptr<BasinClassifier> 
       command.algo = out.run.algo;
       command.from = out.run.from;
       command.to = out.run.to;
+      command.reward = out.run.episode.reward;
       std::ostringstream said;
       RunReport(command, said);
       if (progress) *progress << "[evaluator] " << said.str() << std::flush;
@@ -306,7 +309,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, std::shared_ptr<BasinClassifier> 
       }
       continue;
     }
-    const size_t next = NextToEvaluate(pending);
+    const size_t next = NextToEvaluate(pending, o.every_episode);
     for (size_t i = 0; i < next; ++i) out.skipped_versions.push_back(pending[i].version());
     const pb::PolicySnapshot s = pending[next];
     pending.erase(pending.begin(), pending.begin() + static_cast<long>(next) + 1);

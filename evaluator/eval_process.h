@@ -32,6 +32,7 @@
 #include "common/dds/participant.h"
 #include "common/labeler.h"
 #include "evaluator/evaluation.h"
+#include "learner/basin_source.h"
 #include "learner/trainer.h"
 
 namespace attractor {
@@ -41,6 +42,7 @@ struct EvaluatorOptions {
   std::string run_dir;                  // eval.csv, summary.json, report; must not hold a run
   EvalConfig eval;
   double idle_timeout = 60.0;  // seconds without a learner snapshot: error
+  bool every_episode = false;  // never skip: evaluate every episode's policy, however far behind
   bool report = true;          // figures and report.md at the end (needs gnuplot)
   std::string gnuplot = "gnuplot";
   SystemConfig system;      // the system (for the report's replayed switches)
@@ -67,15 +69,18 @@ struct EvaluatorResult {
 // falling behind skips within a stage but never a stage's last policy.
 // Snapshots of an older incarnation than a later pending one are dead (the
 // learner was restarted): the result then skips all of them. pending must be
-// non-empty.
-size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending);
+// non-empty. every_episode: the oldest live one instead (nothing is skipped
+// but dead snapshots).
+size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_episode = false);
 
 // Runs until the learner's final snapshot has been evaluated, *stop (may be
 // null) is set, or idle_timeout passes without a snapshot (std::runtime_error,
 // after writing what was evaluated). progress (may be null) gets one line per
 // evaluation.
-EvaluatorResult RunEvaluator(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
-                             GroundTruthLabeler& truth, const EvaluatorOptions& options,
-                             std::ostream* progress, const std::atomic<bool>* stop = nullptr);
+// basins: the reward classifiers (each snapshot's reward setting picks one,
+// learner/basin_source.h) and the ground truth.
+EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins,
+                             const EvaluatorOptions& options, std::ostream* progress,
+                             const std::atomic<bool>* stop = nullptr);
 
 }  // namespace attractor

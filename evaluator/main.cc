@@ -17,6 +17,7 @@
 #include "evaluator/basin_plot.h"
 #include "evaluator/commands.h"
 #include "evaluator/eval_process.h"
+#include "evaluator/reproduction_report.h"
 #include "evaluator/run_report.h"
 #include "common/dds/cli_flags.h"
 #include "common/systems.h"
@@ -210,6 +211,26 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   report_cmd->add_option("--gnuplot", report.gnuplot, "gnuplot program")->capture_default_str();
 
+  attractor::ReproductionCommand reproduction;
+  SystemFlags reproduction_flags;
+  CLI::App* reproduction_cmd = app.add_subcommand(
+      "reproduction",
+      "Report of a reproduction of the paper: REPRO_DIR holds one run directory per (algorithm, "
+      "direction, seed[, variant]); writes table.csv, report.md, learning_curves.png, "
+      "learning_curves_samples.png, switch_cem.png, switch_ddpg.png (+ csv) and basins.png "
+      "into it");
+  AddSystemFlags(reproduction_cmd, reproduction_flags, /*with_domain=*/true);
+  reproduction_cmd
+      ->add_option("REPRO_DIR", reproduction.repro_dir,
+                   "directory of run directories (each with eval.csv, config.toml, policy-F*.pb)")
+      ->required();
+  reproduction_cmd
+      ->add_option("--basin-model", reproduction.basin_model,
+                   "basin model of the runs (default: the cached model of the system)")
+      ->type_name("FILE");
+  reproduction_cmd->add_option("--gnuplot", reproduction.gnuplot, "gnuplot program")
+      ->capture_default_str();
+
   attractor::EvaluatorOptions run;
   SystemFlags run_flags;
   bool run_no_report = false;
@@ -233,6 +254,9 @@ int main(int argc, char** argv) {
                       "basin model for the reward (default: the cached model of the system)")
       ->type_name("FILE");
   run_cmd->add_flag("--no-report", run_no_report, "no figures and report.md at the end");
+  run_cmd->add_flag("--every-episode", run.every_episode,
+                    "evaluate every episode's policy, never skip when behind (complete learning "
+                    "curves; the evaluator may finish well after the learner)");
   run_cmd->add_option("--gnuplot", run.gnuplot, "gnuplot program")->capture_default_str();
 
   CLI::App* plot_cmd = basins_cmd->add_subcommand(
@@ -280,6 +304,9 @@ int main(int argc, char** argv) {
     } else if (report_cmd->parsed()) {
       report.system = Resolve(report_flags);
       attractor::RunReport(report, std::cout);
+    } else if (reproduction_cmd->parsed()) {
+      reproduction.system = Resolve(reproduction_flags);
+      attractor::RunReproduction(reproduction, std::cout);
     } else if (run_cmd->parsed()) {
       run.system = Resolve(run_flags);
       run.report = !run_no_report;
@@ -290,7 +317,7 @@ int main(int argc, char** argv) {
       std::signal(SIGINT, OnSignal);
       std::signal(SIGTERM, OnSignal);
       const auto out =
-          attractor::RunEvaluator(system, basins.classifier, *basins.truth, run, &std::cerr, &g_stop);
+          attractor::RunEvaluator(system, basins, run, &std::cerr, &g_stop);
       std::cout << attractor::learner::SuccessTable(out.run, out.result);
       std::cout << "evaluated " << out.evaluated << " of " << out.received << " policies (skipped "
                 << out.skipped_versions.size() << ", rejected " << out.rejected

@@ -19,93 +19,16 @@
 #include "common/integrator.h"
 #include "common/systems.h"
 #include "evaluator/gnuplot.h"
+#include "evaluator/run_dir.h"
 #include "learner/basin_source.h"
 #include "learner/mlp_policy.h"
 #include "learner/network_proto.h"
+#include "learner/trainer.h"
 
 namespace attractor {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct CurveRow {
-  int stage = 0, episode = 0, global_episode = 0;
-  double bound = 0, env_steps = 0, success = 0, verified = 0, ret = 0, ret_std = 0, time = 0,
-         impulse = 0;
-};
-
-std::vector<CurveRow> ReadCurve(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError("cannot read '" + path + "'");
-  std::string line;
-  std::getline(in, line);
-  if (line.rfind("stage,bound,episode,global_episode,env_steps", 0) != 0)
-    throw InputError("'" + path + "' is not an eval.csv (header)");
-  std::vector<CurveRow> rows;
-  for (int n = 2; std::getline(in, line); ++n) {
-    std::vector<double> v;
-    std::stringstream ss(line);
-    for (std::string cell; std::getline(ss, cell, ',');) {
-      char* end = nullptr;
-      v.push_back(std::strtod(cell.c_str(), &end));
-      if (cell.empty() || *end != '\0' || !std::isfinite(v.back()))
-        throw InputError("'" + path + "' line " + std::to_string(n) + ": '" + cell +
-                         "' is not a number");
-    }
-    if (v.size() != 13)
-      throw InputError("'" + path + "' line " + std::to_string(n) + ": expected 13 columns, got " +
-                       std::to_string(v.size()));
-    rows.push_back({static_cast<int>(v[0]), static_cast<int>(v[2]), static_cast<int>(v[3]), v[1],
-                    v[4], v[6], v[7], v[8], v[9], v[10], v[11]});
-  }
-  if (rows.empty()) throw InputError("'" + path + "' has no episodes");
-  return rows;
-}
-
-// A controlled switch, finely sampled.
-struct Sample {
-  double t, x, v, action;
-  int phase;  // 1 = uncontrolled Phase 1, 2 = control, 3 = free afterwards
-};
-
-std::vector<Sample> SimulateSwitch(SystemPtr system, BasinClassifier& basins,
-                                   const learner::MlpPolicy& policy, const EpisodeConfig& ep,
-                                   uint64_t seed, const IntegratorOptions& integ) {
-  // s0 and T1' exactly as an episode with this seed draws them.
-  std::shared_ptr<BasinClassifier> shared(&basins, [](BasinClassifier*) {});
-  EnvBatch env(system, shared, ep, 1, integ);
-  const uint64_t seeds[1] = {seed};
-  env.Reset(seeds);
-  const auto s0 = env.initial_state(0);
-  const double t1 = env.phase1_duration(0);
-  const double omega = system->ForcingFrequency();
-  BatchIntegrator integrator(system, integ);
-  std::vector<double> x = {s0[0], s0[1]};
-  double phase = s0[2], t = 0.0;
-  std::vector<Sample> out = {{0.0, x[0], x[1], 0.0, 1}};
-  auto advance = [&](double u, double d, int part) {
-    integrator.Advance(x, std::span<const double>(&phase, 1), std::span<const double>(&u, 1), d);
-    phase = AdvancePhase(phase, omega, d);
-    t += d;
-    out.push_back({t, x[0], x[1], u, part});
-  };
-  const double fine = 0.05;
-  for (int k = 0, n = static_cast<int>(std::ceil(t1 / fine)); k < n; ++k)
-    advance(0.0, std::min(fine, t1 - k * fine), 1);
-  for (int step = 0; step < MaxControlSteps(ep); ++step) {
-    const double obs[3] = {x[0], x[1], phase};
-    double a = 0.0;
-    policy.Act(obs, 3, std::span(&a, 1));
-    const double u = std::clamp(ep.bound * a, -ep.bound, ep.bound);
-    for (int k = 0; k < 5; ++k) advance(u, ep.dt / 5, 2);
-    const double next[3] = {x[0], x[1], phase};
-    int label = kUndecided;
-    basins.Classify(next, std::span(&label, 1));
-    if (label == ep.to) break;
-  }
-  for (int k = 0; k < 800; ++k) advance(0.0, fine, 3);
-  return out;
-}
 
 std::string Fmt(double v, int digits = 2) {
   std::ostringstream s;
@@ -117,11 +40,187 @@ std::string Fmt(double v, int digits = 2) {
 
 }  // namespace
 
+std::vector<CurveRow> ReadCurve(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot read '" + path + "'");
+  std::stringstream whole;
+  whole << in.rdbuf();
+  const std::string text = whole.str();
+  const std::string header = learner::EvalCsvHeader();
+  if (text.compare(0, header.size(), header) != 0)
+    throw InputError("'" + path + "' is not an eval.csv (header)");
+  std::vector<CurveRow> rows;
+  size_t pos = header.size();
+  for (int n = 2; pos < text.size(); ++n) {
+    const size_t eol = text.find('\n', pos);
+    const std::string where = "'" + path + "' line " + std::to_string(n);
+    if (eol == std::string::npos) throw InputError(where + ": truncated (no end of line)");
+    const std::string line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    std::vector<double> v;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) {
+      char* end = nullptr;
+      v.push_back(std::strtod(cell.c_str(), &end));
+      if (cell.empty() || *end != '\0' || !std::isfinite(v.back()))
+        throw InputError(where + ": '" + cell + "' is not a number");
+    }
+    if (v.size() != 13)
+      throw InputError(where + ": expected 13 columns, got " + std::to_string(v.size()));
+    CurveRow r;
+    r.stage = static_cast<int>(v[0]);
+    r.bound = v[1];
+    r.episode = static_cast<int>(v[2]);
+    r.global_episode = static_cast<int>(v[3]);
+    r.env_steps = v[4];
+    r.success = v[6];
+    r.verified = v[7];
+    r.ret = v[8];
+    r.ret_std = v[9];
+    r.time = v[10];
+    r.impulse = v[11];
+    r.wall = v[12];
+    r.line = n;
+    if (r.stage < 0 || r.episode < 1 || r.global_episode < 1 || r.bound <= 0)
+      throw InputError(where + ": stage, episode or bound out of range");
+    rows.push_back(r);
+  }
+  if (rows.empty()) throw InputError("'" + path + "' has no episodes");
+  return rows;
+}
+
+RunConfig ReadRunConfig(const std::string& path) {
+  toml::table file;
+  try {
+    file = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw InputError("cannot read '" + path + "' line " + std::to_string(e.source().begin.line) +
+                     ": " + std::string(e.description()));
+  }
+  const auto run = file["run"];
+  auto bad = [&](const std::string& key, const char* what) {
+    return InputError("'" + path + "': [run] " + key + " " + what);
+  };
+  auto text = [&](const char* key) {
+    if (!run[key]) throw bad(key, "missing");
+    const auto v = run[key].value<std::string>();
+    if (!v || v->empty()) throw bad(key, "is not a non-empty string");
+    return *v;
+  };
+  auto integer = [&](const char* key) {
+    if (!run[key]) throw bad(key, "missing");
+    const auto v = run[key].value<int64_t>();
+    if (!v || *v < 0) throw bad(key, "is not an integer >= 0");
+    return *v;
+  };
+  RunConfig c;
+  c.algo = text("algo");
+  c.from = text("from");
+  c.to = text("to");
+  if (run["variant"]) c.variant = text("variant");
+  if (run["reward"]) {
+    const auto v = run["reward"].value<std::string>();
+    if (!v) throw bad("reward", "is not a string");
+    c.reward = *v;
+  }
+  c.seed = static_cast<uint64_t>(integer("seed"));
+  c.episodes = static_cast<int>(integer("episodes"));
+  const toml::array* bounds = run["bounds"].as_array();
+  if (!bounds) throw bad("bounds", "missing (an array of numbers)");
+  for (const auto& b : *bounds) {
+    const auto v = b.value<double>();
+    if (!v || !(*v > 0) || !std::isfinite(*v)) throw bad("bounds", "holds a value that is not > 0");
+    c.bounds.push_back(*v);
+  }
+  if (c.bounds.empty()) throw bad("bounds", "is empty");
+  return c;
+}
+
+std::string PolicyFileName(double bound) {
+  std::ostringstream name;
+  name << "policy-F" << bound << ".pb";
+  return name.str();
+}
+
+learner::MlpPolicy LoadPolicy(const std::string& path, const Domain& domain) {
+  pb::NetworkParams params;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot read '" + path + "'");
+  if (!params.ParseFromIstream(&in)) throw InputError("'" + path + "' does not parse");
+  try {
+    return learner::MlpPolicy(learner::MlpFromProto(params), learner::ObservationScaler(domain));
+  } catch (const InputError& e) {
+    throw InputError("'" + path + "': " + e.what());
+  }
+}
+
+SwitchStart DrawSwitchStart(SystemPtr system, BasinClassifier& basins, const EpisodeConfig& ep,
+                            uint64_t seed, const IntegratorOptions& integ) {
+  std::shared_ptr<BasinClassifier> shared(&basins, [](BasinClassifier*) {});
+  EnvBatch env(system, shared, ep, 1, integ);
+  const uint64_t seeds[1] = {seed};
+  env.Reset(seeds);
+  const auto s0 = env.initial_state(0);
+  return {std::vector<double>(s0.begin(), s0.end()), env.phase1_duration(0)};
+}
+
+SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins,
+                           const learner::MlpPolicy& policy, const EpisodeConfig& ep,
+                           const SwitchStart& start, const IntegratorOptions& integ, double t0,
+                           double free_time) {
+  const double omega = system->ForcingFrequency();
+  BatchIntegrator integrator(system, integ);
+  std::vector<double> x = {start.s0[0], start.s0[1]};
+  double phase = start.s0[2], t = t0;
+  SwitchTrace trace;
+  auto& out = trace.samples;
+  out.push_back({t, x[0], x[1], phase, 0.0, 1});
+  auto advance = [&](double u, double d, int part) {
+    integrator.Advance(x, std::span<const double>(&phase, 1), std::span<const double>(&u, 1), d);
+    phase = AdvancePhase(phase, omega, d);
+    t += d;
+    out.push_back({t, x[0], x[1], phase, u, part});
+  };
+  const double fine = 0.05, t1 = start.phase1;
+  // Phase 1: free motion.
+  for (int k = 0, n = static_cast<int>(std::ceil(t1 / fine)); k < n; ++k)
+    advance(0.0, std::min(fine, t1 - k * fine), 1);
+  // Phase 2: the policy until the classifier says the target basin.
+  trace.control_start = t;
+  for (int step = 0; step < MaxControlSteps(ep); ++step) {
+    const double obs[3] = {x[0], x[1], phase};
+    double a = 0.0;
+    policy.Act(obs, 3, std::span(&a, 1));
+    const double u = std::clamp(ep.bound * a, -ep.bound, ep.bound);
+    for (int k = 0; k < 5; ++k) advance(u, ep.dt / 5, 2);
+    const double next[3] = {x[0], x[1], phase};
+    int label = kUndecided;
+    basins.Classify(next, std::span(&label, 1));
+    if (label == ep.to) {
+      trace.reached = true;
+      break;
+    }
+  }
+  trace.control_end = t;
+  // Free motion afterwards.
+  for (int k = 0, n = static_cast<int>(std::ceil(free_time / fine - 1e-9)); k < n; ++k)
+    advance(0.0, fine, 3);
+  return trace;
+}
+
+std::vector<SwitchSample> SimulateSwitch(SystemPtr system, BasinClassifier& basins,
+                                         const learner::MlpPolicy& policy, const EpisodeConfig& ep,
+                                         uint64_t seed, const IntegratorOptions& integ) {
+  return SimulateSwitch(system, basins, policy, ep,
+                        DrawSwitchStart(system, basins, ep, seed, integ), integ)
+      .samples;
+}
+
 void RunReport(const ReportCommand& command, std::ostream& out) {
   const fs::path dir = command.run_dir;
   if (!fs::is_directory(dir)) throw InputError("run directory '" + command.run_dir + "' not found");
   const auto rows = ReadCurve((dir / "eval.csv").string());
-  std::string algo = command.algo, from = command.from, to = command.to;
+  std::string algo = command.algo, from = command.from, to = command.to, reward = command.reward;
   if (algo.empty()) {
     toml::table run;
     try {
@@ -133,6 +232,7 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
     algo = run["run"]["algo"].value_or(std::string("?"));
     from = run["run"]["from"].value_or(std::string("SA"));
     to = run["run"]["to"].value_or(std::string("LA"));
+    reward = run["run"]["reward"].value_or(std::string());
   }
   const std::string gnuplot = FindGnuplot(command.gnuplot);
 
@@ -231,7 +331,7 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
     }
     const learner::MlpPolicy policy(learner::MlpFromProto(params), scaler);
     ep.bound = stages[i].bound;
-    const auto trace = SimulateSwitch(system, *basins.classifier, policy, ep, command.seed,
+    const auto trace = SimulateSwitch(system, *basins.For(reward), policy, ep, command.seed,
                                       command.system.integrator);
     std::ostringstream d;
     double c0 = -1, c1 = -1;

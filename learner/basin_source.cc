@@ -8,6 +8,7 @@
 #include "common/errors.h"
 #include "common/proto_convert.h"
 #include "evaluator/basin_model.h"
+#include "evaluator/boundary_truth.h"
 #include "evaluator/commands.h"
 
 namespace attractor {
@@ -51,9 +52,31 @@ RewardBasins LoadRewardBasins(const SystemConfig& system, const std::string& mod
   const pb::SystemSpec expected = ToProto(*sys, ResolveDomain(*sys, system));
   const pb::BasinModel model = LoadBasinModel(r.path, &expected);
   r.classifier = MakeClassifier(model);
+  r.system = sys;
+  r.labeler = LabelerFromProto(model.labeler());
   r.truth = std::make_unique<GroundTruthLabeler>(
-      sys, AttractorsFromProto(model.attractors(), sys->Dim()), LabelerFromProto(model.labeler()));
+      sys, AttractorsFromProto(model.attractors(), sys->Dim()), r.labeler);
   return r;
+}
+
+void ValidateReward(const std::string& reward) {
+  if (!reward.empty() && reward != "model" && reward != kRewardBoundaryTruth)
+    throw InputError("unknown reward classifier '" + reward + "' (known: model, " +
+                     kRewardBoundaryTruth + ")");
+}
+
+std::shared_ptr<BasinClassifier> RewardBasins::For(const std::string& reward) {
+  ValidateReward(reward);
+  if (reward != kRewardBoundaryTruth) return classifier;
+  if (!boundary_truth_) {
+    auto fast = std::dynamic_pointer_cast<const FastClassifier>(classifier);
+    if (!fast)
+      throw InputError("reward " + std::string(kRewardBoundaryTruth) + " needs a grid (fast) "
+                       "basin model; '" + path + "' is another kind");
+    boundary_truth_ = std::make_shared<BoundaryTruthClassifier>(
+        fast, std::make_unique<GroundTruthLabeler>(system, classifier->attractors(), labeler));
+  }
+  return boundary_truth_;
 }
 
 }  // namespace attractor

@@ -16,10 +16,28 @@
 
 namespace attractor {
 
+// The reward settings of an episode (EpisodeConfig::reward): "" (or
+// "model"): the basin model's classifier; "boundary-truth": the model's grid
+// classifier away from basin boundaries and the ground truth in boundary
+// cells (evaluator/boundary_truth.h; fast models only).
+inline constexpr char kRewardBoundaryTruth[] = "boundary-truth";
+// Throws InputError for an unknown setting.
+void ValidateReward(const std::string& reward);
+
 struct RewardBasins {
   std::string path;                            // the model file used
   std::shared_ptr<BasinClassifier> classifier;  // the model's classifier (reward)
   std::unique_ptr<GroundTruthLabeler> truth;    // verification, with the model's attractors
+  SystemPtr system;
+  LabelerOptions labeler;  // the model's labeler settings
+
+  // The reward classifier of a reward setting (built on first use, then
+  // shared; like the labeler, not thread-safe). Throws InputError for an
+  // unknown setting or boundary-truth on a model that is not a grid.
+  std::shared_ptr<BasinClassifier> For(const std::string& reward);
+
+ private:
+  std::shared_ptr<BasinClassifier> boundary_truth_;
 };
 
 // Cache path of the default model for this system configuration.

@@ -12,6 +12,7 @@ void Validate(const CemOptions& o) {
   if (!(o.elite_fraction > 0.0 && o.elite_fraction <= 1.0))
     throw InputError("cem elite_fraction must be in (0, 1]");
   if (o.fit.epochs < 1) throw InputError("cem fit epochs must be >= 1");
+  if (o.archive_episodes < 1) throw InputError("cem archive_episodes must be >= 1");
   if (o.fit.minibatch < 1) throw InputError("cem fit minibatch must be >= 1");
   if (!(o.lr > 0.0) || !std::isfinite(o.lr)) throw InputError("cem learning rate must be > 0");
 }
@@ -47,12 +48,7 @@ CemLearner::CemLearner(const CemOptions& options, ObservationScaler scaler)
 
 CemEpisodeResult CemLearner::Learn(const std::vector<pb::Trajectory>& trajectories) {
   CemEpisodeResult r;
-  struct Pair {
-    double ret;
-    const pb::Step* step;
-    double bound;
-  };
-  std::vector<Pair> pairs;
+  std::vector<Pair> episode;
   for (const auto& t : trajectories) {
     if (t.policy_version() != version_) {
       ++stale_;
@@ -65,19 +61,30 @@ CemEpisodeResult CemLearner::Learn(const std::vector<pb::Trajectory>& trajectori
     ++r.used;
     if (!t.reached_target()) continue;
     ++r.successful;
-    for (const auto& s : t.steps()) pairs.push_back({t.total_reward(), &s, t.episode().bound()});
+    for (const auto& s : t.steps()) {
+      Pair p{t.total_reward(), std::vector<Scalar>(static_cast<size_t>(scaler_.dim())),
+             static_cast<Scalar>(s.action() / t.episode().bound())};
+      scaler_.Scale(std::span<const double>(s.observation().data(), s.observation().size()),
+                    p.state.data());
+      episode.push_back(std::move(p));
+    }
   }
-  if (pairs.empty()) return r;
+  if (episode.empty()) return r;
+  archive_.push_back(std::move(episode));
+  while (static_cast<int>(archive_.size()) > options_.archive_episodes) archive_.pop_front();
+  std::vector<const Pair*> pairs;
+  for (auto it = archive_.rbegin(); it != archive_.rend(); ++it)  // newest first on ties
+    for (const Pair& p : *it) pairs.push_back(&p);
   // Elite: the pairs with the largest returns (stable: ties keep arrival order).
   std::stable_sort(pairs.begin(), pairs.end(),
-                   [](const Pair& a, const Pair& b) { return a.ret > b.ret; });
+                   [](const Pair* a, const Pair* b) { return a->ret > b->ret; });
   const size_t k = std::max<size_t>(
       1, static_cast<size_t>(std::ceil(options_.elite_fraction * static_cast<double>(pairs.size()))));
-  Matrix<Scalar> states(scaler_.dim(), static_cast<Eigen::Index>(k)), targets(1, static_cast<Eigen::Index>(k));
+  Matrix<Scalar> states(scaler_.dim(), static_cast<Eigen::Index>(k)),
+      targets(1, static_cast<Eigen::Index>(k));
   for (size_t i = 0; i < k; ++i) {
-    const auto& obs = pairs[i].step->observation();
-    scaler_.Scale(std::span<const double>(obs.data(), obs.size()), states.col(i).data());
-    targets(0, i) = static_cast<Scalar>(pairs[i].step->action() / pairs[i].bound);
+    std::copy(pairs[i]->state.begin(), pairs[i]->state.end(), states.col(i).data());
+    targets(0, i) = pairs[i]->target;
   }
   r.elite_pairs = static_cast<int>(k);
   r.fit = FitCemPolicy(states, targets, options_.fit, &policy_, &adam_, &rng_);

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <vector>
 
 #include "attractor.pb.h"
@@ -24,6 +25,11 @@ namespace attractor::learner {
 struct CemOptions {
   int trajectories = 30;        // N per episode, > 0
   double elite_fraction = 0.8;  // p in (0, 1]
+  // Variant (not the paper's: 1): the elite is chosen from the successful
+  // pairs of the last archive_episodes episodes, this one included. Older
+  // pairs keep their own return. Not in checkpoints: a resumed run starts a
+  // new archive.
+  int archive_episodes = 1;
   CemFitOptions fit;
   double lr = 1e-3;
   uint64_t seed = 0;
@@ -61,6 +67,8 @@ class CemLearner {
     version_ = version, stale_ = stale, rejected_ = rejected;
   }
   const CemOptions& options() const { return options_; }
+  // At a stage change: returns under another bound do not compare.
+  void ClearArchive() { archive_.clear(); }
 
  private:
   CemOptions options_;
@@ -70,6 +78,13 @@ class CemLearner {
   Rng rng_;
   uint64_t version_ = 0;
   int64_t stale_ = 0, rejected_ = 0;
+  // A successful (s, a) pair: the scaled observation, a / F and its return.
+  struct Pair {
+    double ret;
+    std::vector<Scalar> state;
+    Scalar target;
+  };
+  std::deque<std::vector<Pair>> archive_;  // per episode, newest last
 };
 
 }  // namespace attractor::learner

@@ -231,7 +231,8 @@ class DdsSource final : public ExperienceSource {
   bool SameStage(const pb::Trajectory& t) const {
     return t.episode().bound() == episode_.bound() &&
            t.episode().from_attractor() == episode_.from_attractor() &&
-           t.episode().to_attractor() == episode_.to_attractor();
+           t.episode().to_attractor() == episode_.to_attractor() &&
+           t.episode().reward() == episode_.reward();
   }
 
   long CemEpisode(CemLearner& cem) {

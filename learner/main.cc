@@ -112,6 +112,10 @@ int main(int argc, char** argv) {
   app.add_option("--checkpoint-every", config.checkpoint_every,
                  "distributed: episodes between checkpoints (also at the end of every stage)")
       ->capture_default_str();
+  app.add_option("--reward", config.episode.reward,
+                 "reward classifier: model (the basin model's) or boundary-truth (the ground "
+                 "truth in the grid's boundary cells; actors and evaluator follow the learner)")
+      ->default_str("model");
   app.add_option("--algo", config.algo, "cem or ddpg")->capture_default_str();
   app.add_option("--from", config.from, "initial attractor")->capture_default_str();
   app.add_option("--to", config.to, "target attractor")->capture_default_str();
@@ -126,6 +130,18 @@ int main(int argc, char** argv) {
   app.add_option("--eval-rollouts", config.eval.rollouts, "evaluation rollouts per episode")
       ->capture_default_str();
   AddNoiseFlags(&app, config.noise);
+  app.add_option("--cem-trajectories", config.cem.trajectories,
+                 "cem: trajectories per episode (N; distributed: from all actors together)")
+      ->capture_default_str();
+  app.add_option("--cem-elite-fraction", config.cem.elite_fraction,
+                 "cem: fraction p of the successful trajectories' (s, a) pairs kept, by return")
+      ->capture_default_str();
+  app.add_option("--cem-epochs", config.cem.fit.epochs, "cem: passes over the elite per episode")
+      ->capture_default_str();
+  app.add_option("--cem-archive", config.cem.archive_episodes,
+                 "cem variant: choose the elite from the last N episodes' successful pairs "
+                 "(paper: 1)")
+      ->capture_default_str();
   app.add_option("--updates-per-step", config.updates_per_step,
                  "ddpg: learner updates per environment step")
       ->capture_default_str();
@@ -159,6 +175,8 @@ int main(int argc, char** argv) {
                 std::to_string(config.seed);
     RewardBasins basins = LoadRewardBasins(system_config, basin_model);
     learner::Validate(config, basins.classifier->attractors());
+    if (config.episode.reward == "model") config.episode.reward.clear();
+    const std::shared_ptr<BasinClassifier> reward = basins.For(config.episode.reward);
     if (in_process) {
       if (resume) throw InputError("--resume is for the distributed learner (--run-id)");
       learner::CheckRunDirectoryFree(run_dir);
@@ -178,13 +196,13 @@ int main(int argc, char** argv) {
     learner::TrainResult result;
     if (in_process) {
       result =
-          learner::Train(system, basins.classifier, *basins.truth, config, &std::cerr, &g_stop);
+          learner::Train(system, reward, *basins.truth, config, &std::cerr, &g_stop);
       learner::WriteRun(run_dir, config, system->Name(), result);
     } else {
       dds.participant.name = "attractor-learner";
       std::cerr << "distributed run '" << dds.participant.run_id << "' on DDS domain "
                 << dds.participant.domain_id << "\n";
-      auto out = learner::TrainOverDds(system, basins.classifier, *basins.truth, config, dds,
+      auto out = learner::TrainOverDds(system, reward, *basins.truth, config, dds,
                                        &std::cerr, &g_stop);
       WriteFileAtomically((std::filesystem::path(run_dir) / "dds.json").string(),
                           learner::StatsJson(out.stats));

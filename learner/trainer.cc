@@ -197,6 +197,7 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
     // A resumed stage keeps the replay buffer of its checkpoint.
     const int first = stage == at.stage ? static_cast<int>(at.episode) + 1 : 1;
     if (ddpg && first == 1) ddpg->replay().Clear();
+    if (cem) cem->ClearArchive();
     if (first > config.episodes) continue;  // the checkpoint ended this stage
     source.BeginStage(static_cast<int>(stage), ep, learners);
     MlpPolicy policy(learners.policy(), scaler);
@@ -268,6 +269,7 @@ std::string ConfigToml(const TrainerConfig& c, const std::string& system_name) {
       << "\nbounds = [";
   for (size_t i = 0; i < c.bounds.size(); ++i) cfg << (i ? ", " : "") << c.bounds[i];
   cfg << "]\neval_rollouts = " << c.eval.rollouts << "\nupdates_per_step = " << c.updates_per_step
+      << "\nreward = \"" << c.episode.reward << "\""
       << "\n[noise]\nkind = \"" << c.noise.kind << "\"\ntheta = " << c.noise.theta
       << "\nsigma = " << c.noise.sigma << "\n[system]\nname = \"" << system_name << "\"\n";
   return cfg.str();

@@ -2,3 +2,21 @@ add_executable(attractor-bench attractor_bench.cc)
 target_include_directories(attractor-bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(attractor-bench PRIVATE attractor_common attractor_evaluator attractor_learner attractor_dds benchmark::benchmark
                                               attractor_warnings)
+
+# attractor-dds-bench: actor throughput (1 and 2 attractor-actor processes)
+# and learner ingest over local DDS (default loopback-only participants).
+add_executable(attractor-dds-bench dds_bench.cc)
+target_include_directories(attractor-dds-bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(attractor-dds-bench PRIVATE attractor_common attractor_learner attractor_dds
+                                                  CLI11::CLI11 attractor_warnings)
+# Smoke run: a short window, one layout; passes if it exits 0 (nothing lost)
+# and printed the table (no speed thresholds).
+add_test(NAME bench.dds_smoke
+         COMMAND bash -c [[out=$("$@") || { rc=$?; printf '%s\n' "$out"; exit $rc; }
+                           printf '%s\n' "$out"; grep -q '^envs/actor' <<<"$out" && grep -q '^learner ingest' <<<"$out"]]
+                 dds_smoke $<TARGET_FILE:attractor-dds-bench>
+                 --actor $<TARGET_FILE:attractor-actor>
+                 --basin-model ${CMAKE_BINARY_DIR}/tests/learner/basins.pb
+                 --warmup-seconds 0.5 --seconds 1 --envs 1)
+set_tests_properties(bench.dds_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 60
+                     ENVIRONMENT "ASAN_OPTIONS=new_delete_type_mismatch=0")

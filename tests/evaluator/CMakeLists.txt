@@ -1,7 +1,8 @@
 # Unit tests of the evaluator library (basin grid, model files, fast
 # classifier), a file per source file, and shell-level tests of the basins
 # subcommands (basins_cli_test.sh).
-foreach(name basin_grid basin_model fast_classifier evaluation grid_refinement svm_classifier)
+foreach(name basin_grid basin_model boundary_truth fast_classifier evaluation grid_refinement
+             svm_classifier)
   add_executable(${name}_test ${name}_test.cc)
   target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name}_test PRIVATE attractor_evaluator GTest::gtest_main
@@ -26,4 +27,19 @@ foreach(case IN LISTS basins_cli_cases)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/basins_cli_test.sh
                    $<TARGET_FILE:attractor-evaluator> ${case})
   set_tests_properties(evaluator.basins_cli.${case} PROPERTIES TIMEOUT 60)
+endforeach()
+
+# `attractor-evaluator reproduction` on real tiny training runs: the learner
+# makes them against the basin model fixture of tests/learner (basins.pb).
+set(reproduction_cli_cases end_to_end truncated_eval bad_config)
+set(reproduction_cli_cases_no_model missing_dir empty_dir)
+foreach(case IN LISTS reproduction_cli_cases reproduction_cli_cases_no_model)
+  add_test(NAME evaluator.reproduction_cli.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduction_cli_test.sh
+                   $<TARGET_FILE:attractor-evaluator> $<TARGET_FILE:attractor-learner>
+                   ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
+  set_tests_properties(evaluator.reproduction_cli.${case} PROPERTIES TIMEOUT 60)
+endforeach()
+foreach(case IN LISTS reproduction_cli_cases)
+  set_tests_properties(evaluator.reproduction_cli.${case} PROPERTIES FIXTURES_REQUIRED basin_model)
 endforeach()

@@ -23,7 +23,13 @@ build_interrupted() {
   "$bin" basins build --grid 24 --chunk 64 --check-samples 100 --out "$tmp/m.pb" "$@" \
     >"$tmp/out" 2>"$tmp/err" &
   local pid=$!
-  sleep 0.6
+  # Interrupt once labeling has visibly started (a progress line), however
+  # slow the machine; bounded at 30 s.
+  for _ in $(seq 1 300); do
+    grep -q "labeling [0-9]" "$tmp/err" 2>/dev/null && break
+    kill -0 "$pid" 2>/dev/null || break
+    sleep 0.1
+  done
   kill -INT "$pid"
   wait "$pid"
   status=$?

@@ -27,6 +27,12 @@ TEST(NextToEvaluate, BehindTakesTheNewestOfTheStage) {
   EXPECT_EQ(NextToEvaluate({Snap(0, 1), Snap(0, 2), Snap(0, 3)}), 2u);
 }
 
+TEST(NextToEvaluate, EveryEpisodeTakesTheOldest) {
+  EXPECT_EQ(NextToEvaluate({Snap(0, 1), Snap(0, 2), Snap(0, 3)}, true), 0u);
+  // but still skips a dead incarnation
+  EXPECT_EQ(NextToEvaluate({Snap(0, 50), Snap(0, 41, 1), Snap(0, 42, 1)}, true), 1u);
+}
+
 TEST(NextToEvaluate, NeverSkipsTheLastPolicyOfAStage) {
   const std::deque<pb::PolicySnapshot> p = {Snap(0, 98), Snap(0, 99), Snap(0, 100), Snap(1, 1),
                                             Snap(1, 2)};

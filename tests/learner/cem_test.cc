@@ -54,6 +54,32 @@ TEST(Cem, FitsTheEliteOfTheSuccessfulTrajectories) {
   EXPECT_GT(a, 0.9);  // fitted to a / F = 1
 }
 
+// The archive variant chooses the elite across episodes: an earlier, better
+// trajectory outranks this episode's worse one.
+TEST(Cem, ArchiveKeepsTheElitePairsOfEarlierEpisodes) {
+  for (int archive : {1, 2}) {
+    CemOptions o;
+    o.elite_fraction = 0.5;
+    o.fit.epochs = 200;
+    o.archive_episodes = archive;
+    CemLearner cem(o, Scaler());
+    ASSERT_TRUE(cem.Learn({Make(20, 5.0, 4.0, true, 90.0, 0)}).fitted);
+    const auto r = cem.Learn({Make(20, 5.0, -4.0, true, 10.0, 1)});
+    ASSERT_TRUE(r.fitted);
+    EXPECT_EQ(r.elite_pairs, archive == 1 ? 10 : 20);
+    MlpPolicy pi(cem.policy(), Scaler());
+    const std::vector<double> obs = {5.0, 0.0, 1.0};
+    double a = 0.0;
+    pi.Act(obs, 3, std::span(&a, 1));
+    if (archive == 1)
+      EXPECT_LT(a, -0.5) << "the paper's CEM fits this episode's pairs only";
+    else
+      EXPECT_GT(a, 0.5) << "the archive's better pairs should win";
+    cem.ClearArchive();
+    EXPECT_EQ(cem.Learn({Make(20, 5.0, -4.0, true, 10.0, 2)}).elite_pairs, 10);
+  }
+}
+
 TEST(Cem, StaleAndMalformedTrajectoriesAreCountedNotUsed) {
   CemLearner cem(CemOptions{}, Scaler());
   auto nan = Make(5, 1.0, 1.0, true, 50.0, 0);
