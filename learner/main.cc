@@ -116,6 +116,8 @@ int main(int argc, char** argv) {
                  "reward classifier: model (the basin model's) or boundary-truth (the ground "
                  "truth in the grid's boundary cells; actors and evaluator follow the learner)")
       ->default_str("model");
+  app.add_option("--variant", config.variant,
+                 "label of a variant of the paper's settings (config.toml; reproduction tables)");
   app.add_option("--algo", config.algo, "cem or ddpg")->capture_default_str();
   app.add_option("--from", config.from, "initial attractor")->capture_default_str();
   app.add_option("--to", config.to, "target attractor")->capture_default_str();

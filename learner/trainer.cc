@@ -270,6 +270,7 @@ std::string ConfigToml(const TrainerConfig& c, const std::string& system_name) {
   for (size_t i = 0; i < c.bounds.size(); ++i) cfg << (i ? ", " : "") << c.bounds[i];
   cfg << "]\neval_rollouts = " << c.eval.rollouts << "\nupdates_per_step = " << c.updates_per_step
       << "\nreward = \"" << c.episode.reward << "\""
+      << (c.variant.empty() ? std::string() : "\nvariant = \"" + c.variant + "\"")
       << "\n[noise]\nkind = \"" << c.noise.kind << "\"\ntheta = " << c.noise.theta
       << "\nsigma = " << c.noise.sigma << "\n[system]\nname = \"" << system_name << "\"\n";
   return cfg.str();

@@ -59,6 +59,7 @@ struct TrainerConfig {
   std::string checkpoint_path;   // empty: no checkpoints
   int checkpoint_every = 10;     // episodes between checkpoints, >= 1
   bool resume = false;           // continue from checkpoint_path
+  std::string variant;           // a label for reproductions ("" = the paper's settings)
 };
 
 // Throws InputError naming the offending field (empty curriculum, bound <= 0,

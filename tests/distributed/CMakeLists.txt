@@ -10,3 +10,11 @@ foreach(case cem ddpg late_actor killed_actor killed_learner rogue)
                    $<TARGET_FILE:attractor-rogue>)
   set_tests_properties(distributed.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 150)
 endforeach()
+
+# A reduced reproduction (deploy/train --reproduce: F = 4, both algorithms,
+# SA -> LA, one seed) and its report.
+add_test(NAME distributed.reproduce_reduced
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduce_test.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
+set_tests_properties(distributed.reproduce_reduced PROPERTIES FIXTURES_REQUIRED basin_model
+                     TIMEOUT 320)
