@@ -26,9 +26,9 @@
 #include "attractor.pb.h"
 #include "common/basin_classifier.h"
 #include "common/dds/participant.h"
-#include "learner/basin_source.h"
 #include "common/dynamical_system.h"
 #include "common/integrator.h"
+#include "learner/basin_source.h"
 
 namespace attractor {
 

@@ -239,8 +239,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
                     row.wall_seconds);
       *progress << line;
       if (out.skipped_versions.size() > skipped_reported)
-        *progress << "  (behind: skipped " << out.skipped_versions.size() - skipped_reported
-                  << ")";
+        *progress << "  (behind: skipped " << out.skipped_versions.size() - skipped_reported << ")";
       *progress << '\n' << std::flush;
       skipped_reported = out.skipped_versions.size();
     }

@@ -53,7 +53,7 @@ struct EvaluatorOptions {
 void Validate(const EvaluatorOptions& options);
 
 struct EvaluatorResult {
-  learner::TrainerConfig run;  // what the snapshots said: algo, direction, seed, bounds
+  learner::TrainerConfig run;   // what the snapshots said: algo, direction, seed, bounds
   learner::TrainResult result;  // the evaluated curve and the stage summaries
   int64_t received = 0;         // valid episode snapshots
   int64_t evaluated = 0;

@@ -13,14 +13,14 @@
 
 #include "common/cli_flags.h"
 #include "common/config.h"
+#include "common/dds/cli_flags.h"
 #include "common/errors.h"
+#include "common/systems.h"
 #include "evaluator/basin_plot.h"
 #include "evaluator/commands.h"
 #include "evaluator/eval_process.h"
 #include "evaluator/reproduction_report.h"
 #include "evaluator/run_report.h"
-#include "common/dds/cli_flags.h"
-#include "common/systems.h"
 #include "learner/basin_source.h"
 
 namespace {
@@ -200,11 +200,14 @@ int main(int argc, char** argv) {
       "Figures and report of a training run directory: learning_curve.png, switch.png (+ csv, "
       "one controlled switch per stage policy, replayed) and report.md");
   AddSystemFlags(report_cmd, report_flags, /*with_domain=*/true);
-  report_cmd->add_option("RUN_DIR", report.run_dir, "run directory (eval.csv, config.toml, "
-                                                    "policy-F*.pb)")
+  report_cmd
+      ->add_option("RUN_DIR", report.run_dir,
+                   "run directory (eval.csv, config.toml, "
+                   "policy-F*.pb)")
       ->required();
-  report_cmd->add_option("--basin-model", report.basin_model,
-                         "basin model of the run (default: the cached model of the system)")
+  report_cmd
+      ->add_option("--basin-model", report.basin_model,
+                   "basin model of the run (default: the cached model of the system)")
       ->type_name("FILE");
   report_cmd->add_option("--seed", report.seed, "initial state of the replayed switches")
       ->check(kNonNegative)
@@ -247,11 +250,13 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--eval-rollouts", run.eval.rollouts, "evaluation rollouts per policy")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  run_cmd->add_option("--idle-timeout", run.idle_timeout,
-                      "fail after this many seconds without a policy from the learner")
+  run_cmd
+      ->add_option("--idle-timeout", run.idle_timeout,
+                   "fail after this many seconds without a policy from the learner")
       ->capture_default_str();
-  run_cmd->add_option("--basin-model", run.basin_model,
-                      "basin model for the reward (default: the cached model of the system)")
+  run_cmd
+      ->add_option("--basin-model", run.basin_model,
+                   "basin model for the reward (default: the cached model of the system)")
       ->type_name("FILE");
   run_cmd->add_flag("--no-report", run_no_report, "no figures and report.md at the end");
   run_cmd->add_flag("--every-episode", run.every_episode,
@@ -316,8 +321,7 @@ int main(int argc, char** argv) {
       attractor::RewardBasins basins = attractor::LoadRewardBasins(run.system, run.basin_model);
       std::signal(SIGINT, OnSignal);
       std::signal(SIGTERM, OnSignal);
-      const auto out =
-          attractor::RunEvaluator(system, basins, run, &std::cerr, &g_stop);
+      const auto out = attractor::RunEvaluator(system, basins, run, &std::cerr, &g_stop);
       std::cout << attractor::learner::SuccessTable(out.run, out.result);
       std::cout << "evaluated " << out.evaluated << " of " << out.received << " policies (skipped "
                 << out.skipped_versions.size() << ", rejected " << out.rejected

@@ -71,8 +71,10 @@ std::shared_ptr<BasinClassifier> RewardBasins::For(const std::string& reward) {
   if (!boundary_truth_) {
     auto fast = std::dynamic_pointer_cast<const FastClassifier>(classifier);
     if (!fast)
-      throw InputError("reward " + std::string(kRewardBoundaryTruth) + " needs a grid (fast) "
-                       "basin model; '" + path + "' is another kind");
+      throw InputError("reward " + std::string(kRewardBoundaryTruth) +
+                       " needs a grid (fast) "
+                       "basin model; '" +
+                       path + "' is another kind");
     boundary_truth_ = std::make_shared<BoundaryTruthClassifier>(
         fast, std::make_unique<GroundTruthLabeler>(system, classifier->attractors(), labeler));
   }

@@ -25,7 +25,7 @@ inline constexpr char kRewardBoundaryTruth[] = "boundary-truth";
 void ValidateReward(const std::string& reward);
 
 struct RewardBasins {
-  std::string path;                            // the model file used
+  std::string path;                             // the model file used
   std::shared_ptr<BasinClassifier> classifier;  // the model's classifier (reward)
   std::unique_ptr<GroundTruthLabeler> truth;    // verification, with the model's attractors
   SystemPtr system;

@@ -25,7 +25,8 @@ std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim) {
     if (s.observation_size() != obs_dim) return "observation size";
     for (double v : s.observation())
       if (!std::isfinite(v)) return "non-finite observation";
-    if (!std::isfinite(s.action()) || !std::isfinite(s.reward())) return "non-finite action or reward";
+    if (!std::isfinite(s.action()) || !std::isfinite(s.reward()))
+      return "non-finite action or reward";
     if (std::abs(s.action()) > bound * (1 + 1e-12)) return "action beyond the bound";
   }
   if (!std::isfinite(t.total_reward())) return "non-finite return";
@@ -79,7 +80,8 @@ CemEpisodeResult CemLearner::Learn(const std::vector<pb::Trajectory>& trajectori
   std::stable_sort(pairs.begin(), pairs.end(),
                    [](const Pair* a, const Pair* b) { return a->ret > b->ret; });
   const size_t k = std::max<size_t>(
-      1, static_cast<size_t>(std::ceil(options_.elite_fraction * static_cast<double>(pairs.size()))));
+      1,
+      static_cast<size_t>(std::ceil(options_.elite_fraction * static_cast<double>(pairs.size()))));
   Matrix<Scalar> states(scaler_.dim(), static_cast<Eigen::Index>(k)),
       targets(1, static_cast<Eigen::Index>(k));
   for (size_t i = 0; i < k; ++i) {

@@ -65,8 +65,7 @@ pb::Checkpoint MakeCheckpoint(CemLearner& cem, const pb::SystemSpec& system,
   return c;
 }
 
-pb::Checkpoint MakeCheckpoint(DdpgLearner& d, const pb::SystemSpec& system,
-                              const RunPosition& at) {
+pb::Checkpoint MakeCheckpoint(DdpgLearner& d, const pb::SystemSpec& system, const RunPosition& at) {
   pb::Checkpoint c = Base("ddpg", system, at, d.rng());
   Ddpg& n = d.ddpg();
   c.set_policy_version(d.version());

@@ -26,8 +26,7 @@ struct RunPosition {
   uint32_t incarnation = 0;  // learner restarts (--resume) so far
 };
 
-pb::Checkpoint MakeCheckpoint(CemLearner& cem, const pb::SystemSpec& system,
-                              const RunPosition& at);
+pb::Checkpoint MakeCheckpoint(CemLearner& cem, const pb::SystemSpec& system, const RunPosition& at);
 pb::Checkpoint MakeCheckpoint(DdpgLearner& ddpg, const pb::SystemSpec& system,
                               const RunPosition& at);
 // Throws InputError if the checkpoint is for the other algorithm or its

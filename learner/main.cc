@@ -50,8 +50,7 @@ std::vector<double> ParseBounds(const std::string& text) {
 // The distributed learner's files in the run directory: config.toml (this
 // run's configuration), checkpoint.pb, dds.json. A fresh run refuses a
 // directory that holds them; --resume needs them and the same configuration.
-void PrepareDistributedRunDir(const std::string& dir, const std::string& config_toml,
-                              bool resume) {
+void PrepareDistributedRunDir(const std::string& dir, const std::string& config_toml, bool resume) {
   namespace fs = std::filesystem;
   const fs::path p(dir);
   if (!resume) {
@@ -127,8 +126,9 @@ int main(int argc, char** argv) {
   app.add_option("--seed", config.seed, "random seed (networks, episodes, noise)")
       ->check(cli::kNonNegative)
       ->capture_default_str();
-  app.add_option("--run-dir", run_dir, "where eval.csv, summary.json and config.toml go "
-                                       "(default runs/<algo>-<from>-<to>-seed<N>)");
+  app.add_option("--run-dir", run_dir,
+                 "where eval.csv, summary.json and config.toml go "
+                 "(default runs/<algo>-<from>-<to>-seed<N>)");
   app.add_option("--eval-rollouts", config.eval.rollouts, "evaluation rollouts per episode")
       ->capture_default_str();
   AddNoiseFlags(&app, config.noise);
@@ -197,15 +197,14 @@ int main(int argc, char** argv) {
     std::cerr << "reward basins: " << basins.path << "\n";
     learner::TrainResult result;
     if (in_process) {
-      result =
-          learner::Train(system, reward, *basins.truth, config, &std::cerr, &g_stop);
+      result = learner::Train(system, reward, *basins.truth, config, &std::cerr, &g_stop);
       learner::WriteRun(run_dir, config, system->Name(), result);
     } else {
       dds.participant.name = "attractor-learner";
       std::cerr << "distributed run '" << dds.participant.run_id << "' on DDS domain "
                 << dds.participant.domain_id << "\n";
-      auto out = learner::TrainOverDds(system, reward, *basins.truth, config, dds,
-                                       &std::cerr, &g_stop);
+      auto out =
+          learner::TrainOverDds(system, reward, *basins.truth, config, dds, &std::cerr, &g_stop);
       WriteFileAtomically((std::filesystem::path(run_dir) / "dds.json").string(),
                           learner::StatsJson(out.stats));
       std::cout << learner::LearnerTable(config, out) << "run directory: " << run_dir << "\n";

@@ -26,9 +26,8 @@ void Progress(std::ostream* out, const EvalRow& row, long steps_per_second) {
   if (!out) return;
   char line[256];
   if (!row.evaluated) {
-    std::snprintf(line, sizeof line,
-                  "[F=%g episode %d] version %llu  env steps %ld (%ld/s)  %.1fs", row.bound,
-                  row.episode, static_cast<unsigned long long>(row.policy_version),
+    std::snprintf(line, sizeof line, "[F=%g episode %d] version %llu  env steps %ld (%ld/s)  %.1fs",
+                  row.bound, row.episode, static_cast<unsigned long long>(row.policy_version),
                   row.env_steps, steps_per_second, row.wall_seconds);
     *out << line << '\n' << std::flush;
     return;
@@ -53,7 +52,8 @@ void Validate(const TrainerConfig& c, const AttractorSet& attractors) {
       throw InputError("bound " + std::to_string(b) + " must be a finite number > 0");
   if (c.episodes < 1) throw InputError("episodes per bound must be >= 1");
   if (attractors.Find(c.from) < 0)
-    throw InputError("unknown initial attractor '" + c.from + "' (known: " + attractors.Names() + ")");
+    throw InputError("unknown initial attractor '" + c.from + "' (known: " + attractors.Names() +
+                     ")");
   if (attractors.Find(c.to) < 0)
     throw InputError("unknown target attractor '" + c.to + "' (known: " + attractors.Names() + ")");
   if (c.from == c.to) throw InputError("initial and target attractor are the same");
@@ -61,8 +61,7 @@ void Validate(const TrainerConfig& c, const AttractorSet& attractors) {
     throw InputError("updates_per_step must be > 0");
   if (c.eval.rollouts < 1) throw InputError("evaluation rollouts must be >= 1");
   if (c.checkpoint_every < 1) throw InputError("checkpoint_every must be >= 1 episode");
-  if (c.resume && c.checkpoint_path.empty())
-    throw InputError("resume needs a checkpoint path");
+  if (c.resume && c.checkpoint_path.empty()) throw InputError("resume needs a checkpoint path");
   Validate(c.noise);
   Validate(c.cem);
   Validate(c.ddpg);
@@ -185,8 +184,8 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
   auto stopped = [&] { return stop && stop->load(); };
   auto checkpoint = [&](const RunPosition& where) {
     if (config.checkpoint_path.empty()) return;
-    SaveCheckpoint(config.checkpoint_path, cem ? MakeCheckpoint(*cem, spec, where)
-                                               : MakeCheckpoint(*ddpg, spec, where));
+    SaveCheckpoint(config.checkpoint_path,
+                   cem ? MakeCheckpoint(*cem, spec, where) : MakeCheckpoint(*ddpg, spec, where));
     ++result.checkpoints;
   };
   for (size_t stage = at.stage; stage < config.bounds.size() && !stopped(); ++stage) {

@@ -55,11 +55,11 @@ struct TrainerConfig {
   DdpgLearnerOptions ddpg;
   double updates_per_step = 1.0;  // ddpg: learner updates per environment step
   IntegratorOptions integrator;
-  bool evaluate = true;          // evaluate after every episode (in this process)
-  std::string checkpoint_path;   // empty: no checkpoints
-  int checkpoint_every = 10;     // episodes between checkpoints, >= 1
-  bool resume = false;           // continue from checkpoint_path
-  std::string variant;           // a label for reproductions ("" = the paper's settings)
+  bool evaluate = true;         // evaluate after every episode (in this process)
+  std::string checkpoint_path;  // empty: no checkpoints
+  int checkpoint_every = 10;    // episodes between checkpoints, >= 1
+  bool resume = false;          // continue from checkpoint_path
+  std::string variant;          // a label for reproductions ("" = the paper's settings)
 };
 
 // Throws InputError naming the offending field (empty curriculum, bound <= 0,

@@ -51,7 +51,8 @@ TEST(BoundaryTruth, TruthInBoundaryCellsGridElsewhere) {
   EXPECT_GT(boundary, 0);
   EXPECT_EQ(hybrid.queries(), n);
   EXPECT_EQ(hybrid.truth_queries(), boundary);
-  EXPECT_GT(hybrid_right, fast_right) << "the coarse grid should be wrong somewhere near the boundary";
+  EXPECT_GT(hybrid_right, fast_right)
+      << "the coarse grid should be wrong somewhere near the boundary";
 }
 
 }  // namespace

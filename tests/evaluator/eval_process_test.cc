@@ -19,9 +19,7 @@ pb::PolicySnapshot Snap(uint32_t stage, uint32_t episode, uint32_t incarnation =
   return s;
 }
 
-TEST(NextToEvaluate, OnePendingIsEvaluated) {
-  EXPECT_EQ(NextToEvaluate({Snap(0, 1)}), 0u);
-}
+TEST(NextToEvaluate, OnePendingIsEvaluated) { EXPECT_EQ(NextToEvaluate({Snap(0, 1)}), 0u); }
 
 TEST(NextToEvaluate, BehindTakesTheNewestOfTheStage) {
   EXPECT_EQ(NextToEvaluate({Snap(0, 1), Snap(0, 2), Snap(0, 3)}), 2u);
@@ -47,8 +45,8 @@ TEST(NextToEvaluate, StopsAtTheFinalSnapshot) {
 TEST(NextToEvaluate, SnapshotsOfADeadIncarnationAreSkipped) {
   // The learner was restarted at episode 40: the old incarnation's episodes
   // 50..52 are dead; the newest of the new incarnation's stage comes next.
-  const std::deque<pb::PolicySnapshot> p = {Snap(0, 50), Snap(0, 51), Snap(0, 52),
-                                            Snap(0, 41, 1), Snap(0, 42, 1)};
+  const std::deque<pb::PolicySnapshot> p = {Snap(0, 50), Snap(0, 51), Snap(0, 52), Snap(0, 41, 1),
+                                            Snap(0, 42, 1)};
   EXPECT_EQ(NextToEvaluate(p), 4u);
 }
 

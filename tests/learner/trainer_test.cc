@@ -8,8 +8,8 @@
 
 #include "common/errors.h"
 #include "common/systems.h"
-#include "learner/network_proto.h"
 #include "fakes/fake_classifiers.h"
+#include "learner/network_proto.h"
 
 namespace attractor::learner {
 namespace {
@@ -119,8 +119,8 @@ TEST_F(TrainerTest, ResumeContinuesFromTheCheckpoint) {
 }
 
 TEST_F(TrainerTest, RunDirectoryIsWrittenOnceAndNeverOverwritten) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("trainer_test_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("trainer_test_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   TrainerConfig c = Short("ddpg");
   c.bounds = {4.0};
