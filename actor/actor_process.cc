@@ -1,6 +1,7 @@
 #include "actor/actor_process.h"
 
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <optional>
 #include <ostream>
@@ -45,7 +46,7 @@ class Actor {
 
   ActorExit Run(const std::atomic<bool>* stop) {
     auto stopped = [&] { return stop && stop->load(); };
-    last_new_version_ = Clock::now();
+    last_new_version_ = joined_ = Clock::now();  // DDS entities exist: discovery runs
     Log("waiting for a policy (domain " + std::to_string(options_.participant.domain_id) +
         ", run " + options_.participant.run_id + ")");
     auto last_status = Clock::now();
@@ -145,7 +146,9 @@ class Actor {
     }
     if (stats_->versions == 0) {
       stats_->first_version = s.version();
-      Log("first policy: version " + std::to_string(s.version()));
+      char after[64];
+      std::snprintf(after, sizeof after, ", %.3f s after joining", Since(joined_));
+      Log("first policy: version " + std::to_string(s.version()) + after);
     }
     ++stats_->versions;
     stats_->last_version = s.version();
@@ -175,6 +178,7 @@ class Actor {
   int64_t per_version_ = 0;  // published under version_
   Clock::time_point limit_reached_ = Clock::now();
   Clock::time_point last_new_version_ = Clock::now();
+  Clock::time_point joined_ = Clock::now();
 };
 
 }  // namespace

@@ -59,7 +59,12 @@ fdds::DomainParticipantQos LoopbackQos(const ParticipantOptions& o) {
   auto& builtin = qos.wire_protocol().builtin;
   builtin.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::SIMPLE;
   builtin.discovery_config.leaseDuration = {10, 0};
-  builtin.discovery_config.leaseDuration_announcementperiod = {2, 0};
+  builtin.discovery_config.leaseDuration_announcementperiod = {1, 0};
+  // A joining participant announces itself 20 times in its first second (not
+  // Fast DDS's 5 in 0.5 s): on a loaded machine a missed burst otherwise waits
+  // for the periodic announcement. Loopback only, so the traffic is local.
+  builtin.discovery_config.initial_announcements.count = 20;
+  builtin.discovery_config.initial_announcements.period = {0, 50000000};
   builtin.metatrafficUnicastLocatorList.clear();
   builtin.metatrafficUnicastLocatorList.push_back(Loopback());
   builtin.metatrafficMulticastLocatorList.clear();

@@ -5,15 +5,15 @@
 # CASE:
 #   cem          CEM, F = 4, 30 episodes, 2 actors x 15 envs
 #   ddpg         DDPG, F = 4, 100 episodes, 2 actors
-#   late_actor   CEM; actor 1 starts after episode 10: it gets version v > 0
-#                within 5 s and contributes trajectories
+#   late_actor   CEM, F = 4, 2, 1; actor 1 starts after episode 10: it gets version v > 0
+#                within 1 s of joining DDS and contributes trajectories
 #   killed_actor DDPG, 3 actors; actor 2 is SIGKILLed after episode 20
 #   killed_learner DDPG, F = 4 then 2; the learner is SIGKILLed after episode
 #                30 and restarted with --resume: it continues from its
 #                checkpoint (replay buffer restored), published versions keep
 #                increasing (eval.csv column 6), the run completes
 #   rogue        DDPG, F = 4, 2, 1; attractor-rogue (ROGUE) publishes malformed
-#                trajectories of all seven kinds for 2 s during the run: every
+#                trajectories of all seven kinds (200, for 2 s) during the run: every
 #                one is rejected and counted (dds.json), the peer is named in
 #                the learner's log, training still succeeds
 # Every case runs learner, actors and evaluator as separate processes; the
@@ -139,7 +139,7 @@ case "$case" in
     ;;
   late_actor)
     start_evaluator
-    start_learner cem 150
+    start_learner cem 150 4,2,1  # long enough (~10 s) for the late actor to join mid-run
     start_actor 0 15
     wait_for_episode 10 || fail "the learner did not reach episode 10"
     start_actor 1 15
@@ -151,7 +151,10 @@ case "$case" in
     done
     [[ -n $got ]] || fail "the late actor got no policy within 5 s"
     ((got > 0)) || fail "the late actor got version $got, expected the current one (> 0)"
-    echo "late actor: first policy version $got"
+    after=$(sed -n 's/.*first policy: version [0-9]*, \([0-9.]*\) s after joining.*/\1/p' "$tmp/actor1.log")
+    echo "late actor: first policy version $got, $after s after joining"
+    awk -v t="$after" 'BEGIN { exit !(t != "" && t <= 1.0) }' ||
+      fail "the late actor got the weights $after s after joining, expected <= 1 s"
     check_run
     check_actor_done 1
     n=$(sed -n 's/.*done: \([0-9]*\) trajectories.*/\1/p' "$tmp/actor1.log")
@@ -204,11 +207,12 @@ case "$case" in
     ;;
   rogue)
     start_evaluator
-    start_learner ddpg 100 4,2,1
+    start_learner ddpg 150 4,2,1
     start_actor 0 1
     start_actor 1 1
     wait_for_episode 5 || fail "the learner did not reach episode 5"
-    "$rogue" --run-id "$run_id" --dds-domain "$domain" --seconds 2 --rate 100 \
+    # Up to 4 s (discovery included), at most 200 samples at 100/s.
+    "$rogue" --run-id "$run_id" --dds-domain "$domain" --seconds 4 --count 200 --rate 100 \
       >"$tmp/rogue.out" 2>"$tmp/rogue.log" || fail "attractor-rogue failed"
     cat "$tmp/rogue.out"
     sent=$(sed -n 's/.*total=\([0-9]*\).*/\1/p' "$tmp/rogue.out")
