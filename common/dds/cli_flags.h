@@ -1,10 +1,12 @@
 // The DDS flags of the executables (CLI11, header-only): --run-id,
-// --dds-domain and --dds-profile into ParticipantOptions.
+// --dds-domain, --dds-profile, --dds-discovery-server and --dds-interface
+// into ParticipantOptions.
 #pragma once
 
 #include <CLI/CLI.hpp>
 
 #include "common/dds/participant.h"
+#include "common/errors.h"
 
 namespace attractor::dds {
 
@@ -15,9 +17,34 @@ inline CLI::Option* AddParticipantFlags(CLI::App* app, ParticipantOptions& p,
   app->add_option("--dds-domain", p.domain_id, "DDS domain id (--domain is the sampling domain)")
       ->check(CLI::Range(0, 232))
       ->capture_default_str();
-  app->add_option("--dds-profile", p.profile_file,
-                  "Fast DDS XML profile (default: built-in loopback-only participant)")
-      ->type_name("FILE");
+  CLI::Option* profile =
+      app->add_option("--dds-profile", p.profile_file,
+                      "Fast DDS XML profile (default: built-in loopback-only participant)")
+          ->type_name("FILE");
+  CLI::Option* servers =
+      app->add_option("--dds-discovery-server", p.discovery_servers,
+                      "multi-host: be a client of this Fast DDS discovery server, or of two "
+                      "redundant ones (fast-discovery-server -i 0 / -i 1, in that order); UDPv4 "
+                      "only on --dds-interface, no shared memory, no multicast")
+          ->type_name("ADDR:PORT[,ADDR:PORT]")
+          ->check(CLI::Validator(
+              [](std::string& value) -> std::string {
+                try {
+                  ParseDiscoveryServers(value);
+                } catch (const InputError& e) {
+                  return e.what();
+                }
+                return {};
+              },
+              "", "discovery servers"))
+          ->excludes(profile);
+  CLI::Option* iface =
+      app->add_option("--dds-interface", p.interface_address,
+                      "with --dds-discovery-server: this host's IPv4 address, used and announced "
+                      "instead of 127.0.0.1")
+          ->type_name("ADDR");
+  servers->needs(iface);
+  iface->needs(servers);
   return run_id;
 }
 

@@ -1,5 +1,11 @@
 #include "common/dds/participant.h"
 
+#include <arpa/inet.h>
+#include <ifaddrs.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -8,6 +14,7 @@
 #include <tuple>
 #include <utility>
 
+#include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/common/Locator.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
@@ -73,6 +80,88 @@ fdds::DomainParticipantQos LoopbackQos(const ParticipantOptions& o) {
   builtin.avoid_builtin_multicast = true;
   qos.wire_protocol().default_multicast_locator_list.clear();
   qos.wire_protocol().default_unicast_locator_list.clear();  // one per transport
+  return qos;
+}
+
+rtps::Locator_t Udp4(const std::string& address, std::uint32_t port) {
+  rtps::Locator_t loc;
+  loc.kind = LOCATOR_KIND_UDPv4;
+  rtps::IPLocator::setIPv4(loc, address);
+  loc.port = port;
+  return loc;
+}
+
+bool IsDottedNumbers(const std::string& s) {
+  return !s.empty() && s.find_first_not_of("0123456789.") == std::string::npos;
+}
+
+// Dotted IPv4 of a numeric address (never DNS) or of a host name.
+std::string ResolveIpv4(const std::string& what, const std::string& host) {
+  in_addr a{};
+  if (inet_pton(AF_INET, host.c_str(), &a) == 1) return host;
+  if (host.empty() || IsDottedNumbers(host) || host.find(':') != std::string::npos)
+    throw InputError(what + ": '" + host + "' is not an IPv4 address or host name");
+  addrinfo hints{};
+  hints.ai_family = AF_INET;
+  hints.ai_socktype = SOCK_DGRAM;
+  addrinfo* res = nullptr;
+  if (const int rc = getaddrinfo(host.c_str(), nullptr, &hints, &res); rc != 0 || res == nullptr)
+    throw InputError(what + ": host '" + host + "' does not resolve to IPv4 (" + gai_strerror(rc) +
+                     ")");
+  char text[INET_ADDRSTRLEN] = {};
+  inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(res->ai_addr)->sin_addr, text,
+            sizeof text);
+  freeaddrinfo(res);
+  return text;
+}
+
+// Throws InputError unless address is a dotted IPv4 address of an interface of this host.
+void CheckLocalInterface(const std::string& address) {
+  in_addr want{};
+  if (inet_pton(AF_INET, address.c_str(), &want) != 1)
+    throw InputError("DDS: --dds-interface '" + address + "' is not a dotted IPv4 address");
+  ifaddrs* list = nullptr;
+  if (getifaddrs(&list) != 0) return;  // cannot tell; Fast DDS will complain
+  bool found = false;
+  for (ifaddrs* i = list; i != nullptr && !found; i = i->ifa_next)
+    if (i->ifa_addr != nullptr && i->ifa_addr->sa_family == AF_INET)
+      found = reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr.s_addr == want.s_addr;
+  freeifaddrs(list);
+  if (!found)
+    throw InputError("DDS: --dds-interface " + address + " is not an address of this host");
+}
+
+fdds::DomainParticipantQos ClientQos(const ParticipantOptions& o,
+                                     const std::vector<DiscoveryServer>& servers) {
+  fdds::DomainParticipantQos qos;  // the library's hard-coded defaults, not XML
+  qos.name(o.name);
+  qos.transport().use_builtin_transports = false;  // no shared memory
+  qos.transport().user_transports.clear();
+  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList = {o.interface_address};
+  qos.transport().user_transports.push_back(udp);
+
+  auto& builtin = qos.wire_protocol().builtin;
+  builtin.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
+  builtin.discovery_config.leaseDuration = {10, 0};
+  builtin.discovery_config.leaseDuration_announcementperiod = {1, 0};
+  builtin.discovery_config.m_DiscoveryServers.clear();
+  for (const DiscoveryServer& s : servers) {
+    eprosima::fastdds::rtps::RemoteServerAttributes remote;
+    if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(s.id, remote.guidPrefix))
+      throw InputError("DDS: no default GUID prefix for discovery server id " +
+                       std::to_string(s.id));
+    remote.metatrafficUnicastLocatorList.push_back(Udp4(s.address, s.port));
+    builtin.discovery_config.m_DiscoveryServers.push_back(remote);
+  }
+  builtin.metatrafficUnicastLocatorList.clear();
+  builtin.metatrafficUnicastLocatorList.push_back(Udp4(o.interface_address, 0));
+  builtin.metatrafficMulticastLocatorList.clear();
+  builtin.initialPeersList.clear();
+  builtin.avoid_builtin_multicast = true;
+  qos.wire_protocol().default_multicast_locator_list.clear();
+  qos.wire_protocol().default_unicast_locator_list.clear();
+  qos.wire_protocol().default_unicast_locator_list.push_back(Udp4(o.interface_address, 0));
   return qos;
 }
 
@@ -147,6 +236,61 @@ std::string GuidPrefixText(const GuidPrefix& prefix) {
   return s;
 }
 
+std::vector<DiscoveryServer> ParseDiscoveryServers(const std::string& list) {
+  std::vector<std::string> items;
+  for (std::size_t start = 0;;) {
+    const std::size_t comma = list.find(',', start);
+    items.push_back(list.substr(start, comma == std::string::npos ? comma : comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (items.size() > 2)
+    throw InputError("DDS: --dds-discovery-server '" + list +
+                     "': at most two servers (ids 0 and 1), got " + std::to_string(items.size()));
+  std::vector<DiscoveryServer> out;
+  for (const std::string& item : items) {
+    DiscoveryServer s;
+    s.id = static_cast<int>(out.size());
+    s.spec = item;
+    const std::string what = "DDS: discovery server '" + item + "'";
+    const std::size_t colon = item.rfind(':');
+    if (item.empty() || colon == std::string::npos)
+      throw InputError(what + ": expected ADDR:PORT (e.g. 10.0.0.1:11811)");
+    const std::string port = item.substr(colon + 1);
+    if (port.empty() || port.size() > 5 ||
+        port.find_first_not_of("0123456789") != std::string::npos || std::stoul(port) < 1 ||
+        std::stoul(port) > 65535)
+      throw InputError(what + ": port '" + port + "' is not in 1..65535");
+    s.port = static_cast<std::uint16_t>(std::stoul(port));
+    s.address = ResolveIpv4(what, item.substr(0, colon));
+    rtps::GuidPrefix_t prefix;
+    if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(s.id, prefix))
+      throw InputError(what + ": no default GUID prefix for server id " + std::to_string(s.id));
+    s.guid_prefix = GuidPrefixText(BytesOf(prefix));
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+std::string DescribeDiscovery(const ParticipantOptions& o) {
+  if (!o.discovery_servers.empty()) {
+    std::string servers;
+    std::vector<DiscoveryServer> parsed;
+    try {
+      parsed = ParseDiscoveryServers(o.discovery_servers);
+    } catch (const std::exception&) {
+    }
+    for (const DiscoveryServer& s : parsed)
+      servers += (servers.empty() ? "" : ", ") + s.spec + " (id " + std::to_string(s.id) + ")";
+    if (parsed.empty()) servers = o.discovery_servers;
+    return std::string("client of discovery server") + (parsed.size() > 1 ? "s " : " ") + servers +
+           " over UDPv4 on " + (o.interface_address.empty() ? "?" : o.interface_address);
+  }
+  if (!o.profile_file.empty())
+    return "Fast DDS profile '" + o.profile_name + "' of " + o.profile_file;
+  return "loopback-only (UDPv4 127.0.0.1 and shared memory, simple discovery)";
+}
+
 // Discovery callbacks (DDS thread): record the peer's name and locators,
 // nothing else.
 struct Participant::Listener : public fdds::DomainParticipantListener {
@@ -196,6 +340,20 @@ std::string Participant::PeerName(const std::string& guid_prefix) const {
   return it == listener_->peers.end() ? std::string() : it->second.name;
 }
 
+std::string Participant::DiscoveryStatus() const {
+  if (servers_.empty()) return discovery_;
+  std::string silent;
+  {
+    std::lock_guard<std::mutex> lock(listener_->mutex);
+    for (const DiscoveryServer& s : servers_) {
+      auto it = listener_->peers.find(s.guid_prefix);
+      if (it == listener_->peers.end() || !it->second.alive)
+        silent += (silent.empty() ? "" : ", ") + s.spec + " (id " + std::to_string(s.id) + ")";
+    }
+  }
+  return discovery_ + (silent.empty() ? "; every server answered" : "; not answering: " + silent);
+}
+
 fdds::Topic* Participant::TopicFor(pb::PayloadKind kind) {
   const TopicSpec& spec = SpecOf(kind);
   std::lock_guard<std::mutex> lock(mutex_);
@@ -215,7 +373,22 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
     throw InputError("DDS: domain id " + std::to_string(options.domain_id) + " is over " +
                      std::to_string(kMaxDomainId));
   fdds::DomainParticipantQos qos;
-  if (options.profile_file.empty()) {
+  std::vector<DiscoveryServer> servers;
+  if (!options.interface_address.empty() && options.discovery_servers.empty())
+    throw InputError("DDS: --dds-interface needs --dds-discovery-server");
+  if (!options.discovery_servers.empty()) {
+    if (!options.profile_file.empty())
+      throw InputError("DDS: give either --dds-profile or --dds-discovery-server, not both");
+    if (const char* env = std::getenv("ROS_DISCOVERY_SERVER"); env != nullptr && *env != '\0')
+      throw InputError(
+          "DDS: ROS_DISCOVERY_SERVER is set; unset it, --dds-discovery-server gives the servers");
+    servers = ParseDiscoveryServers(options.discovery_servers);
+    if (options.interface_address.empty())
+      throw InputError(
+          "DDS: --dds-discovery-server needs --dds-interface ADDR (this host's address)");
+    CheckLocalInterface(options.interface_address);
+    qos = ClientQos(options, servers);
+  } else if (options.profile_file.empty()) {
     if (const char* env = std::getenv("ROS_DISCOVERY_SERVER"); env != nullptr && *env != '\0')
       throw InputError(
           "DDS: ROS_DISCOVERY_SERVER is set; the loopback default refuses it, pass a profile "
@@ -231,6 +404,8 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
   p->run_id_ = options.run_id;
   p->domain_id_ = options.domain_id;
   p->name_ = qos.name().to_string();
+  p->discovery_ = DescribeDiscovery(options);
+  p->servers_ = std::move(servers);
   p->participant_ = fdds::DomainParticipantFactory::get_instance()->create_participant(
       options.domain_id, qos, p->listener_.get(), fdds::StatusMask::none());
   if (p->participant_ == nullptr)

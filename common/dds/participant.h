@@ -7,7 +7,15 @@
 // FASTRTPS_DEFAULT_PROFILES_FILE / FASTDDS_DEFAULT_PROFILES_FILE cannot change
 // it; ROS_DISCOVERY_SERVER (which would turn a default participant into a
 // discovery-server client) is refused. With a profile file the named
-// participant profile of that file is used as it is (multi-host runs).
+// participant profile of that file is used as it is.
+//
+// Discovery-server client (multi-host runs, ParticipantOptions::
+// discovery_servers): discovery is CLIENT of one or two Fast DDS discovery
+// servers (`fast-discovery-server -i 0 ...`, `-i 1 ...`; the server of list
+// position N has Fast DDS 2.9's default prefix 44.53.0N.5f.45.50.52.4f.53.49.
+// 4d.41); the one transport is UDPv4 whitelisted to interface_address (shared
+// memory off: network namespaces on one host share /dev/shm); metatraffic and
+// user unicast on that address; no multicast, no initial peers.
 //
 // Peers: a DomainParticipantListener records every participant discovery
 // reports (name, GUID prefix, locators; Fast DDS calls it on its own thread);
@@ -49,7 +57,36 @@ struct ParticipantOptions {
   // Participants per host the initial peer 127.0.0.1 reaches (ports of
   // participant ids 0..max_local_participants-1).
   std::uint32_t max_local_participants = 32;
+  // "ADDR:PORT[,ADDR:PORT]": be a client of these discovery servers (server
+  // ids 0 and 1 in that order; ADDR an IPv4 address or a host name). Empty:
+  // the loopback default (or the profile).
+  std::string discovery_servers;
+  // With discovery_servers (and only then, required): the IPv4 address of
+  // this host that the participant uses and announces instead of 127.0.0.1.
+  std::string interface_address;
 };
+
+// One discovery server of ParticipantOptions::discovery_servers.
+struct DiscoveryServer {
+  int id = 0;               // fast-discovery-server -i ID (position in the list)
+  std::string spec;         // as given, "ADDR:PORT"
+  std::string address;      // resolved dotted IPv4
+  std::uint16_t port = 0;   // UDP port (fast-discovery-server -p)
+  std::string guid_prefix;  // text (GuidPrefixText), 44.53.0N.5f.45.50.52.4f.53.49.4d.41
+};
+
+// Parses and resolves "ADDR:PORT[,ADDR:PORT]". Throws InputError with one
+// line naming the bad part (no port, bad port, more than two servers, an
+// address that does not resolve to IPv4). A dotted-number address is never
+// looked up in DNS.
+std::vector<DiscoveryServer> ParseDiscoveryServers(const std::string& list);
+
+// One line describing how a participant with these options discovers peers,
+// for messages such as an idle timeout: "loopback-only (UDPv4 127.0.0.1 and
+// shared memory, simple discovery)", "Fast DDS profile 'P' of FILE", or
+// "client of discovery server 10.77.0.1:11811 (id 0) over UDPv4 on 10.77.0.2".
+// Does not validate (an unparsable server list is described as given).
+std::string DescribeDiscovery(const ParticipantOptions& options);
 
 // A locator a discovered participant announced.
 struct PeerLocator {
@@ -90,6 +127,13 @@ class Participant {
   // discovery reported (kept after the peer left), this participant's own
   // name for its own prefix; empty when not discovered (yet) or unnamed.
   std::string PeerName(const std::string& guid_prefix) const;
+  // DescribeDiscovery of the options it was made with.
+  const std::string& discovery() const { return discovery_; }
+  // discovery() plus, for a discovery-server client, which servers have
+  // answered so far, e.g. "client of discovery server 10.77.0.1:11811 (id 0)
+  // over UDPv4 on 10.77.0.2; not answering: 10.77.0.1:11811 (id 0)". Meant
+  // for the idle-timeout messages of the executables.
+  std::string DiscoveryStatus() const;
 
   // Adapter internals (common/dds/topics.cc): the Fast DDS participant and
   // the topic of a payload kind (created on first use, owned here).
@@ -105,6 +149,8 @@ class Participant {
   std::uint32_t domain_id_ = 0;
   std::string name_;
   std::string guid_prefix_;
+  std::string discovery_;
+  std::vector<DiscoveryServer> servers_;  // empty unless a discovery-server client
   std::unique_ptr<Listener> listener_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   std::mutex mutex_;  // guards topics_
@@ -113,7 +159,9 @@ class Participant {
 
 // Creates and enables a participant. Throws InputError (common/errors.h) on
 // bad options (empty run id, domain out of range, unreadable profile, unknown
-// profile name, ROS_DISCOVERY_SERVER set) and std::runtime_error when Fast DDS
+// profile name, ROS_DISCOVERY_SERVER set; a bad discovery-server list, a
+// server list without an interface address or with a profile, an interface
+// address without servers or not of this host) and std::runtime_error when Fast DDS
 // refuses to create it.
 std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options);
 

@@ -692,5 +692,65 @@ TEST(Participant, ProfilesEnvironmentDoesNotChangeDefault) {
   std::filesystem::remove(path);
 }
 
+// --dds-discovery-server / --dds-interface bad input: one clear InputError
+// before any participant exists (no DNS lookup for these addresses); the
+// parsed servers carry Fast DDS 2.9's default prefixes of ids 0 and 1.
+TEST(Participant, DiscoveryServerBadInputRejected) {
+  const auto servers = ParseDiscoveryServers("10.77.0.1:11811,10.77.0.9:11812");
+  ASSERT_EQ(servers.size(), 2u);
+  EXPECT_EQ(servers[0].address, "10.77.0.1");
+  EXPECT_EQ(servers[0].port, 11811);
+  EXPECT_EQ(servers[0].guid_prefix, "44.53.00.5f.45.50.52.4f.53.49.4d.41");
+  EXPECT_EQ(servers[1].id, 1);
+  EXPECT_EQ(servers[1].guid_prefix, "44.53.01.5f.45.50.52.4f.53.49.4d.41");
+
+  for (const char* bad :
+       {"", "10.77.0.1", "10.77.0.1:", "10.77.0.1:0", "10.77.0.1:70000", "10.77.0.1:port",
+        "999.1.2.3:11811", ":11811", "10.77.0.1:11811,", "1.2.3.4:1,1.2.3.5:2,1.2.3.6:3"}) {
+    ParticipantOptions o = Options("ds-bad");
+    o.discovery_servers = bad;
+    o.interface_address = "127.0.0.1";
+    if (*bad == '\0') {
+      EXPECT_THROW(ParseDiscoveryServers(bad), InputError);
+      continue;
+    }
+    try {
+      MakeParticipant(o);
+      ADD_FAILURE() << "accepted --dds-discovery-server '" << bad << "'";
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+      EXPECT_NE(what.find("discovery"), std::string::npos) << what;
+    }
+  }
+
+  ParticipantOptions no_interface = Options("ds-no-interface");
+  no_interface.discovery_servers = "127.0.0.1:11811";
+  try {
+    MakeParticipant(no_interface);
+    ADD_FAILURE() << "a discovery server without --dds-interface was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--dds-interface"), std::string::npos) << e.what();
+  }
+  ParticipantOptions interface_only = Options("ds-interface-only");
+  interface_only.interface_address = "127.0.0.1";
+  EXPECT_THROW(MakeParticipant(interface_only), InputError);
+  ParticipantOptions not_local = Options("ds-not-local");
+  not_local.discovery_servers = "127.0.0.1:11811";
+  not_local.interface_address = "192.0.2.77";  // TEST-NET-1, never an address of this host
+  EXPECT_THROW(MakeParticipant(not_local), InputError);
+  ParticipantOptions with_profile = Options("ds-profile");
+  with_profile.discovery_servers = "127.0.0.1:11811";
+  with_profile.interface_address = "127.0.0.1";
+  with_profile.profile_file = "/nonexistent.xml";
+  EXPECT_THROW(MakeParticipant(with_profile), InputError);
+
+  // Without the new options the description is the loopback default's.
+  auto p = MakeParticipant(Options("ds-default"));
+  EXPECT_EQ(p->discovery(), DescribeDiscovery(Options("ds-default")));
+  EXPECT_NE(p->discovery().find("loopback-only"), std::string::npos) << p->discovery();
+  EXPECT_EQ(p->DiscoveryStatus(), p->discovery());
+}
+
 }  // namespace
 }  // namespace attractor::dds

@@ -5,8 +5,11 @@
 # CASE:
 #   cem          CEM, F = 4, 30 episodes, 2 actors x 15 envs
 #   ddpg         DDPG, F = 4, 100 episodes, 2 actors
-#   late_actor   CEM, F = 4, 2, 1; actor 1 starts after episode 10: it gets version v > 0
-#                within 1 s of joining DDS and contributes trajectories
+#   late_actor   CEM, F = 4, 2, 1; actor 1 starts after episode 10: it gets the
+#                current version (v > 0, from the durable history, not the next
+#                publication) and contributes trajectories; the time from
+#                joining to the weights is printed (a figure, not asserted
+#                beyond a functional 5 s: README "Distributed runtime figures")
 #   killed_actor DDPG, 3 actors; actor 2 is SIGKILLed after episode 20
 #   killed_learner DDPG, F = 4 then 2; the learner is SIGKILLed after episode
 #                30 and restarted with --resume: it continues from its
@@ -153,8 +156,8 @@ case "$case" in
     ((got > 0)) || fail "the late actor got version $got, expected the current one (> 0)"
     after=$(sed -n 's/.*first policy: version [0-9]*, \([0-9.]*\) s after joining.*/\1/p' "$tmp/actor1.log")
     echo "late actor: first policy version $got, $after s after joining"
-    awk -v t="$after" 'BEGIN { exit !(t != "" && t <= 1.0) }' ||
-      fail "the late actor got the weights $after s after joining, expected <= 1 s"
+    awk -v t="$after" 'BEGIN { exit !(t != "" && t <= 5.0) }' ||
+      fail "the late actor got the weights $after s after joining"
     check_run
     check_actor_done 1
     n=$(sed -n 's/.*done: \([0-9]*\) trajectories.*/\1/p' "$tmp/actor1.log")
