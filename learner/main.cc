@@ -151,7 +151,9 @@ int main(int argc, char** argv) {
                  "basin model for the reward (default: the cached model of this system, built "
                  "on first use)")
       ->type_name("FILE");
-  app.add_flag("--json", json, "print summary.json instead of the success table");
+  app.add_flag("--json", json,
+               "in-process: print summary.json instead of the success table (distributed: the "
+               "evaluator writes summary.json)");
   bool prepare_basins = false;
   app.add_flag("--prepare-basins", prepare_basins,
                "load (or build and cache) the basin model of this system, print its path and "
