@@ -752,5 +752,21 @@ TEST(Participant, DiscoveryServerBadInputRejected) {
   EXPECT_EQ(p->DiscoveryStatus(), p->discovery());
 }
 
+// A discovery-server client whose server does not answer (nobody listens on
+// that loopback port; the client's only transport is UDPv4 on 127.0.0.1):
+// the participant exists and its status names the silent server, for the
+// executables' idle-timeout messages.
+TEST(Participant, DiscoveryServerClientNamesSilentServer) {
+  ParticipantOptions o = Options("ds-client");
+  o.discovery_servers = "127.0.0.1:" + std::to_string(20000 + getpid() % 20000);
+  o.interface_address = "127.0.0.1";
+  auto p = MakeParticipant(o);
+  EXPECT_EQ(p->discovery(), "client of discovery server " + o.discovery_servers +
+                                " (id 0) over UDPv4 on 127.0.0.1");
+  std::this_thread::sleep_for(milliseconds(300));
+  EXPECT_EQ(p->DiscoveryStatus(),
+            p->discovery() + "; not answering: " + o.discovery_servers + " (id 0)");
+}
+
 }  // namespace
 }  // namespace attractor::dds

@@ -1,0 +1,10 @@
+# Multi-host smoke test: discovery server, learner + evaluator and two actor
+# hosts in network namespaces of their own (bridged veths, 10.77.0.0/24),
+# every process a discovery-server client over UDPv4 (needs root and
+# iproute2; skipped otherwise). The deploy/ role scripts run the binaries.
+add_test(NAME multihost.ddpg_smoke
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.sh ${PROJECT_SOURCE_DIR}
+                 $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                 $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
+set_tests_properties(multihost.ddpg_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 180
+                     SKIP_RETURN_CODE 77 LABELS multihost RUN_SERIAL TRUE)
