@@ -1,8 +1,8 @@
 #include "actor/actor_process.h"
 
 #include <chrono>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <ostream>
 #include <string>
@@ -54,8 +54,9 @@ class Actor {
       while (auto r = policy_reader_.TryPop())
         if (Apply(r->As<pb::PolicySnapshot>())) return ActorExit::kFinal;
       if (Since(last_new_version_) > options_.idle_timeout) {
-        Log("no new policy for " + std::to_string(options_.idle_timeout) + " s: exiting");
-        return ActorExit::kIdle;
+        Log("no new policy for " + std::to_string(options_.idle_timeout) + " s: exiting (" +
+            participant_->DiscoveryStatus() + ")");
+        return policy_ ? ActorExit::kIdle : ActorExit::kNoLearner;
       }
       if (!policy_ || AtLimit()) {
         // Wait for a (newer) policy without spinning.

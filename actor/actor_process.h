@@ -43,7 +43,9 @@ struct ActorOptions {
   double throttle_wait = 1.0;  // seconds, see the rate limit above
 };
 
-enum class ActorExit { kFinal, kIdle, kStopped };
+// kIdle: no new version for idle_timeout after at least one; kNoLearner: no
+// policy at all within idle_timeout (the executable exits 1).
+enum class ActorExit { kFinal, kIdle, kNoLearner, kStopped };
 
 struct ActorStats {
   int64_t versions = 0;  // distinct policy versions received

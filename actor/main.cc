@@ -69,6 +69,10 @@ int main(int argc, char** argv) {
               << stats.first_version << ".." << stats.last_version << " (" << stats.versions
               << " received)\n";
     if (how == ActorExit::kStopped) return 130;
+    if (how == ActorExit::kNoLearner) {
+      std::cerr << kProgram << ": error: no policy from a learner within --idle-timeout\n";
+      return 1;
+    }
   } catch (const InputError& e) {
     return cli::Fail(kProgram, e.what());
   } catch (const std::exception& e) {

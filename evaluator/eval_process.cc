@@ -297,7 +297,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
         std::ostringstream msg;
         msg << "no policy from the learner for " << o.idle_timeout << " s ("
             << reader.MatchedWriters() << " learners matched; is attractor-learner running with "
-            << "the same --dds-domain and --run-id?)";
+            << "the same --dds-domain and --run-id?; " << participant->DiscoveryStatus() << ")";
         if (reader.RejectedTotal() > 0) msg << "; last rejection: " << reader.LastRejection();
         throw std::runtime_error(msg.str());
       }

@@ -36,6 +36,7 @@ class DdsSource final : public ExperienceSource {
         obs_dim_(obs_dim),
         progress_(progress),
         stop_(stop),
+        participant_(participant),
         policy_writer_(participant, pb::PAYLOAD_KIND_POLICY),
         episode_writer_(participant, pb::PAYLOAD_KIND_EPISODE_POLICY),
         eval_writer_(participant, pb::PAYLOAD_KIND_EVAL_REPORT),
@@ -215,7 +216,8 @@ class DdsSource final : public ExperienceSource {
         std::ostringstream msg;
         msg << "no trajectory arrived for " << options_.idle_timeout << " s ("
             << reader_.MatchedWriters() << " actors matched; are attractor-actor processes "
-            << "running with the same --domain and --run-id?)";
+            << "running with the same --dds-domain and --run-id?; "
+            << participant_->DiscoveryStatus() << ")";
         if (reader_.RejectedTotal() > 0) msg << "; last rejection: " << reader_.LastRejection();
         throw std::runtime_error(msg.str());
       }
@@ -311,6 +313,7 @@ class DdsSource final : public ExperienceSource {
   int obs_dim_;
   std::ostream* progress_;
   const std::atomic<bool>* stop_;
+  std::shared_ptr<dds::Participant> participant_;
   dds::EnvelopeWriter policy_writer_;
   dds::EnvelopeWriter episode_writer_;
   dds::EnvelopeWriter eval_writer_;

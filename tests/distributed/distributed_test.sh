@@ -19,7 +19,8 @@
 #                trajectories of all seven kinds (200, for 2 s) during the run: every
 #                one is rejected and counted (dds.json), the peer is named in
 #                the learner's log, training still succeeds
-# Every case runs learner, actors and evaluator as separate processes; the
+#   no_learner   an actor alone exits 1 after its idle timeout, naming its discovery
+# Every case but no_learner runs learner, actors and evaluator as separate processes; the
 # evaluator's eval.csv must reach >= 90% verified success (column 8) at F = 4. The domain id comes from this shell's pid, the run id from the
 # case; every process started here is killed on exit, also on failure, and
 # the whole case is bounded by a 100 s deadline (CTest's TIMEOUT is 150 s).
@@ -229,6 +230,17 @@ case "$case" in
       grep -q "ignoring samples from peer 'rogue-publisher'.*$reason" "$tmp/learner.log" ||
         fail "no '$reason' rejection of rogue-publisher in the learner's log"
     done
+    ;;
+  no_learner)
+    # An actor that never hears from a learner: exit 1 after its idle timeout,
+    # saying so and how it discovers peers.
+    rc=0
+    "$actor" --run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 1 \
+      --actor-id 0 2>"$tmp/actor0.log" || rc=$?
+    ((rc == 1)) || fail "actor without a learner exited $rc, expected 1"
+    grep -q "no policy from a learner" "$tmp/actor0.log" || fail "no 'no policy' message"
+    grep -q "loopback" "$tmp/actor0.log" || fail "the message does not say how it discovers peers"
+    tail -n 2 "$tmp/actor0.log"
     ;;
   *)
     echo "unknown case $case" >&2
