@@ -2,9 +2,14 @@
 # hosts in network namespaces of their own (bridged veths, 10.77.0.0/24),
 # every process a discovery-server client over UDPv4 (needs root and
 # iproute2; skipped otherwise). The deploy/ role scripts run the binaries.
-add_test(NAME multihost.ddpg_smoke
-         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.sh ${PROJECT_SOURCE_DIR}
-                 $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
-                 $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
-set_tests_properties(multihost.ddpg_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 180
-                     SKIP_RETURN_CODE 77 LABELS multihost RUN_SERIAL TRUE)
+# Cases of multihost_test.sh (its last argument): ddpg_smoke, and the fault
+# drill actor_host_killed (SIGKILL an actor host's processes mid-run, restart
+# an actor there; the run must still finish and reach its success threshold).
+foreach(case ddpg_smoke actor_host_killed)
+  add_test(NAME multihost.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.sh ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                   $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
+  set_tests_properties(multihost.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 180
+                       SKIP_RETURN_CODE 77 LABELS multihost RUN_SERIAL TRUE)
+endforeach()
