@@ -78,25 +78,17 @@ wait_for_episode() {  # N: the learner's progress reached episode N
   return 1
 }
 
-wait_learner() {  # the learner's exit status, or failure at the deadline
-  while kill -0 "$learner_pid" 2>/dev/null; do
-    ((SECONDS < deadline)) || fail "the learner still runs after 100 s"
+wait_exit() {  # NAME PID: the process's exit status must be 0, before the deadline
+  while kill -0 "$2" 2>/dev/null; do
+    ((SECONDS < deadline)) || fail "the $1 still runs after 100 s"
     sleep 0.1
   done
   local rc=0
-  wait "$learner_pid" || rc=$?
-  ((rc == 0)) || fail "learner exited with $rc"
+  wait "$2" || rc=$?
+  ((rc == 0)) || fail "$1 exited with $rc"
 }
-
-wait_evaluator() {
-  while kill -0 "$evaluator_pid" 2>/dev/null; do
-    ((SECONDS < deadline)) || fail "the evaluator still runs after 100 s"
-    sleep 0.1
-  done
-  local rc=0
-  wait "$evaluator_pid" || rc=$?
-  ((rc == 0)) || fail "evaluator exited with $rc"
-}
+wait_learner() { wait_exit learner "$learner_pid"; }
+wait_evaluator() { wait_exit evaluator "$evaluator_pid"; }
 
 check_run() {
   wait_learner

@@ -170,6 +170,19 @@ rx_tx() {  # HOST: "RX_BYTES TX_BYTES" of its eth0
   in_ns "$1" cat /sys/class/net/eth0/statistics/rx_bytes /sys/class/net/eth0/statistics/tx_bytes | paste -sd' '
 }
 
+# The discovery server and one actor per actor host, both up (and met the
+# server) before the learner starts: a short run would finish before an actor
+# that joins late.
+start_hosts() {
+  start_ds
+  start_actor actor1 0 actor1
+  start_actor actor2 1 actor2
+  for h in actor1 actor2; do
+    wait_for 20 grep -q "waiting for a policy" "$tmp/$h.log" || fail "the actor in $h did not start"
+  done
+  sleep 1
+}
+
 case_ddpg_smoke() {
   # Bad input: one line, exit 2, before any DDS entity exists.
   for bad in "--dds-discovery-server ${addr[ds]}:$port" "--dds-discovery-server ${addr[ds]} --dds-interface ${addr[learner]}" \
@@ -187,15 +200,7 @@ case_ddpg_smoke() {
   declare -A before
   for h in actor1 actor2; do before[$h]=$(rx_tx "$h"); done
 
-  start_ds
-  start_actor actor1 0 actor1
-  start_actor actor2 1 actor2
-  # Both actors are up (and have met the server) before the learner starts:
-  # a 40-episode run takes a few seconds, an actor joining late would miss it.
-  for h in actor1 actor2; do
-    wait_for 20 grep -q "waiting for a policy" "$tmp/$h.log" || fail "the actor in $h did not start"
-  done
-  sleep 1
+  start_hosts
   start_run 20 --algo ddpg --bounds 4 --episodes 40 --seed 1
   wait_run
   for h in actor1 actor2; do
@@ -222,13 +227,7 @@ learner_at() {  # the learner's last "F=B episode N"
 }
 reached_episode() { (($(learner_episode) >= $1)); }
 case_actor_host_killed() {
-  start_ds
-  start_actor actor1 0 actor1
-  start_actor actor2 1 actor2
-  for h in actor1 actor2; do
-    wait_for 20 grep -q "waiting for a policy" "$tmp/$h.log" || fail "the actor in $h did not start"
-  done
-  sleep 1
+  start_hosts
   start_run 20 --algo ddpg --bounds 4,2 --episodes 500 --seed 1
   wait_for 40 reached_episode 20 || fail "the learner did not reach episode 20 at F = 4 (at $(learner_episode))"
   local victims t_kill kill_ep t_first first ep_first n
