@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <map>
 #include <optional>
 #include <ostream>
 #include <sstream>
@@ -254,6 +256,7 @@ class DdsSource final : public ExperienceSource {
     long steps = 0;
     for (const auto& t : batch) steps += t.steps_size();
     cem.Learn(batch);
+    for (const auto& t : batch) Used(t);
     stats_.used += static_cast<int64_t>(batch.size());
     stats_.used_env_steps += steps;
     return steps;
@@ -283,6 +286,7 @@ class DdsSource final : public ExperienceSource {
       stats_.mean_staleness_updates =
           (stats_.mean_staleness_updates * n + behind_updates) / (n + 1);
       stats_.max_staleness = std::max(stats_.max_staleness, behind);
+      Used(*t);
       ++stats_.used;
       const int64_t publications_before = stats_.publications;
       long steps = 0;
@@ -306,6 +310,28 @@ class DdsSource final : public ExperienceSource {
     }
   }
 
+  // Counts a used trajectory for its actor; logs the actor's first one and
+  // the first one after a gap (the actor was gone or cut off).
+  void Used(const pb::Trajectory& t) {
+    static constexpr double kGapSeconds = 3.0;
+    auto it = stats_.used_per_actor.find(t.actor_id());
+    if (it == stats_.used_per_actor.end()) {
+      if (stats_.used_per_actor.size() >= DdsRunStats::kMaxTrackedActors) {
+        ++stats_.used_other_actors;
+        return;
+      }
+      it = stats_.used_per_actor.emplace(t.actor_id(), 0).first;
+      if (progress_) *progress_ << "[dds] actor " << t.actor_id() << ": first trajectory used\n";
+    } else if (const double gap = Since(last_used_[t.actor_id()]); gap > kGapSeconds && progress_) {
+      char line[96];
+      std::snprintf(line, sizeof line, "[dds] actor %u: trajectories used again after %.1f s\n",
+                    t.actor_id(), gap);
+      *progress_ << line << std::flush;
+    }
+    ++it->second;
+    last_used_[t.actor_id()] = Clock::now();
+  }
+
   const TrainerConfig& config_;
   DdsRunOptions options_;
   pb::SystemSpec system_;
@@ -323,6 +349,7 @@ class DdsSource final : public ExperienceSource {
   double credit_ = 0.0;              // ddpg rate limiter: updates owed
   Clock::time_point last_arrival_ = Clock::now();
   DdsRunStats stats_;
+  std::map<uint32_t, Clock::time_point> last_used_;  // per tracked actor id
   int64_t stats_printed_at_ = -1;
   std::optional<pb::PolicySnapshot> last_snapshot_;
   std::optional<pb::PolicySnapshot> last_episode_snapshot_;
@@ -401,7 +428,10 @@ std::string StatsJson(const DdsRunStats& s) {
      << ",\"publications\":" << s.publications << ",\"mean_staleness\":" << s.mean_staleness
      << ",\"max_staleness\":" << s.max_staleness
      << ",\"mean_staleness_updates\":" << s.mean_staleness_updates
-     << ",\"max_actors\":" << s.max_actors << ",\"go_on\":" << s.go_on << "}\n";
+     << ",\"max_actors\":" << s.max_actors << ",\"go_on\":" << s.go_on << ",\"used_per_actor\":{";
+  const char* sep = "";
+  for (const auto& [id, n] : s.used_per_actor) js << sep << '"' << id << "\":" << n, sep = ",";
+  js << "},\"used_other_actors\":" << s.used_other_actors << "}\n";
   return js.str();
 }
 

@@ -38,6 +38,7 @@
 #include <atomic>
 #include <cstdint>
 #include <iosfwd>
+#include <map>
 #include <memory>
 #include <string>
 
@@ -71,6 +72,11 @@ struct DdsRunStats {
   double mean_staleness_updates = 0.0;  // ddpg: updates behind, over used trajectories
   int max_actors = 0;                   // most trajectory writers matched at once
   int64_t go_on = 0;                    // ddpg: same version published again (actors go on)
+  // Used trajectories per actor id (the id an actor puts in its trajectories;
+  // at most kMaxTrackedActors ids, later ones are counted under "other").
+  std::map<uint32_t, int64_t> used_per_actor;
+  int64_t used_other_actors = 0;
+  static constexpr std::size_t kMaxTrackedActors = 256;
   double UpdatesPerEnvStep() const {
     return used_env_steps > 0 ? static_cast<double>(updates) / used_env_steps : 0.0;
   }
@@ -82,8 +88,10 @@ struct DdsTrainResult {
 };
 
 // Runs the curriculum with actors over DDS and publishes a final snapshot at
-// the end (also when it throws). progress gets Train's episode lines plus a
-// "[dds] ..." line every 10 episodes. Throws std::runtime_error when no
+// the end (also when it throws). progress gets Train's episode lines, a
+// "[dds] ..." line every 10 episodes, and a line when an actor's first
+// trajectory is used or its trajectories are used again after a gap of more
+// than 3 s (a restarted actor, a link that came back). Throws std::runtime_error when no
 // trajectory arrives for idle_timeout seconds, InputError on bad options.
 DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
                             GroundTruthLabeler& truth, const TrainerConfig& config,

@@ -105,6 +105,19 @@ check_run() {
                  exit !(best >= 0.9) }' "$tmp/run/eval.csv" || fail "verified success < 0.9"
 }
 
+# dds.json counts every used trajectory under its actor's id.
+check_used_per_actor() {  # ID...: each of these actors contributed
+  local per
+  per=$(jq -c .used_per_actor "$tmp/run/dds.json")
+  echo "used per actor: $per (used $(jq .used "$tmp/run/dds.json"))"
+  jq -e '([.used_per_actor[]] | add) + .used_other_actors == .used' "$tmp/run/dds.json" >/dev/null ||
+    fail "dds.json: used_per_actor does not add up to used"
+  for id in "$@"; do
+    jq -e --arg id "$id" '.used_per_actor[$id] > 0' "$tmp/run/dds.json" >/dev/null ||
+      fail "dds.json: actor $id has no used trajectories"
+  done
+}
+
 # An actor exits 0 after the learner's final snapshot.
 check_actor_done() {  # ID
   for _ in $(seq 1 50); do
@@ -121,6 +134,7 @@ case "$case" in
     start_actor 0 15
     start_actor 1 15
     check_run
+    check_used_per_actor 0 1
     check_actor_done 0
     check_actor_done 1
     ;;
@@ -130,6 +144,7 @@ case "$case" in
     start_actor 0 1
     start_actor 1 1
     check_run
+    check_used_per_actor 0 1
     check_actor_done 0
     check_actor_done 1
     ;;
