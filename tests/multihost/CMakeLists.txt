@@ -5,7 +5,7 @@
 # Cases of multihost_test.sh (its last argument): ddpg_smoke, and the fault
 # drill actor_host_killed (SIGKILL an actor host's processes mid-run, restart
 # an actor there; the run must still finish and reach its success threshold).
-foreach(case ddpg_smoke actor_host_killed)
+foreach(case ddpg_smoke actor_host_killed link_cut server_killed two_servers learner_killed)
   add_test(NAME multihost.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.sh ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>

@@ -1,187 +1,82 @@
 #!/usr/bin/env bash
-# Multi-host smoke test (issue 7): a short DDPG training across four "hosts",
-# each a network namespace this test creates, joined by veth pairs to a bridge
-# in a fifth (hub) namespace; nothing is created in the host's namespace and
-# every address is the test's own (10.77.0.0/24):
-#   ds       10.77.0.1  deploy/discovery-server (fast-discovery-server -i 0)
-#   learner  10.77.0.2  deploy/learner + deploy/evaluator (DDPG, F = 4, 40 episodes)
-#   actor1   10.77.0.3  deploy/actor, actor id 0
-#   actor2   10.77.0.4  deploy/actor, actor id 1
-# every DDS process with --dds-discovery-server 10.77.0.1:PORT --dds-interface
-# <its address> (UDPv4 only, no shared memory, no multicast). Checks: bad
-# discovery flags exit 2 with one line; the run finishes (learner and
-# evaluator exit 0, eval.csv has rows); both actors contributed trajectories;
-# the samples crossed the veths (namespaces share /dev/shm, so shared memory
-# would bypass them): each actor interface receives more than 100 KB (the
-# policies) and sends more than 20 KB (its trajectories). Every process and namespace (and so every link) is removed on exit,
-# also on failure or interruption; the whole test is bounded (110 s).
-# Cases (the topology above is shared; CASE defaults to ddpg_smoke):
-#   ddpg_smoke         the checks above.
-#   actor_host_killed  fault drill: DDPG, F = 4 then 2, 500 episodes each; at
-#                      the learner's episode 20 every process in actor1 gets
-#                      SIGKILL, 2 s later a new actor (id 2) starts there.
-#                      Checks: the run finishes (learner and evaluator exit
-#                      0), eval.csv reaches verified success >= 0.9 at F = 4,
-#                      the restarted actor contributed trajectories; prints
-#                      what the fault cost (kill -> restarted actor's first
-#                      policy, the learner's dds.json counts).
-#   multihost_test.sh REPO LEARNER ACTOR EVALUATOR MODEL [CASE]
+# Multi-host tests (issue 7): training across "hosts" that are network
+# namespaces (tests/multihost/topology.sh: discovery server, learner +
+# evaluator, two actor hosts, optionally a second discovery server; bridged
+# veths, 10.77.0.0/24), every DDS process a discovery-server client over UDPv4.
+#   multihost_test.sh REPO LEARNER ACTOR EVALUATOR MODEL CASE
+# Cases:
+#   ddpg_smoke         DDPG, F = 4, 40 episodes. Bad discovery flags exit 2
+#                      with one line; the run finishes (learner and evaluator
+#                      exit 0, eval.csv has rows); both actors contributed; the
+#                      samples crossed the veths (namespaces share /dev/shm, so
+#                      shared memory would bypass them): each actor interface
+#                      receives > 100 KB (the policies) and sends > 20 KB (its
+#                      trajectories).
+# The fault drills run DDPG (F = 4 then 2, 500 episodes each; F = 4 only, 3000
+# episodes, for the long drills) with the fault at the learner's F = 4
+# episode 20 (30 for learner_killed). Each checks that the run finishes
+# (learner and evaluator exit 0), that the best verified success at F = 4 after
+# the fault is >= 0.9 (eval.csv), and prints what the fault cost: seconds, the
+# learner's longest pause, trajectories stale or rejected (dds.json).
+#   actor_host_killed  SIGKILL every process in actor1; 2 s later a new actor
+#                      (id 2) starts there and must contribute.
+#   link_cut           actor1's link is down for 10 s (its bridge port, like a
+#                      pulled cable), then up: its actor (id 0) must have
+#                      trajectories used again within 5 s of the restore.
+#   server_killed      SIGKILL the only discovery server; an actor (id 2)
+#                      started while it is down must not find the learner;
+#                      after 5 s the server restarts from its backup file
+#                      (deploy/discovery-server --backup), the new actor must
+#                      join and contribute, and the run goes on throughout
+#                      (the learner's longest pause while it is down < 2 s).
+#   two_servers        two redundant servers (ds id 0, ds2 id 1); SIGKILL
+#                      server 0: no pause (the learner's longest pause in the
+#                      5 s after the kill < 1 s) and a new actor (id 2) started
+#                      after the kill joins through server 1 and contributes.
+#   learner_killed     SIGKILL the learner at episode 30 (checkpoints every 5
+#                      episodes) and start it again with --resume 1 s later on
+#                      the same host: it resumes at a checkpoint of stage 0,
+#                      both remote actors (still running) contribute to the
+#                      resumed learner, policy versions keep increasing.
+# Bounded: 110 s per case (CTest TIMEOUT 180 s).
 set -euo pipefail
 repo=$1 learner=$2 actor=$3 evaluator=$4 model=$5 case_name=${6:-ddpg_smoke}
-case $case_name in
-  ddpg_smoke | actor_host_killed) ;;
-  *) echo "FAIL: unknown case '$case_name' (ddpg_smoke, actor_host_killed)"; exit 1 ;;
-esac
-[[ $EUID -eq 0 ]] || { echo "SKIP: needs root for ip netns"; exit 77; }
-command -v ip >/dev/null || { echo "SKIP: needs iproute2 (ip)"; exit 77; }
-command -v fast-discovery-server >/dev/null || { echo "SKIP: needs fast-discovery-server (fastdds-tools)"; exit 77; }
-bin=$(dirname "$learner")
-for b in "$actor" "$evaluator"; do
-  [[ $(dirname "$b") == "$bin" ]] || { echo "FAIL: learner, actor and evaluator must share a directory"; exit 1; }
-done
+cases="ddpg_smoke actor_host_killed link_cut server_killed two_servers learner_killed"
+[[ " $cases " == *" $case_name "* ]] || { echo "FAIL: unknown case '$case_name' ($cases)"; exit 1; }
+servers=1
+[[ $case_name == two_servers ]] && servers=2
+budget=110
+# shellcheck source=tests/multihost/topology.sh
+source "$(dirname "${BASH_SOURCE[0]}")/topology.sh"
+topology_up
 
-id=$$
-hosts=(ds learner actor1 actor2)
-declare -A addr=([ds]=10.77.0.1 [learner]=10.77.0.2 [actor1]=10.77.0.3 [actor2]=10.77.0.4)
-ns() { echo "attr-mh-$1-$id"; }
-hub=$(ns hub)
-port=11811
-run_id="multihost-$id"
-domain=$((id % 200 + 10))
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  for h in "${hosts[@]}" hub; do
-    local n
-    n=$(ns "$h")
-    # Anything still running inside our own namespaces (started by this test).
-    for p in $(ip netns pids "$n" 2>/dev/null); do kill -KILL "$p" 2>/dev/null || true; done
-    ip netns del "$n" 2>/dev/null || true
+learner_episode() {  # the last N of the learner's "[F=4 episode N] version ..." lines (0: none yet)
+  sed -n 's/.*\[F=4 episode \([0-9]*\)\] version.*/\1/p' "$tmp/learner.log" 2>/dev/null | tail -n 1 | grep . || echo 0
+}
+reached_episode() { (($(learner_episode) >= $1)); }
+learner_said() { cat "$tmp"/learner*.log | grep -q -- "$1"; }  # TEXT: in a learner log
+drill_run() {  # BOUNDS EPISODES [FLAGS...]: hosts up, the run started, the learner at F = 4 episode 20
+  start_hosts
+  monitor_progress
+  start_run 20 --algo ddpg --bounds "$1" --episodes "$2" --seed 1 "${@:3}"
+  wait_for 40 reached_episode 20 || fail "the learner did not reach episode 20 at F = 4 (at $(learner_episode))"
+}
+check_after() {  # EPISODE: verified success (column 8) at F = 4 (column 2) after EPISODE (column 3) >= 0.9
+  local best
+  best=$(awk -F, -v k="$1" 'NR > 1 && $2 + 0 == 4 && $3 > k && $8 > b { b = $8 } END { print b + 0 }' "$tmp/run/eval.csv")
+  echo "F = 4: best verified success after episode $1: $best"
+  awk -v a="$best" 'BEGIN { exit !(a >= 0.9) }' || fail "after the fault the best verified success at F = 4 is $best < 0.9"
+}
+check_contributed() {  # ACTOR_ID...: trajectories of these actors used by the (last) learner
+  local a
+  for a in "$@"; do
+    jq -e --arg a "$a" '.used_per_actor[$a] > 0' "$tmp/run/dds.json" >/dev/null ||
+      fail "actor $a has no used trajectories in dds.json: $(jq -c .used_per_actor "$tmp/run/dds.json")"
   done
-  rm -rf "$tmp"
+  echo "dds.json: $(jq -c '{trajectories, used, stale, rejected, max_actors, used_per_actor}' "$tmp/run/dds.json")"
+  (($(jq .rejected "$tmp/run/dds.json") == 0)) || fail "the learner rejected trajectories"
 }
-trap cleanup EXIT
-trap 'exit 130' INT TERM
-deadline=$((SECONDS + 110))
-
-fail() {
-  echo "FAIL: $*" >&2
-  for f in "$tmp"/*.log; do [[ -e $f ]] && { echo "--- $f" >&2; tail -n 15 "$f" >&2; }; done
-  exit 1
-}
-
-# Topology: the bridge and every host-side veth end live in the hub namespace.
-ip netns add "$hub"
-ip -n "$hub" link add br0 type bridge
-ip -n "$hub" link set br0 up
-ip -n "$hub" link set lo up
-for h in "${hosts[@]}"; do
-  n=$(ns "$h")
-  ip netns add "$n"
-  ip netns exec "$n" sysctl -qw net.ipv6.conf.all.disable_ipv6=1
-  ip netns exec "$n" sysctl -qw net.ipv6.conf.default.disable_ipv6=1
-  ip -n "$n" link set lo up
-  ip -n "$hub" link add "p-$h" type veth peer name eth0 netns "$n"
-  ip -n "$hub" link set "p-$h" master br0 up
-  ip -n "$n" addr add "${addr[$h]}/24" dev eth0
-  ip -n "$n" link set eth0 up
-done
-# The network works before DDS starts: a TCP connect to a closed port of the
-# ds host is refused at once when it is reachable (no ping needed).
-for h in learner actor1 actor2; do
-  err=$(ip netns exec "$(ns "$h")" timeout 3 bash -c "exec 3<>/dev/tcp/${addr[ds]}/9" 2>&1 || true)
-  [[ $err == *refused* ]] || fail "$h cannot reach ${addr[ds]}: ${err:-timeout}"
-done
-
-in_ns() { local h=$1; shift; ip netns exec "$(ns "$h")" "$@"; }
-role=(--run-id "$run_id" --dds-domain "$domain" --discovery-server "${addr[ds]}:$port" --bin "$bin")
-
-# Shared by the cases: helpers that start and wait for the roles.
-wait_for() {  # SECONDS COMMAND...: until COMMAND succeeds, at most SECONDS
-  local until=$((SECONDS + $1))
-  shift
-  until "$@"; do
-    ((SECONDS < until)) || return 1
-    sleep 0.1
-  done
-}
-start_ds() {
-  ATTRACTOR_DS_ID=0 in_ns ds "$repo/deploy/discovery-server" --listen "${addr[ds]}" --port "$port" \
-    >"$tmp/ds.out" 2>"$tmp/ds.log" &
-  pids+=($!)
-  # The server listens before any client starts.
-  wait_for 10 ds_listening ||
-    fail "fast-discovery-server does not listen on ${addr[ds]}:$port"
-}
-ds_listening() { in_ns ds cat /proc/net/udp | awk -v p="$(printf ':%04X' "$port")" '$2 ~ p"$" { f = 1 } END { exit !f }'; }
-start_actor() {  # HOST ACTOR_ID LOGNAME: deploy/actor in HOST, stderr to $tmp/LOGNAME.log
-  in_ns "$1" "$repo/deploy/actor" "${role[@]}" --interface "${addr[$1]}" \
-    --basin-model "$model" --idle-timeout 30 --actor-id "$2" --envs 1 --seed 1 \
-    >"$tmp/$3.out" 2>"$tmp/$3.log" &
-  pids+=($!)
-}
-start_run() {  # EVAL_ROLLOUTS LEARNER_FLAGS...: evaluator, then learner (ns learner)
-  local rollouts=$1
-  shift
-  run_start=$SECONDS
-  in_ns learner "$repo/deploy/evaluator" "${role[@]}" --interface "${addr[learner]}" \
-    --basin-model "$model" --idle-timeout 30 --eval-rollouts "$rollouts" --run-dir "$tmp/run" \
-    >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
-  evaluator_pid=$!
-  pids+=("$evaluator_pid")
-  in_ns learner "$repo/deploy/learner" "${role[@]}" --interface "${addr[learner]}" \
-    --basin-model "$model" --idle-timeout 30 "$@" \
-    --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
-  learner_pid=$!
-  pids+=("$learner_pid")
-}
-wait_pid() {  # PID NAME: its exit status; failure at the deadline
-  local rc
-  while kill -0 "$1" 2>/dev/null; do
-    ((SECONDS < deadline)) || fail "$2 still runs at the deadline"
-    sleep 0.2
-  done
-  set +e
-  wait "$1"
-  rc=$?
-  set -e
-  return "$rc"
-}
-wait_run() {  # learner and evaluator exit 0, eval.csv has rows
-  wait_pid "$learner_pid" attractor-learner || fail "the learner exited with status $?"
-  wait_pid "$evaluator_pid" attractor-evaluator || fail "the evaluator exited with status $?"
-  echo "run finished in $((SECONDS - run_start)) s"
-  rows=$(($(wc -l <"$tmp/run/eval.csv") - 1))
-  ((rows > 0)) || fail "eval.csv has no rows"
-  echo "eval.csv: $rows rows; last: $(tail -n 1 "$tmp/run/eval.csv")"
-}
-actor_done() {  # LOGNAME: N of its "done: N trajectories" (actors exit on the final snapshot); "" at the deadline
-  local n=""
-  while ((SECONDS < deadline)); do
-    n=$(sed -n 's/.*done: \([0-9]*\) trajectories.*/\1/p' "$tmp/$1.log")
-    [[ -n $n ]] && break
-    sleep 0.2
-  done
-  echo "$n"
-}
-rx_tx() {  # HOST: "RX_BYTES TX_BYTES" of its eth0
-  in_ns "$1" cat /sys/class/net/eth0/statistics/rx_bytes /sys/class/net/eth0/statistics/tx_bytes | paste -sd' '
-}
-
-# The discovery server and one actor per actor host, both up (and met the
-# server) before the learner starts: a short run would finish before an actor
-# that joins late.
-start_hosts() {
-  start_ds
-  start_actor actor1 0 actor1
-  start_actor actor2 1 actor2
-  for h in actor1 actor2; do
-    wait_for 20 grep -q "waiting for a policy" "$tmp/$h.log" || fail "the actor in $h did not start"
-  done
-  sleep 1
-}
+still_running() { kill -0 "$learner_pid" 2>/dev/null || fail "the run ended before the drill did (make it longer)"; }
 
 case_ddpg_smoke() {
   # Bad input: one line, exit 2, before any DDS entity exists.
@@ -218,56 +113,135 @@ case_ddpg_smoke() {
   done
 }
 
-# Fault drill: SIGKILL everything on the actor1 host mid-run, restart an actor there.
-learner_episode() {  # the last N of the learner's "[F=4 episode N] version ..." lines (0: none yet)
-  sed -n 's/.*\[F=4 episode \([0-9]*\)\] version.*/\1/p' "$tmp/learner.log" | tail -n 1 | grep . || echo 0
-}
-learner_at() {  # the learner's last "F=B episode N"
-  sed -n 's/.*\[\(F=[0-9.]* episode [0-9]*\)\] version.*/\1/p' "$tmp/learner.log" | tail -n 1
-}
-reached_episode() { (($(learner_episode) >= $1)); }
 case_actor_host_killed() {
-  start_hosts
-  start_run 20 --algo ddpg --bounds 4,2 --episodes 500 --seed 1
-  wait_for 40 reached_episode 20 || fail "the learner did not reach episode 20 at F = 4 (at $(learner_episode))"
-  local victims t_kill kill_ep t_first first ep_first n
-  victims=$(ip netns pids "$(ns actor1)" | paste -sd' ')
-  [[ -n $victims ]] || fail "no process runs in actor1 at episode 20"
-  t_kill=$(date +%s.%N)
+  drill_run 4,2 500
+  local victims t_kill kill_ep t_first first n
+  t_kill=$(now)
   kill_ep=$(learner_episode)
-  # shellcheck disable=SC2086
-  kill -KILL $victims
+  victims=$(kill_host actor1)
   echo "episode $kill_ep at F = 4: SIGKILL to every process in actor1 (pids $victims)"
-  wait_for 5 bash -c "[[ -z \$(ip netns pids $(ns actor1)) ]]" || fail "processes survive SIGKILL in actor1"
   sleep 2
   start_actor actor1 2 actor1-restarted
-  wait_for 30 grep -q "first policy" "$tmp/actor1-restarted.log" ||
+  wait_for 30 grep -qs "first policy" "$tmp/actor1-restarted.log" ||
     fail "the restarted actor in actor1 got no policy"
-  t_first=$(date +%s.%N)
+  t_first=$(now)
   first=$(grep -m1 "first policy" "$tmp/actor1-restarted.log")
-  ep_first=$(learner_at)
   wait_run
-  # Verified success (column 8) at F = 4 (column 2): the best row, the first episode (column 3)
-  # at >= 0.9, the best after the kill and the stage's last row.
-  read -r best ep90 after last <<<"$(awk -F, -v k="$kill_ep" 'NR > 1 && $2 + 0 == 4 {
-      if ($8 > b) b = $8; if ($8 >= 0.9 && e == "") e = $3; if ($3 > k && $8 > a) a = $8; l = $8 }
-    END { printf "%s %s %s %s\n", b + 0, (e == "" ? "-" : e), a + 0, l + 0 }' "$tmp/run/eval.csv")"
-  echo "F = 4 verified success: best $best, first >= 0.9 at episode $ep90, best after the kill $after, last $last"
-  [[ $ep90 != - ]] || fail "eval.csv never reaches verified success >= 0.9 at F = 4 (best $best)"
-  # Recovery: the policies learned after the kill still succeed.
-  awk -v a="$after" 'BEGIN { exit !(a >= 0.9) }' ||
-    fail "after the kill the best verified success at F = 4 is $after < 0.9"
+  check_after "$kill_ep"
   for h in actor2 actor1-restarted; do
     n=$(actor_done "$h")
     ((${n:-0} > 0)) || fail "the actor $h contributed no trajectories (done: '${n}')"
     echo "$h: $n trajectories"
   done
-  n=$(sed -n 's/.*done: \([0-9]*\) trajectories.*/\1/p' "$tmp/actor1.log")
-  echo "actor1 (killed): ${n:-no 'done' line (killed)}"
-  [[ -s $tmp/run/dds.json ]] || fail "the learner wrote no dds.json"
-  echo "fault cost: $(awk -v a="$t_kill" -v b="$t_first" 'BEGIN { printf "%.1f", b - a }') s from the kill to the restarted actor's first policy" \
-    "(learner F=4 episode $kill_ep -> ${ep_first:-?}; its log: ${first#*first policy: })"
-  echo "dds.json: $(jq -c '{trajectories, used, stale, rejected, max_actors}' "$tmp/run/dds.json")"
+  check_contributed 1 2
+  echo "fault cost: $(seconds_between "$t_kill" "$t_first") s from the kill to the restarted actor's first policy" \
+    "(2 s of it the pause before the restart; its log: ${first#*first policy: }); the learner's longest pause" \
+    "in the 5 s after the kill: $(longest_pause "$t_kill" "$(plus "$t_kill" 5)") s"
+}
+
+case_link_cut() {
+  drill_run 4 3000
+  local cut_ep ep_cut t_up t_back back
+  cut_ep=$(learner_episode)
+  ep_cut=$(learner_episodes)
+  ip -n "$hub" link set p-actor1 down
+  echo "episode $cut_ep at F = 4: actor1's link cut"
+  sleep 10
+  still_running
+  echo "during the 10 s cut the learner did $(($(learner_episodes) - ep_cut)) episodes (actor2 alone)"
+  t_up=$(now)
+  ip -n "$hub" link set p-actor1 up
+  wait_for 20 learner_said "actor 0: trajectories used again" ||
+    fail "actor1's trajectories were not used again within 20 s of the restore"
+  t_back=$(now)
+  back=$(seconds_between "$t_up" "$t_back")
+  still_running
+  echo "link restored: actor 0's trajectories used again after $back s ($(grep -h -m1 'actor 0: trajectories used again' "$tmp"/learner.log))"
+  wait_run
+  check_after "$cut_ep"
+  check_contributed 0 1
+  awk -v t="$back" 'BEGIN { exit !(t <= 5) }' || fail "actor1 contributed again $back s after the restore (> 5 s)"
+  echo "fault cost: 10 s of actor1's production; $back s from the restore to its next used trajectory;" \
+    "stale $(jq .stale "$tmp/run/dds.json") trajectories in the whole run (its queued ones among them)"
+}
+
+case_server_killed() {
+  ds_flags=(--backup "$tmp/ds-backup")
+  drill_run 4 3000
+  local kill_ep t_kill t_restart t_join pause
+  kill_ep=$(learner_episode)
+  t_kill=$(now)
+  echo "episode $kill_ep at F = 4: the discovery server SIGKILLed (pid $(kill_host ds))"
+  start_actor actor2 2 actor-new
+  sleep 5
+  still_running
+  pause=$(longest_pause "$t_kill" "$(now)")
+  ! grep -qs "first policy" "$tmp/actor-new.log" ||
+    fail "an actor found the learner while the only discovery server was down"
+  echo "server down 5 s: the learner's longest pause $pause s; the new actor (id 2) has not found the learner"
+  t_restart=$(now)
+  start_ds ds "${ds_flags[@]}"
+  wait_for 20 grep -qs "first policy" "$tmp/actor-new.log" || fail "the new actor got no policy within 20 s of the server's restart"
+  t_join=$(now)
+  wait_for 10 learner_said "actor 2: first trajectory used" || fail "the new actor's trajectories were not used"
+  still_running
+  echo "server restarted: the new actor's first policy $(seconds_between "$t_restart" "$t_join") s later"
+  wait_run
+  check_after "$kill_ep"
+  check_contributed 0 1 2
+  awk -v p="$pause" 'BEGIN { exit !(p < 2) }' || fail "the learner paused $pause s while the server was down"
+  echo "fault cost: no new peer can join while the server is down; matched peers go on (longest pause $pause s);" \
+    "$(seconds_between "$t_restart" "$t_join") s from the restart to the new actor's first policy"
+}
+
+case_two_servers() {
+  drill_run 4 3000
+  local kill_ep t_kill t_join pause
+  kill_ep=$(learner_episode)
+  t_kill=$(now)
+  echo "episode $kill_ep at F = 4: discovery server 0 SIGKILLed (pid $(kill_host ds); server 1 on ${addr[ds2]} stays)"
+  start_actor actor2 2 actor-new
+  wait_for 20 grep -qs "first policy" "$tmp/actor-new.log" || fail "a new actor found no learner through server 1"
+  t_join=$(now)
+  wait_for 10 learner_said "actor 2: first trajectory used" || fail "the new actor's trajectories were not used"
+  sleep 2
+  still_running
+  pause=$(longest_pause "$t_kill" "$(plus "$t_kill" 5)")
+  echo "server 0 down: the learner's longest pause in the next 5 s $pause s; a new actor's first policy" \
+    "$(seconds_between "$t_kill" "$t_join") s after the kill ($(grep -m1 'first policy' "$tmp/actor-new.log" | sed 's/.*first policy: //'))"
+  wait_run
+  check_after "$kill_ep"
+  check_contributed 0 1 2
+  awk -v p="$pause" 'BEGIN { exit !(p < 1) }' || fail "the learner paused $pause s after server 0 died"
+}
+
+case_learner_killed() {
+  drill_run 4,2 500 --checkpoint-every 5
+  wait_for 40 reached_episode 30 || fail "the learner did not reach episode 30 at F = 4"
+  local kill_ep t_kill t_first line stage episode
+  kill_ep=$(learner_episode)
+  t_kill=$(now)
+  kill -KILL "$learner_pid"
+  wait_pid "$learner_pid" attractor-learner || true
+  echo "episode $kill_ep at F = 4: the learner SIGKILLed; the actors on actor1 and actor2 keep running"
+  [[ -s $tmp/run/checkpoint.pb ]] || fail "no checkpoint after $kill_ep episodes"
+  sleep 1
+  start_learner learner-resumed --resume
+  wait_for 30 grep -q "actor [01]: first trajectory used" "$tmp/learner-resumed.log" ||
+    fail "the resumed learner used no trajectory within 30 s"
+  t_first=$(now)
+  line=$(grep -m1 '^resumed from' "$tmp/learner-resumed.log") || fail "the learner did not resume"
+  echo "$line"
+  read -r stage episode <<<"$(sed -n 's/.*stage \([0-9]*\), episode \([0-9]*\),.*/\1 \2/p' <<<"$line")"
+  ((stage == 0 && episode >= 20)) || fail "resumed at stage $stage episode $episode, expected stage 0, episode >= 20"
+  wait_run
+  check_after "$kill_ep"
+  check_contributed 0 1
+  awk -F, 'NR > 2 && $6 + 0 < prev + 0 { bad = 1 } NR > 1 { prev = $6; if ($6 + 0 >= 2^40) r++ }
+           END { exit bad || r == 0 }' "$tmp/run/eval.csv" || fail "policy versions did not keep increasing across the restart"
+  echo "fault cost: $(seconds_between "$t_kill" "$t_first") s from the kill to the resumed learner's first used trajectory" \
+    "(1 s of it the pause before the restart); episodes $((episode + 1))..$kill_ep redone;" \
+    "stale in the resumed learner: $(jq .stale "$tmp/run/dds.json")"
 }
 
 "case_$case_name"
