@@ -20,3 +20,16 @@ add_test(NAME bench.dds_smoke
                  --warmup-seconds 0.5 --seconds 1 --envs 1)
 set_tests_properties(bench.dds_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 60
                      ENVIRONMENT "ASAN_OPTIONS=new_delete_type_mismatch=0")
+
+# Multi-host scale benchmark (tests/bench/multihost_bench.sh; README "Running
+# across machines"). Smoke run: 2 actors, both algorithms, short; passes if it
+# exits 0 and scale.csv has one row per run (no speed thresholds).
+add_test(NAME bench.multihost_smoke
+         COMMAND bash -c [[out=$1; shift; bash "$@" --actors 2 --ddpg-episodes 40 --cem-episodes 5 --out "$out" &&
+                           (($(grep -c -E '^(ddpg|cem),2,' "$out/scale.csv") == 2))]]
+                 multihost_smoke ${CMAKE_CURRENT_BINARY_DIR}/multihost-smoke
+                 ${CMAKE_CURRENT_SOURCE_DIR}/multihost_bench.sh ${PROJECT_SOURCE_DIR}
+                 $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                 $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
+set_tests_properties(bench.multihost_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 180
+                     SKIP_RETURN_CODE 77 LABELS multihost RUN_SERIAL TRUE)

@@ -122,7 +122,7 @@ start_actor() {  # HOST ACTOR_ID LOGNAME [FLAGS...]: deploy/actor in HOST, stder
   local h=$1 aid=$2 log=$3
   shift 3
   ip netns exec "$(ns "$h")" "$repo/deploy/actor" "${role[@]}" --interface "${addr[$h]}" \
-    --basin-model "$model" --idle-timeout 30 --actor-id "$aid" --envs 1 --seed 1 "$@" \
+    --basin-model "$model" --idle-timeout 30 --actor-id "$aid" --envs "${actor_envs:-1}" --seed 1 "$@" \
     >"$tmp/$log.out" 2>"$tmp/$log.log" &
   pids+=($!)
 }
