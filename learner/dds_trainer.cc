@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <map>
 #include <optional>
+#include <random>
+#include <set>
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
@@ -42,7 +44,9 @@ class DdsSource final : public ExperienceSource {
         policy_writer_(participant, pb::PAYLOAD_KIND_POLICY),
         episode_writer_(participant, pb::PAYLOAD_KIND_EPISODE_POLICY),
         eval_writer_(participant, pb::PAYLOAD_KIND_EVAL_REPORT),
-        reader_(participant, pb::PAYLOAD_KIND_TRAJECTORY, ReaderOptionsFor(system_, obs_dim_)) {}
+        reader_(participant, pb::PAYLOAD_KIND_TRAJECTORY, ReaderOptionsFor(system_, obs_dim_)),
+        policy_probe_(participant, pb::PAYLOAD_KIND_POLICY),
+        instance_(std::random_device{}() * (uint64_t{1} << 32) + std::random_device{}()) {}
 
   void Start(const RunPosition& at) override {
     at_ = at;
@@ -180,6 +184,7 @@ class DdsSource final : public ExperienceSource {
     s.set_episodes_per_stage(static_cast<uint32_t>(config_.episodes));
     s.set_incarnation(at_.incarnation);
     s.set_seed(config_.seed);
+    s.set_learner_instance(instance_);
     return s;
   }
 
@@ -208,6 +213,7 @@ class DdsSource final : public ExperienceSource {
   std::optional<pb::Trajectory> Next(const Learners* go_on = nullptr) {
     bool asked = false;
     while (!Stopped()) {
+      CheckOtherLearners();
       stats_.max_actors = std::max(stats_.max_actors, reader_.MatchedWriters());
       if (auto r = reader_.WaitPop(std::chrono::milliseconds(asked || !go_on ? 100 : 5))) {
         last_arrival_ = Clock::now();
@@ -310,6 +316,28 @@ class DdsSource final : public ExperienceSource {
     }
   }
 
+  // Policies of this run from another learner process (the probe also gets
+  // our own, skipped by instance).
+  void CheckOtherLearners() {
+    while (auto r = policy_probe_.TryPop()) {
+      const auto& s = r->As<pb::PolicySnapshot>();
+      if (s.learner_instance() == instance_) continue;
+      const std::string run = "'" + options_.participant.run_id + "'";
+      if (s.incarnation() > at_.incarnation)
+        throw SupersededError("a resumed learner (incarnation " + std::to_string(s.incarnation()) +
+                              ") publishes run " + run + ": this one (incarnation " +
+                              std::to_string(at_.incarnation) +
+                              ") stops without a checkpoint or a final snapshot");
+      if (s.incarnation() == at_.incarnation)
+        throw std::runtime_error("another learner of incarnation " + std::to_string(s.incarnation()) +
+                                 " publishes run " + run +
+                                 ": one run has one learner (stop the other; --resume one)");
+      if (others_warned_.insert(s.learner_instance()).second && progress_)
+        *progress_ << "[dds] an older learner (incarnation " << s.incarnation()
+                   << ") still publishes run " << run << "; it stops when it sees this one\n";
+    }
+  }
+
   // Counts a used trajectory for its actor; logs the actor's first one and
   // the first one after a gap (the actor was gone or cut off).
   void Used(const pb::Trajectory& t) {
@@ -344,6 +372,9 @@ class DdsSource final : public ExperienceSource {
   dds::EnvelopeWriter episode_writer_;
   dds::EnvelopeWriter eval_writer_;
   dds::EnvelopeReader reader_;
+  dds::EnvelopeReader policy_probe_;  // Policy of this run: another learner?
+  uint64_t instance_;                 // ours, in every snapshot
+  std::set<uint64_t> others_warned_;  // older learners' instances
   pb::EpisodeConfig episode_;
   std::vector<uint64_t> published_;  // versions, ascending
   double credit_ = 0.0;              // ddpg rate limiter: updates owed
@@ -386,6 +417,8 @@ DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> r
   };
   try {
     out.train = Train(system, reward_basins, truth, config, source, progress, stop);
+  } catch (const SupersededError&) {
+    throw;  // the run is the other learner's: no final snapshot
   } catch (...) {
     finish(nullptr);
     throw;

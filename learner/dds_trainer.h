@@ -40,6 +40,7 @@
 #include <iosfwd>
 #include <map>
 #include <memory>
+#include <stdexcept>
 #include <string>
 
 #include "common/dds/participant.h"
@@ -87,11 +88,22 @@ struct DdsTrainResult {
   DdsRunStats stats;
 };
 
+// Thrown when another learner of a later incarnation (a --resume of this
+// run) publishes the same run: this learner stops at once, without a
+// checkpoint (the other one owns checkpoint.pb now) and without the final
+// snapshot (the actors belong to the other one).
+struct SupersededError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 // Runs the curriculum with actors over DDS and publishes a final snapshot at
 // the end (also when it throws). progress gets Train's episode lines, a
 // "[dds] ..." line every 10 episodes, and a line when an actor's first
 // trajectory is used or its trajectories are used again after a gap of more
-// than 3 s (a restarted actor, a link that came back). Throws std::runtime_error when no
+// than 3 s (a restarted actor, a link that came back). Another learner
+// publishing the same run: of a later incarnation, SupersededError; of the
+// same one (two learners started for one run), std::runtime_error; of an
+// earlier one, a warning (that one stops when it sees ours). Throws std::runtime_error when no
 // trajectory arrives for idle_timeout seconds, InputError on bad options.
 DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
                             GroundTruthLabeler& truth, const TrainerConfig& config,

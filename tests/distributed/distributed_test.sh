@@ -19,6 +19,9 @@
 #                trajectories of all seven kinds (200, for 2 s) during the run: every
 #                one is rejected and counted (dds.json), the peer is named in
 #                the learner's log, training still succeeds
+#   two_learners DDPG, F = 4 then 2; at episode 30 a second learner resumes the
+#                run while the first still runs: the first exits 1 naming the
+#                resumed one, the actors go on with the second, which finishes
 #   no_learner   an actor alone exits 1 after its idle timeout, naming its discovery
 # Every case but no_learner runs learner, actors and evaluator as separate processes; the
 # evaluator's eval.csv must reach >= 90% verified success (column 8) at F = 4. The domain id comes from this shell's pid, the run id from the
@@ -215,6 +218,35 @@ case "$case" in
     awk -F, 'NR > 1 && $2 == 2 { n++ } END { exit !(n > 0) }' "$tmp/run/eval.csv" ||
       fail "the resumed run did not reach stage F = 2"
     check_actor_done 0
+    ;;
+  two_learners)
+    # A learner resumed while the old one still runs (it was thought dead):
+    # the old one must stop on seeing the newer incarnation, without a final
+    # snapshot (the actors go on with the new one) and without a checkpoint.
+    start_evaluator
+    start_learner ddpg 300 4,2 --checkpoint-every 5
+    old_pid=$learner_pid
+    start_actor 0 1
+    start_actor 1 1
+    wait_for_episode 30 || fail "the learner did not reach episode 30"
+    mv "$tmp/learner.log" "$tmp/learner-old.log"
+    start_learner ddpg 300 4,2 --checkpoint-every 5 --resume
+    for _ in $(seq 1 100); do
+      kill -0 "$old_pid" 2>/dev/null || break
+      sleep 0.1
+    done
+    ! kill -0 "$old_pid" 2>/dev/null || fail "the old learner still runs 10 s after the resumed one started"
+    rc=0
+    wait "$old_pid" || rc=$?
+    ((rc == 1)) || fail "the old learner exited with $rc, expected 1"
+    grep -h "error: a resumed learner (incarnation 1) publishes run" "$tmp/learner-old.log" ||
+      fail "the old learner did not say why it stopped"
+    ! grep -q "final policy" "$tmp/actor0.log" "$tmp/actor1.log" ||
+      fail "the old learner's stop ended the actors"
+    check_run
+    check_used_per_actor 0 1
+    (($(cat "$tmp/actor0.log" "$tmp/actor1.log" | grep -c "final policy") == 2)) ||
+      fail "the actors did not see exactly one final policy each"
     ;;
   rogue)
     start_evaluator
