@@ -45,12 +45,9 @@ void DenseForward(const T* params, const DenseLayer& l, const Matrix<T>& x, Acti
   }
 }
 
-// Backward of DenseForward. On entry *dy = dL/dy; on exit it holds dL/dz
-// (pre-activation). Writes dL/dW, dL/db into grad (the same flat layout; grad
-// may be null to skip them) and dL/dx into *dx (if not null).
+// dL/dy -> dL/dz in place, z the pre-activation of y = act(z).
 template <typename T>
-void DenseBackward(const T* params, const DenseLayer& l, const Matrix<T>& x, const Matrix<T>& y,
-                   Activation act, Matrix<T>* dy, T* grad, Matrix<T>* dx) {
+void ActivationBackward(Activation act, const Matrix<T>& y, Matrix<T>* dy) {
   switch (act) {
     case Activation::kIdentity:
       break;
@@ -61,6 +58,15 @@ void DenseBackward(const T* params, const DenseLayer& l, const Matrix<T>& x, con
       *dy = (y.array() > T(0)).select(*dy, T(0));
       break;
   }
+}
+
+// Backward of DenseForward. On entry *dy = dL/dy; on exit it holds dL/dz
+// (pre-activation). Writes dL/dW, dL/db into grad (the same flat layout; grad
+// may be null to skip them) and dL/dx into *dx (if not null).
+template <typename T>
+void DenseBackward(const T* params, const DenseLayer& l, const Matrix<T>& x, const Matrix<T>& y,
+                   Activation act, Matrix<T>* dy, T* grad, Matrix<T>* dx) {
+  ActivationBackward(act, y, dy);
   if (grad != nullptr) {
     Eigen::Map<Matrix<T>> dw(grad + l.offset, l.out, l.in);
     Eigen::Map<Vector<T>> db(grad + l.offset + Eigen::Index{l.out} * l.in, l.out);

@@ -59,18 +59,36 @@ const Matrix<T>& BasicMlp<T>::Forward(const Eigen::Ref<const Matrix<T>>& x) {
 }
 
 template <typename T>
-const Matrix<T>& BasicMlp<T>::Backward(const Eigen::Ref<const Matrix<T>>& dy, Vector<T>* grad) {
+const Matrix<T>& BasicMlp<T>::Backward(const Eigen::Ref<const Matrix<T>>& dy, Vector<T>* grad,
+                                       const Matrix<T>* dz) {
   if (dy.rows() != output_size() || dy.cols() != acts_.back().cols())
     throw std::invalid_argument("Mlp::Backward: gradient shape does not match the last Forward");
+  if (dz != nullptr && (dz->rows() != dy.rows() || dz->cols() != dy.cols()))
+    throw std::invalid_argument("Mlp::Backward: pre-activation gradient shape mismatch");
   if (grad != nullptr) grad->resize(num_params());
   T* g = grad != nullptr ? grad->data() : nullptr;
   delta_ = dy;
   for (size_t l = layers_.size(); l-- > 0;) {
-    detail::DenseBackward(params_.data(), layers_[l], acts_[l], acts_[l + 1], LayerActivation(l),
-                          &delta_, g, &dx_);
+    Activation act = LayerActivation(l);
+    if (dz != nullptr && l + 1 == layers_.size()) {
+      detail::ActivationBackward(act, acts_[l + 1], &delta_);
+      delta_ += *dz;
+      act = Activation::kIdentity;
+    }
+    detail::DenseBackward(params_.data(), layers_[l], acts_[l], acts_[l + 1], act, &delta_, g,
+                          &dx_);
     std::swap(delta_, dx_);
   }
   return delta_;
+}
+
+template <typename T>
+Matrix<T> BasicMlp<T>::OutputPreActivation() const {
+  const detail::DenseLayer& l = layers_.back();
+  const Matrix<T>& x = acts_[layers_.size() - 1];
+  Matrix<T> z = detail::Weights(params_.data(), l) * x;
+  z.colwise() += detail::Bias(params_.data(), l);
+  return z;
 }
 
 template class BasicMlp<float>;

@@ -44,7 +44,14 @@ class BasicMlp {
   // dy: output_size x n, dL/d(output) of the last Forward. Writes dL/dparams to
   // *grad (resized to num_params(); null skips it) and returns dL/dx
   // (input_size x n), valid until the next Backward.
-  const Matrix<T>& Backward(const Eigen::Ref<const Matrix<T>>& dy, Vector<T>* grad);
+  // dz (may be null): an extra gradient dL/dz with respect to the output
+  // layer's pre-activation z (output = act(z)), added after the activation's
+  // derivative, so it reaches the parameters even where tanh is saturated.
+  const Matrix<T>& Backward(const Eigen::Ref<const Matrix<T>>& dy, Vector<T>* grad,
+                            const Matrix<T>* dz = nullptr);
+
+  // The output layer's pre-activation z of the last Forward (output_size x n).
+  Matrix<T> OutputPreActivation() const;
 
  private:
   Activation LayerActivation(size_t l) const {

@@ -59,6 +59,23 @@ TEST_P(MlpGradient, InputGradientMatchesFiniteDifferences) {
             1e-7);
 }
 
+// L = sum(c .* net(x)) + sum(k .* z^2 / 2), z the output pre-activation:
+// Backward's extra dL/dz = k .* z reaches the parameters.
+TEST_P(MlpGradient, PreActivationGradientMatchesFiniteDifferences) {
+  MlpD net = RandomNet(GetParam());
+  const Eigen::MatrixXd x = RandomMatrix(3, 5, 1, 2.0), c = RandomMatrix(2, 5, 2),
+                        k = RandomMatrix(2, 5, 3);
+  auto loss = [&] {
+    const double out = net.Forward(x).cwiseProduct(c).sum();
+    return out + 0.5 * net.OutputPreActivation().array().square().cwiseProduct(k.array()).sum();
+  };
+  loss();
+  const Eigen::MatrixXd dz = k.cwiseProduct(net.OutputPreActivation());
+  Eigen::VectorXd grad;
+  net.Backward(c, &grad, &dz);
+  EXPECT_LT(MaxGradientError(&net.params(), loss, grad), 1e-7);
+}
+
 INSTANTIATE_TEST_SUITE_P(Output, MlpGradient,
                          ::testing::Values(Activation::kTanh, Activation::kIdentity),
                          [](const auto& info) { return ActivationName(info.param); });
