@@ -43,6 +43,19 @@ class DdpgLearner {
   int64_t rejected() const { return rejected_; }
   void SetRejected(int64_t rejected) { rejected_ = rejected; }  // checkpoint restore
   double last_critic_loss() const { return last_.critic_loss; }
+  const DdpgUpdateResult& last_update() const { return last_; }
+
+  // Diagnostics of the actor and critic on the last update's minibatch (empty
+  // before the first update): the actor's pre-tanh output z (|z| > 9 is
+  // saturated in float32: tanh(z) rounds to +-1 and its derivative to 0), and Q.
+  struct Diagnostics {
+    int n = 0;
+    double mean_abs_z = 0.0, max_abs_z = 0.0;
+    double frac_z_above_3 = 0.0, frac_z_above_9 = 0.0;
+    double mean_q_pi = 0.0, max_q_pi = 0.0, mean_r = 0.0;
+    double critic_loss = 0.0, actor_grad_norm = 0.0;
+  };
+  Diagnostics Diagnose();
 
  private:
   DdpgLearnerOptions options_;

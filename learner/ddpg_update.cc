@@ -68,9 +68,20 @@ DdpgUpdateResult BasicDdpg<T>::Update(const BasicTransitionBatch<T>& b) {
   result.actor_q = static_cast<double>(qpi.sum() * inv_n);
   dq_.setConstant(1, n, -inv_n);
   da_ = critic_.Backward(dq_, nullptr);
-  actor_.Backward(da_, &actor_grad_);
+  if (options_.preact_penalty > 0.0) {
+    // d/dz of preact_penalty * mean z^2, past the tanh.
+    dz_ = actor_.OutputPreActivation();
+    const T lambda = static_cast<T>(options_.preact_penalty);
+    result.actor_penalty = static_cast<double>(lambda * dz_.squaredNorm() * inv_n);
+    dz_ *= T(2) * lambda * inv_n;
+    actor_.Backward(da_, &actor_grad_, &dz_);
+  } else {
+    actor_.Backward(da_, &actor_grad_);
+  }
+  result.actor_grad_norm = static_cast<double>(actor_grad_.norm());
 
   if (!std::isfinite(result.critic_loss) || !std::isfinite(result.actor_q) ||
+      !std::isfinite(result.actor_penalty) ||
       !Finite(critic_grad_) || !Finite(actor_grad_)) {
     ++refused_;
     result.status = UpdateStatus::kRefusedNonFinite;

@@ -3,6 +3,7 @@
 //   y      = r + gamma (1 - done) Q'(s', pi'(s'))           (target networks)
 //   critic: one Adam step on mean (Q(s, a) - y)^2
 //   actor:  one Adam step on -mean Q(s, pi(s))              (maximizes Q)
+//           + preact_penalty mean z(s)^2, z the pre-tanh output (variant; paper: 0)
 //   targets: theta' <- tau theta + (1 - tau) theta'
 // Both gradients are taken at the pre-update networks and then applied
 // together, so an update is all-or-nothing: if the loss, the objective or
@@ -43,6 +44,10 @@ struct DdpgOptions {
   double critic_lr = 1e-3;
   int minibatch = 64;  // the size callers sample (the update takes any n >= 1)
   uint64_t seed = 0;   // network initialization; targets start as copies
+  // Variant (paper: 0): adds preact_penalty * mean z^2 to the actor's loss, z
+  // the actor's pre-tanh output. Keeps tanh out of saturation, where its
+  // derivative (exactly 0 in float32 for |z| > ~9) stops the actor learning.
+  double preact_penalty = 0.0;
 };
 
 // A minibatch, one column per transition.
@@ -61,6 +66,8 @@ struct DdpgUpdateResult {
   UpdateStatus status = UpdateStatus::kApplied;
   double critic_loss = 0.0;  // mean (Q - y)^2 before the step
   double actor_q = 0.0;      // mean Q(s, pi(s)) before the step
+  double actor_grad_norm = 0.0;  // |d(actor loss)/d actor params|
+  double actor_penalty = 0.0;    // preact_penalty * mean z^2 before the step
 };
 
 template <typename T>
@@ -94,7 +101,7 @@ class BasicDdpg {
   BasicCritic<T> critic_, target_critic_;
   BasicAdam<T> actor_adam_, critic_adam_;
   Vector<T> actor_grad_, critic_grad_;
-  Matrix<T> y_, dq_, da_;
+  Matrix<T> y_, dq_, da_, dz_;
   int64_t applied_ = 0, refused_ = 0;
 };
 

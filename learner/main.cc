@@ -147,6 +147,10 @@ int main(int argc, char** argv) {
   app.add_option("--updates-per-step", config.updates_per_step,
                  "ddpg: learner updates per environment step")
       ->capture_default_str();
+  app.add_option("--ddpg-preact-penalty", config.ddpg.ddpg.preact_penalty,
+                 "ddpg variant: add this times the mean squared pre-tanh output of the actor to "
+                 "its loss, keeping tanh out of saturation (paper: 0)")
+      ->capture_default_str();
   app.add_option("--basin-model", basin_model,
                  "basin model for the reward (default: the cached model of this system, built "
                  "on first use)")

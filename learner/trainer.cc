@@ -1,6 +1,7 @@
 #include "learner/trainer.h"
 
 #include <chrono>
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -226,6 +227,16 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
       row.wall_seconds = Since(t0);
       const double dt = Since(te);
       Progress(progress, row, dt > 0 ? static_cast<long>(steps / dt) : 0);
+      if (ddpg && progress && std::getenv("ATTRACTOR_DDPG_DIAG") && (e <= 3 || e % 10 == 0)) {
+        const auto d = ddpg->Diagnose();
+        char line[320];
+        std::snprintf(line, sizeof line,
+                      "[ddpg diag F=%g episode %d] |z| mean %.2f max %.2f  >3 %.2f  >9 %.2f  "
+                      "Q(s,pi) mean %.2f max %.2f  r mean %.2f  critic loss %.3g  |grad actor| %.3g",
+                      ep.bound, e, d.mean_abs_z, d.max_abs_z, d.frac_z_above_3, d.frac_z_above_9,
+                      d.mean_q_pi, d.max_q_pi, d.mean_r, d.critic_loss, d.actor_grad_norm);
+        *progress << line << '\n' << std::flush;
+      }
       if (summary.episodes_to_90 < 0 && row.evaluated && row.eval.verified_success >= 0.9) {
         summary.episodes_to_90 = e;
         summary.env_steps_to_90 = env_steps - stage_start_steps;
@@ -261,6 +272,12 @@ void CheckRunDirectoryFree(const std::string& dir) {
                        "); choose another --run-dir");
 }
 
+static std::string FormatDouble(double v) {
+  std::ostringstream o;
+  o << std::setprecision(12) << v;
+  return o.str();
+}
+
 std::string ConfigToml(const TrainerConfig& c, const std::string& system_name) {
   std::ostringstream cfg;
   cfg << "# effective configuration of this run\n[run]\nalgo = \"" << c.algo << "\"\nfrom = \""
@@ -270,6 +287,11 @@ std::string ConfigToml(const TrainerConfig& c, const std::string& system_name) {
   cfg << "]\neval_rollouts = " << c.eval.rollouts << "\nupdates_per_step = " << c.updates_per_step
       << "\nreward = \"" << c.episode.reward << "\""
       << (c.variant.empty() ? std::string() : "\nvariant = \"" + c.variant + "\"")
+      // Only when set, so the config.toml of a paper-settings run (and --resume
+      // of it) is unchanged.
+      << (c.ddpg.ddpg.preact_penalty != 0.0
+              ? "\nddpg_preact_penalty = " + FormatDouble(c.ddpg.ddpg.preact_penalty)
+              : std::string())
       << "\n[noise]\nkind = \"" << c.noise.kind << "\"\ntheta = " << c.noise.theta
       << "\nsigma = " << c.noise.sigma << "\n[system]\nname = \"" << system_name << "\"\n";
   return cfg.str();

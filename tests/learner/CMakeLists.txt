@@ -29,7 +29,7 @@ endforeach()
 set(learner_cli_cases
   not_in_process bound_zero bound_negative bound_not_number empty_curriculum unknown_algo
   unknown_attractor episodes_zero unknown_noise model_other_parameters model_corrupted
-  run_dir_taken json_summary report resume_in_process dds_run_dir evaluator_bad_input help)
+  run_dir_taken preact_negative preact_config json_summary report resume_in_process dds_run_dir evaluator_bad_input help)
 foreach(case IN LISTS learner_cli_cases)
   add_test(NAME learner.cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/learner_cli_test.sh

@@ -115,6 +115,56 @@ TEST(Ddpg, ActorMovesTowardsTheBestAction) {
   EXPECT_LT((pi.array() - 0.5f).abs().maxCoeff(), 0.3);
 }
 
+// The preact_penalty variant. An actor whose tanh output is saturated (its
+// pre-activation z = 15 everywhere, beyond float32's ~9 where tanh' rounds to 0)
+// while the critic prefers a = 0.5: with the paper's loss it never moves (the
+// collapse of the boundary-truth DDPG runs); with the penalty it comes back.
+TEST(Ddpg, PreactPenaltyUnsaturatesTheActor) {
+  auto run = [](double penalty) {
+    DdpgOptions o = SmallOptions();
+    o.actor_lr = 1e-2;
+    o.critic_hidden1 = o.critic_hidden2 = 64;
+    o.preact_penalty = penalty;
+    Ddpg ddpg(o);
+    // Saturate: output layer weights 0, bias 15.
+    auto& p = ddpg.actor().params();
+    p.tail(17).setZero();
+    p(p.size() - 1) = 15.0f;
+    ddpg.target_actor().params() = p;
+    for (int k = 0; k < 2000; ++k) {
+      TransitionBatch b = MakeBatch<float>(64, 100 + k, 1.0);
+      b.s = Normalized(b.s);
+      b.s2 = Normalized(b.s2);
+      b.r = -(b.a.array() - 0.5f).square();
+      const DdpgUpdateResult r = ddpg.Update(b);
+      EXPECT_EQ(r.status, UpdateStatus::kApplied);
+      if (penalty == 0.0) EXPECT_EQ(r.actor_penalty, 0.0);
+    }
+    const TransitionBatch test = MakeBatch<float>(256, 7);
+    return Matrix<float>(ddpg.actor().Forward(Normalized(test.s)));
+  };
+  const Matrix<float> paper = run(0.0), variant = run(1e-2);
+  EXPECT_GT(paper.minCoeff(), 0.999f) << "the saturated actor should stay at +1";
+  EXPECT_NEAR(variant.mean(), 0.5, 0.15);
+  EXPECT_LT(variant.maxCoeff(), 0.95f);
+}
+
+// The penalty's loss is lambda mean z^2 and it is 0 by default (the paper's).
+TEST(Ddpg, PreactPenaltyReportedAndOffByDefault) {
+  EXPECT_EQ(DdpgOptions{}.preact_penalty, 0.0);
+  DdpgOptions o = SmallOptions();
+  o.preact_penalty = 0.5;
+  BasicDdpg<double> ddpg(o);
+  const BasicTransitionBatch<double> b = MakeBatch<double>(16, 4);
+  BasicMlp<double> linear(ddpg.actor().sizes(), Activation::kIdentity);
+  linear.params() = ddpg.actor().params();
+  const double expected = 0.5 * linear.Forward(b.s).array().square().mean();
+  const DdpgUpdateResult r = ddpg.Update(b);
+  ASSERT_EQ(r.status, UpdateStatus::kApplied);
+  EXPECT_NEAR(r.actor_penalty, expected, 1e-12 * std::max(1.0, expected));
+  EXPECT_GT(r.actor_penalty, 0.0);
+}
+
 TEST(Ddpg, SoftUpdateMovesTargetsByTau) {
   BasicDdpg<double> ddpg(SmallOptions());
   // Make the targets differ from the online networks first.

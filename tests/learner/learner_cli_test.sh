@@ -32,6 +32,16 @@ case $case_name in
     cp "$tmp/run/summary.json" "$tmp/summary.before"
     expect_error "already holds a run" "${quick[@]}" --bounds 4
     cmp -s "$tmp/run/summary.json" "$tmp/summary.before" || fail "the first run was overwritten" ;;
+  preact_negative) expect_error "pre-activation penalty" "${quick[@]}" --ddpg-preact-penalty -1 ;;
+  preact_config)
+    # The variant's value is in config.toml; the paper's settings leave the file as it was.
+    run "${quick[@]}" --bounds 4 --ddpg-preact-penalty 0.01
+    [[ $status -eq 0 ]] || fail "exit status $status"
+    grep -qx 'ddpg_preact_penalty = 0.01' "$tmp/run/config.toml" || fail "no penalty in config.toml"
+    run --in-process --basin-model "$model" --episodes 1 --eval-rollouts 2 --run-dir "$tmp/run2" \
+      --bounds 4
+    [[ $status -eq 0 ]] || fail "exit status $status (paper's settings)"
+    ! grep -q 'preact' "$tmp/run2/config.toml" || fail "the paper's config.toml names the penalty" ;;
   json_summary)
     run "${quick[@]}" --bounds 4,2 --json
     [[ $status -eq 0 ]] || fail "exit status $status"
