@@ -41,11 +41,14 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
     const Policy& policy, uint64_t policy_version, std::vector<Transition>* transitions) {
   const int n = envs_.size(), od = envs_.obs_dim();
   const double bound = envs_.config().bound;
-  std::vector<double> pi(n), actions(n, 0.0);
+  std::vector<double> pi(n), actions(n, 0.0), unclipped(n, 0.0);
   const std::vector<double> before(envs_.observations().begin(), envs_.observations().end());
   policy.Act(before, od, pi);
   for (int i = 0; i < n; ++i)
-    if (!envs_.done(i)) actions[i] = bound * std::clamp(pi[i] + noise_[i].Next(), -1.0, 1.0);
+    if (!envs_.done(i)) {
+      unclipped[i] = bound * (pi[i] + noise_[i].Next());
+      actions[i] = std::clamp(unclipped[i], -bound, bound);
+    }
   std::vector<uint8_t> was_active(n);
   for (int i = 0; i < n; ++i) was_active[i] = !envs_.done(i);
   envs_.Step(actions);
@@ -54,7 +57,7 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
     if (!was_active[i]) continue;
     ++env_steps_;
     const std::span<const double> s(&before[i * od], od);
-    recorders_[i].Add(s, envs_, i);
+    recorders_[i].Add(s, envs_, i, unclipped[i]);
     if (transitions) {
       Transition t;
       t.obs.assign(s.begin(), s.end());

@@ -98,10 +98,12 @@ void TrajectoryRecorder::Begin(const EnvBatch& envs, int i, uint64_t seed) {
   t_.set_phase1_duration(envs.phase1_duration(i));
 }
 
-void TrajectoryRecorder::Add(std::span<const double> observation, const EnvBatch& envs, int i) {
+void TrajectoryRecorder::Add(std::span<const double> observation, const EnvBatch& envs, int i,
+                             double unclipped) {
   auto* s = t_.add_steps();
   for (double v : observation) s->add_observation(v);
   s->set_action(envs.applied_action(i));
+  if (std::isfinite(unclipped)) s->set_unclipped_action(unclipped);
   s->set_reward(envs.reward(i));
 }
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <span>
 
 #include "attractor.pb.h"
@@ -35,8 +36,10 @@ class TrajectoryRecorder {
  public:
   TrajectoryRecorder(const pb::SystemSpec& system, const pb::EpisodeConfig& episode);
   void Begin(const EnvBatch& envs, int i, uint64_t seed);
-  // observation: the one the action was chosen from.
-  void Add(std::span<const double> observation, const EnvBatch& envs, int i);
+  // observation: the one the action was chosen from; unclipped: the action
+  // before clipping to [-F, F] (recorded if finite).
+  void Add(std::span<const double> observation, const EnvBatch& envs, int i,
+           double unclipped = std::numeric_limits<double>::quiet_NaN());
   // Returns the finished trajectory and starts afresh.
   pb::Trajectory End(const EnvBatch& envs, int i);
 

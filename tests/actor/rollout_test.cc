@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/systems.h"
@@ -60,6 +61,9 @@ TEST(Rollout, NoiseStaysWithinTheBoundAndChangesActions) {
   for (const auto& t : ts)
     for (const auto& s : t.steps()) {
       EXPECT_LE(std::abs(s.action()), 2.0);
+      // The action before the clipping travels with the applied one.
+      ASSERT_TRUE(s.has_unclipped_action());
+      EXPECT_EQ(s.action(), std::clamp(s.unclipped_action(), -2.0, 2.0));
       nonzero += s.action() != 0.0;
       at_bound += std::abs(s.action()) == 2.0;
     }
