@@ -13,6 +13,8 @@ void Validate(const CemOptions& o) {
     throw InputError("cem elite_fraction must be in (0, 1]");
   if (o.fit.epochs < 1) throw InputError("cem fit epochs must be >= 1");
   if (o.archive_episodes < 1) throw InputError("cem archive_episodes must be >= 1");
+  if (o.target != "action" && o.target != "unclipped")
+    throw InputError("cem target must be 'action' or 'unclipped', not '" + o.target + "'");
   if (o.fit.minibatch < 1) throw InputError("cem fit minibatch must be >= 1");
   if (!(o.lr > 0.0) || !std::isfinite(o.lr)) throw InputError("cem learning rate must be > 0");
 }
@@ -28,12 +30,19 @@ std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim) {
     if (!std::isfinite(s.action()) || !std::isfinite(s.reward()))
       return "non-finite action or reward";
     if (std::abs(s.action()) > bound * (1 + 1e-12)) return "action beyond the bound";
+    if (s.has_unclipped_action() && !std::isfinite(s.unclipped_action()))
+      return "non-finite unclipped action";
   }
   if (!std::isfinite(t.total_reward())) return "non-finite return";
   if (t.final_observation_size() != obs_dim) return "final observation size";
   for (double v : t.final_observation())
     if (!std::isfinite(v)) return "non-finite final observation";
   return "";
+}
+
+double CemTarget(const pb::Step& step, double bound, const std::string& target) {
+  if (target == "unclipped" && step.has_unclipped_action()) return step.unclipped_action() / bound;
+  return step.action() / bound;
 }
 
 CemLearner::CemLearner(const CemOptions& options, ObservationScaler scaler)
@@ -64,7 +73,7 @@ CemEpisodeResult CemLearner::Learn(const std::vector<pb::Trajectory>& trajectori
     ++r.successful;
     for (const auto& s : t.steps()) {
       Pair p{t.total_reward(), std::vector<Scalar>(static_cast<size_t>(scaler_.dim())),
-             static_cast<Scalar>(s.action() / t.episode().bound())};
+             static_cast<Scalar>(CemTarget(s, t.episode().bound(), options_.target))};
       scaler_.Scale(std::span<const double>(s.observation().data(), s.observation().size()),
                     p.state.data());
       episode.push_back(std::move(p));

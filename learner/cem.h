@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <string>
 #include <vector>
 
 #include "attractor.pb.h"
@@ -30,6 +31,14 @@ struct CemOptions {
   // pairs keep their own return. Not in checkpoints: a resumed run starts a
   // new archive.
   int archive_episodes = 1;
+  // Variant (not the paper's: "action"): the fit's target for an elite pair.
+  // "action": a / F, the applied action, clipped to [-1, 1] (the paper);
+  // "unclipped": the actor's pi(s) + noise before the clipping (the step's
+  // unclipped_action / F; a / F where a trajectory lacks it). Why: the mean of
+  // clipped noisy actions is pulled towards 0, so with "action" every fit
+  // shrinks |pi| and at F = 1 the policy pushes too weakly to switch within
+  // T2 (README, "Reproduction of the paper").
+  std::string target = "action";
   CemFitOptions fit;
   double lr = 1e-3;
   uint64_t seed = 0;
@@ -48,6 +57,9 @@ void Validate(const CemOptions& options);
 // Why a trajectory is unusable ("" if it is fine): sizes, non-finite values,
 // |action| beyond the bound.
 std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim);
+// The fit target of a step under a bound: a / F, or for target "unclipped"
+// the step's unclipped_action / F if it has one.
+double CemTarget(const pb::Step& step, double bound, const std::string& target);
 
 class CemLearner {
  public:

@@ -144,6 +144,10 @@ int main(int argc, char** argv) {
                  "cem variant: choose the elite from the last N episodes' successful pairs "
                  "(paper: 1)")
       ->capture_default_str();
+  app.add_option("--cem-target", config.cem.target,
+                 "cem variant: the fit's target for an elite (s, a) pair: action (a / F, "
+                 "clipped; paper) or unclipped (the actor's F (pi(s) + noise) before clipping)")
+      ->capture_default_str();
   app.add_option("--updates-per-step", config.updates_per_step,
                  "ddpg: learner updates per environment step")
       ->capture_default_str();

@@ -80,6 +80,43 @@ TEST(Cem, ArchiveKeepsTheElitePairsOfEarlierEpisodes) {
   }
 }
 
+// The unclipped-target variant: two successful trajectories at the same
+// state, one clipped at +F (its actor's pi + noise was 1.5 F), one at -F / 2.
+// The paper's target averages the clipped actions, (1 - 0.5) / 2 = 0.25; the
+// variant the actor's actions before the clipping, (1.5 - 0.5) / 2 = 0.5.
+TEST(Cem, UnclippedTargetFitsTheActionsBeforeTheClipping) {
+  for (const std::string target : {"action", "unclipped"}) {
+    CemOptions o;
+    o.elite_fraction = 1.0;
+    o.fit.epochs = 300;
+    o.target = target;
+    CemLearner cem(o, Scaler());
+    auto clipped = Make(20, 5.0, 4.0, true, 80.0, 0);
+    for (auto& s : *clipped.mutable_steps()) s.set_unclipped_action(6.0);
+    auto inside = Make(20, 5.0, -2.0, true, 80.0, 0);
+    for (auto& s : *inside.mutable_steps()) s.set_unclipped_action(-2.0);
+    ASSERT_TRUE(cem.Learn({clipped, inside}).fitted);
+    MlpPolicy pi(cem.policy(), Scaler());
+    const std::vector<double> obs = {5.0, 0.0, 1.0};
+    double a = 0.0;
+    pi.Act(obs, 3, std::span(&a, 1));
+    EXPECT_NEAR(a, target == "action" ? 0.25 : 0.5, 0.05) << target;
+  }
+}
+
+TEST(Cem, TargetOfAStep) {
+  pb::Step s;
+  s.set_action(2.0);  // applied, at the bound 2
+  EXPECT_DOUBLE_EQ(CemTarget(s, 2.0, "action"), 1.0);
+  EXPECT_DOUBLE_EQ(CemTarget(s, 2.0, "unclipped"), 1.0) << "no unclipped action: a / F";
+  s.set_unclipped_action(3.0);
+  EXPECT_DOUBLE_EQ(CemTarget(s, 2.0, "action"), 1.0) << "the paper's target ignores it";
+  EXPECT_DOUBLE_EQ(CemTarget(s, 2.0, "unclipped"), 1.5);
+  auto t = Make(5, 1.0, 1.0, true, 50.0, 0);
+  t.mutable_steps(1)->set_unclipped_action(NAN);
+  EXPECT_EQ(CheckTrajectory(t, 3), "non-finite unclipped action");
+}
+
 TEST(Cem, StaleAndMalformedTrajectoriesAreCountedNotUsed) {
   CemLearner cem(CemOptions{}, Scaler());
   auto nan = Make(5, 1.0, 1.0, true, 50.0, 0);
@@ -108,6 +145,9 @@ TEST(Cem, BadOptionsAreRefused) {
   EXPECT_THROW(CemLearner(o, Scaler()), InputError);
   o = {};
   o.trajectories = 0;
+  EXPECT_THROW(CemLearner(o, Scaler()), InputError);
+  o = {};
+  o.target = "sign";
   EXPECT_THROW(CemLearner(o, Scaler()), InputError);
 }
 
