@@ -271,7 +271,17 @@ std::string ConfigToml(const TrainerConfig& c, const std::string& system_name) {
       << "\nreward = \"" << c.episode.reward << "\""
       << (c.variant.empty() ? std::string() : "\nvariant = \"" + c.variant + "\"")
       << "\n[noise]\nkind = \"" << c.noise.kind << "\"\ntheta = " << c.noise.theta
-      << "\nsigma = " << c.noise.sigma << "\n[system]\nname = \"" << system_name << "\"\n";
+      << "\nsigma = " << c.noise.sigma << "\n";
+  // CEM's variant settings, only when one differs from the paper's (the
+  // paper's runs keep the config.toml they always had; --resume compares it).
+  const CemOptions paper;
+  if (c.algo == "cem" && (c.cem.archive_episodes != paper.archive_episodes ||
+                          c.cem.elite_fraction != paper.elite_fraction ||
+                          c.cem.target != paper.target))
+    cfg << "[cem]\nelite_fraction = " << c.cem.elite_fraction
+        << "\narchive_episodes = " << c.cem.archive_episodes << "\ntarget = \"" << c.cem.target
+        << "\"\n";
+  cfg << "[system]\nname = \"" << system_name << "\"\n";
   return cfg.str();
 }
 

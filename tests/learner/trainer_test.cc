@@ -152,6 +152,23 @@ TEST_F(TrainerTest, RunDirectoryIsWrittenOnceAndNeverOverwritten) {
   std::filesystem::remove_all(dir);
 }
 
+// config.toml carries CEM's variant settings, and only for a variant: the
+// paper's runs keep the config.toml they always had (--resume compares it).
+TEST_F(TrainerTest, ConfigTomlCarriesTheCemVariantSettings) {
+  TrainerConfig c = Short("cem");
+  EXPECT_EQ(ConfigToml(c, "duffing").find("[cem]"), std::string::npos);
+  c.cem.target = "unclipped";
+  const std::string toml = ConfigToml(c, "duffing");
+  EXPECT_NE(toml.find("[cem]\nelite_fraction = 0.8\narchive_episodes = 1\ntarget = \"unclipped\"\n"),
+            std::string::npos)
+      << toml;
+  c.cem.target = "action";
+  c.cem.archive_episodes = 10;
+  EXPECT_NE(ConfigToml(c, "duffing").find("archive_episodes = 10"), std::string::npos);
+  c.algo = "ddpg";
+  EXPECT_EQ(ConfigToml(c, "duffing").find("[cem]"), std::string::npos);
+}
+
 TEST_F(TrainerTest, BadConfigsAreRefusedByName) {
   auto refused = [&](auto edit, const char* what) {
     TrainerConfig c;
