@@ -21,6 +21,7 @@ case $case_name in
   unknown_attractor) expect_error "'XX'.*SA, LA" "${quick[@]}" --to XX ;;
   episodes_zero) expect_error "episodes" "${quick[@]}" --episodes 0 ;;
   unknown_noise) expect_error "pink" "${quick[@]}" --noise pink ;;
+  unknown_cem_target) expect_error "cem target.*'sign'" "${quick[@]}" --algo cem --cem-target sign ;;
   model_other_parameters) expect_error "gamma" "${quick[@]}" --param gamma=0.9 ;;
   model_corrupted)
     cp "$model" "$tmp/bad.pb"
