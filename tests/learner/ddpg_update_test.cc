@@ -138,7 +138,9 @@ TEST(Ddpg, PreactPenaltyUnsaturatesTheActor) {
       b.r = -(b.a.array() - 0.5f).square();
       const DdpgUpdateResult r = ddpg.Update(b);
       EXPECT_EQ(r.status, UpdateStatus::kApplied);
-      if (penalty == 0.0) EXPECT_EQ(r.actor_penalty, 0.0);
+      if (penalty == 0.0) {
+        EXPECT_EQ(r.actor_penalty, 0.0);
+      }
     }
     const TransitionBatch test = MakeBatch<float>(256, 7);
     return Matrix<float>(ddpg.actor().Forward(Normalized(test.s)));
