@@ -262,8 +262,9 @@ std::string LearningCurveScript(const std::vector<const Group*>& cem,
     }
     if (groups.empty()) {
       gp << "set label 1 " << GnuplotQuoted("no " + algo + " runs")
-         << " at graph 0.5, graph 0.5 center\nset xrange [0:1]\nplot NaN notitle\n"
-         << "set autoscale x\n";
+         << " at graph 0.5, graph 0.5 center\nset xrange [0:1]\nset yrange [0:1]\n"
+         // A line outside the range: an empty panel (NaN alone is an error).
+         << "plot -1 notitle\nset autoscale x\n";
       continue;
     }
     gp << "plot ";

@@ -31,7 +31,7 @@ endforeach()
 
 # `attractor-evaluator reproduction` on real tiny training runs: the learner
 # makes them against the basin model fixture of tests/learner (basins.pb).
-set(reproduction_cli_cases end_to_end truncated_eval bad_config)
+set(reproduction_cli_cases end_to_end one_algorithm truncated_eval bad_config)
 set(reproduction_cli_cases_no_model missing_dir empty_dir)
 foreach(case IN LISTS reproduction_cli_cases reproduction_cli_cases_no_model)
   add_test(NAME evaluator.reproduction_cli.${case}

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Shell-level tests of `attractor-evaluator reproduction`:
 # reproduction_cli_test.sh EVALUATOR LEARNER MODEL CASE.
+# one_algorithm: only DDPG runs (the CEM panels are empty, not an error).
 # end_to_end trains five real tiny runs (cem and ddpg, both directions, bounds
 # 4 and 2, ddpg SA->LA with two seeds) with the learner and checks every
 # output of the report; the error cases check exit status 2, one stderr line
@@ -35,6 +36,16 @@ verified_min,episodes_to_90_mean,episodes_to_90_std,never_90,samples_to_90_mean,
 samples_to_90_std,control_time_mean,impulse_mean,wall_seconds_mean"
 
 case $case_name in
+  one_algorithm)
+    # Only DDPG runs: the CEM panels say so, every figure is still drawn.
+    train ddpg SA LA 1
+    expect_ok reproduction "$repro" --basin-model "$model"
+    for f in learning_curves.png learning_curves_samples.png switch_ddpg.png basins.png; do
+      is_png "$repro/$f"
+    done
+    [[ ! -e $repro/switch_cem.png ]] || fail "switch_cem.png without CEM runs"
+    [[ $(tail -n +2 "$repro/table.csv" | wc -l) -eq 2 ]] || fail "table.csv has not 2 rows"
+    ;;
   end_to_end)
     for algo in cem ddpg; do
       train "$algo" SA LA 1
