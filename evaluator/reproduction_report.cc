@@ -391,175 +391,188 @@ void RunReproduction(const ReproductionCommand& command, std::ostream& out) {
   WriteFileAtomically(table_path, csv.str());
   std::vector<std::string> written = {"table.csv"};
 
-  // The figures show one variant: "paper", else the first.
-  const std::string fig_variant = groups.front().variant;
-  std::vector<const Group*> cem, ddpg;
+  // The figures: a set per variant, "paper" (else the first) without a
+  // suffix, every other variant's names ending in "-<variant>".
+  std::vector<std::string> fig_variants;
   for (const Group& g : groups)
-    if (g.variant == fig_variant) {
-      if (g.algo == "cem") cem.push_back(&g);
-      if (g.algo == "ddpg") ddpg.push_back(&g);
-    }
-
-  TempDir tmp;
-  // Learning curves: data per group ("episode steps success s_min s_max
-  // verified v_min v_max return return_std").
-  std::map<const Group*, std::string> data;
-  std::map<const Group*, std::vector<CurvePoint>> curves;
-  int n_data = 0;
-  for (const auto* list : {&cem, &ddpg})
-    for (const Group* g : *list) {
-      curves[g] = Aggregate(*g);
-      std::ostringstream d;
-      d << std::setprecision(8);
-      for (const auto& p : curves[g])
-        d << p.episode << ' ' << p.steps << ' ' << p.success.mean << ' ' << p.success.min << ' '
-          << p.success.max << ' ' << p.verified.mean << ' ' << p.verified.min << ' '
-          << p.verified.max << ' ' << p.ret << ' ' << p.ret_std << '\n';
-      data[g] = tmp / ("curve" + std::to_string(n_data++) + ".dat");
-      WriteFileAtomically(data[g], d.str());
-    }
-  Render(gnuplot, LearningCurveScript(cem, ddpg, data, curves, fig_variant, false), tmp,
-         (dir / "learning_curves.png").string(), 1400, 1000);
-  Render(gnuplot, LearningCurveScript(cem, ddpg, data, curves, fig_variant, true), tmp,
-         (dir / "learning_curves_samples.png").string(), 1400, 1000);
-  written.push_back("learning_curves.png");
-  written.push_back("learning_curves_samples.png");
-
-  // Switch figures: per algorithm, per bound one continuous x(t).
+    if (std::find(fig_variants.begin(), fig_variants.end(), g.variant) == fig_variants.end())
+      fig_variants.push_back(g.variant);
   const Domain domain = ResolveDomain(*system, command.system);
   const int k = static_cast<int>(set.attractors.size());
-  std::vector<std::string> switch_figures;
-  for (const auto* list : {&cem, &ddpg}) {
-    if (list->empty()) continue;
-    // The first direction (lowest attractor index first), then its reverse.
-    const Group* first = list->front();
-    const Group* second = nullptr;
-    for (const Group* g : *list)
-      if (g->from == first->to && g->to == first->from) second = g;
-    const std::vector<const Group*> pair =
-        second ? std::vector<const Group*>{first, second} : std::vector<const Group*>{first};
-    std::set<double, std::greater<double>> bounds;
-    for (const Group* g : pair)
-      for (double b : g->runs.front()->config.bounds) bounds.insert(b);
-    const std::string algo = first->algo;
-    std::ostringstream sgp, scsv;
-    scsv << "bound,segment,t,x,v,phi,action,phase,label\n";
-    int panel = 0;
-    for (double bound : bounds) {
-      std::vector<SwitchSample> samples;
-      std::vector<int> segment_of;  // index into pair
-      std::vector<bool> break_before;
-      std::string title;
-      std::vector<std::pair<double, double>> control;
-      for (size_t d = 0; d < pair.size(); ++d) {
-        const Run& run = *pair[d]->runs.front();
-        const fs::path pf = run.dir / PolicyFileName(bound);
-        if (!fs::exists(pf)) {
-          title += std::string(title.empty() ? "" : "; ") + pair[d]->Direction() + ": no policy";
-          continue;
-        }
-        const learner::MlpPolicy policy = LoadPolicy(pf.string(), domain);
-        EpisodeConfig ep;
-        ep.bound = bound;
-        ep.from = set.Find(pair[d]->from);
-        ep.to = set.Find(pair[d]->to);
-        ep.domain = domain;
-        ep.reward = run.config.reward;
-        BasinClassifier& reward = *basins.For(run.config.reward);
-        // Continue from the end of the previous switch if it is in this
-        // switch's initial basin; else a fresh state of this episode seed.
-        SwitchStart start;
-        double t0 = samples.empty() ? 0.0 : samples.back().t;
-        bool continued = false;
-        if (!samples.empty()) {
-          const SwitchSample& e = samples.back();
-          const double obs[3] = {e.x, e.v, e.phi};
-          int label = kUndecided;
-          basins.classifier->Classify(obs, std::span(&label, 1));
-          if (label == ep.from) {
-            start = {{e.x, e.v, e.phi}, 0.0};
-            continued = true;
-          }
-        }
-        if (!continued) start = DrawSwitchStart(system, reward, ep, 1, command.system.integrator);
-        const SwitchTrace trace =
-            SimulateSwitch(system, reward, policy, ep, start, command.system.integrator, t0);
-        for (size_t i = continued ? 1 : 0; i < trace.samples.size(); ++i) {
-          samples.push_back(trace.samples[i]);
-          segment_of.push_back(static_cast<int>(d));
-          break_before.push_back(!continued && i == 0 && samples.size() > 1);
-        }
-        control.push_back({trace.control_start, trace.control_end});
-        title += std::string(title.empty() ? "" : "; ") + pair[d]->Direction() + " (seed " +
-                 std::to_string(run.config.seed) + ") control " +
-                 Fixed(trace.control_end - trace.control_start, 2) +
-                 (trace.reached ? "" : ", target not reached") +
-                 (d > 0 ? (continued ? ", continued" : ", fresh " + pair[d]->from + " state") : "");
+  TempDir tmp;
+  int n_data = 0;
+  // Per variant: its learning-curve figures and its switch figures.
+  std::vector<std::pair<std::string, std::vector<std::string>>> figure_sets;
+  for (const std::string& fig_variant : fig_variants) {
+    const std::string suffix = fig_variant == fig_variants.front() ? "" : "-" + fig_variant;
+    std::vector<std::string> figures;
+    std::vector<const Group*> cem, ddpg;
+    for (const Group& g : groups)
+      if (g.variant == fig_variant) {
+        if (g.algo == "cem") cem.push_back(&g);
+        if (g.algo == "ddpg") ddpg.push_back(&g);
       }
-      if (samples.empty()) continue;
-      // Basin of each sample by the model's classifier (control: its own colour).
-      std::vector<double> obs;
-      for (const auto& s : samples) obs.insert(obs.end(), {s.x, s.v, s.phi});
-      std::vector<int> labels(samples.size(), kUndecided);
-      basins.classifier->Classify(obs, labels);
-      // Columns: t, x per basin (k), x undecided, x under control, action.
-      auto category = [&](size_t i) {
-        if (samples[i].phase == 2) return k + 1;
-        return labels[i] >= 0 && labels[i] < k ? labels[i] : k;
-      };
-      std::ostringstream d;
-      d << std::setprecision(8);
-      for (size_t i = 0; i < samples.size(); ++i) {
-        if (break_before[i]) d << '\n';
-        std::vector<std::string> cols(k + 2, "NaN");
-        cols[category(i)] = Num(samples[i].x);
-        // Join the segments: the previous category's line ends here too.
-        if (i > 0 && !break_before[i] && category(i - 1) != category(i))
-          cols[category(i - 1)] = Num(samples[i].x);
-        d << samples[i].t;
-        for (const auto& c : cols) d << ' ' << c;
-        d << ' ' << samples[i].action << '\n';
-        const std::string label = labels[i] >= 0 && labels[i] < k ? set.attractors[labels[i]].name
-                                                                  : std::string("undecided");
-        scsv << Num(bound) << ',' << pair[segment_of[i]]->Direction() << ',' << samples[i].t << ','
-             << samples[i].x << ',' << samples[i].v << ',' << samples[i].phi << ','
-             << samples[i].action << ',' << samples[i].phase << ',' << label << '\n';
+    // Learning curves: data per group ("episode steps success s_min s_max
+    // verified v_min v_max return return_std").
+    std::map<const Group*, std::string> data;
+    std::map<const Group*, std::vector<CurvePoint>> curves;
+    for (const auto* list : {&cem, &ddpg})
+      for (const Group* g : *list) {
+        curves[g] = Aggregate(*g);
+        std::ostringstream d;
+        d << std::setprecision(8);
+        for (const auto& p : curves[g])
+          d << p.episode << ' ' << p.steps << ' ' << p.success.mean << ' ' << p.success.min << ' '
+            << p.success.max << ' ' << p.verified.mean << ' ' << p.verified.min << ' '
+            << p.verified.max << ' ' << p.ret << ' ' << p.ret_std << '\n';
+        data[g] = tmp / ("curve" + std::to_string(n_data++) + ".dat");
+        WriteFileAtomically(data[g], d.str());
       }
-      const std::string file = tmp / (algo + "_switch" + std::to_string(panel) + ".dat");
-      WriteFileAtomically(file, d.str());
-      const std::string f = GnuplotQuoted(file);
-      sgp << "set title "
-          << GnuplotQuoted("(" + std::string(1, static_cast<char>('a' + panel)) +
-                           ") F = " + Num(bound) + ": " + title)
-          << "\nset xlabel 't'\nset ylabel 'x'\nset y2label 'action'\nset y2tics\n"
-          << "set ytics nomirror\nset y2range [" << -1.3 * bound << ":" << 1.3 * bound << "]\n";
-      for (size_t c = 0; c < control.size(); ++c)
-        sgp << "set object " << c + 1 << " rect from " << control[c].first << ", graph 0 to "
-            << control[c].second << ", graph 1 fc rgb '#ffe0b0' fs solid 0.6 noborder behind\n";
-      sgp << "plot ";
-      for (int a = 0; a < k; ++a)
-        sgp << f << " using 1:" << a + 2 << " with lines lw 1.3 lc rgb '" << kBasinColours[a % 5]
-            << "' title " << GnuplotQuoted("x in " + set.attractors[a].name + "'s basin") << ", ";
-      sgp << f << " using 1:" << k + 2 << " with lines lw 1.3 lc rgb '#aaaaaa' title "
-          << "'x undecided', " << f << " using 1:" << k + 3
-          << " with lines lw 1.5 dt 2 lc rgb 'black' title 'x under control (shaded)', " << f
-          << " using 1:" << k + 4
-          << " axes x1y2 with steps lw 1 lc rgb '#aa3377' title 'action (right axis)'\n";
-      for (size_t c = 0; c < control.size(); ++c) sgp << "unset object " << c + 1 << "\n";
-      ++panel;
+    for (const bool x_steps : {false, true}) {
+      const std::string name =
+          std::string(x_steps ? "learning_curves_samples" : "learning_curves") + suffix + ".png";
+      Render(gnuplot, LearningCurveScript(cem, ddpg, data, curves, fig_variant, x_steps), tmp,
+             (dir / name).string(), 1400, 1000);
+      written.push_back(name);
+      figures.push_back(name);
     }
-    if (panel == 0) continue;
-    const std::string name = "switch_" + algo + ".png";
-    std::ostringstream body;
-    body << "set multiplot layout " << panel << ",1 title "
-         << GnuplotQuoted(Upper(algo) + ": attractor selection, variant " + fig_variant +
-                          " (colours: basin by the model's classifier)")
-         << "\nset grid\nset key outside right top font ',8'\n"
-         << sgp.str() << "unset multiplot\n";
-    Render(gnuplot, body.str(), tmp, (dir / name).string(), 1400, 60 + 330 * panel);
-    WriteFileAtomically((dir / ("switch_" + algo + ".csv")).string(), scsv.str());
-    written.push_back(name);
-    switch_figures.push_back(name);
+
+    // Switch figures: per algorithm, per bound one continuous x(t).
+    for (const auto* list : {&cem, &ddpg}) {
+      if (list->empty()) continue;
+      // The first direction (lowest attractor index first), then its reverse.
+      const Group* first = list->front();
+      const Group* second = nullptr;
+      for (const Group* g : *list)
+        if (g->from == first->to && g->to == first->from) second = g;
+      const std::vector<const Group*> pair =
+          second ? std::vector<const Group*>{first, second} : std::vector<const Group*>{first};
+      std::set<double, std::greater<double>> bounds;
+      for (const Group* g : pair)
+        for (double b : g->runs.front()->config.bounds) bounds.insert(b);
+      const std::string algo = first->algo;
+      std::ostringstream sgp, scsv;
+      scsv << "bound,segment,t,x,v,phi,action,phase,label\n";
+      int panel = 0;
+      for (double bound : bounds) {
+        std::vector<SwitchSample> samples;
+        std::vector<int> segment_of;  // index into pair
+        std::vector<bool> break_before;
+        std::string title;
+        std::vector<std::pair<double, double>> control;
+        for (size_t d = 0; d < pair.size(); ++d) {
+          const Run& run = *pair[d]->runs.front();
+          const fs::path pf = run.dir / PolicyFileName(bound);
+          if (!fs::exists(pf)) {
+            title += std::string(title.empty() ? "" : "; ") + pair[d]->Direction() + ": no policy";
+            continue;
+          }
+          const learner::MlpPolicy policy = LoadPolicy(pf.string(), domain);
+          EpisodeConfig ep;
+          ep.bound = bound;
+          ep.from = set.Find(pair[d]->from);
+          ep.to = set.Find(pair[d]->to);
+          ep.domain = domain;
+          ep.reward = run.config.reward;
+          BasinClassifier& reward = *basins.For(run.config.reward);
+          // Continue from the end of the previous switch if it is in this
+          // switch's initial basin; else a fresh state of this episode seed.
+          SwitchStart start;
+          double t0 = samples.empty() ? 0.0 : samples.back().t;
+          bool continued = false;
+          if (!samples.empty()) {
+            const SwitchSample& e = samples.back();
+            const double obs[3] = {e.x, e.v, e.phi};
+            int label = kUndecided;
+            basins.classifier->Classify(obs, std::span(&label, 1));
+            if (label == ep.from) {
+              start = {{e.x, e.v, e.phi}, 0.0};
+              continued = true;
+            }
+          }
+          if (!continued) start = DrawSwitchStart(system, reward, ep, 1, command.system.integrator);
+          const SwitchTrace trace =
+              SimulateSwitch(system, reward, policy, ep, start, command.system.integrator, t0);
+          for (size_t i = continued ? 1 : 0; i < trace.samples.size(); ++i) {
+            samples.push_back(trace.samples[i]);
+            segment_of.push_back(static_cast<int>(d));
+            break_before.push_back(!continued && i == 0 && samples.size() > 1);
+          }
+          control.push_back({trace.control_start, trace.control_end});
+          title +=
+              std::string(title.empty() ? "" : "; ") + pair[d]->Direction() + " (seed " +
+              std::to_string(run.config.seed) + ") control " +
+              Fixed(trace.control_end - trace.control_start, 2) +
+              (trace.reached ? "" : ", target not reached") +
+              (d > 0 ? (continued ? ", continued" : ", fresh " + pair[d]->from + " state") : "");
+        }
+        if (samples.empty()) continue;
+        // Basin of each sample by the model's classifier (control: its own colour).
+        std::vector<double> obs;
+        for (const auto& s : samples) obs.insert(obs.end(), {s.x, s.v, s.phi});
+        std::vector<int> labels(samples.size(), kUndecided);
+        basins.classifier->Classify(obs, labels);
+        // Columns: t, x per basin (k), x undecided, x under control, action.
+        auto category = [&](size_t i) {
+          if (samples[i].phase == 2) return k + 1;
+          return labels[i] >= 0 && labels[i] < k ? labels[i] : k;
+        };
+        std::ostringstream d;
+        d << std::setprecision(8);
+        for (size_t i = 0; i < samples.size(); ++i) {
+          if (break_before[i]) d << '\n';
+          std::vector<std::string> cols(k + 2, "NaN");
+          cols[category(i)] = Num(samples[i].x);
+          // Join the segments: the previous category's line ends here too.
+          if (i > 0 && !break_before[i] && category(i - 1) != category(i))
+            cols[category(i - 1)] = Num(samples[i].x);
+          d << samples[i].t;
+          for (const auto& c : cols) d << ' ' << c;
+          d << ' ' << samples[i].action << '\n';
+          const std::string label = labels[i] >= 0 && labels[i] < k ? set.attractors[labels[i]].name
+                                                                    : std::string("undecided");
+          scsv << Num(bound) << ',' << pair[segment_of[i]]->Direction() << ',' << samples[i].t
+               << ',' << samples[i].x << ',' << samples[i].v << ',' << samples[i].phi << ','
+               << samples[i].action << ',' << samples[i].phase << ',' << label << '\n';
+        }
+        const std::string file = tmp / (algo + "_switch" + std::to_string(panel) + "_" +
+                                        std::to_string(n_data++) + ".dat");
+        WriteFileAtomically(file, d.str());
+        const std::string f = GnuplotQuoted(file);
+        sgp << "set title "
+            << GnuplotQuoted("(" + std::string(1, static_cast<char>('a' + panel)) +
+                             ") F = " + Num(bound) + ": " + title)
+            << "\nset xlabel 't'\nset ylabel 'x'\nset y2label 'action'\nset y2tics\n"
+            << "set ytics nomirror\nset y2range [" << -1.3 * bound << ":" << 1.3 * bound << "]\n";
+        for (size_t c = 0; c < control.size(); ++c)
+          sgp << "set object " << c + 1 << " rect from " << control[c].first << ", graph 0 to "
+              << control[c].second << ", graph 1 fc rgb '#ffe0b0' fs solid 0.6 noborder behind\n";
+        sgp << "plot ";
+        for (int a = 0; a < k; ++a)
+          sgp << f << " using 1:" << a + 2 << " with lines lw 1.3 lc rgb '" << kBasinColours[a % 5]
+              << "' title " << GnuplotQuoted("x in " + set.attractors[a].name + "'s basin") << ", ";
+        sgp << f << " using 1:" << k + 2 << " with lines lw 1.3 lc rgb '#aaaaaa' title "
+            << "'x undecided', " << f << " using 1:" << k + 3
+            << " with lines lw 1.5 dt 2 lc rgb 'black' title 'x under control (shaded)', " << f
+            << " using 1:" << k + 4
+            << " axes x1y2 with steps lw 1 lc rgb '#aa3377' title 'action (right axis)'\n";
+        for (size_t c = 0; c < control.size(); ++c) sgp << "unset object " << c + 1 << "\n";
+        ++panel;
+      }
+      if (panel == 0) continue;
+      const std::string name = "switch_" + algo + suffix + ".png";
+      std::ostringstream body;
+      body << "set multiplot layout " << panel << ",1 title "
+           << GnuplotQuoted(Upper(algo) + ": attractor selection, variant " + fig_variant +
+                            " (colours: basin by the model's classifier)")
+           << "\nset grid\nset key outside right top font ',8'\n"
+           << sgp.str() << "unset multiplot\n";
+      Render(gnuplot, body.str(), tmp, (dir / name).string(), 1400, 60 + 330 * panel);
+      WriteFileAtomically((dir / ("switch_" + algo + suffix + ".csv")).string(), scsv.str());
+      written.push_back(name);
+      figures.push_back(name);
+    }
+    figure_sets.emplace_back(fig_variant, std::move(figures));
   }
 
   // The basin figure of the model.
@@ -602,13 +615,11 @@ void RunReproduction(const ReproductionCommand& command, std::ostream& out) {
         "reward classifier said the target basin was reached; verified: the ground truth "
         "agrees. Episodes to 90%: first episode of the stage with verified success >= 0.9 "
         "(seeds that never reached it in parentheses); samples: environment steps in the stage "
-        "until then. Data: table.csv.\n\n"
-     << "## Learning curves (variant " << fig_variant << ")\n\n"
-     << "![learning curves against episode](learning_curves.png)\n\n"
-     << "![learning curves against environment samples](learning_curves_samples.png)\n\n";
-  if (!switch_figures.empty()) {
-    md << "## Attractor selection (lowest seed of each direction)\n\n";
-    for (const auto& f : switch_figures) md << "![" << f << "](" << f << ")\n\n";
+        "until then. Data: table.csv.\n\n";
+  for (const auto& [variant, figures] : figure_sets) {
+    md << "## Figures of variant " << variant
+       << " (learning curves; attractor selection by the lowest seed of each direction)\n\n";
+    for (const auto& f : figures) md << "![" << f << "](" << f << ")\n\n";
   }
   md << "## Basins of attraction\n\nModel: `" << basins.path << "`\n\n![basins](basins.png)\n";
   WriteFileAtomically((dir / "report.md").string(), md.str());

@@ -20,8 +20,10 @@
 //                 (or from a fresh LA state when the first did not end in
 //                 LA's basin); control shaded, the action on the right axis;
 //   basins.png                  - the basin model's x-x' slices (basins plot).
-// The figures show the "paper" variant (else the first variant by name); the
-// switches use the lowest seed of each direction. Every simulation uses the
+// The figures above are those of the "paper" variant (else the first variant
+// by name); every other variant V gets its own set, named
+// learning_curves-V.png, learning_curves_samples-V.png, switch_<algo>-V.png
+// (+ .csv). The switches use the lowest seed of each direction. Every simulation uses the
 // basin model (--basin-model, else the system's cached model).
 // Units: time in the system's time units; samples in control steps.
 // Thread safety: none needed (one call at a time).

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Shell-level tests of `attractor-evaluator reproduction`:
 # reproduction_cli_test.sh EVALUATOR LEARNER MODEL CASE.
-# one_algorithm: only DDPG runs (the CEM panels are empty, not an error).
+# one_algorithm: only DDPG runs (the CEM panels are empty, not an error), in
+# two variants (each gets its figures).
 # end_to_end trains five real tiny runs (cem and ddpg, both directions, bounds
 # 4 and 2, ddpg SA->LA with two seeds) with the learner and checks every
 # output of the report; the error cases check exit status 2, one stderr line
@@ -37,14 +38,20 @@ samples_to_90_std,control_time_mean,impulse_mean,wall_seconds_mean"
 
 case $case_name in
   one_algorithm)
-    # Only DDPG runs: the CEM panels say so, every figure is still drawn.
+    # Only DDPG runs: the CEM panels say so, every figure is still drawn;
+    # a second variant gets figures of its own.
     train ddpg SA LA 1
+    "$learner" --in-process --basin-model "$model" --episodes 3 --eval-rollouts 4 --bounds 4,2 \
+      --algo ddpg --seed 1 --variant v2 --run-dir "$repro/ddpg-SA-LA-seed1-v2" >"$tmp/out" 2>"$tmp/err" ||
+      fail "training the v2 run failed"
     expect_ok reproduction "$repro" --basin-model "$model"
-    for f in learning_curves.png learning_curves_samples.png switch_ddpg.png basins.png; do
+    for f in learning_curves.png learning_curves_samples.png switch_ddpg.png basins.png \
+      learning_curves-v2.png learning_curves_samples-v2.png switch_ddpg-v2.png; do
       is_png "$repro/$f"
     done
+    grep -q "(switch_ddpg-v2.png)" "$repro/report.md" || fail "report.md lacks the v2 figures"
     [[ ! -e $repro/switch_cem.png ]] || fail "switch_cem.png without CEM runs"
-    [[ $(tail -n +2 "$repro/table.csv" | wc -l) -eq 2 ]] || fail "table.csv has not 2 rows"
+    [[ $(tail -n +2 "$repro/table.csv" | wc -l) -eq 4 ]] || fail "table.csv has not 4 rows"
     ;;
   end_to_end)
     for algo in cem ddpg; do
