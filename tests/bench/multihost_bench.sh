@@ -16,12 +16,12 @@
 # trajectories; the round trip over DDS and the synchronous steps bound it).
 # Writes scale.csv and scale.png (env steps/s against N) into --out.
 #   multihost_bench.sh REPO LEARNER ACTOR EVALUATOR MODEL [--actors 2,4,8]
-#                      [--algos ddpg,cem] [--ddpg-episodes 300] [--cem-episodes 30] [--out DIR]
+#                      [--algos ddpg,cem] [--ddpg-episodes 1000] [--cem-episodes 100] [--out DIR]
 # Needs root and iproute2 (exit 77 otherwise). Bounded: 60 s per run, 600 s in all.
 set -euo pipefail
 repo=$1 learner=$2 actor=$3 evaluator=$4 model=$5
 shift 5
-counts=2,4,8 algos=ddpg,cem ddpg_episodes=300 cem_episodes=30 out=.
+counts=2,4,8 algos=ddpg,cem ddpg_episodes=1000 cem_episodes=100 out=.
 while (($#)); do
   case $1 in
     --actors) counts=$2; shift 2 ;;
