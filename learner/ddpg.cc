@@ -36,8 +36,7 @@ DdpgLearner::DdpgLearner(const DdpgLearnerOptions& options, ObservationScaler sc
 bool DdpgLearner::Observe(const Transition& t) {
   const int d = scaler_.dim();
   bool ok = static_cast<int>(t.obs.size()) == d && static_cast<int>(t.next_obs.size()) == d &&
-            std::isfinite(t.action) && std::abs(t.action) <= 1.0 + 1e-12 &&
-            std::isfinite(t.reward);
+            std::isfinite(t.action) && std::abs(t.action) <= 1.0 + 1e-12 && std::isfinite(t.reward);
   for (double v : t.obs) ok = ok && std::isfinite(v);
   for (double v : t.next_obs) ok = ok && std::isfinite(v);
   if (!ok) {

@@ -81,8 +81,7 @@ DdpgUpdateResult BasicDdpg<T>::Update(const BasicTransitionBatch<T>& b) {
   result.actor_grad_norm = static_cast<double>(actor_grad_.norm());
 
   if (!std::isfinite(result.critic_loss) || !std::isfinite(result.actor_q) ||
-      !std::isfinite(result.actor_penalty) ||
-      !Finite(critic_grad_) || !Finite(actor_grad_)) {
+      !std::isfinite(result.actor_penalty) || !Finite(critic_grad_) || !Finite(actor_grad_)) {
     ++refused_;
     result.status = UpdateStatus::kRefusedNonFinite;
     return result;

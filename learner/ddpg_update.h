@@ -64,8 +64,8 @@ enum class UpdateStatus { kApplied, kRefusedNonFinite };
 
 struct DdpgUpdateResult {
   UpdateStatus status = UpdateStatus::kApplied;
-  double critic_loss = 0.0;  // mean (Q - y)^2 before the step
-  double actor_q = 0.0;      // mean Q(s, pi(s)) before the step
+  double critic_loss = 0.0;      // mean (Q - y)^2 before the step
+  double actor_q = 0.0;          // mean Q(s, pi(s)) before the step
   double actor_grad_norm = 0.0;  // |d(actor loss)/d actor params|
   double actor_penalty = 0.0;    // preact_penalty * mean z^2 before the step
 };

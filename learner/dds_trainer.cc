@@ -6,9 +6,9 @@
 #include <cstdio>
 #include <map>
 #include <optional>
+#include <ostream>
 #include <random>
 #include <set>
-#include <ostream>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -329,8 +329,8 @@ class DdsSource final : public ExperienceSource {
                               std::to_string(at_.incarnation) +
                               ") stops without a checkpoint or a final snapshot");
       if (s.incarnation() == at_.incarnation)
-        throw std::runtime_error("another learner of incarnation " + std::to_string(s.incarnation()) +
-                                 " publishes run " + run +
+        throw std::runtime_error("another learner of incarnation " +
+                                 std::to_string(s.incarnation()) + " publishes run " + run +
                                  ": one run has one learner (stop the other; --resume one)");
       if (others_warned_.insert(s.learner_instance()).second && progress_)
         *progress_ << "[dds] an older learner (incarnation " << s.incarnation()

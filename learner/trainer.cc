@@ -1,8 +1,8 @@
 #include "learner/trainer.h"
 
 #include <chrono>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -230,11 +230,12 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
       if (ddpg && progress && std::getenv("ATTRACTOR_DDPG_DIAG") && (e <= 3 || e % 10 == 0)) {
         const auto d = ddpg->Diagnose();
         char line[320];
-        std::snprintf(line, sizeof line,
-                      "[ddpg diag F=%g episode %d] |z| mean %.2f max %.2f  >3 %.2f  >9 %.2f  "
-                      "Q(s,pi) mean %.2f max %.2f  r mean %.2f  critic loss %.3g  |grad actor| %.3g",
-                      ep.bound, e, d.mean_abs_z, d.max_abs_z, d.frac_z_above_3, d.frac_z_above_9,
-                      d.mean_q_pi, d.max_q_pi, d.mean_r, d.critic_loss, d.actor_grad_norm);
+        std::snprintf(
+            line, sizeof line,
+            "[ddpg diag F=%g episode %d] |z| mean %.2f max %.2f  >3 %.2f  >9 %.2f  "
+            "Q(s,pi) mean %.2f max %.2f  r mean %.2f  critic loss %.3g  |grad actor| %.3g",
+            ep.bound, e, d.mean_abs_z, d.max_abs_z, d.frac_z_above_3, d.frac_z_above_9, d.mean_q_pi,
+            d.max_q_pi, d.mean_r, d.critic_loss, d.actor_grad_norm);
         *progress << line << '\n' << std::flush;
       }
       if (summary.episodes_to_90 < 0 && row.evaluated && row.eval.verified_success >= 0.9) {
@@ -297,9 +298,9 @@ std::string ConfigToml(const TrainerConfig& c, const std::string& system_name) {
   // CEM's variant settings, only when one differs from the paper's (the
   // paper's runs keep the config.toml they always had; --resume compares it).
   const CemOptions paper;
-  if (c.algo == "cem" && (c.cem.archive_episodes != paper.archive_episodes ||
-                          c.cem.elite_fraction != paper.elite_fraction ||
-                          c.cem.target != paper.target))
+  if (c.algo == "cem" &&
+      (c.cem.archive_episodes != paper.archive_episodes ||
+       c.cem.elite_fraction != paper.elite_fraction || c.cem.target != paper.target))
     cfg << "[cem]\nelite_fraction = " << c.cem.elite_fraction
         << "\narchive_episodes = " << c.cem.archive_episodes << "\ntarget = \"" << c.cem.target
         << "\"\n";

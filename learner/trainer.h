@@ -146,8 +146,8 @@ void CheckRunDirectoryFree(const std::string& dir);
 void WriteRun(const std::string& dir, const TrainerConfig& config, const std::string& system_name,
               const TrainResult& result);
 // The parts of WriteRun: config.toml's text (a [cem] table with CEM's
-// elite_fraction, archive_episodes and target when one of them is not the paper's); eval.csv (its header and one
-// line per evaluated row), summary.json and the policy files.
+// elite_fraction, archive_episodes and target when one of them is not the paper's); eval.csv (its
+// header and one line per evaluated row), summary.json and the policy files.
 std::string ConfigToml(const TrainerConfig& config, const std::string& system_name);
 std::string EvalCsvHeader();
 std::string EvalCsvLine(const EvalRow& row);

@@ -32,7 +32,8 @@ TEST(Rollout, EpisodesAreRepeatableAndSeedDependent) {
   rc.envs = 4;
   rc.seed = 5;
   PumpPolicy pi;
-  RolloutWorker a(sys, CrudeBasins(), EpisodeConfig{}, rc), b(sys, CrudeBasins(), EpisodeConfig{}, rc);
+  RolloutWorker a(sys, CrudeBasins(), EpisodeConfig{}, rc),
+      b(sys, CrudeBasins(), EpisodeConfig{}, rc);
   const auto ta = a.RunEpisodes(pi, 3), tb = b.RunEpisodes(pi, 3);
   ASSERT_EQ(ta.size(), 4u);
   for (size_t i = 0; i < ta.size(); ++i) {
@@ -87,7 +88,8 @@ TEST(Rollout, ContinuousStepsGiveConsistentTransitions) {
   EXPECT_EQ(w.env_steps(), static_cast<long>(transitions.size()));
   for (const auto& t : transitions) {
     EXPECT_EQ(t.obs.size(), 3u);
-    EXPECT_NEAR(t.reward, -std::abs(t.action) * ep.bound * ep.dt + (t.terminal ? 100.0 : 0.0), 1e-12);
+    EXPECT_NEAR(t.reward, -std::abs(t.action) * ep.bound * ep.dt + (t.terminal ? 100.0 : 0.0),
+                1e-12);
     EXPECT_LE(std::abs(t.action), 1.0);
   }
   // Finished trajectories: rewards add up to the return; the ones that ended

@@ -159,8 +159,9 @@ TEST_F(TrainerTest, ConfigTomlCarriesTheCemVariantSettings) {
   EXPECT_EQ(ConfigToml(c, "duffing").find("[cem]"), std::string::npos);
   c.cem.target = "unclipped";
   const std::string toml = ConfigToml(c, "duffing");
-  EXPECT_NE(toml.find("[cem]\nelite_fraction = 0.8\narchive_episodes = 1\ntarget = \"unclipped\"\n"),
-            std::string::npos)
+  EXPECT_NE(
+      toml.find("[cem]\nelite_fraction = 0.8\narchive_episodes = 1\ntarget = \"unclipped\"\n"),
+      std::string::npos)
       << toml;
   c.cem.target = "action";
   c.cem.archive_episodes = 10;
