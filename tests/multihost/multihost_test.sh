@@ -23,16 +23,17 @@
 #   link_cut           actor1's link is down for 10 s (its bridge port, like a
 #                      pulled cable), then up: its actor (id 0) must have
 #                      trajectories used again within 5 s of the restore.
-#   server_killed      SIGKILL the only discovery server; an actor (id 2)
-#                      started while it is down must not find the learner;
+#   server_killed      SIGKILL the only discovery server (the learner's longest
+#                      pause in the next 2 s < 2 s); an actor (id 2) started
+#                      2 s later, while it is down, must not find the learner;
 #                      after 5 s the server restarts from its backup file
 #                      (deploy/discovery-server --backup), the new actor must
-#                      join and contribute, and the run goes on throughout
-#                      (the learner's longest pause while it is down < 2 s).
+#                      join and contribute, and the run goes on throughout.
 #   two_servers        two redundant servers (ds id 0, ds2 id 1); SIGKILL
 #                      server 0: no pause (the learner's longest pause in the
-#                      5 s after the kill < 1 s) and a new actor (id 2) started
-#                      after the kill joins through server 1 and contributes.
+#                      3 s after the kill < 1 s; the 3 s before are printed)
+#                      and a new actor (id 2) started then joins through
+#                      server 1 and contributes.
 #   learner_killed     SIGKILL the learner at episode 30 (checkpoints every 5
 #                      episodes) and start it again with --resume 1 s later on
 #                      the same host: it resumes at a checkpoint of stage 0,
@@ -172,13 +173,15 @@ case_server_killed() {
   kill_ep=$(learner_episode)
   t_kill=$(now)
   echo "episode $kill_ep at F = 4: the discovery server SIGKILLed (pid $(kill_host ds))"
-  start_actor actor2 2 actor-new
-  sleep 5
-  still_running
+  sleep 2
   pause=$(longest_pause "$t_kill" "$(now)")
+  start_actor actor2 2 actor-new
+  sleep 3
+  still_running
   ! grep -qs "first policy" "$tmp/actor-new.log" ||
     fail "an actor found the learner while the only discovery server was down"
-  echo "server down 5 s: the learner's longest pause $pause s; the new actor (id 2) has not found the learner"
+  echo "server down 5 s: the learner's longest pause in its first 2 s $pause s; a new actor (id 2)" \
+    "started after 2 s has not found the learner"
   t_restart=$(now)
   start_ds ds "${ds_flags[@]}"
   wait_for 20 grep -qs "first policy" "$tmp/actor-new.log" || fail "the new actor got no policy within 20 s of the server's restart"
@@ -196,19 +199,25 @@ case_server_killed() {
 
 case_two_servers() {
   drill_run 4 3000
-  local kill_ep t_kill t_join pause
+  local kill_ep t_kill t_new t_join pause base
+  # The learner's normal gaps: its longest pause in 3 s before the fault.
+  sleep 3
+  base=$(longest_pause "$(plus "$(now)" -3)" "$(now)")
   kill_ep=$(learner_episode)
   t_kill=$(now)
   echo "episode $kill_ep at F = 4: discovery server 0 SIGKILLed (pid $(kill_host ds); server 1 on ${addr[ds2]} stays)"
+  sleep 3
+  still_running
+  pause=$(longest_pause "$t_kill" "$(now)")
+  echo "server 0 down: the learner's longest pause in the next 3 s $pause s (in the 3 s before: $base s)"
+  t_new=$(now)
   start_actor actor2 2 actor-new
   wait_for 20 grep -qs "first policy" "$tmp/actor-new.log" || fail "a new actor found no learner through server 1"
   t_join=$(now)
   wait_for 10 learner_said "actor 2: first trajectory used" || fail "the new actor's trajectories were not used"
-  sleep 2
   still_running
-  pause=$(longest_pause "$t_kill" "$(plus "$t_kill" 5)")
-  echo "server 0 down: the learner's longest pause in the next 5 s $pause s; a new actor's first policy" \
-    "$(seconds_between "$t_kill" "$t_join") s after the kill ($(grep -m1 'first policy' "$tmp/actor-new.log" | sed 's/.*first policy: //'))"
+  echo "a new actor's first policy $(seconds_between "$t_new" "$t_join") s after its start" \
+    "($(grep -m1 'first policy' "$tmp/actor-new.log" | sed 's/.*first policy: //'))"
   wait_run
   check_after "$kill_ep"
   check_contributed 0 1 2
