@@ -221,7 +221,7 @@ int main(int argc, char** argv) {
       "Report of a reproduction of the paper: REPRO_DIR holds one run directory per (algorithm, "
       "direction, seed[, variant]); writes table.csv, report.md, learning_curves.png, "
       "learning_curves_samples.png, switch_cem.png, switch_ddpg.png (+ csv) and basins.png "
-      "into it");
+      "into it; every variant V but the first gets its own figures, named *-V.png");
   AddSystemFlags(reproduction_cmd, reproduction_flags, /*with_domain=*/true);
   reproduction_cmd
       ->add_option("REPRO_DIR", reproduction.repro_dir,

@@ -275,17 +275,7 @@ TEST(Topics, RogueSamplesRejectedAndCounted) {
   WaitMatched(writer, reader);
 
   const std::string run = TestRunId();
-  auto good = [&](std::uint64_t seq) {
-    Envelope e;
-    e.run_id(run);
-    e.header().sender_id(9);
-    e.header().sequence_number(seq);
-    e.header().payload_kind(pb::PAYLOAD_KIND_TRAJECTORY);
-    e.header().schema_version(SpecOf(pb::PAYLOAD_KIND_TRAJECTORY).schema_version);
-    const std::string body = MakeTrajectory(seq, 3).SerializeAsString();
-    e.body().assign(body.begin(), body.end());
-    return e;
-  };
+  const auto good = TrajectoryEnvelope;
   ASSERT_TRUE(writer.PublishRaw(good(1)));
   Envelope e = good(2);
   e.run_id(run + ".x");
