@@ -1,13 +1,8 @@
-# Rollout workers (DDS-free).
-add_library(attractor_actor STATIC rollout.cc)
-target_link_libraries(attractor_actor PUBLIC attractor_common PRIVATE attractor_warnings)
-
-# The actor process of the distributed runtime (DDS adapter around the
-# rollout worker) and its executable; it uses the learner library for
-# MlpPolicy and network parameters.
+# The actor process of the distributed runtime: the DDS adapter around the
+# rollout worker, and its executable. Links common/ only.
 add_library(attractor_actor_process STATIC actor_process.cc)
-target_link_libraries(attractor_actor_process PUBLIC attractor_actor attractor_learner
-                      attractor_dds PRIVATE attractor_warnings)
+target_link_libraries(attractor_actor_process PUBLIC attractor_rollout attractor_policy
+                      attractor_basins attractor_dds PRIVATE attractor_warnings)
 add_executable(attractor-actor main.cc)
-target_link_libraries(attractor-actor PRIVATE attractor_actor_process CLI11::CLI11
+target_link_libraries(attractor-actor PRIVATE attractor_actor_process attractor_cli
                       attractor_warnings)

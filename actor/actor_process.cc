@@ -1,27 +1,20 @@
 #include "actor/actor_process.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <optional>
 #include <ostream>
 #include <string>
 
-#include "actor/rollout.h"
-#include "common/dds/topics.h"
+#include "common/rollout/rollout.h"
+#include "common/dds/channels.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
-#include "learner/mlp_policy.h"
-#include "learner/network_proto.h"
+#include "common/policy/mlp_policy.h"
+#include "common/policy/network_proto.h"
 
 namespace attractor {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double Since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 bool SameEpisode(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b) {
   return a.bound() == b.bound() && a.dt() == b.dt() && a.t1() == b.t1() && a.t2() == b.t2() &&
@@ -31,37 +24,37 @@ bool SameEpisode(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b) {
 
 class Actor {
  public:
-  Actor(SystemPtr system, RewardBasins& basins, const ActorOptions& options, std::ostream* log,
-        ActorStats* stats)
+  Actor(SystemPtr system, RewardBasins& basins, const ActorOptions& options,
+        Inbox<pb::PolicySnapshot>& policies, Outbox<pb::Trajectory>& trajectories,
+        const Clock& clock, std::ostream* log, ActorStats* stats)
       : system_(std::move(system)),
         basins_(basins),
         options_(options),
         log_(log),
         stats_(stats),
         expected_system_(ToProto(*system_, system_->DefaultDomain())),
-        participant_(dds::MakeParticipant(options.participant)),
-        policy_reader_(participant_, pb::PAYLOAD_KIND_POLICY),
-        writer_(participant_, pb::PAYLOAD_KIND_TRAJECTORY,
-                dds::WriterOptions{.sender_id = options.actor_id}) {}
+        policy_reader_(policies),
+        writer_(trajectories),
+        clock_(clock) {}
 
   ActorExit Run(const std::atomic<bool>* stop) {
     auto stopped = [&] { return stop && stop->load(); };
-    last_new_version_ = joined_ = Clock::now();  // DDS entities exist: discovery runs
+    last_new_version_ = joined_ = clock_.Now();  // the transport exists: discovery runs
     Log("waiting for a policy (domain " + std::to_string(options_.participant.domain_id) +
         ", run " + options_.participant.run_id + ")");
-    auto last_status = Clock::now();
+    double last_status = clock_.Now();
     while (!stopped()) {
       while (auto r = policy_reader_.TryPop())
-        if (Apply(r->As<pb::PolicySnapshot>())) return ActorExit::kFinal;
+        if (Apply(*r)) return ActorExit::kFinal;
       if (Since(last_new_version_) > options_.idle_timeout) {
         Log("no new policy for " + std::to_string(options_.idle_timeout) + " s: exiting (" +
-            participant_->DiscoveryStatus() + ")");
+            policy_reader_.Status() + ")");
         return policy_ ? ActorExit::kIdle : ActorExit::kNoLearner;
       }
       if (!policy_ || AtLimit()) {
         // Wait for a (newer) policy without spinning.
-        if (auto r = policy_reader_.WaitPop(std::chrono::milliseconds(100))) {
-          if (Apply(r->As<pb::PolicySnapshot>())) return ActorExit::kFinal;
+        if (auto r = policy_reader_.WaitPop(0.1)) {
+          if (Apply(*r)) return ActorExit::kFinal;
         } else if (policy_ && Since(limit_reached_) > options_.throttle_wait) {
           per_version_ = 0;  // the learner wants more of this version
         }
@@ -83,9 +76,9 @@ class Actor {
         }
         ++per_version_;
       }
-      if (!was_at_limit && AtLimit()) limit_reached_ = Clock::now();
+      if (!was_at_limit && AtLimit()) limit_reached_ = clock_.Now();
       if (Since(last_status) > 5.0) {
-        last_status = Clock::now();
+        last_status = clock_.Now();
         Log("status: version " + std::to_string(version_) + ", " +
             std::to_string(stats_->versions) + " versions received, " +
             std::to_string(stats_->trajectories) + " trajectories, " +
@@ -96,6 +89,7 @@ class Actor {
   }
 
  private:
+  double Since(double t0) const { return clock_.Now() - t0; }
   bool AtLimit() const { return limit_ > 0 && per_version_ >= limit_; }
 
   void Log(const std::string& line) {
@@ -119,12 +113,12 @@ class Actor {
     CheckSameSystem(expected_system_, s.system());
     Domain domain;
     SystemFromProto(s.system(), &domain);
-    const learner::Mlp net = learner::MlpFromProto(s.actor());
+    const Mlp net = MlpFromProto(s.actor());
     if (policy_ && policy_->network().sizes() == net.sizes() && !new_stage &&
         s.algorithm() == algorithm_) {
       policy_->Assign(net);
     } else {
-      policy_.emplace(net, learner::ObservationScaler(domain));
+      policy_.emplace(net, ObservationScaler(domain));
     }
     algorithm_ = s.algorithm();
     if (new_stage) {
@@ -155,7 +149,7 @@ class Actor {
     stats_->last_version = s.version();
     version_ = s.version();
     per_version_ = 0;
-    last_new_version_ = Clock::now();
+    last_new_version_ = clock_.Now();
     return false;
   }
 
@@ -165,10 +159,10 @@ class Actor {
   std::ostream* log_;
   ActorStats* stats_;
   pb::SystemSpec expected_system_;
-  std::shared_ptr<dds::Participant> participant_;
-  dds::EnvelopeReader policy_reader_;
-  dds::EnvelopeWriter writer_;
-  std::optional<learner::MlpPolicy> policy_;
+  Inbox<pb::PolicySnapshot>& policy_reader_;
+  Outbox<pb::Trajectory>& writer_;
+  const Clock& clock_;
+  std::optional<MlpPolicy> policy_;
   std::string algorithm_;
   pb::EpisodeConfig episode_;
   std::unique_ptr<RolloutWorker> worker_;
@@ -177,22 +171,41 @@ class Actor {
   long steps_before_worker_ = 0;
   int64_t limit_ = 0;        // trajectories per version, 0 = none
   int64_t per_version_ = 0;  // published under version_
-  Clock::time_point limit_reached_ = Clock::now();
-  Clock::time_point last_new_version_ = Clock::now();
-  Clock::time_point joined_ = Clock::now();
+  double limit_reached_ = 0.0;  // clock_ times
+  double last_new_version_ = 0.0;
+  double joined_ = 0.0;
 };
 
 }  // namespace
 
-ActorExit RunActor(SystemPtr system, RewardBasins& basins, const ActorOptions& options,
-                   std::ostream* log, ActorStats* stats, const std::atomic<bool>* stop) {
+void Validate(const ActorOptions& options) {
   if (options.envs < 1) throw InputError("--envs must be >= 1");
   if (!(options.idle_timeout > 0.0) || !std::isfinite(options.idle_timeout))
     throw InputError("--idle-timeout must be > 0 seconds");
   Validate(options.noise);
+}
+
+ActorExit RunActorLoop(SystemPtr system, RewardBasins& basins, const ActorOptions& options,
+                       Inbox<pb::PolicySnapshot>& policies, Outbox<pb::Trajectory>& trajectories,
+                       const Clock& clock, std::ostream* log, ActorStats* stats,
+                       const std::atomic<bool>* stop) {
+  Validate(options);
   ActorStats local;
-  Actor actor(std::move(system), basins, options, log, stats ? stats : &local);
+  Actor actor(std::move(system), basins, options, policies, trajectories, clock, log,
+              stats ? stats : &local);
   return actor.Run(stop);
+}
+
+ActorExit RunActor(SystemPtr system, RewardBasins& basins, const ActorOptions& options,
+                   std::ostream* log, ActorStats* stats, const std::atomic<bool>* stop) {
+  Validate(options);
+  auto participant = dds::MakeParticipant(options.participant);
+  dds::DdsInbox<pb::PolicySnapshot> policies(participant, pb::PAYLOAD_KIND_POLICY);
+  dds::DdsOutbox<pb::Trajectory> trajectories(participant, pb::PAYLOAD_KIND_TRAJECTORY,
+                                              dds::WriterOptions{.sender_id = options.actor_id});
+  const SteadyClock clock;
+  return RunActorLoop(std::move(system), basins, options, policies, trajectories, clock, log,
+                      stats, stop);
 }
 
 }  // namespace attractor

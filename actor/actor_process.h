@@ -22,13 +22,14 @@
 #include <iosfwd>
 #include <memory>
 
-#include "actor/noise.h"
+#include "common/rollout/noise.h"
 #include "attractor.pb.h"
-#include "common/basin_classifier.h"
+#include "common/channels.h"
+#include "common/basins/basin_classifier.h"
 #include "common/dds/participant.h"
 #include "common/dynamical_system.h"
 #include "common/integrator.h"
-#include "learner/basin_source.h"
+#include "common/basins/reward_basins.h"
 
 namespace attractor {
 
@@ -63,5 +64,15 @@ struct ActorStats {
 // reward setting).
 ActorExit RunActor(SystemPtr system, RewardBasins& basins, const ActorOptions& options,
                    std::ostream* log, ActorStats* stats, const std::atomic<bool>* stop);
+
+// Throws InputError on bad options.
+void Validate(const ActorOptions& options);
+// The actor's loop over any transport and clock: what RunActor runs over DDS
+// (options.participant unused here); unit tests run it on the fakes of
+// tests/fakes. The references must outlive the call.
+ActorExit RunActorLoop(SystemPtr system, RewardBasins& basins, const ActorOptions& options,
+                       Inbox<pb::PolicySnapshot>& policies, Outbox<pb::Trajectory>& trajectories,
+                       const Clock& clock, std::ostream* log, ActorStats* stats,
+                       const std::atomic<bool>* stop);
 
 }  // namespace attractor

@@ -2,29 +2,22 @@
 // the learner's newest policy (topic Policy) and publishes trajectories
 // (topic Trajectory) on local DDS, or per --dds-profile. See
 // actor/actor_process.h.
-#include <atomic>
-#include <csignal>
-#include <cstdlib>
 #include <iostream>
 
 #include <CLI/CLI.hpp>
 
 #include "actor/actor_process.h"
-#include "actor/noise_flags.h"
-#include "common/cli_flags.h"
+#include "common/cli/noise_flags.h"
+#include "common/cli/run_main.h"
+#include "common/cli/system_flags.h"
 #include "common/dds/cli_flags.h"
 #include "common/errors.h"
 #include "common/systems.h"
-#include "learner/basin_source.h"
+#include "common/basins/reward_basins.h"
 
 namespace {
 
 constexpr char kProgram[] = "attractor-actor";
-
-std::atomic<bool> g_stop{false};
-extern "C" void OnSignal(int) {
-  if (g_stop.exchange(true)) std::_Exit(130);
-}
 
 }  // namespace
 
@@ -54,30 +47,25 @@ int main(int argc, char** argv) {
       ->type_name("FILE");
   if (const int status = attractor::cli::Parse(app, argc, argv, kProgram); status >= 0)
     return status;
-  try {
+  return cli::RunMain(kProgram, [&] {
     options.participant.name = "attractor-actor-" + std::to_string(options.actor_id);
     const SystemConfig system_config = cli::Resolve(flags);
     SystemPtr system = BuildSystem(system_config);
     options.integrator = system_config.integrator;
     RewardBasins basins = LoadRewardBasins(system_config, basin_model);
-    std::signal(SIGINT, OnSignal);
-    std::signal(SIGTERM, OnSignal);
+    cli::InstallStopHandlers();
     ActorStats stats;
-    const ActorExit how = RunActor(system, basins, options, &std::cerr, &stats, &g_stop);
+    const ActorExit how =
+        RunActor(system, basins, options, &std::cerr, &stats, &cli::StopFlag());
     std::cerr << "[actor " << options.actor_id << "] done: " << stats.trajectories
               << " trajectories, " << stats.env_steps << " env steps, versions "
               << stats.first_version << ".." << stats.last_version << " (" << stats.versions
               << " received)\n";
-    if (how == ActorExit::kStopped) return 130;
+    if (how == ActorExit::kStopped) return cli::kExitInterrupted;
     if (how == ActorExit::kNoLearner) {
       std::cerr << kProgram << ": error: no policy from a learner within --idle-timeout\n";
-      return 1;
+      return cli::kExitFailure;
     }
-  } catch (const InputError& e) {
-    return cli::Fail(kProgram, e.what());
-  } catch (const std::exception& e) {
-    std::cerr << kProgram << ": error: " << cli::OneLine(e.what()) << std::endl;
-    return 1;
-  }
-  return 0;
+    return cli::kExitOk;
+  });
 }

@@ -1,4 +1,4 @@
-# Pure simulation core: systems, SUNDIALS integration, attractors, ground-truth
+# The simulation core: systems, SUNDIALS integration, attractors, ground-truth
 # labels, episodes, conversions to the protobuf schema. No DDS in its link line.
 add_library(attractor_common STATIC
   atomic_file.cc
@@ -16,4 +16,12 @@ target_link_libraries(attractor_common
   PUBLIC attractor_proto SUNDIALS::arkode_shared SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
          SUNDIALS::sunnonlinsolfixedpoint_shared
   PRIVATE tomlplusplus::tomlplusplus attractor_warnings)
+
+# The shared libraries every role builds on (README "Layout"), each a target
+# with its own test folder under tests/common/.
+add_subdirectory(policy)
+add_subdirectory(rollout)
+add_subdirectory(basins)
+add_subdirectory(run)
+add_subdirectory(cli)
 add_subdirectory(dds)

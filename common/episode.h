@@ -18,7 +18,7 @@
 #include <span>
 #include <vector>
 
-#include "common/basin_classifier.h"
+#include "common/basins/basin_classifier.h"
 #include "common/integrator.h"
 
 namespace attractor {
@@ -33,7 +33,7 @@ struct EpisodeConfig {
   int to = 1;                    // target attractor
   Domain domain;                 // where s0 is sampled; empty: system default
   int max_sample_tries = 100000; // rejection-sampling limit for s0
-  // The reward classifier setting (learner/basin_source.h): "" = the basin
+  // The reward classifier setting (common/basins/reward_basins.h): "" = the basin
   // model's; carried to actors and the evaluator with the policy.
   std::string reward;
 };

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "common/attractors.h"
-#include "common/basin_classifier.h"
+#include "common/basins/basin_classifier.h"
 #include "common/integrator.h"
 
 namespace attractor {

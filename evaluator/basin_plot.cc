@@ -17,8 +17,8 @@
 #include "common/integrator.h"
 #include "common/proto_convert.h"
 #include "common/systems.h"
-#include "evaluator/basin_grid.h"
-#include "evaluator/basin_model.h"
+#include "common/basins/basin_grid.h"
+#include "common/basins/basin_model.h"
 #include "evaluator/gnuplot.h"
 
 namespace attractor {

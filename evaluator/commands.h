@@ -11,16 +11,9 @@
 
 #include "common/config.h"
 #include "common/episode.h"
-#include "evaluator/svm_classifier.h"
+#include "common/basins/build.h"
 
 namespace attractor {
-
-// 95% Wilson score interval of a binomial proportion k / n (n > 0).
-struct ProportionInterval {
-  double lo = 0.0;
-  double hi = 1.0;
-};
-ProportionInterval WilsonInterval(int k, int n, double z = 1.959963984540054);
 
 // `attractors`: discovers the attractors and prints each one's name, period,
 // stroboscopic points, max|x| and basin fraction (with its 95% Wilson
@@ -64,39 +57,7 @@ struct EpisodeCommand {
 };
 void RunEpisode(const EpisodeCommand& command, std::ostream& out);
 
-// `basins build`: discovers the attractors, labels the grid (sizes "N" or
-// "N1,N2,N3"; domain overrides "NAME=LO:HI") with threads workers and progress
-// on err, measures the classifier's accuracy against the ground truth on
-// check_samples fresh random and near-boundary states, prints the figures on
-// out and writes the model to out_path atomically. While labeling, the partial
-// grid is saved to out_path + ".partial" every few seconds; a rerun with the
-// same options continues it (a partial for other options is refused). When
-// *stop becomes set, labeling stops between chunks, the partial grid is saved
-// and 130 is returned (after a message on err); 0 otherwise. Labels use the
-// labeler's integrator tolerances (LabelerOptions, looser than the episode's)
-// unless the integrator options were changed from their defaults.
-struct BasinsBuildCommand {
-  SystemConfig system;
-  std::string out_path;
-  std::string grid = "50";
-  std::vector<std::string> domain;
-  std::string classifier = "fast";
-  int threads = 2;
-  int check_samples = 2000;
-  uint64_t seed = 1;
-  int chunk = 4096;
-  // fast: boundary cells refined this many times per axis (1: none), their
-  // new points labeled by the ground truth (grid_refinement.h).
-  int refine = 2;
-  // svm: training subsample and hyperparameter search (svm_classifier.h).
-  SvmFitOptions svm;
-  bool progress = true;
-  // Not owned; may be null.
-  const std::atomic<bool>* stop = nullptr;
-  // Tests: stop (as on *stop) after this many chunks; < 0: never.
-  int64_t max_chunks = -1;
-};
-int RunBasinsBuild(const BasinsBuildCommand& command, std::ostream& out, std::ostream& err);
+// `basins build`: BuildBasinModel (common/basins/build.h).
 
 // `basins check`: loads a model (refused when made for another system than
 // command.system), prints its accuracy against the ground truth on samples

@@ -15,8 +15,8 @@
 #include "common/errors.h"
 #include "common/proto_convert.h"
 #include "evaluator/run_report.h"
-#include "learner/mlp_policy.h"
-#include "learner/network_proto.h"
+#include "common/policy/mlp_policy.h"
+#include "common/policy/network_proto.h"
 
 namespace attractor {
 namespace fs = std::filesystem;
@@ -44,7 +44,7 @@ dds::ReaderOptions SnapshotChecks(const pb::SystemSpec& system, const AttractorS
       if (attractors.Find(s.episode().from_attractor()) < 0 ||
           attractors.Find(s.episode().to_attractor()) < 0)
         throw InputError("unknown attractor");
-      learner::MlpFromProto(s.actor());
+      MlpFromProto(s.actor());
       return true;
     } catch (const std::exception& e) {
       if (why) *why = std::string("policy snapshot: ") + e.what();
@@ -56,21 +56,9 @@ dds::ReaderOptions SnapshotChecks(const pb::SystemSpec& system, const AttractorS
 
 // Per stage: the last evaluation and the first to reach 90% verified.
 struct StageTrack {
-  learner::StageSummary summary;
+  StageSummary summary;
   long start_steps = -1;  // env steps when the stage began
 };
-
-std::string EvaluatorJson(const EvaluatorResult& r) {
-  std::ostringstream js;
-  js << "{\"received\":" << r.received << ",\"evaluated\":" << r.evaluated
-     << ",\"skipped\":" << r.skipped_versions.size() << ",\"rejected\":" << r.rejected
-     << ",\"rewinds\":" << r.rewinds << ",\"rewound_rows\":" << r.rewound_rows
-     << ",\"finished\":" << (r.finished ? "true" : "false") << ",\"skipped_versions\":[";
-  for (size_t i = 0; i < r.skipped_versions.size(); ++i)
-    js << (i ? "," : "") << r.skipped_versions[i];
-  js << "]}\n";
-  return js.str();
-}
 
 }  // namespace
 
@@ -99,17 +87,11 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
                              std::ostream* progress, const std::atomic<bool>* stop) {
   Validate(o);
   const fs::path dir(o.run_dir);
-  for (const char* f : {"eval.csv", "summary.json"})
-    if (fs::exists(dir / f))
-      throw InputError("run directory '" + o.run_dir + "' already holds evaluations (" + f +
-                       "); choose another --run-dir");
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw InputError("cannot create run directory '" + o.run_dir + "': " + ec.message());
+  CreateRunDirectory(o.run_dir, RunWriter::kEvaluator);
 
   const AttractorSet& attractors = basins.classifier->attractors();
   const Domain domain = ResolveDomain(*system, o.system);
-  const learner::ObservationScaler scaler(domain);
+  const ObservationScaler scaler(domain);
   auto participant = dds::MakeParticipant(o.participant);
   if (progress)
     *progress << "evaluator: run '" << o.participant.run_id << "' on DDS domain "
@@ -119,11 +101,11 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
   dds::EnvelopeWriter reports(participant, pb::PAYLOAD_KIND_EVAL_REPORT);
 
   EvaluatorResult out;
-  learner::TrainResult& result = out.result;
+  RunResult& result = out.result;
   std::map<uint32_t, StageTrack> stages;
   std::deque<pb::PolicySnapshot> pending;
   const std::string csv_path = (dir / "eval.csv").string();
-  WriteFileAtomically(csv_path, learner::EvalCsvHeader());
+  WriteFileAtomically(csv_path, EvalCsvHeader());
   std::ofstream csv(csv_path, std::ios::app);
   const auto t0 = Clock::now();
   auto last_arrival = Clock::now();
@@ -133,7 +115,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
   size_t skipped_reported = 0;
 
   // The stage summary of row's stage, after row (evaluated with policy).
-  auto track = [&](const learner::EvalRow& row, const pb::NetworkParams& policy) {
+  auto track = [&](const EvalRow& row, const pb::NetworkParams& policy) {
     const uint32_t stage = static_cast<uint32_t>(row.stage);
     StageTrack& t = stages[stage];
     if (t.start_steps < 0) {
@@ -142,7 +124,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
       if (auto prev = stages.find(stage - 1); stage > 0 && prev != stages.end())
         t.start_steps = prev->second.summary.env_steps + std::max(0L, prev->second.start_steps);
     }
-    learner::StageSummary& sum = t.summary;
+    StageSummary& sum = t.summary;
     sum.bound = row.bound;
     sum.episodes = row.episode;
     sum.env_steps = row.env_steps - t.start_steps;
@@ -160,7 +142,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
   // evaluated one: the learner resumed from a checkpoint.
   auto rewind_to = [&](const pb::PolicySnapshot& s) {
     ++out.rewinds;
-    std::vector<learner::EvalRow> kept, lost;
+    std::vector<EvalRow> kept, lost;
     for (auto& row : result.curve)
       (row.global_episode <= static_cast<int>(s.global_episode()) - 1 ? kept : lost)
           .push_back(std::move(row));
@@ -171,15 +153,13 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
     std::string moved;
     const fs::path rewound = dir / "eval-rewound.csv";
     if (fs::exists(rewound)) moved = ReadWholeFile(rewound.string());
-    if (moved.empty()) moved = learner::EvalCsvHeader();
-    for (const auto& row : lost) moved += learner::EvalCsvLine(row);
+    if (moved.empty()) moved = EvalCsvHeader();
+    for (const auto& row : lost) moved += EvalCsvLine(row);
     WriteFileAtomically(rewound.string(), moved);
     out.rewound_rows += static_cast<int64_t>(lost.size());
     result.curve = std::move(kept);
-    std::string text = learner::EvalCsvHeader();
-    for (const auto& row : result.curve) text += learner::EvalCsvLine(row);
     csv.close();
-    WriteFileAtomically(csv_path, text);
+    WriteFileAtomically(csv_path, EvalCsvText(result.curve));
     csv.open(csv_path, std::ios::app);
     // Stage results from the rewind point on are recomputed as evaluations
     // come; the kept evaluations of the rewound stage still count for 90%.
@@ -192,9 +172,9 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
     if (last && s.incarnation() > last->incarnation() &&
         s.global_episode() <= last->global_episode())
       rewind_to(s);
-    const learner::MlpPolicy policy(learner::MlpFromProto(s.actor()), scaler);
+    const MlpPolicy policy(MlpFromProto(s.actor()), scaler);
     const EpisodeConfig ep = FromProto(s.episode(), attractors, domain);
-    learner::EvalRow row;
+    EvalRow row;
     row.stage = static_cast<int>(s.stage());
     row.bound = ep.bound;
     row.episode = static_cast<int>(s.stage_episode());
@@ -205,7 +185,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
                         o.system.integrator);
     row.evaluated = true;
     row.wall_seconds = Since(t0);
-    csv << learner::EvalCsvLine(row) << std::flush;
+    csv << EvalCsvLine(row) << std::flush;
     result.curve.push_back(row);
     ++out.evaluated;
 
@@ -249,7 +229,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
     out.run.to = s.episode().to_attractor();
     out.run.seed = s.seed();
     out.run.episodes = static_cast<int>(s.episodes_per_stage());
-    out.run.episode.reward = s.episode().reward();
+    out.run.reward = s.episode().reward();
   };
 
   // Writes what was evaluated: summary.json, the stage policies,
@@ -264,8 +244,8 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
     }
     result.wall_seconds = Since(t0);
     out.rejected = static_cast<int64_t>(reader.RejectedTotal());
-    out.run.eval = o.eval;
-    if (!result.curve.empty()) learner::WriteResults(o.run_dir, out.run, result);
+    out.run.eval_rollouts = o.eval.rollouts;
+    if (!result.curve.empty()) WriteResults(o.run_dir, out.run, result);
     WriteFileAtomically((dir / "evaluator.json").string(), EvaluatorJson(out));
     if (o.report && !result.curve.empty()) {
       ReportCommand command;
@@ -277,7 +257,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
       command.algo = out.run.algo;
       command.from = out.run.from;
       command.to = out.run.to;
-      command.reward = out.run.episode.reward;
+      command.reward = out.run.reward;
       std::ostringstream said;
       RunReport(command, said);
       if (progress) *progress << "[evaluator] " << said.str() << std::flush;

@@ -1,6 +1,6 @@
 // The evaluator process of the distributed runtime (`attractor-evaluator run`):
 // subscribes to EpisodePolicy (the learner's policy at the end of every
-// episode), evaluates each one (learner/trainer.h's evaluation: the
+// episode), evaluates each one (common/rollout/evaluation.h: the
 // deterministic policy from EvalConfig's initial states, success and verified
 // success), publishes an EvalReport per evaluation and appends it to the run
 // directory's eval.csv. When it falls behind it evaluates the newest policy of
@@ -27,13 +27,13 @@
 #include <vector>
 
 #include "attractor.pb.h"
-#include "common/basin_classifier.h"
+#include "common/basins/basin_classifier.h"
 #include "common/config.h"
 #include "common/dds/participant.h"
 #include "common/labeler.h"
-#include "evaluator/evaluation.h"
-#include "learner/basin_source.h"
-#include "learner/trainer.h"
+#include "common/basins/reward_basins.h"
+#include "common/rollout/evaluation.h"
+#include "common/run/run_dir.h"
 
 namespace attractor {
 
@@ -52,16 +52,10 @@ struct EvaluatorOptions {
 // Throws InputError naming the field.
 void Validate(const EvaluatorOptions& options);
 
-struct EvaluatorResult {
-  learner::TrainerConfig run;   // what the snapshots said: algo, direction, seed, bounds
-  learner::TrainResult result;  // the evaluated curve and the stage summaries
-  int64_t received = 0;         // valid episode snapshots
-  int64_t evaluated = 0;
-  int64_t rejected = 0;  // refused by the reader (other run, system, schema; bad body)
-  std::vector<uint64_t> skipped_versions;  // received, not evaluated
-  int rewinds = 0;                         // learner restarts seen
-  int64_t rewound_rows = 0;                // evaluations moved to eval-rewound.csv
-  bool finished = false;                   // the learner's final snapshot arrived
+// The counters (evaluator.json), and what was evaluated.
+struct EvaluatorResult : EvaluatorCounts {
+  RunConfig run;     // what the snapshots said: algo, direction, seed, bounds
+  RunResult result;  // the evaluated curve and the stage summaries
 };
 
 // Which of the pending snapshots (in arrival order) to evaluate next: the

@@ -1,9 +1,6 @@
 // attractor-evaluator: attractors, ground-truth basin labels, single episodes
 // and basin models of a forced dynamical system. Thin front end over
 // commands.h.
-#include <atomic>
-#include <csignal>
-#include <cstdlib>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -11,7 +8,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "common/cli_flags.h"
+#include "common/cli/run_main.h"
+#include "common/cli/system_flags.h"
 #include "common/config.h"
 #include "common/dds/cli_flags.h"
 #include "common/errors.h"
@@ -21,7 +19,8 @@
 #include "evaluator/eval_process.h"
 #include "evaluator/reproduction_report.h"
 #include "evaluator/run_report.h"
-#include "learner/basin_source.h"
+#include "common/basins/build.h"
+#include "common/basins/reward_basins.h"
 
 namespace {
 
@@ -29,20 +28,11 @@ using attractor::SystemConfig;
 
 constexpr char kProgram[] = "attractor-evaluator";
 
-// Set by SIGINT/SIGTERM; long commands stop at their next check. A second
-// signal exits at once (files are written atomically, so none is left torn).
-std::atomic<bool> g_stop{false};
-extern "C" void OnSignal(int) {
-  if (g_stop.exchange(true)) std::_Exit(130);
-}
-
 using attractor::cli::AddSystemFlags;
 using attractor::cli::kNonNegative;
-using attractor::cli::OneLine;
 using attractor::cli::Resolve;
 using attractor::cli::SystemFlags;
 
-int Fail(const std::string& message) { return attractor::cli::Fail(kProgram, message); }
 
 }  // namespace
 
@@ -106,7 +96,7 @@ int main(int argc, char** argv) {
       app.add_subcommand("basins", "Build, check and use basin models (labeled grids)");
   basins_cmd->require_subcommand(1);
 
-  attractor::BasinsBuildCommand build;
+  attractor::BasinBuildOptions build;
   SystemFlags build_flags;
   CLI::App* build_cmd = basins_cmd->add_subcommand(
       "build",
@@ -286,7 +276,7 @@ int main(int argc, char** argv) {
   if (const int status = attractor::cli::Parse(app, argc, argv, kProgram); status >= 0)
     return status;
 
-  try {
+  return attractor::cli::RunMain(kProgram, [&] {
     if (attractors_cmd->parsed()) {
       attractors.system = Resolve(attractors_flags);
       attractor::RunAttractors(attractors, std::cout);
@@ -299,10 +289,9 @@ int main(int argc, char** argv) {
     } else if (build_cmd->parsed()) {
       build.system = Resolve(build_flags);
       build.progress = !no_progress;
-      build.stop = &g_stop;
-      std::signal(SIGINT, OnSignal);
-      std::signal(SIGTERM, OnSignal);
-      return attractor::RunBasinsBuild(build, std::cout, std::cerr);
+      build.stop = &attractor::cli::StopFlag();
+      attractor::cli::InstallStopHandlers();
+      return attractor::BuildBasinModel(build, std::cout, std::cerr);
     } else if (check_cmd->parsed()) {
       check.system = Resolve(check_flags);
       attractor::RunBasinsCheck(check, std::cout);
@@ -318,17 +307,17 @@ int main(int argc, char** argv) {
       run.participant.name = "attractor-evaluator";
       attractor::Validate(run);
       attractor::SystemPtr system = attractor::BuildSystem(run.system);
-      attractor::RewardBasins basins = attractor::LoadRewardBasins(run.system, run.basin_model);
-      std::signal(SIGINT, OnSignal);
-      std::signal(SIGTERM, OnSignal);
-      const auto out = attractor::RunEvaluator(system, basins, run, &std::cerr, &g_stop);
-      std::cout << attractor::learner::SuccessTable(out.run, out.result);
+      attractor::RewardBasins basins = attractor::PrepareRewardBasins(run.system, run.basin_model);
+      attractor::cli::InstallStopHandlers();
+      const auto out =
+          attractor::RunEvaluator(system, basins, run, &std::cerr, &attractor::cli::StopFlag());
+      std::cout << attractor::SuccessTable(out.run, out.result);
       std::cout << "evaluated " << out.evaluated << " of " << out.received << " policies (skipped "
                 << out.skipped_versions.size() << ", rejected " << out.rejected
                 << ")\nrun directory: " << run.run_dir << "\n";
       if (!out.finished) {
         std::cerr << kProgram << ": interrupted; the run directory holds the evaluations done\n";
-        return 130;
+        return attractor::cli::kExitInterrupted;
       }
     } else if (plot_cmd->parsed()) {
       plot.system = Resolve(plot_flags);
@@ -337,11 +326,6 @@ int main(int argc, char** argv) {
       classify.system = Resolve(classify_flags);
       attractor::RunBasinsClassify(classify, std::cin, std::cout);
     }
-  } catch (const attractor::InputError& e) {
-    return Fail(e.what());
-  } catch (const std::exception& e) {
-    std::cerr << kProgram << ": error: " << OneLine(e.what()) << std::endl;
-    return 1;
-  }
-  return 0;
+    return attractor::cli::kExitOk;
+  });
 }

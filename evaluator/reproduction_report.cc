@@ -18,8 +18,10 @@
 #include "common/systems.h"
 #include "evaluator/basin_plot.h"
 #include "evaluator/gnuplot.h"
-#include "evaluator/run_dir.h"
-#include "learner/basin_source.h"
+#include "common/run/run_dir.h"
+#include "evaluator/switch_replay.h"
+#include "common/basins/build.h"
+#include "common/basins/reward_basins.h"
 
 namespace attractor {
 namespace {
@@ -304,7 +306,7 @@ void RunReproduction(const ReproductionCommand& command, std::ostream& out) {
   for (const auto& r : runs) stages[&r] = Stages(r);
   const std::string gnuplot = FindGnuplot(command.gnuplot);
   SystemPtr system = BuildSystem(command.system);
-  RewardBasins basins = LoadRewardBasins(command.system, command.basin_model);
+  RewardBasins basins = PrepareRewardBasins(command.system, command.basin_model);
   const AttractorSet& set = basins.classifier->attractors();
   for (const auto& r : runs)
     for (const std::string& name : {r.config.from, r.config.to})
@@ -314,13 +316,13 @@ void RunReproduction(const ReproductionCommand& command, std::ostream& out) {
 
   // Groups of seeds, sorted: "paper" first, then variant, algo, direction.
   auto rank = [&](const Run& r) {
-    return std::make_tuple(r.config.variant != "paper", r.config.variant, r.config.algo,
+    return std::make_tuple(r.config.VariantName() != "paper", r.config.VariantName(), r.config.algo,
                            set.Find(r.config.from), set.Find(r.config.to));
   };
   std::map<decltype(rank(runs[0])), Group> by_key;
   for (const auto& r : runs) {
     Group& g = by_key[rank(r)];
-    g.variant = r.config.variant;
+    g.variant = r.config.VariantName();
     g.algo = r.config.algo;
     g.from = r.config.from;
     g.to = r.config.to;
@@ -467,7 +469,7 @@ void RunReproduction(const ReproductionCommand& command, std::ostream& out) {
             title += std::string(title.empty() ? "" : "; ") + pair[d]->Direction() + ": no policy";
             continue;
           }
-          const learner::MlpPolicy policy = LoadPolicy(pf.string(), domain);
+          const MlpPolicy policy = LoadPolicy(pf.string(), domain);
           EpisodeConfig ep;
           ep.bound = bound;
           ep.from = set.Find(pair[d]->from);

@@ -11,19 +11,18 @@
 #include <sstream>
 #include <vector>
 
-#include <toml++/toml.h>
-
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/episode.h"
 #include "common/integrator.h"
 #include "common/systems.h"
 #include "evaluator/gnuplot.h"
-#include "evaluator/run_dir.h"
-#include "learner/basin_source.h"
-#include "learner/mlp_policy.h"
-#include "learner/network_proto.h"
-#include "learner/trainer.h"
+#include "common/run/run_dir.h"
+#include "evaluator/switch_replay.h"
+#include "common/basins/build.h"
+#include "common/basins/reward_basins.h"
+#include "common/policy/mlp_policy.h"
+#include "common/policy/network_proto.h"
 
 namespace attractor {
 namespace {
@@ -40,120 +39,6 @@ std::string Fmt(double v, int digits = 2) {
 
 }  // namespace
 
-std::vector<CurveRow> ReadCurve(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("cannot read '" + path + "'");
-  std::stringstream whole;
-  whole << in.rdbuf();
-  const std::string text = whole.str();
-  const std::string header = learner::EvalCsvHeader();
-  if (text.compare(0, header.size(), header) != 0)
-    throw InputError("'" + path + "' is not an eval.csv (header)");
-  std::vector<CurveRow> rows;
-  size_t pos = header.size();
-  for (int n = 2; pos < text.size(); ++n) {
-    const size_t eol = text.find('\n', pos);
-    const std::string where = "'" + path + "' line " + std::to_string(n);
-    if (eol == std::string::npos) throw InputError(where + ": truncated (no end of line)");
-    const std::string line = text.substr(pos, eol - pos);
-    pos = eol + 1;
-    std::vector<double> v;
-    std::stringstream ss(line);
-    for (std::string cell; std::getline(ss, cell, ',');) {
-      char* end = nullptr;
-      v.push_back(std::strtod(cell.c_str(), &end));
-      if (cell.empty() || *end != '\0' || !std::isfinite(v.back()))
-        throw InputError(where + ": '" + cell + "' is not a number");
-    }
-    if (v.size() != 13)
-      throw InputError(where + ": expected 13 columns, got " + std::to_string(v.size()));
-    CurveRow r;
-    r.stage = static_cast<int>(v[0]);
-    r.bound = v[1];
-    r.episode = static_cast<int>(v[2]);
-    r.global_episode = static_cast<int>(v[3]);
-    r.env_steps = v[4];
-    r.success = v[6];
-    r.verified = v[7];
-    r.ret = v[8];
-    r.ret_std = v[9];
-    r.time = v[10];
-    r.impulse = v[11];
-    r.wall = v[12];
-    r.line = n;
-    if (r.stage < 0 || r.episode < 1 || r.global_episode < 1 || r.bound <= 0)
-      throw InputError(where + ": stage, episode or bound out of range");
-    rows.push_back(r);
-  }
-  if (rows.empty()) throw InputError("'" + path + "' has no episodes");
-  return rows;
-}
-
-RunConfig ReadRunConfig(const std::string& path) {
-  toml::table file;
-  try {
-    file = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    throw InputError("cannot read '" + path + "' line " + std::to_string(e.source().begin.line) +
-                     ": " + std::string(e.description()));
-  }
-  const auto run = file["run"];
-  auto bad = [&](const std::string& key, const char* what) {
-    return InputError("'" + path + "': [run] " + key + " " + what);
-  };
-  auto text = [&](const char* key) {
-    if (!run[key]) throw bad(key, "missing");
-    const auto v = run[key].value<std::string>();
-    if (!v || v->empty()) throw bad(key, "is not a non-empty string");
-    return *v;
-  };
-  auto integer = [&](const char* key) {
-    if (!run[key]) throw bad(key, "missing");
-    const auto v = run[key].value<int64_t>();
-    if (!v || *v < 0) throw bad(key, "is not an integer >= 0");
-    return *v;
-  };
-  RunConfig c;
-  c.algo = text("algo");
-  c.from = text("from");
-  c.to = text("to");
-  if (run["variant"]) c.variant = text("variant");
-  if (run["reward"]) {
-    const auto v = run["reward"].value<std::string>();
-    if (!v) throw bad("reward", "is not a string");
-    c.reward = *v;
-  }
-  c.seed = static_cast<uint64_t>(integer("seed"));
-  c.episodes = static_cast<int>(integer("episodes"));
-  const toml::array* bounds = run["bounds"].as_array();
-  if (!bounds) throw bad("bounds", "missing (an array of numbers)");
-  for (const auto& b : *bounds) {
-    const auto v = b.value<double>();
-    if (!v || !(*v > 0) || !std::isfinite(*v)) throw bad("bounds", "holds a value that is not > 0");
-    c.bounds.push_back(*v);
-  }
-  if (c.bounds.empty()) throw bad("bounds", "is empty");
-  return c;
-}
-
-std::string PolicyFileName(double bound) {
-  std::ostringstream name;
-  name << "policy-F" << bound << ".pb";
-  return name.str();
-}
-
-learner::MlpPolicy LoadPolicy(const std::string& path, const Domain& domain) {
-  pb::NetworkParams params;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("cannot read '" + path + "'");
-  if (!params.ParseFromIstream(&in)) throw InputError("'" + path + "' does not parse");
-  try {
-    return learner::MlpPolicy(learner::MlpFromProto(params), learner::ObservationScaler(domain));
-  } catch (const InputError& e) {
-    throw InputError("'" + path + "': " + e.what());
-  }
-}
-
 SwitchStart DrawSwitchStart(SystemPtr system, BasinClassifier& basins, const EpisodeConfig& ep,
                             uint64_t seed, const IntegratorOptions& integ) {
   std::shared_ptr<BasinClassifier> shared(&basins, [](BasinClassifier*) {});
@@ -165,7 +50,7 @@ SwitchStart DrawSwitchStart(SystemPtr system, BasinClassifier& basins, const Epi
 }
 
 SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins,
-                           const learner::MlpPolicy& policy, const EpisodeConfig& ep,
+                           const MlpPolicy& policy, const EpisodeConfig& ep,
                            const SwitchStart& start, const IntegratorOptions& integ, double t0,
                            double free_time) {
   const double omega = system->ForcingFrequency();
@@ -209,7 +94,7 @@ SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins,
 }
 
 std::vector<SwitchSample> SimulateSwitch(SystemPtr system, BasinClassifier& basins,
-                                         const learner::MlpPolicy& policy, const EpisodeConfig& ep,
+                                         const MlpPolicy& policy, const EpisodeConfig& ep,
                                          uint64_t seed, const IntegratorOptions& integ) {
   return SimulateSwitch(system, basins, policy, ep,
                         DrawSwitchStart(system, basins, ep, seed, integ), integ)
@@ -222,17 +107,11 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
   const auto rows = ReadCurve((dir / "eval.csv").string());
   std::string algo = command.algo, from = command.from, to = command.to, reward = command.reward;
   if (algo.empty()) {
-    toml::table run;
-    try {
-      run = toml::parse_file((dir / "config.toml").string());
-    } catch (const toml::parse_error& e) {
-      throw InputError("cannot read '" + (dir / "config.toml").string() + "': " +
-                       std::string(e.description()));
-    }
-    algo = run["run"]["algo"].value_or(std::string("?"));
-    from = run["run"]["from"].value_or(std::string("SA"));
-    to = run["run"]["to"].value_or(std::string("LA"));
-    reward = run["run"]["reward"].value_or(std::string());
+    const RunConfig run = ReadRunConfig((dir / "config.toml").string());
+    algo = run.algo;
+    from = run.from;
+    to = run.to;
+    reward = run.reward;
   }
   const std::string gnuplot = FindGnuplot(command.gnuplot);
 
@@ -300,7 +179,7 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
 
   // Switch time series, one row of panels per stage policy.
   SystemPtr system = BuildSystem(command.system);
-  RewardBasins basins = LoadRewardBasins(command.system, command.basin_model);
+  RewardBasins basins = PrepareRewardBasins(command.system, command.basin_model);
   const AttractorSet& set = basins.classifier->attractors();
   EpisodeConfig ep;
   ep.from = set.Find(from);
@@ -309,7 +188,7 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
     throw InputError("config.toml names attractors " + from + ", " + to + " (model has " +
                      set.Names() + ")");
   ep.domain = ResolveDomain(*system, command.system);
-  const learner::ObservationScaler scaler(ep.domain);
+  const ObservationScaler scaler(ep.domain);
   std::ostringstream csv, sgp;
   csv << "stage,bound,t,x,v,action,phase\n";
   const std::string switch_png = (dir / "switch.png").string();
@@ -329,7 +208,7 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
       std::ifstream in(pf, std::ios::binary);
       if (!params.ParseFromIstream(&in)) throw InputError("'" + pf.string() + "' does not parse");
     }
-    const learner::MlpPolicy policy(learner::MlpFromProto(params), scaler);
+    const MlpPolicy policy(MlpFromProto(params), scaler);
     ep.bound = stages[i].bound;
     const auto trace = SimulateSwitch(system, *basins.For(reward), policy, ep, command.seed,
                                       command.system.integrator);

@@ -8,7 +8,7 @@
 
 #include <cstdint>
 
-#include "learner/scalar.h"
+#include "common/policy/scalar.h"
 
 namespace attractor::learner {
 

@@ -18,8 +18,8 @@
 #include "common/rng.h"
 #include "learner/adam.h"
 #include "learner/cem_fit.h"
-#include "learner/mlp.h"
-#include "learner/mlp_policy.h"
+#include "common/policy/mlp.h"
+#include "common/policy/mlp_policy.h"
 
 namespace attractor::learner {
 

@@ -18,8 +18,8 @@
 
 #include "common/rng.h"
 #include "learner/adam.h"
-#include "learner/mlp.h"
-#include "learner/scalar.h"
+#include "common/policy/mlp.h"
+#include "common/policy/scalar.h"
 
 namespace attractor::learner {
 

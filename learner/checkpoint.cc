@@ -3,7 +3,7 @@
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
-#include "learner/network_proto.h"
+#include "learner/critic_proto.h"
 
 namespace attractor::learner {
 namespace {
@@ -58,7 +58,7 @@ pb::Checkpoint MakeCheckpoint(CemLearner& cem, const pb::SystemSpec& system,
                               const RunPosition& at) {
   pb::Checkpoint c = Base("cem", system, at, cem.rng());
   c.set_policy_version(cem.version());
-  *c.mutable_actor() = learner::ToProto(cem.policy());
+  *c.mutable_actor() = ToProto(cem.policy());
   *c.mutable_actor_optimizer() = ToProto(cem.optimizer());
   c.set_stale(cem.stale());
   c.set_rejected(cem.rejected());
@@ -69,10 +69,10 @@ pb::Checkpoint MakeCheckpoint(DdpgLearner& d, const pb::SystemSpec& system, cons
   pb::Checkpoint c = Base("ddpg", system, at, d.rng());
   Ddpg& n = d.ddpg();
   c.set_policy_version(d.version());
-  *c.mutable_actor() = learner::ToProto(n.actor());
-  *c.mutable_critic() = learner::ToProto(n.critic());
-  *c.mutable_target_actor() = learner::ToProto(n.target_actor());
-  *c.mutable_target_critic() = learner::ToProto(n.target_critic());
+  *c.mutable_actor() = ToProto(n.actor());
+  *c.mutable_critic() = ToProto(n.critic());
+  *c.mutable_target_actor() = ToProto(n.target_actor());
+  *c.mutable_target_critic() = ToProto(n.target_critic());
   *c.mutable_actor_optimizer() = ToProto(n.actor_optimizer());
   *c.mutable_critic_optimizer() = ToProto(n.critic_optimizer());
   const std::vector<Scalar> rows = d.replay().Rows();
@@ -86,7 +86,7 @@ pb::Checkpoint MakeCheckpoint(DdpgLearner& d, const pb::SystemSpec& system, cons
 
 RunPosition Restore(const pb::Checkpoint& c, CemLearner* cem) {
   CheckAlgorithm(c, "cem");
-  learner::FromProto(c.actor(), &cem->mutable_policy());
+  FromProto(c.actor(), &cem->mutable_policy());
   FromProto(c.actor_optimizer(), &cem->optimizer(), "policy");
   cem->SetCounters(c.policy_version(), c.stale(), c.rejected());
   return Position(c, cem->rng());
@@ -95,10 +95,10 @@ RunPosition Restore(const pb::Checkpoint& c, CemLearner* cem) {
 RunPosition Restore(const pb::Checkpoint& c, DdpgLearner* d) {
   CheckAlgorithm(c, "ddpg");
   Ddpg& n = d->ddpg();
-  learner::FromProto(c.actor(), &n.actor());
-  learner::FromProto(c.critic(), &n.critic());
-  learner::FromProto(c.target_actor(), &n.target_actor());
-  learner::FromProto(c.target_critic(), &n.target_critic());
+  FromProto(c.actor(), &n.actor());
+  FromProto(c.critic(), &n.critic());
+  FromProto(c.target_actor(), &n.target_actor());
+  FromProto(c.target_critic(), &n.target_critic());
   FromProto(c.actor_optimizer(), &n.actor_optimizer(), "actor");
   FromProto(c.critic_optimizer(), &n.critic_optimizer(), "critic");
   if (c.replay_row_size() != static_cast<uint32_t>(d->replay().row_size()))

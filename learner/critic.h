@@ -14,8 +14,8 @@
 
 #include <cstdint>
 
-#include "learner/dense.h"
-#include "learner/scalar.h"
+#include "common/policy/dense.h"
+#include "common/policy/scalar.h"
 
 namespace attractor::learner {
 

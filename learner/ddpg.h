@@ -7,10 +7,10 @@
 
 #include <cstdint>
 
-#include "actor/rollout.h"
+#include "common/rollout/rollout.h"
 #include "common/rng.h"
 #include "learner/ddpg_update.h"
-#include "learner/mlp_policy.h"
+#include "common/policy/mlp_policy.h"
 #include "learner/replay_buffer.h"
 
 namespace attractor::learner {

@@ -28,8 +28,8 @@
 
 #include "learner/adam.h"
 #include "learner/critic.h"
-#include "learner/mlp.h"
-#include "learner/scalar.h"
+#include "common/policy/mlp.h"
+#include "common/policy/scalar.h"
 
 namespace attractor::learner {
 

@@ -14,39 +14,34 @@
 #include <thread>
 #include <vector>
 
-#include "actor/rollout.h"
-#include "common/dds/topics.h"
+#include "common/rollout/rollout.h"
+#include "common/dds/channels.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
 
 namespace attractor::learner {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double Since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-class DdsSource final : public ExperienceSource {
+// The experience of a run from actors over channels (DDS in production).
+class ChannelSource final : public ExperienceSource {
  public:
-  DdsSource(std::shared_ptr<dds::Participant> participant, const TrainerConfig& config,
-            const DdsRunOptions& options, pb::SystemSpec system, const AttractorSet& attractors,
-            int obs_dim, std::ostream* progress, const std::atomic<bool>* stop)
+  ChannelSource(const LearnerChannels& channels, const TrainerConfig& config,
+                const DdsRunOptions& options, pb::SystemSpec system, const AttractorSet& attractors,
+                std::ostream* progress, const std::atomic<bool>* stop)
       : config_(config),
         options_(options),
         system_(std::move(system)),
         attractors_(attractors),
-        obs_dim_(obs_dim),
         progress_(progress),
         stop_(stop),
-        participant_(participant),
-        policy_writer_(participant, pb::PAYLOAD_KIND_POLICY),
-        episode_writer_(participant, pb::PAYLOAD_KIND_EPISODE_POLICY),
-        eval_writer_(participant, pb::PAYLOAD_KIND_EVAL_REPORT),
-        reader_(participant, pb::PAYLOAD_KIND_TRAJECTORY, ReaderOptionsFor(system_, obs_dim_)),
-        policy_probe_(participant, pb::PAYLOAD_KIND_POLICY),
-        instance_(std::random_device{}() * (uint64_t{1} << 32) + std::random_device{}()) {}
+        policy_writer_(channels.policies),
+        episode_writer_(channels.episode_policies),
+        eval_writer_(channels.reports),
+        reader_(channels.trajectories),
+        policy_probe_(channels.other_learners),
+        clock_(channels.clock),
+        instance_(std::random_device{}() * (uint64_t{1} << 32) + std::random_device{}()),
+        last_arrival_(clock_.Now()) {}
 
   void Start(const RunPosition& at) override {
     at_ = at;
@@ -60,7 +55,7 @@ class DdsSource final : public ExperienceSource {
     at_.episode = 0;
     episode_ = ToProto(ep, attractors_);
     credit_ = 0.0;
-    last_arrival_ = Clock::now();
+    last_arrival_ = clock_.Now();
     Publish(l, /*final=*/false);
   }
 
@@ -115,9 +110,9 @@ class DdsSource final : public ExperienceSource {
     std::snprintf(line, sizeof line,
                   "[dds] actors %d  trajectories %lld (used %lld, stale %lld, rejected %lld)  "
                   "updates/env step %.3f  staleness %.2f (max %d) publications, %.1f updates\n",
-                  reader_.MatchedWriters(), static_cast<long long>(stats_.trajectories),
+                  reader_.Peers(), static_cast<long long>(stats_.trajectories),
                   static_cast<long long>(stats_.used), static_cast<long long>(stats_.stale),
-                  static_cast<long long>(reader_.RejectedTotal()), stats_.UpdatesPerEnvStep(),
+                  static_cast<long long>(reader_.Rejected()), stats_.UpdatesPerEnvStep(),
                   stats_.mean_staleness, stats_.max_staleness, stats_.mean_staleness_updates);
     return line;
   }
@@ -130,11 +125,10 @@ class DdsSource final : public ExperienceSource {
 
   DdsRunStats stats() const {
     DdsRunStats s = stats_;
-    s.rejected = static_cast<int64_t>(reader_.RejectedTotal());
+    s.rejected = static_cast<int64_t>(reader_.Rejected());
     return s;
   }
 
- private:
   // Trajectories of another system, or with sizes, values or actions that
   // cannot be learned from, are rejected (and counted) by the reader.
   static dds::ReaderOptions ReaderOptionsFor(const pb::SystemSpec& system, int obs_dim) {
@@ -154,6 +148,9 @@ class DdsSource final : public ExperienceSource {
     };
     return o;
   }
+
+ private:
+  double Since(double t0) const { return clock_.Now() - t0; }
 
   // Published versions: the incarnation (learner restarts) in the high bits,
   // so that they keep increasing across --resume.
@@ -191,7 +188,7 @@ class DdsSource final : public ExperienceSource {
   void Publish(Learners l, bool final) {
     pb::PolicySnapshot s = Snapshot(l, final);
     if (l.cem) {
-      const int actors = std::max(1, reader_.MatchedWriters());
+      const int actors = std::max(1, reader_.Peers());
       s.set_max_trajectories_per_version(
           static_cast<uint32_t>((config_.cem.trajectories + actors - 1) / actors));
     } else {
@@ -214,19 +211,18 @@ class DdsSource final : public ExperienceSource {
     bool asked = false;
     while (!Stopped()) {
       CheckOtherLearners();
-      stats_.max_actors = std::max(stats_.max_actors, reader_.MatchedWriters());
-      if (auto r = reader_.WaitPop(std::chrono::milliseconds(asked || !go_on ? 100 : 5))) {
-        last_arrival_ = Clock::now();
+      stats_.max_actors = std::max(stats_.max_actors, reader_.Peers());
+      if (auto t = reader_.WaitPop(asked || !go_on ? 0.1 : 0.005)) {
+        last_arrival_ = clock_.Now();
         ++stats_.trajectories;
-        return r->As<pb::Trajectory>();
+        return t;
       }
       if (Since(last_arrival_) > options_.idle_timeout) {
         std::ostringstream msg;
         msg << "no trajectory arrived for " << options_.idle_timeout << " s ("
-            << reader_.MatchedWriters() << " actors matched; are attractor-actor processes "
-            << "running with the same --dds-domain and --run-id?; "
-            << participant_->DiscoveryStatus() << ")";
-        if (reader_.RejectedTotal() > 0) msg << "; last rejection: " << reader_.LastRejection();
+            << reader_.Peers() << " actors matched; are attractor-actor processes "
+            << "running with the same --dds-domain and --run-id?; " << reader_.Status() << ")";
+        if (reader_.Rejected() > 0) msg << "; last rejection: " << reader_.LastRejection();
         throw std::runtime_error(msg.str());
       }
       if (go_on && !asked) {
@@ -320,7 +316,7 @@ class DdsSource final : public ExperienceSource {
   // our own, skipped by instance).
   void CheckOtherLearners() {
     while (auto r = policy_probe_.TryPop()) {
-      const auto& s = r->As<pb::PolicySnapshot>();
+      const pb::PolicySnapshot& s = *r;
       if (s.learner_instance() == instance_) continue;
       const std::string run = "'" + options_.participant.run_id + "'";
       if (s.incarnation() > at_.incarnation)
@@ -357,30 +353,29 @@ class DdsSource final : public ExperienceSource {
       *progress_ << line << std::flush;
     }
     ++it->second;
-    last_used_[t.actor_id()] = Clock::now();
+    last_used_[t.actor_id()] = clock_.Now();
   }
 
   const TrainerConfig& config_;
   DdsRunOptions options_;
   pb::SystemSpec system_;
   const AttractorSet& attractors_;
-  int obs_dim_;
   std::ostream* progress_;
   const std::atomic<bool>* stop_;
-  std::shared_ptr<dds::Participant> participant_;
-  dds::EnvelopeWriter policy_writer_;
-  dds::EnvelopeWriter episode_writer_;
-  dds::EnvelopeWriter eval_writer_;
-  dds::EnvelopeReader reader_;
-  dds::EnvelopeReader policy_probe_;  // Policy of this run: another learner?
+  Outbox<pb::PolicySnapshot>& policy_writer_;
+  Outbox<pb::PolicySnapshot>& episode_writer_;
+  Outbox<pb::EvalReport>& eval_writer_;
+  Inbox<pb::Trajectory>& reader_;
+  Inbox<pb::PolicySnapshot>& policy_probe_;  // Policy of this run: another learner?
+  const Clock& clock_;
   uint64_t instance_;                 // ours, in every snapshot
   std::set<uint64_t> others_warned_;  // older learners' instances
   pb::EpisodeConfig episode_;
   std::vector<uint64_t> published_;  // versions, ascending
   double credit_ = 0.0;              // ddpg rate limiter: updates owed
-  Clock::time_point last_arrival_ = Clock::now();
+  double last_arrival_;  // clock_ times
   DdsRunStats stats_;
-  std::map<uint32_t, Clock::time_point> last_used_;  // per tracked actor id
+  std::map<uint32_t, double> last_used_;  // per tracked actor id
   int64_t stats_printed_at_ = -1;
   std::optional<pb::PolicySnapshot> last_snapshot_;
   std::optional<pb::PolicySnapshot> last_episode_snapshot_;
@@ -398,22 +393,20 @@ void Validate(const DdsRunOptions& o) {
     throw InputError("max trajectories per version must be >= 0");
 }
 
-DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
-                            GroundTruthLabeler& truth, const TrainerConfig& config,
-                            const DdsRunOptions& options, std::ostream* progress,
-                            const std::atomic<bool>* stop) {
+DdsTrainResult TrainOverChannels(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                                 GroundTruthLabeler& truth, const TrainerConfig& config,
+                                 const DdsRunOptions& options, const LearnerChannels& channels,
+                                 std::ostream* progress, const std::atomic<bool>* stop) {
   Validate(options);
   Validate(config, reward_basins->attractors());
   const Domain domain =
       config.episode.domain.empty() ? system->DefaultDomain() : config.episode.domain;
-  auto participant = dds::MakeParticipant(options.participant);
-  DdsSource source(participant, config, options, ToProto(*system, domain),
-                   reward_basins->attractors(), system->Dim() + 1, progress, stop);
+  ChannelSource source(channels, config, options, ToProto(*system, domain),
+                       reward_basins->attractors(), progress, stop);
   DdsTrainResult out;
   auto finish = [&](const TrainResult* result) {
     source.PublishFinal(result);
-    // Reliable delivery of the final snapshot before the writer goes away.
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    if (channels.after_final) channels.after_final();
   };
   try {
     out.train = Train(system, reward_basins, truth, config, source, progress, stop);
@@ -427,6 +420,32 @@ DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> r
   source.FinalStatsLine();
   finish(&out.train);
   return out;
+}
+
+DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                            GroundTruthLabeler& truth, const TrainerConfig& config,
+                            const DdsRunOptions& options, std::ostream* progress,
+                            const std::atomic<bool>* stop) {
+  Validate(options);
+  const Domain domain =
+      config.episode.domain.empty() ? system->DefaultDomain() : config.episode.domain;
+  auto participant = dds::MakeParticipant(options.participant);
+  using dds::DdsInbox;
+  using dds::DdsOutbox;
+  DdsOutbox<pb::PolicySnapshot> policies(participant, pb::PAYLOAD_KIND_POLICY);
+  DdsOutbox<pb::PolicySnapshot> episode_policies(participant, pb::PAYLOAD_KIND_EPISODE_POLICY);
+  DdsOutbox<pb::EvalReport> reports(participant, pb::PAYLOAD_KIND_EVAL_REPORT);
+  DdsInbox<pb::Trajectory> trajectories(
+      participant, pb::PAYLOAD_KIND_TRAJECTORY,
+      ChannelSource::ReaderOptionsFor(ToProto(*system, domain), system->Dim() + 1));
+  DdsInbox<pb::PolicySnapshot> other_learners(participant, pb::PAYLOAD_KIND_POLICY);
+  const SteadyClock clock;
+  const LearnerChannels channels{
+      policies, episode_policies, reports, trajectories, other_learners, clock,
+      // Reliable delivery of the final snapshot before the writers go away.
+      [] { std::this_thread::sleep_for(std::chrono::milliseconds(500)); }};
+  return TrainOverChannels(system, reward_basins, truth, config, options, channels, progress,
+                           stop);
 }
 
 std::string LearnerTable(const TrainerConfig& c, const DdsTrainResult& r) {
@@ -451,21 +470,6 @@ std::string LearnerTable(const TrainerConfig& c, const DdsTrainResult& r) {
                 s.UpdatesPerEnvStep(), s.mean_staleness, s.max_staleness, r.train.checkpoints);
   out << line;
   return out.str();
-}
-
-std::string StatsJson(const DdsRunStats& s) {
-  std::ostringstream js;
-  js << "{\"trajectories\":" << s.trajectories << ",\"used\":" << s.used << ",\"stale\":" << s.stale
-     << ",\"rejected\":" << s.rejected << ",\"used_env_steps\":" << s.used_env_steps
-     << ",\"updates\":" << s.updates << ",\"updates_per_env_step\":" << s.UpdatesPerEnvStep()
-     << ",\"publications\":" << s.publications << ",\"mean_staleness\":" << s.mean_staleness
-     << ",\"max_staleness\":" << s.max_staleness
-     << ",\"mean_staleness_updates\":" << s.mean_staleness_updates
-     << ",\"max_actors\":" << s.max_actors << ",\"go_on\":" << s.go_on << ",\"used_per_actor\":{";
-  const char* sep = "";
-  for (const auto& [id, n] : s.used_per_actor) js << sep << '"' << id << "\":" << n, sep = ",";
-  js << "},\"used_other_actors\":" << s.used_other_actors << "}\n";
-  return js.str();
 }
 
 }  // namespace attractor::learner

@@ -37,12 +37,14 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <iosfwd>
 #include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
 
+#include "common/channels.h"
 #include "common/dds/participant.h"
 #include "learner/trainer.h"
 
@@ -58,30 +60,6 @@ struct DdsRunOptions {
 
 // Throws InputError naming the field.
 void Validate(const DdsRunOptions& options);
-
-// Measured over the whole run.
-struct DdsRunStats {
-  int64_t trajectories = 0;  // received and valid (used or stale)
-  int64_t used = 0;          // learned from
-  int64_t stale = 0;         // other version (cem), other stage, or too old (ddpg)
-  int64_t rejected = 0;      // refused by the reader (other run/system/schema, bad body)
-  int64_t used_env_steps = 0;
-  int64_t updates = 0;  // ddpg: applied updates
-  int64_t publications = 0;
-  double mean_staleness = 0.0;  // ddpg: publications behind, over used trajectories
-  int max_staleness = 0;
-  double mean_staleness_updates = 0.0;  // ddpg: updates behind, over used trajectories
-  int max_actors = 0;                   // most trajectory writers matched at once
-  int64_t go_on = 0;                    // ddpg: same version published again (actors go on)
-  // Used trajectories per actor id (the id an actor puts in its trajectories;
-  // at most kMaxTrackedActors ids, later ones are counted under "other").
-  std::map<uint32_t, int64_t> used_per_actor;
-  int64_t used_other_actors = 0;
-  static constexpr std::size_t kMaxTrackedActors = 256;
-  double UpdatesPerEnvStep() const {
-    return used_env_steps > 0 ? static_cast<double>(updates) / used_env_steps : 0.0;
-  }
-};
 
 struct DdsTrainResult {
   TrainResult train;
@@ -110,12 +88,27 @@ DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> r
                             const DdsRunOptions& options, std::ostream* progress,
                             const std::atomic<bool>* stop = nullptr);
 
+// What the distributed learner talks to: the topics above, and the clock.
+// TrainOverDds builds them over DDS; unit tests use the fakes of tests/fakes.
+struct LearnerChannels {
+  Outbox<pb::PolicySnapshot>& policies;          // Policy
+  Outbox<pb::PolicySnapshot>& episode_policies;  // EpisodePolicy
+  Outbox<pb::EvalReport>& reports;               // EvalReport
+  Inbox<pb::Trajectory>& trajectories;           // Trajectory, validated
+  Inbox<pb::PolicySnapshot>& other_learners;     // Policy of this run, read back
+  const Clock& clock;
+  std::function<void()> after_final;  // after the final snapshots (may be empty)
+};
+
+// TrainOverDds over any channels (options.participant unused).
+DdsTrainResult TrainOverChannels(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                                 GroundTruthLabeler& truth, const TrainerConfig& config,
+                                 const DdsRunOptions& options, const LearnerChannels& channels,
+                                 std::ostream* progress, const std::atomic<bool>* stop = nullptr);
+
 // The distributed learner's end-of-run table: per stage episodes and
 // environment steps, then the run's DDS figures (no success rates: those are
 // the evaluator's).
 std::string LearnerTable(const TrainerConfig& config, const DdsTrainResult& result);
-
-// stats as one JSON object (dds.json in the run directory).
-std::string StatsJson(const DdsRunStats& stats);
 
 }  // namespace attractor::learner

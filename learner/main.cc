@@ -3,8 +3,6 @@
 // evaluation in this process; otherwise (--run-id) the distributed learner:
 // attractor-actor processes roll out over DDS (learner/dds_trainer.h) and
 // evaluation runs here.
-#include <atomic>
-#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -12,14 +10,16 @@
 
 #include <CLI/CLI.hpp>
 
-#include "actor/noise_flags.h"
+#include "common/cli/noise_flags.h"
 #include "common/atomic_file.h"
-#include "common/cli_flags.h"
+#include "common/cli/run_main.h"
+#include "common/cli/system_flags.h"
 #include "common/dds/cli_flags.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
 #include "common/systems.h"
-#include "learner/basin_source.h"
+#include "common/basins/build.h"
+#include "common/basins/reward_basins.h"
 #include "learner/checkpoint.h"
 #include "learner/dds_trainer.h"
 #include "learner/trainer.h"
@@ -27,11 +27,6 @@
 namespace {
 
 constexpr char kProgram[] = "attractor-learner";
-
-std::atomic<bool> g_stop{false};
-extern "C" void OnSignal(int) {
-  if (g_stop.exchange(true)) std::_Exit(130);
-}
 
 std::vector<double> ParseBounds(const std::string& text) {
   std::vector<double> out;
@@ -47,47 +42,37 @@ std::vector<double> ParseBounds(const std::string& text) {
   return out;
 }
 
-// The distributed learner's files in the run directory: config.toml (this
-// run's configuration), checkpoint.pb, dds.json. A fresh run refuses a
-// directory that holds them; --resume needs them and the same configuration.
+// The distributed learner's files in the run directory (common/run/run_dir.h):
+// a fresh run refuses a directory that holds a learner's run and writes
+// config.toml; --resume needs the run and the same configuration.
 void PrepareDistributedRunDir(const std::string& dir, const std::string& config_toml, bool resume) {
-  namespace fs = std::filesystem;
-  const fs::path p(dir);
-  if (!resume) {
-    for (const char* f : {"config.toml", "checkpoint.pb"})
-      if (fs::exists(p / f))
-        throw attractor::InputError("run directory '" + dir + "' already holds a run (" + f +
-                                    "); choose another --run-dir or --resume it");
-    std::error_code ec;
-    fs::create_directories(p, ec);
-    if (ec)
-      throw attractor::InputError("cannot create run directory '" + dir + "': " + ec.message());
-    attractor::WriteFileAtomically((p / "config.toml").string(), config_toml);
-    return;
-  }
-  for (const char* f : {"config.toml", "checkpoint.pb"})
-    if (!fs::exists(p / f))
-      throw attractor::InputError("--resume: run directory '" + dir + "' has no " + f);
-  if (attractor::ReadWholeFile((p / "config.toml").string()) != config_toml)
-    throw attractor::InputError("--resume: run directory '" + dir +
-                                "' holds a run with another configuration (config.toml differs "
-                                "from this command's)");
+  if (resume) return attractor::CheckResumable(dir, config_toml);
+  attractor::CreateRunDirectory(dir, attractor::RunWriter::kLearner);
+  attractor::WriteFileAtomically(attractor::RunFile(dir, "config.toml"), config_toml);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  using namespace attractor;
-  CLI::App app{"Train attractor-selection policies (CEM or DDPG) over a curriculum of bounds.",
-               kProgram};
-  cli::SystemFlags flags;
-  cli::AddSystemFlags(&app, flags, /*with_domain=*/true);
-  learner::TrainerConfig config;
-  bool in_process = false, json = false;
+// What the command line asks for.
+struct LearnerCommand {
+  attractor::cli::SystemFlags flags;
+  attractor::learner::TrainerConfig config;
+  attractor::learner::DdsRunOptions dds;
+  bool in_process = false, json = false, resume = false, prepare_basins = false;
   std::string bounds = "4,2,1", run_dir, basin_model;
+};
+
+void AddFlags(CLI::App& app, LearnerCommand& command) {
+  using namespace attractor;
+  cli::SystemFlags& flags = command.flags;
+  learner::TrainerConfig& config = command.config;
+  learner::DdsRunOptions& dds = command.dds;
+  bool &in_process = command.in_process, &json = command.json, &resume = command.resume,
+       &prepare_basins = command.prepare_basins;
+  std::string &bounds = command.bounds, &run_dir = command.run_dir,
+              &basin_model = command.basin_model;
+  cli::AddSystemFlags(&app, flags, /*with_domain=*/true);
+  cli::AddSystemFlags(&app, flags, /*with_domain=*/true);
   app.add_flag("--in-process", in_process,
                "run rollouts, learner and evaluation in this process (no DDS)");
-  learner::DdsRunOptions dds;
   dds::AddParticipantFlags(&app, dds.participant,
                            "distributed run over DDS: the run id (DDS partition) actors join");
   app.add_option("--idle-timeout", dds.idle_timeout,
@@ -104,7 +89,6 @@ int main(int argc, char** argv) {
                  "distributed ddpg: trajectories an actor publishes per policy version before "
                  "it waits for a newer one (0: no limit)")
       ->capture_default_str();
-  bool resume = false;
   app.add_flag("--resume", resume,
                "distributed: continue the run in --run-dir from its checkpoint.pb (same "
                "configuration required)");
@@ -162,82 +146,104 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json,
                "in-process: print summary.json instead of the success table (distributed: the "
                "evaluator writes summary.json)");
-  bool prepare_basins = false;
   app.add_flag("--prepare-basins", prepare_basins,
                "load (or build and cache) the basin model of this system, print its path and "
                "exit (deploy/train runs this before it starts actors)");
-  if (const int status = attractor::cli::Parse(app, argc, argv, kProgram); status >= 0)
-    return status;
-  try {
-    if (prepare_basins) {
-      const SystemConfig system_config = cli::Resolve(flags);
-      std::cout << LoadRewardBasins(system_config, basin_model).path << "\n";
-      return 0;
-    }
-    if (in_process == !dds.participant.run_id.empty())
-      throw InputError("give either --in-process or --run-id ID (distributed learner over DDS)");
-    learner::Validate(dds);
-    config.bounds = ParseBounds(bounds);
-    const SystemConfig system_config = cli::Resolve(flags);
-    SystemPtr system = BuildSystem(system_config);
-    config.integrator = system_config.integrator;
-    config.episode.domain = ResolveDomain(*system, system_config);
-    if (run_dir.empty())
-      run_dir = "runs/" + config.algo + "-" + config.from + "-" + config.to + "-seed" +
-                std::to_string(config.seed);
-    RewardBasins basins = LoadRewardBasins(system_config, basin_model);
-    learner::Validate(config, basins.classifier->attractors());
-    if (config.episode.reward == "model") config.episode.reward.clear();
-    const std::shared_ptr<BasinClassifier> reward = basins.For(config.episode.reward);
-    if (in_process) {
-      if (resume) throw InputError("--resume is for the distributed learner (--run-id)");
-      learner::CheckRunDirectoryFree(run_dir);
-    } else {
-      PrepareDistributedRunDir(run_dir, learner::ConfigToml(config, system->Name()), resume);
-      config.evaluate = false;  // attractor-evaluator evaluates
-      config.checkpoint_path = (std::filesystem::path(run_dir) / "checkpoint.pb").string();
-      config.resume = resume;
-      // A bad checkpoint is refused before any DDS entity exists.
-      if (resume)
-        learner::LoadCheckpoint(config.checkpoint_path, ToProto(*system, config.episode.domain),
-                                config.algo);
-    }
-    std::signal(SIGINT, OnSignal);
-    std::signal(SIGTERM, OnSignal);
-    std::cerr << "reward basins: " << basins.path << "\n";
-    learner::TrainResult result;
-    if (in_process) {
-      result = learner::Train(system, reward, *basins.truth, config, &std::cerr, &g_stop);
-      learner::WriteRun(run_dir, config, system->Name(), result);
-    } else {
-      dds.participant.name = "attractor-learner";
-      std::cerr << "distributed run '" << dds.participant.run_id << "' on DDS domain "
-                << dds.participant.domain_id << "\n";
-      auto out =
-          learner::TrainOverDds(system, reward, *basins.truth, config, dds, &std::cerr, &g_stop);
-      WriteFileAtomically((std::filesystem::path(run_dir) / "dds.json").string(),
-                          learner::StatsJson(out.stats));
-      std::cout << learner::LearnerTable(config, out) << "run directory: " << run_dir << "\n";
-      if (out.train.stopped) {
-        std::cerr << kProgram << ": interrupted; checkpoint.pb holds the run so far (--resume)\n";
-        return 130;
-      }
-      return 0;
-    }
-    if (json) {
-      std::cout << ReadWholeFile((std::filesystem::path(run_dir) / "summary.json").string());
-    } else {
-      std::cout << learner::SuccessTable(config, result) << "run directory: " << run_dir << "\n";
-    }
-    if (result.stopped) {
-      std::cerr << kProgram << ": interrupted; the run directory holds the episodes done\n";
-      return 130;
-    }
-  } catch (const InputError& e) {
-    return cli::Fail(kProgram, e.what());
-  } catch (const std::exception& e) {
-    std::cerr << kProgram << ": error: " << cli::OneLine(e.what()) << std::endl;
-    return 1;
+}
+
+// The training settings of the command line (checked before the basin model
+// is loaded, which may mean building it); the run directory defaults to
+// runs/<algo>-<from>-<to>-seed<N>.
+void Resolve(LearnerCommand& c, const attractor::DynamicalSystem& system,
+             const attractor::SystemConfig& system_config) {
+  using namespace attractor;
+  learner::Validate(c.dds);
+  c.config.bounds = ParseBounds(c.bounds);
+  c.config.integrator = system_config.integrator;
+  c.config.episode.domain = ResolveDomain(system, system_config);
+  if (c.run_dir.empty())
+    c.run_dir = "runs/" + c.config.algo + "-" + c.config.from + "-" + c.config.to + "-seed" +
+                std::to_string(c.config.seed);
+}
+
+// --in-process: rollouts, learner and evaluation here; the run directory at the end.
+int RunInProcess(LearnerCommand& c, attractor::SystemPtr system, attractor::RewardBasins& basins) {
+  using namespace attractor;
+  if (c.resume) throw InputError("--resume is for the distributed learner (--run-id)");
+  const RunConfig run = learner::RunConfigOf(c.config, system->Name());
+  CreateRunDirectory(c.run_dir, RunWriter::kInProcessLearner);
+  const std::shared_ptr<BasinClassifier> reward = basins.For(c.config.episode.reward);
+  cli::InstallStopHandlers();
+  std::cerr << "reward basins: " << basins.path << "\n";
+  const learner::TrainResult result =
+      learner::Train(system, reward, *basins.truth, c.config, &std::cerr, &cli::StopFlag());
+  learner::WriteRun(c.run_dir, c.config, system->Name(), result);
+  if (c.json)
+    std::cout << ReadWholeFile(RunFile(c.run_dir, "summary.json"));
+  else
+    std::cout << SuccessTable(run, result) << "run directory: " << c.run_dir << "\n";
+  if (result.stopped) {
+    std::cerr << kProgram << ": interrupted; the run directory holds the episodes done\n";
+    return cli::kExitInterrupted;
   }
-  return 0;
+  return cli::kExitOk;
+}
+
+// --run-id: actors over DDS, the evaluator process evaluates; config.toml,
+// checkpoint.pb and dds.json in the run directory.
+int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
+                   attractor::RewardBasins& basins) {
+  using namespace attractor;
+  learner::TrainerConfig& config = c.config;
+  const std::shared_ptr<BasinClassifier> reward = basins.For(config.episode.reward);
+  PrepareDistributedRunDir(c.run_dir,
+                           ConfigTomlText(learner::RunConfigOf(config, system->Name())), c.resume);
+  config.evaluate = false;  // attractor-evaluator evaluates
+  config.checkpoint_path = RunFile(c.run_dir, "checkpoint.pb");
+  config.resume = c.resume;
+  // A bad checkpoint is refused before any DDS entity exists.
+  if (c.resume)
+    learner::LoadCheckpoint(config.checkpoint_path, ToProto(*system, config.episode.domain),
+                            config.algo);
+  cli::InstallStopHandlers();
+  std::cerr << "reward basins: " << basins.path << "\n";
+  c.dds.participant.name = "attractor-learner";
+  std::cerr << "distributed run '" << c.dds.participant.run_id << "' on DDS domain "
+            << c.dds.participant.domain_id << "\n";
+  auto out = learner::TrainOverDds(system, reward, *basins.truth, config, c.dds, &std::cerr,
+                                   &cli::StopFlag());
+  WriteFileAtomically(RunFile(c.run_dir, "dds.json"), DdsJson(out.stats));
+  std::cout << learner::LearnerTable(config, out) << "run directory: " << c.run_dir << "\n";
+  if (out.train.stopped) {
+    std::cerr << kProgram << ": interrupted; checkpoint.pb holds the run so far (--resume)\n";
+    return cli::kExitInterrupted;
+  }
+  return cli::kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace attractor;
+  CLI::App app{"Train attractor-selection policies (CEM or DDPG) over a curriculum of bounds.",
+               kProgram};
+  LearnerCommand command;
+  AddFlags(app, command);
+  if (const int status = cli::Parse(app, argc, argv, kProgram); status >= 0) return status;
+  return cli::RunMain(kProgram, [&] {
+    const SystemConfig system_config = cli::Resolve(command.flags);
+    if (command.prepare_basins) {
+      std::cout << PrepareRewardBasins(system_config, command.basin_model).path << "\n";
+      return cli::kExitOk;
+    }
+    if (command.in_process == !command.dds.participant.run_id.empty())
+      throw InputError("give either --in-process or --run-id ID (distributed learner over DDS)");
+    SystemPtr system = BuildSystem(system_config);
+    Resolve(command, *system, system_config);
+    RewardBasins basins = PrepareRewardBasins(system_config, command.basin_model);
+    learner::Validate(command.config, basins.classifier->attractors());
+    if (command.config.episode.reward == "model") command.config.episode.reward.clear();
+    return command.in_process ? RunInProcess(command, system, basins)
+                              : RunDistributed(command, system, basins);
+  });
 }

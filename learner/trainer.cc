@@ -8,11 +8,11 @@
 #include <iomanip>
 #include <sstream>
 
-#include "actor/rollout.h"
+#include "common/rollout/rollout.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
-#include "learner/mlp_policy.h"
+#include "common/policy/mlp_policy.h"
 
 namespace attractor::learner {
 namespace {
@@ -266,121 +266,35 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
   return result;
 }
 
-void CheckRunDirectoryFree(const std::string& dir) {
-  for (const char* f : {"eval.csv", "summary.json"})
-    if (std::filesystem::exists(std::filesystem::path(dir) / f))
-      throw InputError("run directory '" + dir + "' already holds a run (" + f +
-                       "); choose another --run-dir");
-}
-
-static std::string FormatDouble(double v) {
-  std::ostringstream o;
-  o << std::setprecision(12) << v;
-  return o.str();
-}
-
-std::string ConfigToml(const TrainerConfig& c, const std::string& system_name) {
-  std::ostringstream cfg;
-  cfg << "# effective configuration of this run\n[run]\nalgo = \"" << c.algo << "\"\nfrom = \""
-      << c.from << "\"\nto = \"" << c.to << "\"\nseed = " << c.seed << "\nepisodes = " << c.episodes
-      << "\nbounds = [";
-  for (size_t i = 0; i < c.bounds.size(); ++i) cfg << (i ? ", " : "") << c.bounds[i];
-  cfg << "]\neval_rollouts = " << c.eval.rollouts << "\nupdates_per_step = " << c.updates_per_step
-      << "\nreward = \"" << c.episode.reward << "\""
-      << (c.variant.empty() ? std::string() : "\nvariant = \"" + c.variant + "\"")
-      // Only when set, so the config.toml of a paper-settings run (and --resume
-      // of it) is unchanged.
-      << (c.ddpg.ddpg.preact_penalty != 0.0
-              ? "\nddpg_preact_penalty = " + FormatDouble(c.ddpg.ddpg.preact_penalty)
-              : std::string())
-      << "\n[noise]\nkind = \"" << c.noise.kind << "\"\ntheta = " << c.noise.theta
-      << "\nsigma = " << c.noise.sigma << "\n";
-  // CEM's variant settings, only when one differs from the paper's (the
-  // paper's runs keep the config.toml they always had; --resume compares it).
+RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {
+  RunConfig r;
+  r.algo = c.algo;
+  r.from = c.from;
+  r.to = c.to;
+  r.seed = c.seed;
+  r.episodes = c.episodes;
+  r.bounds = c.bounds;
+  r.eval_rollouts = c.eval.rollouts;
+  r.updates_per_step = c.updates_per_step;
+  r.reward = c.episode.reward;
+  r.variant = c.variant;
+  r.noise = c.noise;
+  r.ddpg_preact_penalty = c.ddpg.ddpg.preact_penalty;
   const CemOptions paper;
   if (c.algo == "cem" &&
       (c.cem.archive_episodes != paper.archive_episodes ||
        c.cem.elite_fraction != paper.elite_fraction || c.cem.target != paper.target))
-    cfg << "[cem]\nelite_fraction = " << c.cem.elite_fraction
-        << "\narchive_episodes = " << c.cem.archive_episodes << "\ntarget = \"" << c.cem.target
-        << "\"\n";
-  cfg << "[system]\nname = \"" << system_name << "\"\n";
-  return cfg.str();
+    r.cem = RunConfig::Cem{c.cem.elite_fraction, c.cem.archive_episodes, c.cem.target};
+  r.system_name = system_name;
+  return r;
 }
 
 void WriteRun(const std::string& dir, const TrainerConfig& c, const std::string& system_name,
               const TrainResult& r) {
-  CheckRunDirectoryFree(dir);
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw InputError("cannot create run directory '" + dir + "': " + ec.message());
-  WriteFileAtomically((std::filesystem::path(dir) / "config.toml").string(),
-                      ConfigToml(c, system_name));
-  WriteResults(dir, c, r);
-}
-
-std::string EvalCsvHeader() {
-  return "stage,bound,episode,global_episode,env_steps,policy_version,success,verified_success,"
-         "mean_return,std_return,mean_control_time,mean_impulse,wall_seconds\n";
-}
-
-std::string EvalCsvLine(const EvalRow& row) {
-  std::ostringstream csv;
-  csv << std::setprecision(10);
-  csv << row.stage << ',' << row.bound << ',' << row.episode << ',' << row.global_episode << ','
-      << row.env_steps << ',' << row.policy_version << ',' << row.eval.success << ','
-      << row.eval.verified_success << ',' << row.eval.mean_return << ',' << row.eval.std_return
-      << ',' << row.eval.mean_control_time << ',' << row.eval.mean_impulse << ','
-      << row.wall_seconds << '\n';
-  return csv.str();
-}
-
-void WriteResults(const std::string& dir, const TrainerConfig& c, const TrainResult& r) {
-  const std::filesystem::path p(dir);
-  std::string csv = EvalCsvHeader();
-  for (const auto& row : r.curve)
-    if (row.evaluated) csv += EvalCsvLine(row);
-  WriteFileAtomically((p / "eval.csv").string(), csv);
-
-  std::ostringstream js;
-  js << std::setprecision(10);
-  js << "{\"algo\":\"" << c.algo << "\",\"from\":\"" << c.from << "\",\"to\":\"" << c.to
-     << "\",\"seed\":" << c.seed << ",\"eval_rollouts\":" << c.eval.rollouts
-     << ",\"wall_seconds\":" << r.wall_seconds << ",\"rejected\":" << r.rejected
-     << ",\"refused_updates\":" << r.refused_updates << ",\"stages\":[";
-  for (size_t i = 0; i < r.stages.size(); ++i) {
-    const auto& s = r.stages[i];
-    js << (i ? "," : "") << "{\"bound\":" << s.bound << ",\"success\":" << s.success
-       << ",\"verified_success\":" << s.verified_success << ",\"episodes\":" << s.episodes
-       << ",\"env_steps\":" << s.env_steps << ",\"episodes_to_90\":" << s.episodes_to_90
-       << ",\"env_steps_to_90\":" << s.env_steps_to_90
-       << ",\"mean_return\":" << s.final_eval.mean_return
-       << ",\"mean_control_time\":" << s.final_eval.mean_control_time
-       << ",\"mean_impulse\":" << s.final_eval.mean_impulse << "}";
-  }
-  js << "]}\n";
-  for (const auto& s : r.stages) {
-    std::ostringstream name;
-    name << "policy-F" << s.bound << ".pb";
-    WriteFileAtomically((p / name.str()).string(), s.policy.SerializeAsString());
-  }
-  WriteFileAtomically((p / "summary.json").string(), js.str());
-}
-
-std::string SuccessTable(const TrainerConfig& c, const TrainResult& r) {
-  std::ostringstream out;
-  char line[256];
-  std::snprintf(line, sizeof line, "%s %s->%s, %d evaluation rollouts, %.1f s\n", c.algo.c_str(),
-                c.from.c_str(), c.to.c_str(), c.eval.rollouts, r.wall_seconds);
-  out << line;
-  out << "bound  success  verified  episodes  env_steps  episodes_to_90  control_time  impulse\n";
-  for (const auto& s : r.stages) {
-    std::snprintf(line, sizeof line, "%5g  %7.2f  %8.2f  %8d  %9ld  %14d  %12.2f  %7.2f\n", s.bound,
-                  s.success, s.verified_success, s.episodes, s.env_steps, s.episodes_to_90,
-                  s.final_eval.mean_control_time, s.final_eval.mean_impulse);
-    out << line;
-  }
-  return out.str();
+  CreateRunDirectory(dir, RunWriter::kInProcessLearner);
+  const RunConfig run = RunConfigOf(c, system_name);
+  WriteFileAtomically(RunFile(dir, "config.toml"), ConfigTomlText(run));
+  WriteResults(dir, run, r);
 }
 
 }  // namespace attractor::learner

@@ -29,15 +29,16 @@
 #include <string>
 #include <vector>
 
-#include "actor/noise.h"
-#include "common/basin_classifier.h"
+#include "common/rollout/noise.h"
+#include "common/basins/basin_classifier.h"
 #include "common/episode.h"
 #include "common/labeler.h"
-#include "evaluator/evaluation.h"
+#include "common/rollout/evaluation.h"
+#include "common/run/run_dir.h"
 #include "learner/cem.h"
 #include "learner/checkpoint.h"
 #include "learner/ddpg.h"
-#include "learner/network_proto.h"
+#include "common/policy/network_proto.h"
 
 namespace attractor::learner {
 
@@ -66,36 +67,8 @@ struct TrainerConfig {
 // unknown algorithm or attractor, ...).
 void Validate(const TrainerConfig& config, const AttractorSet& attractors);
 
-struct EvalRow {
-  int stage = 0;
-  double bound = 0.0;
-  int episode = 0;         // within the stage, from 1
-  int global_episode = 0;  // across stages, from 1
-  long env_steps = 0;      // training environment steps so far (not evaluation)
-  uint64_t policy_version = 0;
-  bool evaluated = false;  // eval holds this episode's evaluation
-  EvalResult eval;
-  double wall_seconds = 0.0;
-};
-
-struct StageSummary {
-  double bound = 0.0;
-  int episodes = 0;
-  long env_steps = 0;             // in this stage
-  double success = 0.0;           // final evaluation
-  double verified_success = 0.0;  // final evaluation
-  int episodes_to_90 = -1;        // first episode with verified success >= 0.9
-  long env_steps_to_90 = -1;
-  EvalResult final_eval;
-  pb::NetworkParams policy;  // the policy at the end of the stage
-};
-
-struct TrainResult {
-  std::vector<EvalRow> curve;
-  std::vector<StageSummary> stages;
-  double wall_seconds = 0.0;
-  int64_t rejected = 0;  // malformed trajectories or transitions
-  int64_t refused_updates = 0;
+// The run's curve and stage results (common/run/run_dir.h), and how it ended.
+struct TrainResult : RunResult {
   bool stopped = false;  // interrupted before the last episode
   RunPosition start;     // where the run began (a resumed run: the checkpoint's position)
   int checkpoints = 0;   // checkpoints written
@@ -139,20 +112,13 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
                   GroundTruthLabeler& truth, const TrainerConfig& config, std::ostream* progress,
                   const std::atomic<bool>* stop = nullptr);
 
-// Run-directory files (DESIGN §5): eval.csv, summary.json, config.toml and
-// policy-F<bound>.pb (the stage's final policy, pb::NetworkParams).
-// WriteRun refuses (InputError) a directory that already holds a run.
-void CheckRunDirectoryFree(const std::string& dir);
+// The run-directory view of config (common/run/run_dir.h): what config.toml
+// holds, with CEM's [cem] table when one of its settings is not the paper's
+// and ddpg_preact_penalty when set.
+RunConfig RunConfigOf(const TrainerConfig& config, const std::string& system_name);
+// The in-process run's files: refuses (InputError) a directory that already
+// holds a run, then writes config.toml, eval.csv, summary.json and the policies.
 void WriteRun(const std::string& dir, const TrainerConfig& config, const std::string& system_name,
               const TrainResult& result);
-// The parts of WriteRun: config.toml's text (a [cem] table with CEM's
-// elite_fraction, archive_episodes and target when one of them is not the paper's); eval.csv (its
-// header and one line per evaluated row), summary.json and the policy files.
-std::string ConfigToml(const TrainerConfig& config, const std::string& system_name);
-std::string EvalCsvHeader();
-std::string EvalCsvLine(const EvalRow& row);
-void WriteResults(const std::string& dir, const TrainerConfig& config, const TrainResult& result);
-// The success table printed at the end of a run.
-std::string SuccessTable(const TrainerConfig& config, const TrainResult& result);
 
 }  // namespace attractor::learner

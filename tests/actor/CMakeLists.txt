@@ -1,8 +1,6 @@
-# Unit tests of the rollout worker and exploration noise, a file per source file.
-foreach(name rollout noise)
-  add_executable(actor_${name}_test ${name}_test.cc)
-  target_include_directories(actor_${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-  target_link_libraries(actor_${name}_test PRIVATE attractor_actor GTest::gtest_main
-                                                   attractor_warnings)
-  gtest_discover_tests(actor_${name}_test TEST_PREFIX "actor." PROPERTIES TIMEOUT 120)
-endforeach()
+# The actor process body on the fakes of tests/fakes (no DDS).
+add_executable(actor_process_test actor_process_test.cc)
+target_include_directories(actor_process_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(actor_process_test PRIVATE attractor_actor_process GTest::gtest_main
+                                                 attractor_warnings)
+gtest_discover_tests(actor_process_test TEST_PREFIX "actor." PROPERTIES TIMEOUT 120)

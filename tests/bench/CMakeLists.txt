@@ -1,13 +1,13 @@
 add_executable(attractor-bench attractor_bench.cc)
 target_include_directories(attractor-bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(attractor-bench PRIVATE attractor_common attractor_evaluator attractor_learner attractor_dds benchmark::benchmark
+target_link_libraries(attractor-bench PRIVATE attractor_common attractor_basins attractor_learner attractor_dds benchmark::benchmark
                                               attractor_warnings)
 
 # attractor-dds-bench: actor throughput (1 and 2 attractor-actor processes)
 # and learner ingest over local DDS (default loopback-only participants).
 add_executable(attractor-dds-bench dds_bench.cc)
 target_include_directories(attractor-dds-bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(attractor-dds-bench PRIVATE attractor_common attractor_learner attractor_dds
+target_link_libraries(attractor-dds-bench PRIVATE attractor_common attractor_learner attractor_basin_build attractor_dds
                                                   CLI11::CLI11 attractor_warnings)
 # Smoke run: a short window, one layout; passes if it exits 0 (nothing lost)
 # and printed the table (no speed thresholds).

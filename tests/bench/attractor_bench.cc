@@ -14,7 +14,7 @@
 #include "common/labeler.h"
 #include "common/rng.h"
 #include "common/systems.h"
-#include "evaluator/fast_classifier.h"
+#include "common/basins/fast_classifier.h"
 #include "fakes/fake_classifiers.h"
 
 namespace attractor {
@@ -198,7 +198,7 @@ BENCHMARK(BM_FastClassify)->Arg(20)->Arg(50);
 // float from these figures). Eigen runs single-threaded.
 #include "learner/cem_fit.h"
 #include "learner/ddpg_update.h"
-#include "learner/mlp.h"
+#include "common/policy/mlp.h"
 
 namespace attractor::learner {
 namespace {

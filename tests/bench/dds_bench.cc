@@ -42,17 +42,18 @@
 #include <CLI/CLI.hpp>
 
 #include "attractor.pb.h"
-#include "common/cli_flags.h"
+#include "common/cli/system_flags.h"
 #include "common/config.h"
 #include "common/dds/participant.h"
 #include "common/dds/topics.h"
 #include "common/episode.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
-#include "learner/basin_source.h"
+#include "common/basins/build.h"
+#include "common/basins/reward_basins.h"
 #include "learner/ddpg.h"
-#include "learner/mlp_policy.h"
-#include "learner/network_proto.h"
+#include "common/policy/mlp_policy.h"
+#include "common/policy/network_proto.h"
 
 namespace attractor {
 namespace {
@@ -415,7 +416,7 @@ int Run(const Options& o) {
   const SystemConfig system_config;
   SystemPtr system = BuildSystem(system_config);
   const Domain domain = ResolveDomain(*system, system_config);
-  RewardBasins basins = LoadRewardBasins(system_config, o.basin_model);
+  RewardBasins basins = PrepareRewardBasins(system_config, o.basin_model);
   setup.model_path = basins.path;
   const AttractorSet& attractors = basins.classifier->attractors();
   EpisodeConfig ep;
@@ -427,7 +428,7 @@ int Run(const Options& o) {
     throw InputError("the basin model has no SA or LA attractor (" + attractors.Names() + ")");
   Validate(ep, *system, attractors);
   // A freshly initialised DDPG actor, as DdpgLearner builds it.
-  const learner::ObservationScaler scaler(domain);
+  const ObservationScaler scaler(domain);
   learner::DdpgOptions ddpg = learner::DdpgLearnerOptions{}.ddpg;
   ddpg.state_dim = scaler.dim();
   ddpg.seed = o.seed;
@@ -436,7 +437,7 @@ int Run(const Options& o) {
   setup.snapshot.set_algorithm(o.algo);
   *setup.snapshot.mutable_system() = ToProto(*system, domain);
   *setup.snapshot.mutable_episode() = ToProto(ep, attractors);
-  *setup.snapshot.mutable_actor() = learner::ToProto(networks.actor());
+  *setup.snapshot.mutable_actor() = ToProto(networks.actor());
   setup.snapshot.set_final(false);
   setup.snapshot.set_max_trajectories_per_version(0);
 

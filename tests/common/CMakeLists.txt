@@ -5,3 +5,21 @@ foreach(name rng duffing integrator attractors labeler episode proto_convert con
   target_link_libraries(${name}_test PRIVATE attractor_common GTest::gtest_main attractor_warnings)
   gtest_discover_tests(${name}_test TEST_PREFIX "common." PROPERTIES TIMEOUT 300)
 endforeach()
+
+# One folder per common/ library: its unit tests, a file per source file.
+# attractor_unit_tests(LIBRARY PREFIX NAMES...)
+function(attractor_unit_tests library prefix)
+  foreach(name IN LISTS ARGN)
+    add_executable(${prefix}_${name}_test ${name}_test.cc)
+    target_include_directories(${prefix}_${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+    target_link_libraries(${prefix}_${name}_test PRIVATE ${library} GTest::gtest_main
+                                                        attractor_warnings)
+    gtest_discover_tests(${prefix}_${name}_test TEST_PREFIX "${prefix}." PROPERTIES TIMEOUT 120)
+  endforeach()
+endfunction()
+
+add_subdirectory(policy)
+add_subdirectory(rollout)
+add_subdirectory(basins)
+add_subdirectory(run)
+add_subdirectory(cli)

@@ -36,7 +36,7 @@
 #include <CLI/CLI.hpp>
 
 #include "attractor.pb.h"
-#include "common/cli_flags.h"
+#include "common/cli/system_flags.h"
 #include "common/config.h"
 #include "common/dds/cli_flags.h"
 #include "common/dds/participant.h"

@@ -1,14 +1,4 @@
-# Unit tests of the evaluator library (basin grid, model files, fast
-# classifier), a file per source file, and shell-level tests of the basins
-# subcommands (basins_cli_test.sh).
-foreach(name basin_grid basin_model boundary_truth fast_classifier evaluation grid_refinement
-             svm_classifier)
-  add_executable(${name}_test ${name}_test.cc)
-  target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-  target_link_libraries(${name}_test PRIVATE attractor_evaluator GTest::gtest_main
-                                             attractor_warnings)
-  gtest_discover_tests(${name}_test TEST_PREFIX "evaluator." PROPERTIES TIMEOUT 120)
-endforeach()
+# Shell-level tests of the basins subcommands (basins_cli_test.sh), below.
 
 # The evaluator process's choice of what to evaluate next (pure logic).
 add_executable(eval_process_test eval_process_test.cc)

@@ -5,7 +5,7 @@
 #include <span>
 #include <functional>
 
-#include "common/basin_classifier.h"
+#include "common/basins/basin_classifier.h"
 
 namespace attractor::testing {
 

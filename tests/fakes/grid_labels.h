@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "common/attractors.h"
-#include "evaluator/basin_grid.h"
+#include "common/basins/basin_grid.h"
 
 namespace attractor::testing {
 

@@ -1,5 +1,5 @@
 # Unit tests of the learner library, a file per source file.
-foreach(name mlp critic adam ddpg_update cem_fit network_proto replay_buffer cem ddpg trainer checkpoint)
+foreach(name critic critic_proto adam ddpg_update cem_fit replay_buffer cem ddpg trainer checkpoint)
   add_executable(learner_${name}_test ${name}_test.cc)
   target_include_directories(learner_${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(learner_${name}_test PRIVATE attractor_learner GTest::gtest_main
@@ -38,3 +38,10 @@ foreach(case IN LISTS learner_cli_cases)
                    $<TARGET_FILE:attractor-evaluator>)
   set_tests_properties(learner.cli.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 60)
 endforeach()
+
+# The distributed learner's loop on the fakes of tests/fakes (no DDS).
+add_executable(learner_dds_trainer_test dds_trainer_test.cc)
+target_include_directories(learner_dds_trainer_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(learner_dds_trainer_test PRIVATE attractor_learner_dds GTest::gtest_main
+                                                       attractor_warnings)
+gtest_discover_tests(learner_dds_trainer_test TEST_PREFIX "learner." PROPERTIES TIMEOUT 120)

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "common/rng.h"
-#include "learner/gradient_check.h"
+#include "testing/gradient_check.h"
 
 namespace attractor::learner {
 namespace {

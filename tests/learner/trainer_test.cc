@@ -9,7 +9,7 @@
 #include "common/errors.h"
 #include "common/systems.h"
 #include "fakes/fake_classifiers.h"
-#include "learner/network_proto.h"
+#include "common/policy/network_proto.h"
 
 namespace attractor::learner {
 namespace {

@@ -1,0 +1,41 @@
+// The reward classifier of the "boundary-truth" variant: the fast grid
+// classifier (evaluator/fast_classifier.h) away from basin boundaries, and the
+// ground-truth labeler (common/labeler.h: free simulation until an attractor
+// captures the state) for states in grid cells whose corners disagree. All of
+// the fast classifier's errors near the boundary go, at the cost of one
+// labeling (~0.2 ms) per query in a boundary cell.
+//
+// Owns the labeler and shares the fast classifier. Not thread-safe (the
+// labeler is not).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+
+#include "common/basins/basin_classifier.h"
+#include "common/labeler.h"
+#include "common/basins/fast_classifier.h"
+
+namespace attractor {
+
+class BoundaryTruthClassifier final : public BasinClassifier {
+ public:
+  // The two must share their attractor set (same names, same order).
+  BoundaryTruthClassifier(std::shared_ptr<const FastClassifier> fast,
+                          std::unique_ptr<GroundTruthLabeler> truth);
+
+  void Classify(std::span<const double> obs, std::span<int> labels) override;
+  const AttractorSet& attractors() const override { return fast_->attractors(); }
+
+  int64_t queries() const { return queries_; }
+  int64_t truth_queries() const { return truth_queries_; }  // in boundary cells
+
+ private:
+  std::shared_ptr<const FastClassifier> fast_;
+  std::unique_ptr<GroundTruthLabeler> truth_;
+  int64_t queries_ = 0;
+  int64_t truth_queries_ = 0;
+};
+
+}  // namespace attractor

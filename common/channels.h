@@ -1,0 +1,60 @@
+// The seams between a process body and its transport and clock (LevelDB's
+// Env is the model): the actor and the learner talk to Inbox / Outbox of
+// protobuf messages and read time from a Clock. Over DDS they are
+// common/dds/channels.h; unit tests use the in-memory fakes of tests/fakes.
+// Header-only; no DDS here.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace attractor {
+
+// Monotonic time in seconds.
+class Clock {
+ public:
+  virtual ~Clock() = default;
+  virtual double Now() const = 0;
+};
+
+// std::chrono::steady_clock.
+class SteadyClock final : public Clock {
+ public:
+  double Now() const override {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  }
+};
+
+// Messages of one kind arriving from peers, already validated (rejected ones
+// are counted, never delivered). Used from one thread.
+template <class Message>
+class Inbox {
+ public:
+  virtual ~Inbox() = default;
+  virtual std::optional<Message> TryPop() = 0;
+  // Waits up to seconds for a message (the wait may end early).
+  virtual std::optional<Message> WaitPop(double seconds) = 0;
+  // Messages waiting (not yet validated) right now.
+  virtual std::size_t Queued() const = 0;
+  // Peers currently publishing to this inbox.
+  virtual int Peers() const = 0;
+  virtual std::uint64_t Rejected() const = 0;
+  virtual std::string LastRejection() const = 0;
+  // How discovery stands, for error messages ("3 participants, ...").
+  virtual std::string Status() const = 0;
+};
+
+// Messages of one kind to peers.
+template <class Message>
+class Outbox {
+ public:
+  virtual ~Outbox() = default;
+  // False if the message could not be sent (counted by the caller).
+  virtual bool Publish(std::uint64_t sequence, const Message& message) = 0;
+  virtual int Peers() const = 0;
+};
+
+}  // namespace attractor

@@ -1,0 +1,34 @@
+// The one signal path and exit-code convention of every executable.
+//
+//   0    done
+//   1    failure (an exception that is not bad input)
+//   2    bad input: flags, config, files (one line "program: message")
+//   130  interrupted (SIGINT or SIGTERM)
+//
+// InstallStopHandlers() makes SIGINT and SIGTERM set StopFlag(): long work
+// checks it and ends cleanly (saving what it has); a second signal exits 130
+// at once (files are written atomically, so none is left torn).
+#pragma once
+
+#include <atomic>
+#include <functional>
+
+namespace attractor::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;
+inline constexpr int kExitBadInput = 2;
+inline constexpr int kExitInterrupted = 130;
+
+// Set once a stop signal arrived (process-wide).
+const std::atomic<bool>& StopFlag();
+// Installs the handlers of SIGINT and SIGTERM; call where stopping cleanly
+// begins to make sense (before it, a signal ends the process as usual).
+void InstallStopHandlers();
+
+// Runs body and returns its exit status; an InputError becomes one line
+// "program: message" and 2, any other std::exception "program: error:
+// message" and 1.
+int RunMain(const char* program, const std::function<int()>& body);
+
+}  // namespace attractor::cli

@@ -1,0 +1,59 @@
+// Inbox and Outbox (common/channels.h) over the envelope topics: what the
+// process bodies use when they run over DDS.
+#pragma once
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include "common/channels.h"
+#include "common/dds/participant.h"
+#include "common/dds/topics.h"
+
+namespace attractor::dds {
+
+template <class Message>
+class DdsInbox final : public Inbox<Message> {
+ public:
+  DdsInbox(std::shared_ptr<Participant> participant, pb::PayloadKind kind,
+           ReaderOptions options = {})
+      : participant_(participant), reader_(participant, kind, std::move(options)) {}
+  std::optional<Message> TryPop() override {
+    if (auto r = reader_.TryPop()) return Take(*r);
+    return std::nullopt;
+  }
+  std::optional<Message> WaitPop(double seconds) override {
+    const auto ms = std::chrono::milliseconds(static_cast<long>(std::ceil(seconds * 1000)));
+    if (auto r = reader_.WaitPop(ms)) return Take(*r);
+    return std::nullopt;
+  }
+  std::size_t Queued() const override { return reader_.Queued(); }
+  int Peers() const override { return reader_.MatchedWriters(); }
+  std::uint64_t Rejected() const override { return reader_.RejectedTotal(); }
+  std::string LastRejection() const override { return reader_.LastRejection(); }
+  std::string Status() const override { return participant_->DiscoveryStatus(); }
+
+ private:
+  static Message Take(Received& r) { return std::move(static_cast<Message&>(*r.body)); }
+
+  std::shared_ptr<Participant> participant_;
+  EnvelopeReader reader_;
+};
+
+template <class Message>
+class DdsOutbox final : public Outbox<Message> {
+ public:
+  DdsOutbox(std::shared_ptr<Participant> participant, pb::PayloadKind kind,
+            WriterOptions options = {})
+      : writer_(participant, kind, options) {}
+  bool Publish(std::uint64_t sequence, const Message& message) override {
+    return writer_.Publish(sequence, message);
+  }
+  int Peers() const override { return writer_.MatchedReaders(); }
+
+ private:
+  EnvelopeWriter writer_;
+};
+
+}  // namespace attractor::dds

@@ -1,0 +1,57 @@
+#include "common/rollout/evaluation.h"
+
+#include <cmath>
+
+#include "common/rollout/rollout.h"
+#include "common/errors.h"
+
+namespace attractor {
+
+EvalResult Evaluate(const Policy& policy, SystemPtr system,
+                    std::shared_ptr<BasinClassifier> reward_basins, GroundTruthLabeler& truth,
+                    const EpisodeConfig& episode, const EvalConfig& config,
+                    IntegratorOptions integrator) {
+  if (config.rollouts < 1) throw InputError("evaluation rollouts must be >= 1");
+  RolloutConfig rc;
+  rc.envs = config.rollouts;
+  rc.noise.kind = "none";
+  rc.seed = config.seed;
+  RolloutWorker worker(system, reward_basins, episode, rc, integrator);
+  const auto trajectories = worker.RunEpisodes(policy, 0);
+
+  // Ground truth for the episodes the classifier counted as successes.
+  std::vector<double> finals;
+  std::vector<int> reached;
+  for (size_t i = 0; i < trajectories.size(); ++i)
+    if (trajectories[i].reached_target()) {
+      reached.push_back(static_cast<int>(i));
+      finals.insert(finals.end(), trajectories[i].final_observation().begin(),
+                    trajectories[i].final_observation().end());
+    }
+  std::vector<int> labels(reached.size());
+  if (!reached.empty()) truth.Classify(finals, labels);
+
+  EvalResult r;
+  r.rollouts = config.rollouts;
+  double sum = 0.0, sum2 = 0.0;
+  for (const auto& t : trajectories) {
+    sum += t.total_reward();
+    sum2 += t.total_reward() * t.total_reward();
+    r.mean_control_time += t.steps_size() * episode.dt;
+    for (const auto& s : t.steps()) r.mean_impulse += std::abs(s.action()) * episode.dt;
+    r.env_steps += t.steps_size();
+  }
+  int verified = 0;
+  for (int label : labels) verified += label == episode.to;
+  const double n = config.rollouts;
+  r.success = reached.size() / n;
+  r.verified_success = verified / n;
+  r.mean_return = sum / n;
+  r.std_return = std::sqrt(std::max(0.0, sum2 / n - r.mean_return * r.mean_return));
+  r.mean_control_time /= n;
+  r.mean_impulse /= n;
+  r.example = trajectories.front();
+  return r;
+}
+
+}  // namespace attractor

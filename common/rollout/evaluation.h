@@ -1,0 +1,45 @@
+// Evaluation of a policy as in the paper: rollouts of the deterministic
+// policy (no exploration noise) from random initial states in the initial
+// attractor's basin. Success has two meanings, both reported:
+//   success          - the reward classifier said the target basin was reached;
+//   verified_success - and the ground truth agrees: free simulation from the
+//                      episode's final state settles on the target attractor.
+// The initial states depend only on EvalConfig::seed, so successive
+// evaluations of a run compare policies on the same states.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+
+#include "attractor.pb.h"
+#include "common/basins/basin_classifier.h"
+#include "common/episode.h"
+#include "common/labeler.h"
+#include "common/policy/policy.h"
+
+namespace attractor {
+
+struct EvalConfig {
+  int rollouts = 100;      // > 0
+  uint64_t seed = 424242;  // base seed of the initial states
+};
+
+struct EvalResult {
+  int rollouts = 0;
+  double success = 0.0;           // fraction, by the reward classifier
+  double verified_success = 0.0;  // fraction, confirmed by ground truth
+  double mean_return = 0.0;
+  double std_return = 0.0;
+  double mean_control_time = 0.0;  // Phase 2 time used, time units
+  double mean_impulse = 0.0;       // integral of |a| dt over Phase 2
+  long env_steps = 0;              // control steps taken by the rollouts
+  pb::Trajectory example;          // the first rollout (for time-series figures)
+};
+
+// truth is used for verification only; reward_basins gives the reward.
+EvalResult Evaluate(const Policy& policy, SystemPtr system,
+                    std::shared_ptr<BasinClassifier> reward_basins, GroundTruthLabeler& truth,
+                    const EpisodeConfig& episode, const EvalConfig& config,
+                    IntegratorOptions integrator = {});
+
+}  // namespace attractor

@@ -1,0 +1,125 @@
+#include "common/rollout/rollout.h"
+
+#include <algorithm>
+
+namespace attractor {
+
+RolloutWorker::RolloutWorker(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                             EpisodeConfig episode, RolloutConfig config,
+                             IntegratorOptions integrator)
+    : config_(config),
+      envs_(system, reward_basins, episode, config.envs, integrator),
+      recorder_template_(ToProto(*system, episode.domain.empty() ? system->DefaultDomain()
+                                                                 : episode.domain),
+                         ToProto(episode, reward_basins->attractors())) {
+  Validate(config_.noise);
+  for (int i = 0; i < config_.envs; ++i) {
+    seed_streams_.emplace_back(config_.seed * 1000003ULL + static_cast<uint64_t>(i));
+    noise_.emplace_back(config_.noise, 0);
+  }
+  recorders_.assign(config_.envs, recorder_template_);
+  episode_seed_.assign(config_.envs, 0);
+  started_.assign(config_.envs, 0);
+}
+
+void RolloutWorker::StartEpisodes(std::span<const int> envs) {
+  std::vector<uint64_t> seeds;
+  for (int i : envs) {
+    episode_seed_[i] = seed_streams_[i].NextU64();
+    seeds.push_back(episode_seed_[i]);
+    // The noise process restarts with the episode, from the episode's seed.
+    noise_[i] = ExplorationNoise(config_.noise, episode_seed_[i] ^ 0x6e6f697365ULL);
+  }
+  envs_.Reset(envs, seeds);
+  for (int i : envs) {
+    recorders_[i].Begin(envs_, i, episode_seed_[i]);
+    started_[i] = 1;
+  }
+}
+
+std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
+    const Policy& policy, uint64_t policy_version, std::vector<Transition>* transitions) {
+  const int n = envs_.size(), od = envs_.obs_dim();
+  const double bound = envs_.config().bound;
+  std::vector<double> pi(n), actions(n, 0.0), unclipped(n, 0.0);
+  const std::vector<double> before(envs_.observations().begin(), envs_.observations().end());
+  policy.Act(before, od, pi);
+  for (int i = 0; i < n; ++i)
+    if (!envs_.done(i)) {
+      unclipped[i] = bound * (pi[i] + noise_[i].Next());
+      actions[i] = std::clamp(unclipped[i], -bound, bound);
+    }
+  std::vector<uint8_t> was_active(n);
+  for (int i = 0; i < n; ++i) was_active[i] = !envs_.done(i);
+  envs_.Step(actions);
+  std::vector<std::pair<int, pb::Trajectory>> finished;
+  for (int i = 0; i < n; ++i) {
+    if (!was_active[i]) continue;
+    ++env_steps_;
+    const std::span<const double> s(&before[i * od], od);
+    recorders_[i].Add(s, envs_, i, unclipped[i]);
+    if (transitions) {
+      Transition t;
+      t.obs.assign(s.begin(), s.end());
+      t.action = envs_.applied_action(i) / bound;
+      t.reward = envs_.reward(i);
+      t.next_obs.assign(envs_.obs(i).begin(), envs_.obs(i).end());
+      t.terminal = envs_.reached(i);
+      transitions->push_back(std::move(t));
+    }
+    if (envs_.done(i)) {
+      pb::Trajectory traj = recorders_[i].End(envs_, i);
+      traj.set_policy_version(policy_version);
+      traj.set_actor_id(config_.actor_id);
+      finished.emplace_back(i, std::move(traj));
+      started_[i] = 0;
+    }
+  }
+  return finished;
+}
+
+std::vector<pb::Trajectory> RolloutWorker::RunEpisodes(const Policy& policy,
+                                                       uint64_t policy_version) {
+  std::vector<int> all(config_.envs);
+  for (int i = 0; i < config_.envs; ++i) all[i] = i;
+  StartEpisodes(all);
+  std::vector<pb::Trajectory> out(config_.envs);
+  int remaining = config_.envs;
+  while (remaining > 0) {
+    for (auto& [i, t] : StepActive(policy, policy_version, nullptr)) {
+      out[i] = std::move(t);
+      --remaining;
+    }
+  }
+  return out;
+}
+
+std::vector<pb::Trajectory> RolloutWorker::Step(const Policy& policy, uint64_t policy_version,
+                                                std::vector<Transition>* transitions) {
+  std::vector<int> idle;
+  for (int i = 0; i < config_.envs; ++i)
+    if (!started_[i]) idle.push_back(i);
+  if (!idle.empty()) StartEpisodes(idle);
+  std::vector<pb::Trajectory> out;
+  for (auto& [i, t] : StepActive(policy, policy_version, transitions)) out.push_back(std::move(t));
+  return out;
+}
+
+std::vector<Transition> ToTransitions(const pb::Trajectory& t) {
+  std::vector<Transition> out(t.steps_size());
+  const double bound = t.episode().bound();
+  for (int k = 0; k < t.steps_size(); ++k) {
+    const pb::Step& s = t.steps(k);
+    Transition& tr = out[k];
+    tr.obs.assign(s.observation().begin(), s.observation().end());
+    tr.action = bound > 0.0 ? s.action() / bound : 0.0;
+    tr.reward = s.reward();
+    const auto& next =
+        k + 1 < t.steps_size() ? t.steps(k + 1).observation() : t.final_observation();
+    tr.next_obs.assign(next.begin(), next.end());
+    tr.terminal = k + 1 == t.steps_size() && t.reached_target();
+  }
+  return out;
+}
+
+}  // namespace attractor

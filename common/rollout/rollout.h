@@ -1,0 +1,88 @@
+// The rollout worker (an Acme-style actor): a batch of environments that a
+// policy plus exploration noise drives through the paper's episodes. The same
+// class serves the in-process trainer and the attractor-actor process; only
+// where its trajectories go differs.
+//
+// Seeds: env i of a worker with base seed b draws its episodes' seeds from
+// Rng(b * 1000003 + i), one per episode, so a run is repeatable and workers
+// with different base seeds (base seed + actor id) never share episodes.
+// Thread safety: none; one worker per thread.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "common/rollout/noise.h"
+#include "attractor.pb.h"
+#include "common/basins/basin_classifier.h"
+#include "common/episode.h"
+#include "common/policy/policy.h"
+#include "common/proto_convert.h"
+#include "common/rng.h"
+
+namespace attractor {
+
+// One control step for replay: s, the applied action normalized by the bound
+// (a / F, in [-1, 1]), r, s' and whether s' ended the episode in the target
+// basin (terminal; running out of time is not terminal).
+struct Transition {
+  std::vector<double> obs;
+  double action = 0.0;
+  double reward = 0.0;
+  std::vector<double> next_obs;
+  bool terminal = false;
+};
+
+// The transitions of a recorded trajectory, in step order (what Step() would
+// have appended): s' of the last step is the final observation, and it is
+// terminal iff the trajectory reached the target. Sizes are not checked here
+// (learner/cem.h CheckTrajectory does).
+std::vector<Transition> ToTransitions(const pb::Trajectory& t);
+
+struct RolloutConfig {
+  int envs = 1;           // environments stepped together
+  NoiseConfig noise;      // exploration (none for evaluation)
+  uint64_t seed = 0;      // base seed of the episode seed streams
+  uint32_t actor_id = 0;  // written into trajectories
+};
+
+class RolloutWorker {
+ public:
+  RolloutWorker(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                EpisodeConfig episode, RolloutConfig config, IntegratorOptions integrator = {});
+
+  // Runs one full episode in every environment (the CEM batch) from the next
+  // seed of each env's stream and returns the trajectories, env order.
+  std::vector<pb::Trajectory> RunEpisodes(const Policy& policy, uint64_t policy_version);
+
+  // Continuous mode (DDPG): one control step in every environment; an
+  // environment whose episode ended first starts its next one. Appends each
+  // step's transition to transitions (if not null) and returns the
+  // trajectories that ended in this step.
+  std::vector<pb::Trajectory> Step(const Policy& policy, uint64_t policy_version,
+                                   std::vector<Transition>* transitions);
+
+  long env_steps() const { return env_steps_; }
+  const EpisodeConfig& episode() const { return envs_.config(); }
+
+ private:
+  void StartEpisodes(std::span<const int> envs);
+  // Chooses noisy actions for the active envs and steps them; records.
+  // Returns (env, trajectory) for the episodes that ended.
+  std::vector<std::pair<int, pb::Trajectory>> StepActive(const Policy& policy, uint64_t policy_version,
+                                         std::vector<Transition>* transitions);
+
+  RolloutConfig config_;
+  EnvBatch envs_;
+  TrajectoryRecorder recorder_template_;
+  std::vector<TrajectoryRecorder> recorders_;
+  std::vector<Rng> seed_streams_;
+  std::vector<ExplorationNoise> noise_;
+  std::vector<uint64_t> episode_seed_;
+  std::vector<uint8_t> started_;
+  long env_steps_ = 0;
+};
+
+}  // namespace attractor

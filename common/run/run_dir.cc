@@ -1,0 +1,342 @@
+#include "common/run/run_dir.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <toml++/toml.h>
+
+#include "common/atomic_file.h"
+#include "common/errors.h"
+#include "common/policy/network_proto.h"
+
+namespace attractor {
+namespace fs = std::filesystem;
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+// A TOML basic string: quoted, with backslash, quote and control characters escaped.
+std::string TomlString(const std::string& s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+std::string Dump(const Json& j) {
+  // Invalid UTF-8 in a string is replaced, never an exception.
+  return j.dump(-1, ' ', false, Json::error_handler_t::replace) + "\n";
+}
+
+}  // namespace
+
+// ---- config.toml ----------------------------------------------------------
+
+std::string ConfigTomlText(const RunConfig& c) {
+  std::ostringstream cfg;
+  cfg << "# effective configuration of this run\n[run]\nalgo = " << TomlString(c.algo)
+      << "\nfrom = " << TomlString(c.from) << "\nto = " << TomlString(c.to)
+      << "\nseed = " << c.seed << "\nepisodes = " << c.episodes << "\nbounds = [";
+  for (size_t i = 0; i < c.bounds.size(); ++i) cfg << (i ? ", " : "") << c.bounds[i];
+  cfg << "]\neval_rollouts = " << c.eval_rollouts << "\nupdates_per_step = " << c.updates_per_step
+      << "\nreward = " << TomlString(c.reward);
+  if (!c.variant.empty()) cfg << "\nvariant = " << TomlString(c.variant);
+  if (c.ddpg_preact_penalty != 0.0) {
+    std::ostringstream v;
+    v << std::setprecision(12) << c.ddpg_preact_penalty;
+    cfg << "\nddpg_preact_penalty = " << v.str();
+  }
+  cfg << "\n[noise]\nkind = " << TomlString(c.noise.kind) << "\ntheta = " << c.noise.theta
+      << "\nsigma = " << c.noise.sigma << "\n";
+  if (c.cem)
+    cfg << "[cem]\nelite_fraction = " << c.cem->elite_fraction
+        << "\narchive_episodes = " << c.cem->archive_episodes
+        << "\ntarget = " << TomlString(c.cem->target) << "\n";
+  cfg << "[system]\nname = " << TomlString(c.system_name) << "\n";
+  return cfg.str();
+}
+
+RunConfig ReadRunConfig(const std::string& path) {
+  toml::table file;
+  try {
+    file = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw InputError("cannot read '" + path + "' line " + std::to_string(e.source().begin.line) +
+                     ": " + std::string(e.description()));
+  }
+  const auto run = file["run"];
+  auto bad = [&](const std::string& key, const char* what) {
+    return InputError("'" + path + "': [run] " + key + " " + what);
+  };
+  auto text = [&](const char* key) {
+    if (!run[key]) throw bad(key, "missing");
+    const auto v = run[key].value<std::string>();
+    if (!v || v->empty()) throw bad(key, "is not a non-empty string");
+    return *v;
+  };
+  auto integer = [&](const char* key) {
+    if (!run[key]) throw bad(key, "missing");
+    const auto v = run[key].value<int64_t>();
+    if (!v || *v < 0) throw bad(key, "is not an integer >= 0");
+    return *v;
+  };
+  RunConfig c;
+  c.algo = text("algo");
+  c.from = text("from");
+  c.to = text("to");
+  if (run["variant"]) c.variant = text("variant");
+  if (run["reward"]) {
+    const auto v = run["reward"].value<std::string>();
+    if (!v) throw bad("reward", "is not a string");
+    c.reward = *v;
+  }
+  c.seed = static_cast<uint64_t>(integer("seed"));
+  c.episodes = static_cast<int>(integer("episodes"));
+  const toml::array* bounds = run["bounds"].as_array();
+  if (!bounds) throw bad("bounds", "missing (an array of numbers)");
+  c.bounds.clear();
+  for (const auto& b : *bounds) {
+    const auto v = b.value<double>();
+    if (!v || !(*v > 0) || !std::isfinite(*v)) throw bad("bounds", "holds a value that is not > 0");
+    c.bounds.push_back(*v);
+  }
+  if (c.bounds.empty()) throw bad("bounds", "is empty");
+  if (run["eval_rollouts"]) c.eval_rollouts = static_cast<int>(integer("eval_rollouts"));
+  if (auto name = file["system"]["name"].value<std::string>()) c.system_name = *name;
+  return c;
+}
+
+// ---- eval.csv, summary.json, policy files ---------------------------------
+
+std::string EvalCsvHeader() {
+  return "stage,bound,episode,global_episode,env_steps,policy_version,success,verified_success,"
+         "mean_return,std_return,mean_control_time,mean_impulse,wall_seconds\n";
+}
+
+std::string EvalCsvLine(const EvalRow& row) {
+  std::ostringstream csv;
+  csv << std::setprecision(10);
+  csv << row.stage << ',' << row.bound << ',' << row.episode << ',' << row.global_episode << ','
+      << row.env_steps << ',' << row.policy_version << ',' << row.eval.success << ','
+      << row.eval.verified_success << ',' << row.eval.mean_return << ',' << row.eval.std_return
+      << ',' << row.eval.mean_control_time << ',' << row.eval.mean_impulse << ','
+      << row.wall_seconds << '\n';
+  return csv.str();
+}
+
+std::string EvalCsvText(const std::vector<EvalRow>& rows) {
+  std::string csv = EvalCsvHeader();
+  for (const auto& row : rows)
+    if (row.evaluated) csv += EvalCsvLine(row);
+  return csv;
+}
+
+std::vector<CurveRow> ReadCurve(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot read '" + path + "'");
+  std::stringstream whole;
+  whole << in.rdbuf();
+  const std::string text = whole.str();
+  const std::string header = EvalCsvHeader();
+  if (text.compare(0, header.size(), header) != 0)
+    throw InputError("'" + path + "' is not an eval.csv (header)");
+  std::vector<CurveRow> rows;
+  size_t pos = header.size();
+  for (int n = 2; pos < text.size(); ++n) {
+    const size_t eol = text.find('\n', pos);
+    const std::string where = "'" + path + "' line " + std::to_string(n);
+    if (eol == std::string::npos) throw InputError(where + ": truncated (no end of line)");
+    const std::string line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    std::vector<double> v;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) {
+      char* end = nullptr;
+      v.push_back(std::strtod(cell.c_str(), &end));
+      if (cell.empty() || *end != '\0' || !std::isfinite(v.back()))
+        throw InputError(where + ": '" + cell + "' is not a number");
+    }
+    if (v.size() != 13)
+      throw InputError(where + ": expected 13 columns, got " + std::to_string(v.size()));
+    CurveRow r;
+    r.stage = static_cast<int>(v[0]);
+    r.bound = v[1];
+    r.episode = static_cast<int>(v[2]);
+    r.global_episode = static_cast<int>(v[3]);
+    r.env_steps = v[4];
+    r.success = v[6];
+    r.verified = v[7];
+    r.ret = v[8];
+    r.ret_std = v[9];
+    r.time = v[10];
+    r.impulse = v[11];
+    r.wall = v[12];
+    r.line = n;
+    if (r.stage < 0 || r.episode < 1 || r.global_episode < 1 || r.bound <= 0)
+      throw InputError(where + ": stage, episode or bound out of range");
+    rows.push_back(r);
+  }
+  if (rows.empty()) throw InputError("'" + path + "' has no episodes");
+  return rows;
+}
+
+std::string SummaryJson(const RunConfig& c, const RunResult& r) {
+  Json stages = Json::array();
+  for (const auto& s : r.stages)
+    stages.push_back({{"bound", s.bound},
+                      {"success", s.success},
+                      {"verified_success", s.verified_success},
+                      {"episodes", s.episodes},
+                      {"env_steps", s.env_steps},
+                      {"episodes_to_90", s.episodes_to_90},
+                      {"env_steps_to_90", s.env_steps_to_90},
+                      {"mean_return", s.final_eval.mean_return},
+                      {"mean_control_time", s.final_eval.mean_control_time},
+                      {"mean_impulse", s.final_eval.mean_impulse}});
+  const Json js = {{"algo", c.algo},
+                   {"from", c.from},
+                   {"to", c.to},
+                   {"seed", c.seed},
+                   {"eval_rollouts", c.eval_rollouts},
+                   {"wall_seconds", r.wall_seconds},
+                   {"rejected", r.rejected},
+                   {"refused_updates", r.refused_updates},
+                   {"stages", stages}};
+  return Dump(js);
+}
+
+std::string PolicyFileName(double bound) {
+  std::ostringstream name;
+  name << "policy-F" << bound << ".pb";
+  return name.str();
+}
+
+MlpPolicy LoadPolicy(const std::string& path, const Domain& domain) {
+  pb::NetworkParams params;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot read '" + path + "'");
+  if (!params.ParseFromIstream(&in)) throw InputError("'" + path + "' does not parse");
+  try {
+    return MlpPolicy(MlpFromProto(params), ObservationScaler(domain));
+  } catch (const InputError& e) {
+    throw InputError("'" + path + "': " + e.what());
+  }
+}
+
+void WriteResults(const std::string& dir, const RunConfig& c, const RunResult& r) {
+  WriteFileAtomically(RunFile(dir, "eval.csv"), EvalCsvText(r.curve));
+  for (const auto& s : r.stages)
+    WriteFileAtomically(RunFile(dir, PolicyFileName(s.bound)), s.policy.SerializeAsString());
+  WriteFileAtomically(RunFile(dir, "summary.json"), SummaryJson(c, r));
+}
+
+std::string SuccessTable(const RunConfig& c, const RunResult& r) {
+  std::ostringstream out;
+  char line[256];
+  std::snprintf(line, sizeof line, "%s %s->%s, %d evaluation rollouts, %.1f s\n", c.algo.c_str(),
+                c.from.c_str(), c.to.c_str(), c.eval_rollouts, r.wall_seconds);
+  out << line;
+  out << "bound  success  verified  episodes  env_steps  episodes_to_90  control_time  impulse\n";
+  for (const auto& s : r.stages) {
+    std::snprintf(line, sizeof line, "%5g  %7.2f  %8.2f  %8d  %9ld  %14d  %12.2f  %7.2f\n", s.bound,
+                  s.success, s.verified_success, s.episodes, s.env_steps, s.episodes_to_90,
+                  s.final_eval.mean_control_time, s.final_eval.mean_impulse);
+    out << line;
+  }
+  return out.str();
+}
+
+// ---- dds.json, evaluator.json ---------------------------------------------
+
+std::string DdsJson(const DdsRunStats& s) {
+  Json per_actor = Json::object();
+  for (const auto& [id, n] : s.used_per_actor) per_actor[std::to_string(id)] = n;
+  const Json js = {{"trajectories", s.trajectories},
+                   {"used", s.used},
+                   {"stale", s.stale},
+                   {"rejected", s.rejected},
+                   {"used_env_steps", s.used_env_steps},
+                   {"updates", s.updates},
+                   {"updates_per_env_step", s.UpdatesPerEnvStep()},
+                   {"publications", s.publications},
+                   {"mean_staleness", s.mean_staleness},
+                   {"max_staleness", s.max_staleness},
+                   {"mean_staleness_updates", s.mean_staleness_updates},
+                   {"max_actors", s.max_actors},
+                   {"go_on", s.go_on},
+                   {"used_per_actor", per_actor},
+                   {"used_other_actors", s.used_other_actors}};
+  return Dump(js);
+}
+
+std::string EvaluatorJson(const EvaluatorCounts& r) {
+  const Json js = {{"received", r.received},
+                   {"evaluated", r.evaluated},
+                   {"skipped", r.skipped_versions.size()},
+                   {"rejected", r.rejected},
+                   {"rewinds", r.rewinds},
+                   {"rewound_rows", r.rewound_rows},
+                   {"finished", r.finished},
+                   {"skipped_versions", r.skipped_versions}};
+  return Dump(js);
+}
+
+// ---- the directory ----------------------------------------------------------
+
+std::vector<std::string> OwnedFiles(RunWriter writer) {
+  switch (writer) {
+    case RunWriter::kInProcessLearner:
+      return {"config.toml", "checkpoint.pb", "eval.csv", "summary.json"};
+    case RunWriter::kLearner:
+      return {"config.toml", "checkpoint.pb"};
+    case RunWriter::kEvaluator:
+      return {"eval.csv", "summary.json"};
+  }
+  return {};
+}
+
+void CreateRunDirectory(const std::string& dir, RunWriter writer) {
+  for (const std::string& f : OwnedFiles(writer)) {
+    if (!fs::exists(fs::path(dir) / f)) continue;
+    if (writer == RunWriter::kEvaluator)
+      throw InputError("run directory '" + dir + "' already holds evaluations (" + f +
+                       "); choose another --run-dir");
+    throw InputError("run directory '" + dir + "' already holds a run (" + f +
+                     "); choose another --run-dir" +
+                     (writer == RunWriter::kLearner ? " or --resume it" : ""));
+  }
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError("cannot create run directory '" + dir + "': " + ec.message());
+}
+
+void CheckResumable(const std::string& dir, const std::string& config_toml) {
+  for (const std::string& f : OwnedFiles(RunWriter::kLearner))
+    if (!fs::exists(fs::path(dir) / f))
+      throw InputError("--resume: run directory '" + dir + "' has no " + f);
+  if (ReadWholeFile(RunFile(dir, "config.toml")) != config_toml)
+    throw InputError("--resume: run directory '" + dir +
+                     "' holds a run with another configuration (config.toml differs from this "
+                     "command's)");
+}
+
+std::string RunFile(const std::string& dir, const std::string& name) {
+  return (fs::path(dir) / name).string();
+}
+
+}  // namespace attractor

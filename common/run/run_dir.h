@@ -1,0 +1,195 @@
+// The run directory: one module for every file a run leaves (DESIGN.md §5).
+//
+//   config.toml        the run's configuration (RunConfig; --resume requires the same text)
+//   eval.csv           one row per evaluated episode (EvalRow)
+//   summary.json       the stage results (RunResult)
+//   policy-F<b>.pb     each stage's final policy (pb::NetworkParams)
+//   dds.json           the distributed learner's figures (DdsRunStats)
+//   evaluator.json     the evaluator process's counters (EvaluatorCounts)
+//   eval-rewound.csv   evaluations of episodes a resumed learner redid
+//   checkpoint.pb      the learner's checkpoint (learner/checkpoint.h owns its format)
+//
+// Who writes what: the in-process learner all of the run files; the
+// distributed learner config.toml, checkpoint.pb and dds.json; the evaluator
+// process eval.csv, summary.json, policy files, evaluator.json and the report.
+// A fresh run refuses a directory where its writer's files exist
+// (CreateRunDirectory), and nothing already saved is overwritten.
+// Files are written atomically (common/atomic_file.h), JSON through
+// nlohmann-json (non-finite numbers are null, strings escaped, doubles
+// round-trip). Readers throw InputError naming the file and the line or key.
+// Stateless functions; safe from any thread.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "attractor.pb.h"
+#include "common/policy/mlp_policy.h"
+#include "common/rollout/evaluation.h"
+#include "common/rollout/noise.h"
+
+namespace attractor {
+
+// ---- config.toml ----------------------------------------------------------
+
+// The one run-config type: what config.toml holds, what the learner runs and
+// what the evaluator learns from the learner's snapshots.
+struct RunConfig {
+  std::string algo = "ddpg";  // cem or ddpg
+  std::string from = "SA";
+  std::string to = "LA";
+  uint64_t seed = 1;
+  int episodes = 100;                            // per bound
+  std::vector<double> bounds = {4.0, 2.0, 1.0};  // the curriculum
+  int eval_rollouts = 100;
+  double updates_per_step = 1.0;
+  std::string reward;   // reward setting (common/basins/reward_basins.h); "": the model's
+  std::string variant;  // a label of a variant of the paper's settings; "": the paper's
+  NoiseConfig noise;
+  // Variant settings, written only when set, so that a paper-settings run
+  // keeps the config.toml (and the --resume check) it always had.
+  double ddpg_preact_penalty = 0.0;
+  struct Cem {
+    double elite_fraction = 0.0;
+    int archive_episodes = 0;
+    std::string target;
+  };
+  std::optional<Cem> cem;  // the [cem] table
+  std::string system_name = "duffing";
+
+  // variant, or "paper" when empty.
+  std::string VariantName() const { return variant.empty() ? "paper" : variant; }
+};
+
+// config.toml's text (exact: --resume compares it).
+std::string ConfigTomlText(const RunConfig& config);
+// Reads a config.toml's [run] table (algo, from, to, seed, episodes, bounds
+// required; variant and reward optional) and its [system] name. Throws
+// InputError naming the file (and the line of a syntax error, or the missing
+// or mistyped key).
+RunConfig ReadRunConfig(const std::string& path);
+
+// ---- eval.csv, summary.json, policy files ---------------------------------
+
+struct EvalRow {
+  int stage = 0;
+  double bound = 0.0;
+  int episode = 0;         // within the stage, from 1
+  int global_episode = 0;  // across stages, from 1
+  long env_steps = 0;      // training environment steps so far (not evaluation)
+  uint64_t policy_version = 0;
+  bool evaluated = false;  // eval holds this episode's evaluation
+  EvalResult eval;
+  double wall_seconds = 0.0;
+};
+
+struct StageSummary {
+  double bound = 0.0;
+  int episodes = 0;
+  long env_steps = 0;             // in this stage
+  double success = 0.0;           // final evaluation
+  double verified_success = 0.0;  // final evaluation
+  int episodes_to_90 = -1;        // first episode with verified success >= 0.9
+  long env_steps_to_90 = -1;
+  EvalResult final_eval;
+  pb::NetworkParams policy;  // the policy at the end of the stage
+};
+
+// What summary.json and the policy files hold.
+struct RunResult {
+  std::vector<EvalRow> curve;
+  std::vector<StageSummary> stages;
+  double wall_seconds = 0.0;
+  int64_t rejected = 0;  // malformed trajectories or transitions
+  int64_t refused_updates = 0;
+};
+
+std::string EvalCsvHeader();
+// One line of an evaluated row (10 significant digits).
+std::string EvalCsvLine(const EvalRow& row);
+// The header and a line per evaluated row.
+std::string EvalCsvText(const std::vector<EvalRow>& rows);
+
+// One row of eval.csv as read back.
+struct CurveRow {
+  int stage = 0, episode = 0, global_episode = 0;
+  double bound = 0, env_steps = 0, success = 0, verified = 0, ret = 0, ret_std = 0, time = 0,
+         impulse = 0, wall = 0;
+  int line = 0;  // line number in the file (header = 1)
+};
+// Reads an eval.csv: exactly EvalCsvHeader() and 13 finite numbers per line,
+// every line ending in a newline (a cut last line is truncation). Throws
+// InputError naming the file and line; an empty curve is refused.
+std::vector<CurveRow> ReadCurve(const std::string& path);
+
+// summary.json's text.
+std::string SummaryJson(const RunConfig& config, const RunResult& result);
+// File name of a stage's final policy: "policy-F<bound>.pb" (4, 2, 0.5).
+std::string PolicyFileName(double bound);
+// Loads a policy-F<bound>.pb (pb::NetworkParams) as a policy acting on
+// domain. Throws InputError naming the file.
+MlpPolicy LoadPolicy(const std::string& path, const Domain& domain);
+// eval.csv, summary.json and the stage policies of result into dir.
+void WriteResults(const std::string& dir, const RunConfig& config, const RunResult& result);
+
+// The success table printed at the end of a run.
+std::string SuccessTable(const RunConfig& config, const RunResult& result);
+
+// ---- dds.json, evaluator.json ---------------------------------------------
+
+// The distributed learner's figures, measured over the whole run.
+struct DdsRunStats {
+  int64_t trajectories = 0;  // received and valid (used or stale)
+  int64_t used = 0;          // learned from
+  int64_t stale = 0;         // other version (cem), other stage, or too old (ddpg)
+  int64_t rejected = 0;      // refused by the reader (other run/system/schema, bad body)
+  int64_t used_env_steps = 0;
+  int64_t updates = 0;  // ddpg: applied updates
+  int64_t publications = 0;
+  double mean_staleness = 0.0;  // ddpg: publications behind, over used trajectories
+  int max_staleness = 0;
+  double mean_staleness_updates = 0.0;  // ddpg: updates behind, over used trajectories
+  int max_actors = 0;                   // most trajectory writers matched at once
+  int64_t go_on = 0;                    // ddpg: same version published again (actors go on)
+  // Used trajectories per actor id (the id an actor puts in its trajectories;
+  // at most kMaxTrackedActors ids, later ones are counted under "other").
+  std::map<uint32_t, int64_t> used_per_actor;
+  int64_t used_other_actors = 0;
+  static constexpr std::size_t kMaxTrackedActors = 256;
+  double UpdatesPerEnvStep() const {
+    return used_env_steps > 0 ? static_cast<double>(updates) / used_env_steps : 0.0;
+  }
+};
+std::string DdsJson(const DdsRunStats& stats);
+
+// The evaluator process's counters.
+struct EvaluatorCounts {
+  int64_t received = 0;  // valid episode snapshots
+  int64_t evaluated = 0;
+  int64_t rejected = 0;  // refused by the reader (other run, system, schema; bad body)
+  std::vector<uint64_t> skipped_versions;  // received, not evaluated
+  int rewinds = 0;                         // learner restarts seen
+  int64_t rewound_rows = 0;                // evaluations moved to eval-rewound.csv
+  bool finished = false;                   // the learner's final snapshot arrived
+};
+std::string EvaluatorJson(const EvaluatorCounts& counts);
+
+// ---- the directory ----------------------------------------------------------
+
+// Who writes into a run directory; each owns its files (above).
+enum class RunWriter { kInProcessLearner, kLearner, kEvaluator };
+// The files whose presence means that writer's run is already there.
+std::vector<std::string> OwnedFiles(RunWriter writer);
+// Throws InputError if dir holds one of writer's files ("already holds a run
+// (FILE); choose another --run-dir"); otherwise creates dir (and parents).
+void CreateRunDirectory(const std::string& dir, RunWriter writer);
+// --resume of the distributed learner: dir must hold config.toml and
+// checkpoint.pb, and config.toml must be config_toml exactly. Throws InputError.
+void CheckResumable(const std::string& dir, const std::string& config_toml);
+// dir / name.
+std::string RunFile(const std::string& dir, const std::string& name);
+
+}  // namespace attractor

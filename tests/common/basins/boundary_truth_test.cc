@@ -1,0 +1,59 @@
+#include "common/basins/boundary_truth.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "common/attractors.h"
+#include "common/rng.h"
+#include "common/systems.h"
+#include "common/basins/basin_grid.h"
+
+namespace attractor {
+namespace {
+
+// A coarse grid labeled by the ground truth: its boundary cells are wide, so
+// the fast classifier alone is often wrong there.
+TEST(BoundaryTruth, TruthInBoundaryCellsGridElsewhere) {
+  SystemPtr system = MakeSystem("duffing");
+  const AttractorSet set = DiscoverAttractors(system);
+  GroundTruthLabeler labeler(system, set);
+  const GridSpec grid = MakeGrid(*system, 8);
+  std::vector<int8_t> labels(GridPoints(grid), kNotLabeled);
+  ASSERT_TRUE(LabelGrid(system, set, grid, LabelingOptions{}, labels));
+  auto fast = std::make_shared<const FastClassifier>(grid, labels, set);
+  BoundaryTruthClassifier hybrid(fast, std::make_unique<GroundTruthLabeler>(system, set));
+
+  Rng rng(7);
+  const Domain domain = system->DefaultDomain();
+  const int n = 300;
+  std::vector<double> obs;
+  for (int i = 0; i < n; ++i)
+    for (const Interval& axis : domain) obs.push_back(rng.Uniform(axis.lo, axis.hi));
+  std::vector<int> got(n), truth(n);
+  hybrid.Classify(obs, got);
+  labeler.Classify(obs, truth);
+  int boundary = 0, fast_right = 0, hybrid_right = 0;
+  for (int i = 0; i < n; ++i) {
+    const double* o = &obs[static_cast<size_t>(i) * 3];
+    const int f = fast->ClassifyOne(o);
+    if (fast->OnBoundary(o)) {
+      ++boundary;
+      EXPECT_EQ(got[i], truth[i]) << "state " << i << " is in a boundary cell";
+    } else {
+      EXPECT_EQ(got[i], f) << "state " << i << " is away from the boundary";
+    }
+    fast_right += f == truth[i];
+    hybrid_right += got[i] == truth[i];
+  }
+  EXPECT_GT(boundary, 0);
+  EXPECT_EQ(hybrid.queries(), n);
+  EXPECT_EQ(hybrid.truth_queries(), boundary);
+  EXPECT_GT(hybrid_right, fast_right)
+      << "the coarse grid should be wrong somewhere near the boundary";
+}
+
+}  // namespace
+}  // namespace attractor

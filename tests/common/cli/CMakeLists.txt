@@ -1,0 +1,1 @@
+# (common/cli tests: see below)

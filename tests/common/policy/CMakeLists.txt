@@ -1,0 +1,1 @@
+attractor_unit_tests(attractor_policy policy mlp network_proto)

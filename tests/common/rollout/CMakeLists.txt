@@ -1,0 +1,1 @@
+attractor_unit_tests(attractor_rollout rollout rollout noise evaluation)

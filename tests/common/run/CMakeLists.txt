@@ -1,0 +1,2 @@
+attractor_unit_tests(attractor_run run run_dir)
+target_link_libraries(run_run_dir_test PRIVATE nlohmann_json::nlohmann_json)

@@ -1,0 +1,172 @@
+#include "common/run/run_dir.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <limits>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "common/atomic_file.h"
+#include "common/errors.h"
+
+namespace attractor {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A fresh directory under the test's temporary directory.
+std::string TempDir(const std::string& name) {
+  const fs::path p = fs::path(::testing::TempDir()) / ("run_dir_test-" + name);
+  fs::remove_all(p);
+  return p.string();
+}
+
+RunResult OneStage(double success) {
+  RunResult r;
+  StageSummary s;
+  s.bound = 4;
+  s.episodes = 3;
+  s.success = success;
+  s.verified_success = 0.1 + 0.2;  // not exactly 0.3: must round-trip
+  s.final_eval.mean_return = -std::numeric_limits<double>::infinity();
+  r.stages.push_back(s);
+  r.wall_seconds = 1.0 / 3.0;
+  return r;
+}
+
+TEST(RunDir, SummaryJsonIsValidWhateverTheValues) {
+  RunConfig c;
+  c.algo = "cem";
+  c.from = "S\"A\\\n";  // a name that needs escaping
+  const std::string text = SummaryJson(c, OneStage(std::numeric_limits<double>::quiet_NaN()));
+  const auto js = nlohmann::json::parse(text);  // throws if invalid
+  EXPECT_EQ(js["from"], "S\"A\\\n");
+  EXPECT_TRUE(js["stages"][0]["success"].is_null());
+  EXPECT_TRUE(js["stages"][0]["mean_return"].is_null());
+  EXPECT_EQ(js["stages"][0]["verified_success"].get<double>(), 0.1 + 0.2);
+  EXPECT_EQ(js["wall_seconds"].get<double>(), 1.0 / 3.0);
+  EXPECT_EQ(js["stages"][0]["episodes_to_90"], -1);
+}
+
+TEST(RunDir, DdsAndEvaluatorJsonParse) {
+  DdsRunStats s;
+  s.used = 7;
+  s.used_env_steps = 0;  // updates per env step 0, not NaN
+  s.mean_staleness = std::numeric_limits<double>::quiet_NaN();
+  s.used_per_actor = {{0, 3}, {12, 4}};
+  const auto dds = nlohmann::json::parse(DdsJson(s));
+  EXPECT_EQ(dds["used"], 7);
+  EXPECT_TRUE(dds["mean_staleness"].is_null());
+  EXPECT_EQ(dds["used_per_actor"]["12"], 4);
+  EvaluatorCounts e;
+  e.skipped_versions = {5, 1ull << 41};
+  e.finished = true;
+  const auto ev = nlohmann::json::parse(EvaluatorJson(e));
+  EXPECT_EQ(ev["skipped"], 2);
+  EXPECT_EQ(ev["skipped_versions"][1].get<uint64_t>(), 1ull << 41);
+  EXPECT_EQ(ev["finished"], true);
+}
+
+TEST(RunDir, ConfigTomlReadsBack) {
+  RunConfig c;
+  c.algo = "cem";
+  c.from = "LA";
+  c.to = "SA";
+  c.seed = 7;
+  c.episodes = 12;
+  c.bounds = {4, 0.5};
+  c.reward = "boundary-truth";
+  c.variant = "x\"y";
+  c.cem = RunConfig::Cem{0.2, 3, "unclipped"};
+  const std::string dir = TempDir("toml");
+  fs::create_directories(dir);
+  WriteFileAtomically(RunFile(dir, "config.toml"), ConfigTomlText(c));
+  const RunConfig r = ReadRunConfig(RunFile(dir, "config.toml"));
+  EXPECT_EQ(r.algo, "cem");
+  EXPECT_EQ(r.from, "LA");
+  EXPECT_EQ(r.to, "SA");
+  EXPECT_EQ(r.seed, 7u);
+  EXPECT_EQ(r.episodes, 12);
+  EXPECT_EQ(r.bounds, (std::vector<double>{4, 0.5}));
+  EXPECT_EQ(r.reward, "boundary-truth");
+  EXPECT_EQ(r.variant, "x\"y");
+  EXPECT_EQ(r.VariantName(), "x\"y");
+  EXPECT_EQ(RunConfig{}.VariantName(), "paper");
+}
+
+// The paper's settings keep the config.toml text they always had (--resume
+// of a run made before compares it).
+TEST(RunDir, PaperConfigTomlTextIsUnchanged) {
+  EXPECT_EQ(ConfigTomlText(RunConfig{}),
+            "# effective configuration of this run\n[run]\nalgo = \"ddpg\"\nfrom = \"SA\"\n"
+            "to = \"LA\"\nseed = 1\nepisodes = 100\nbounds = [4, 2, 1]\neval_rollouts = 100\n"
+            "updates_per_step = 1\nreward = \"\"\n[noise]\nkind = \"ou\"\ntheta = 0.15\n"
+            "sigma = 0.3\n[system]\nname = \"duffing\"\n");
+}
+
+TEST(RunDir, ReadRunConfigNamesTheBadKey) {
+  const std::string dir = TempDir("badtoml");
+  fs::create_directories(dir);
+  WriteFileAtomically(RunFile(dir, "config.toml"), "[run]\nalgo = \"cem\"\nfrom = \"SA\"\n");
+  try {
+    ReadRunConfig(RunFile(dir, "config.toml"));
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("[run] to missing"), std::string::npos) << e.what();
+  }
+}
+
+TEST(RunDir, EvalCsvReadsBackAndRefusesTruncation) {
+  EvalRow row;
+  row.stage = 1;
+  row.bound = 2;
+  row.episode = 3;
+  row.global_episode = 13;
+  row.env_steps = 4000;
+  row.evaluated = true;
+  row.eval.success = 0.25;
+  row.eval.verified_success = 0.5;
+  EvalRow skipped = row;
+  skipped.evaluated = false;
+  const std::string dir = TempDir("csv");
+  fs::create_directories(dir);
+  const std::string text = EvalCsvText({row, skipped});
+  WriteFileAtomically(RunFile(dir, "eval.csv"), text);
+  const auto rows = ReadCurve(RunFile(dir, "eval.csv"));
+  ASSERT_EQ(rows.size(), 1u);  // only evaluated rows are written
+  EXPECT_EQ(rows[0].global_episode, 13);
+  EXPECT_EQ(rows[0].verified, 0.5);
+  EXPECT_EQ(rows[0].line, 2);
+  WriteFileAtomically(RunFile(dir, "eval.csv"), text.substr(0, text.size() - 1));
+  EXPECT_THROW(ReadCurve(RunFile(dir, "eval.csv")), InputError);
+}
+
+TEST(RunDir, EachWriterRefusesADirectoryWithItsRun) {
+  const std::string dir = TempDir("free");
+  CreateRunDirectory(dir, RunWriter::kLearner);  // creates it
+  ASSERT_TRUE(fs::is_directory(dir));
+  WriteFileAtomically(RunFile(dir, "config.toml"), "x");
+  EXPECT_THROW(CreateRunDirectory(dir, RunWriter::kLearner), InputError);
+  EXPECT_THROW(CreateRunDirectory(dir, RunWriter::kInProcessLearner), InputError);
+  // The evaluator shares the directory with the distributed learner.
+  EXPECT_NO_THROW(CreateRunDirectory(dir, RunWriter::kEvaluator));
+  WriteFileAtomically(RunFile(dir, "eval.csv"), "x");
+  EXPECT_THROW(CreateRunDirectory(dir, RunWriter::kEvaluator), InputError);
+  EXPECT_EQ(ReadWholeFile(RunFile(dir, "config.toml")), "x");  // nothing overwritten
+}
+
+TEST(RunDir, ResumeNeedsTheSameConfiguration) {
+  const std::string dir = TempDir("resume");
+  CreateRunDirectory(dir, RunWriter::kLearner);
+  EXPECT_THROW(CheckResumable(dir, "a"), InputError);  // no config.toml
+  WriteFileAtomically(RunFile(dir, "config.toml"), "a");
+  EXPECT_THROW(CheckResumable(dir, "a"), InputError);  // no checkpoint.pb
+  WriteFileAtomically(RunFile(dir, "checkpoint.pb"), "c");
+  EXPECT_NO_THROW(CheckResumable(dir, "a"));
+  EXPECT_THROW(CheckResumable(dir, "b"), InputError);
+}
+
+}  // namespace
+}  // namespace attractor

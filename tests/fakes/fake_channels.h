@@ -1,0 +1,86 @@
+// In-memory fakes of the transport and clock seams (common/channels.h), for
+// unit tests of the process bodies without DDS (envpool's dummy pool and
+// LevelDB's Env are the models).
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "common/channels.h"
+
+namespace attractor::testing {
+
+// Time moves only when told (or when a fake inbox is waited on).
+class FakeClock final : public Clock {
+ public:
+  double Now() const override { return now_; }
+  void Advance(double seconds) { now_ += seconds; }
+
+ private:
+  double now_ = 1000.0;
+};
+
+// A queue the test fills. Waiting on an empty inbox first calls on_empty (a
+// scripted peer may push there), then, if still empty, advances the clock by
+// the whole wait: a timeout costs no real time.
+template <class Message>
+class FakeInbox final : public Inbox<Message> {
+ public:
+  explicit FakeInbox(FakeClock* clock) : clock_(clock) {}
+
+  void Push(Message m) { queue_.push_back(std::move(m)); }
+  std::function<void()> on_empty;
+  int peers = 1;
+  std::uint64_t rejected = 0;
+  int waits = 0;  // WaitPop calls on an empty inbox
+
+  std::optional<Message> TryPop() override {
+    if (queue_.empty()) return std::nullopt;
+    Message m = std::move(queue_.front());
+    queue_.pop_front();
+    return m;
+  }
+  std::optional<Message> WaitPop(double seconds) override {
+    if (queue_.empty()) {
+      ++waits;
+      if (on_empty) on_empty();
+      if (queue_.empty()) {
+        clock_->Advance(seconds);
+        return std::nullopt;
+      }
+    }
+    return TryPop();
+  }
+  std::size_t Queued() const override { return queue_.size(); }
+  int Peers() const override { return peers; }
+  std::uint64_t Rejected() const override { return rejected; }
+  std::string LastRejection() const override { return ""; }
+  std::string Status() const override { return "fake transport"; }
+
+ private:
+  FakeClock* clock_;
+  std::deque<Message> queue_;
+};
+
+// Keeps what was published; on_publish (may be empty) sees each message.
+template <class Message>
+class FakeOutbox final : public Outbox<Message> {
+ public:
+  std::vector<Message> sent;
+  std::function<void(const Message&)> on_publish;
+  int peers = 1;
+
+  bool Publish(std::uint64_t, const Message& m) override {
+    sent.push_back(m);
+    if (on_publish) on_publish(m);
+    return true;
+  }
+  int Peers() const override { return peers; }
+};
+
+}  // namespace attractor::testing

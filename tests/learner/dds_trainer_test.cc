@@ -1,0 +1,197 @@
+// The distributed learner's loop on fakes (tests/fakes/fake_channels.h): the
+// DDPG rate limiter, staleness, CEM's batch of the current version. A
+// scripted actor answers the learner's waits with real Duffing rollouts of
+// the newest published policy; no DDS.
+#include "learner/dds_trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <set>
+
+#include "common/policy/mlp_policy.h"
+#include "common/policy/network_proto.h"
+#include "common/proto_convert.h"
+#include "common/rollout/rollout.h"
+#include "common/systems.h"
+#include "fakes/fake_channels.h"
+#include "fakes/fake_classifiers.h"
+
+namespace attractor::learner {
+namespace {
+
+using attractor::testing::FakeClock;
+using attractor::testing::FakeInbox;
+using attractor::testing::FakeOutbox;
+
+class LearnerLoop : public ::testing::Test {
+ protected:
+  LearnerLoop()
+      : system_(MakeSystem("duffing")),
+        // The target basin is never reached: every episode runs its 80 steps.
+        reward_(std::make_shared<attractor::testing::FunctionClassifier>(
+            attractor::testing::TwoNamedAttractors(),
+            [](std::span<const double> o) { return o[0] < 100.0 ? 0 : 1; }, 3)),
+        truth_(system_, attractor::testing::TwoNamedAttractors()),
+        trajectories_(&clock_),
+        other_learners_(&clock_) {
+    config_.bounds = {4.0};
+    config_.evaluate = false;
+    config_.seed = 3;
+    trajectories_.on_empty = [this] { Answer(); };
+  }
+
+  // The newest snapshot on the Policy topic.
+  const pb::PolicySnapshot& Newest() const { return policies_.sent.back(); }
+  std::set<uint64_t> DistinctVersions() const {
+    std::set<uint64_t> v;
+    for (const auto& s : policies_.sent) v.insert(s.version());
+    return v;
+  }
+
+  // One rollout of snapshot s (its episode config), tagged with its version.
+  pb::Trajectory Rollout(const pb::PolicySnapshot& s) {
+    Domain domain;
+    SystemFromProto(s.system(), &domain);
+    const EpisodeConfig ep = FromProto(s.episode(), reward_->attractors(), domain);
+    RolloutConfig rc;
+    rc.seed = 100 + rollouts_++;
+    RolloutWorker worker(system_, reward_, ep, rc);
+    const MlpPolicy policy(MlpFromProto(s.actor()), ObservationScaler(domain));
+    auto done = worker.RunEpisodes(policy, s.version());
+    return done.at(0);
+  }
+
+  // The scripted actor: by default one rollout of the newest policy.
+  void Answer() {
+    if (policies_.sent.empty()) return;
+    if (script_ && script_()) return;
+    trajectories_.Push(Rollout(Newest()));
+  }
+
+  DdsTrainResult Run() {
+    const LearnerChannels channels{policies_,       episode_policies_, reports_, trajectories_,
+                                   other_learners_, clock_,            {}};
+    return TrainOverChannels(system_, reward_, truth_, config_, options_, channels, nullptr);
+  }
+
+  SystemPtr system_;
+  std::shared_ptr<attractor::testing::FunctionClassifier> reward_;
+  GroundTruthLabeler truth_;
+  TrainerConfig config_;
+  DdsRunOptions options_;
+  FakeClock clock_;
+  FakeOutbox<pb::PolicySnapshot> policies_, episode_policies_;
+  FakeOutbox<pb::EvalReport> reports_;
+  FakeInbox<pb::Trajectory> trajectories_;
+  FakeInbox<pb::PolicySnapshot> other_learners_;
+  std::function<bool()> script_;  // true: it answered instead of the default
+  int rollouts_ = 0;
+};
+
+// updates_per_step updates per used environment step, once the replay buffer
+// holds min_replay (64) transitions: with 1, every step from the 64th on.
+TEST_F(LearnerLoop, DdpgAppliesOneUpdatePerUsedStepAfterWarmUp) {
+  config_.algo = "ddpg";
+  config_.episodes = 3;
+  const DdsTrainResult r = Run();
+  EXPECT_EQ(r.stats.used, 3);
+  EXPECT_EQ(r.stats.used_env_steps, 3 * 80);
+  EXPECT_EQ(r.stats.updates, r.stats.used_env_steps - 63);
+  EXPECT_EQ(r.stats.stale, 0);
+  ASSERT_EQ(r.train.stages.size(), 1u);
+  EXPECT_EQ(r.train.stages[0].env_steps, 3 * 80);
+  // Every episode's policy went to the evaluator, then one flagged final.
+  ASSERT_EQ(episode_policies_.sent.size(), 4u);
+  EXPECT_TRUE(episode_policies_.sent.back().final());
+  EXPECT_TRUE(policies_.sent.back().final());
+}
+
+// With 0.5, every second step (the credit carries over).
+TEST_F(LearnerLoop, DdpgHalfAnUpdatePerStep) {
+  config_.algo = "ddpg";
+  config_.episodes = 3;
+  config_.updates_per_step = 0.5;
+  const DdsTrainResult r = Run();
+  EXPECT_EQ(r.stats.used_env_steps, 240);
+  // Calls at steps 2, 4, ..., 240; those from step 64 on update.
+  EXPECT_EQ(r.stats.updates, 120 - 31);
+}
+
+// A trajectory more than max_staleness publications behind, one of an earlier
+// learner incarnation and one of another stage are dropped (stale), never
+// learned from; the rest are used.
+TEST_F(LearnerLoop, DdpgDropsStaleTrajectories) {
+  config_.algo = "ddpg";
+  config_.episodes = 8;
+  options_.max_staleness = 4;
+  options_.publish_every = 20;
+  bool sent_old = false, sent_other = false;
+  script_ = [&] {
+    const auto versions = DistinctVersions();
+    if (!sent_old && versions.size() > 6) {
+      pb::Trajectory t = Rollout(policies_.sent.front());  // 6+ publications behind
+      trajectories_.Push(t);
+      t.set_policy_version((uint64_t{1} << 40) | t.policy_version());  // another incarnation
+      trajectories_.Push(t);
+      pb::Trajectory other = Rollout(Newest());
+      other.mutable_episode()->set_bound(2.0);  // another stage
+      trajectories_.Push(other);
+      sent_old = sent_other = true;
+      return true;
+    }
+    return false;
+  };
+  const DdsTrainResult r = Run();
+  ASSERT_TRUE(sent_old && sent_other);
+  EXPECT_EQ(r.stats.stale, 3);
+  EXPECT_EQ(r.stats.used, 8);
+  EXPECT_EQ(r.stats.trajectories, 11);
+  EXPECT_LE(r.stats.max_staleness, 4);
+}
+
+// CEM: the episode's batch is the first N trajectories of the published
+// version; a trajectory of the previous version is stale.
+TEST_F(LearnerLoop, CemBatchIsTheCurrentVersionOnly) {
+  config_.algo = "cem";
+  config_.episodes = 2;
+  config_.cem.trajectories = 4;
+  std::optional<pb::PolicySnapshot> first;
+  bool sent_stale = false;
+  script_ = [&] {
+    if (!first) first = Newest();
+    if (!sent_stale && Newest().version() != first->version()) {
+      trajectories_.Push(Rollout(*first));  // the previous version
+      sent_stale = true;
+      return true;
+    }
+    return false;
+  };
+  const DdsTrainResult r = Run();
+  ASSERT_TRUE(sent_stale);
+  EXPECT_EQ(r.stats.used, 8);
+  EXPECT_EQ(r.stats.stale, 1);
+  // Actors are asked for ceil(N / actors) = 4 trajectories per version (one actor).
+  EXPECT_EQ(policies_.sent.front().max_trajectories_per_version(), 4u);
+}
+
+// No trajectory for idle_timeout (fake time): the learner fails, naming it.
+TEST_F(LearnerLoop, NoActorsTimesOut) {
+  config_.algo = "ddpg";
+  config_.episodes = 1;
+  options_.idle_timeout = 3.0;
+  script_ = [] { return true; };  // the actor never answers
+  try {
+    Run();
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no trajectory arrived for 3 s"), std::string::npos)
+        << e.what();
+  }
+  // The actors are told to stop anyway.
+  ASSERT_FALSE(policies_.sent.empty());
+  EXPECT_TRUE(policies_.sent.back().final());
+}
+
+}  // namespace
+}  // namespace attractor::learner
