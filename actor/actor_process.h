@@ -1,4 +1,4 @@
-// The attractor-actor process body (DESIGN §3): subscribes to the learner's
+// The attractor-actor process body (DESIGN.md §3): subscribes to the learner's
 // Policy topic, rolls out with the newest snapshot through a RolloutWorker and
 // publishes every finished Trajectory (policy_version and actor_id set).
 //

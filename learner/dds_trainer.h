@@ -1,4 +1,4 @@
-// The distributed learner (DESIGN §3): the in-process trainer's loop
+// The distributed learner (DESIGN.md §3): the in-process trainer's loop
 // (learner/trainer.h Train: learners, curriculum, evaluation, run result) with
 // actors over DDS as its ExperienceSource.
 //

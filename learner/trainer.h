@@ -139,7 +139,7 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
                   GroundTruthLabeler& truth, const TrainerConfig& config, std::ostream* progress,
                   const std::atomic<bool>* stop = nullptr);
 
-// Run-directory files (DESIGN §5): eval.csv, summary.json, config.toml and
+// Run-directory files (DESIGN.md §5): eval.csv, summary.json, config.toml and
 // policy-F<bound>.pb (the stage's final policy, pb::NetworkParams).
 // WriteRun refuses (InputError) a directory that already holds a run.
 void CheckRunDirectoryFree(const std::string& dir);

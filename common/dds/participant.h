@@ -1,6 +1,6 @@
 // DDS participants: the one place the project creates Fast DDS participants.
 //
-// Default (no profile file): loopback only, built into the binary (DESIGN §4):
+// Default (no profile file): loopback only, built into the binary (DESIGN.md §4):
 // builtin transports off; a shared-memory transport plus a UDPv4 transport
 // whitelisted to 127.0.0.1; metatraffic unicast and initial peers at
 // 127.0.0.1; no multicast locator at all. The QoS is set explicitly, so

@@ -1,4 +1,4 @@
-// Typed envelope topics over DDS (DESIGN §3): one topic per payload kind, an
+// Typed envelope topics over DDS (DESIGN.md §3): one topic per payload kind, an
 // EnvelopeWriter that fills the routing header, and an EnvelopeReader whose
 // DDS listener only copies samples (with their writer's GUID prefix) into a
 // queue; validation runs on the consumer's thread in TryPop/WaitPop.

@@ -23,7 +23,7 @@ TEST(Discovery, DefaultDuffingHasTheTwoPaperAttractors) {
   EXPECT_NEAR(la.max_abs_x, 6.004, 0.01);
   EXPECT_EQ(set.undecided_samples, 0);
   EXPECT_EQ(sa.samples + la.samples, set.discovery_samples);
-  // DESIGN: the LA basin covers about half of the domain (200 samples: +-0.1).
+  // DESIGN.md §1: the LA basin covers about half of the domain (200 samples: +-0.1).
   EXPECT_NEAR(static_cast<double>(la.samples) / set.discovery_samples, 0.5, 0.1);
 }
 

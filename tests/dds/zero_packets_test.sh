@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Network safety, defence in depth (DESIGN §4): default DDS participants send
+# Network safety, defence in depth (DESIGN.md §4): default DDS participants send
 # nothing off loopback. The test makes a network namespace whose only exit
 # (its default route, IPv4 and multicast) is a veth pair into a sink namespace,
 # runs real DDS traffic inside it (the dds_test binary: discovery, policies,
