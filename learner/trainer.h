@@ -112,7 +112,7 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
                   GroundTruthLabeler& truth, const TrainerConfig& config, std::ostream* progress,
                   const std::atomic<bool>* stop = nullptr);
 
-// The run-directory view of config (common/run/run_dir.h): what config.toml
+// The run-directory view of config (common/run/run_dir.h, DESIGN.md §5): what config.toml
 // holds, with CEM's [cem] table when one of its settings is not the paper's
 // and ddpg_preact_penalty when set.
 RunConfig RunConfigOf(const TrainerConfig& config, const std::string& system_name);
