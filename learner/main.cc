@@ -70,7 +70,6 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
   std::string &bounds = command.bounds, &run_dir = command.run_dir,
               &basin_model = command.basin_model;
   cli::AddSystemFlags(&app, flags, /*with_domain=*/true);
-  cli::AddSystemFlags(&app, flags, /*with_domain=*/true);
   app.add_flag("--in-process", in_process,
                "run rollouts, learner and evaluation in this process (no DDS)");
   dds::AddParticipantFlags(&app, dds.participant,

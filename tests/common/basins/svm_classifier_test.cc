@@ -101,9 +101,6 @@ TEST(SvmClassifier, SmallGridRoundTripsAndFitsTrainingPoints) {
   std::filesystem::remove(path);
 }
 
-}  // namespace
-}  // namespace attractor
-
 // SvmClassifier evaluates libsvm's decision function itself (classifying
 // needs no libsvm): on a three-class model it must vote as svm_predict does.
 TEST(SvmClassifier, ThreeClassesVoteAsLibsvmPredicts) {
@@ -180,3 +177,6 @@ TEST(SvmClassifier, MalformedModelTextRefused) {
     EXPECT_THROW(SvmClassifier(model, grid, two), InputError) << text;
   }
 }
+
+}  // namespace
+}  // namespace attractor
