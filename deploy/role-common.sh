@@ -1,0 +1,66 @@
+# shellcheck shell=bash disable=SC2154
+# Sourced (not run) by the multi-host role scripts deploy/actor, deploy/learner,
+# deploy/evaluator (and, for need and role_print_exec, deploy/discovery-server),
+# which document their flags and environment variables. The caller sets me (its
+# name in messages, e.g. deploy/actor) and runs under set -euo pipefail.
+#
+#   need FLAG ARGS...        exit 2 unless FLAG has a value (ARGS: "$@" of the parse loop)
+#   role_parse PROGRAM ARGS...   the shared flags and environment of a DDS role:
+#                            --run-id/ATTRACTOR_RUN_ID, --dds-domain/ATTRACTOR_DDS_DOMAIN (0),
+#                            --discovery-server/ATTRACTOR_DISCOVERY_SERVER,
+#                            --interface/ATTRACTOR_INTERFACE, --bin/ATTRACTOR_BIN
+#                            (<repo>/build/bin); checks them and that bin/PROGRAM
+#                            exists (exit 2 otherwise). Sets run_id, domain, servers,
+#                            iface, bin, exe, args (every other argument, in order)
+#                            and extra (ATTRACTOR_FLAGS split on spaces).
+#   role_given FLAG          FLAG is among args or extra
+#   role_exec [SUBCOMMAND...]    prints and execs exe [SUBCOMMAND] with the shared
+#                            DDS flags, then extra, then args
+#   role_print_exec CMD...   prints "$me: CMD..." to stderr, then execs CMD
+
+need() { [[ $# -ge 2 ]] || { echo "$me: $1 needs a value" >&2; exit 2; }; }
+
+role_parse() {
+  local program=$1
+  shift
+  repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+  run_id=${ATTRACTOR_RUN_ID:-}
+  domain=${ATTRACTOR_DDS_DOMAIN:-0}
+  servers=${ATTRACTOR_DISCOVERY_SERVER:-}
+  iface=${ATTRACTOR_INTERFACE:-}
+  bin=${ATTRACTOR_BIN:-$repo/build/bin}
+  args=()
+  while (($#)); do
+    case $1 in
+      --run-id) need "$@"; run_id=$2; shift 2 ;;
+      --dds-domain) need "$@"; domain=$2; shift 2 ;;
+      --discovery-server) need "$@"; servers=$2; shift 2 ;;
+      --interface) need "$@"; iface=$2; shift 2 ;;
+      --bin) need "$@"; bin=$2; shift 2 ;;
+      *) args+=("$1"); shift ;;
+    esac
+  done
+  [[ -n $run_id ]] || { echo "$me: give --run-id ID (or ATTRACTOR_RUN_ID)" >&2; exit 2; }
+  [[ -n $servers ]] || { echo "$me: give --discovery-server ADDR:PORT (or ATTRACTOR_DISCOVERY_SERVER)" >&2; exit 2; }
+  [[ -n $iface ]] || { echo "$me: give --interface ADDR, this host's address (or ATTRACTOR_INTERFACE)" >&2; exit 2; }
+  exe=$bin/$program
+  [[ -x $exe ]] || { echo "$me: $exe not found; build first (deploy/test, or cmake --build build)" >&2; exit 2; }
+  extra=()
+  if [[ -n ${ATTRACTOR_FLAGS:-} ]]; then
+    # shellcheck disable=SC2206
+    extra+=(${ATTRACTOR_FLAGS})
+  fi
+}
+
+role_given() { [[ " ${args[*]} ${extra[*]} " == *" $1"* ]]; }
+
+role_print_exec() {
+  echo "$me: $*" >&2
+  exec "$@"
+}
+
+# shellcheck disable=SC2120
+role_exec() {
+  role_print_exec "$exe" "$@" --run-id "$run_id" --dds-domain "$domain" --dds-discovery-server "$servers" \
+    --dds-interface "$iface" "${extra[@]}" "${args[@]}"
+}
