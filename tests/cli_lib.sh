@@ -6,6 +6,10 @@
 #                      matching PATTERN (ERE)
 # expect_ok ARGS...    exit status 0
 # fail MESSAGE         prints the message, the output and the errors; exits 1
+# csv_col, csv_awk     read CSV files by column name (tests/run_files.sh); JSON
+#                      (run files, --json output) is read with jq
+# shellcheck source=tests/run_files.sh
+source "$(dirname "${BASH_SOURCE[0]}")/run_files.sh"
 
 fail() {
   echo "FAIL [$case_name]: $*" >&2

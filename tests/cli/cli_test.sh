@@ -13,7 +13,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/../cli_lib.sh"
 # attractor_count ARGS...: number of attractors in `attractors --json` output.
 attractor_count() {
   expect_ok attractors --json "$@"
-  grep -o '"name":' "$tmp/out" | wc -l
+  jq '.attractors | length' "$tmp/out"
 }
 
 case $case_name in
@@ -46,9 +46,9 @@ case $case_name in
     expect_error "line 3" label ;;
   attractors_json)
     expect_ok attractors --json
-    grep -q '"name":"SA"' "$tmp/out" || fail "no attractor SA"
-    grep -q '"name":"LA"' "$tmp/out" || fail "no attractor LA"
-    [[ $(grep -o '"name":' "$tmp/out" | wc -l) -eq 2 ]] || fail "not two attractors" ;;
+    jq -e 'any(.attractors[]; .name == "SA")' "$tmp/out" >/dev/null || fail "no attractor SA"
+    jq -e 'any(.attractors[]; .name == "LA")' "$tmp/out" >/dev/null || fail "no attractor LA"
+    [[ $(jq '.attractors | length' "$tmp/out") -eq 2 ]] || fail "not two attractors" ;;
   label_sa_la)
     printf -- '-1.05 0.22 0\n3.18 6.9 0\n' >"$tmp/in"
     expect_ok label
@@ -67,7 +67,7 @@ case $case_name in
   episode_no_action)
     expect_ok episode --action 0
     [[ $(sed -n 1p "$tmp/out") == "step,t,x,v,phi,action,reward" ]] || fail "bad CSV header"
-    rows=$(grep -Ec '^[1-9][0-9]*,' "$tmp/out")
+    rows=$(csv_awk "$tmp/out" step -- '$step ~ /^[1-9][0-9]*$/ { n++ } END { print n + 0 }')
     [[ $rows -eq 80 ]] || fail "$rows control-step rows, expected 80"
     tail -n 1 "$tmp/out" | grep -Eq '^# reached=0 steps=80 return=' || fail "bad summary line" ;;
   help_main) expect_ok --help ;;

@@ -59,8 +59,8 @@ case $case_name in
     grep -Eq "classifier svm: accuracy random 0\.[0-9]+ \(.*/200" "$tmp/out" ||
       fail "no svm accuracy figures"
     expect_ok basins check "$tmp/m.pb" --samples 100 --json
-    grep -q '"classifier":"svm"' "$tmp/out" || fail "check did not load an svm model"
-    grep -Eq '"random":\{"accuracy":0\.([89]|7[5-9])' "$tmp/out" || fail "svm accuracy below 0.75"
+    jq -e '.classifier == "svm"' "$tmp/out" >/dev/null || fail "check did not load an svm model"
+    jq -e '.random.accuracy >= 0.75' "$tmp/out" >/dev/null || fail "svm accuracy below 0.75"
     printf -- '-1.05 0.22 0\n3.18 6.9 0\n' >"$tmp/in"
     expect_ok basins classify "$tmp/m.pb"
     [[ $(cat "$tmp/out") == $'SA\nLA' ]] || fail "svm classify did not print SA, LA" ;;
@@ -76,10 +76,13 @@ case $case_name in
     grep -q "labeling 1000/1000 (100.0%)" "$tmp/err" || fail "no progress line"
     [[ ! -e "$tmp/m.pb.partial" ]] || fail "partial grid left behind"
     expect_ok basins check "$tmp/m.pb" --samples 100 --json
-    grep -Eq '"random":\{"accuracy":[0-9.]+,"correct":[0-9]+,"samples":100' "$tmp/out" ||
-      fail "no random accuracy in JSON"
-    grep -q '"boundary":' "$tmp/out" || fail "no boundary accuracy in JSON"
-    grep -Eq '"latency_ns":[0-9.]+' "$tmp/out" || fail "no latency in JSON"
+    jq -e '.random | (.accuracy | type) == "number" and .accuracy >= 0 and .accuracy <= 1 and
+                     (.correct | type) == "number" and .correct >= 0 and .samples == 100' \
+      "$tmp/out" >/dev/null || fail "no random accuracy in JSON"
+    jq -e '.boundary.accuracy | type == "number"' "$tmp/out" >/dev/null ||
+      fail "no boundary accuracy in JSON"
+    jq -e '(.latency_ns | type) == "number" and .latency_ns >= 0' "$tmp/out" >/dev/null ||
+      fail "no latency in JSON"
     printf -- '-1.05 0.22 0\n# comment\n3.18 6.9 0\n' >"$tmp/in"
     expect_ok basins classify "$tmp/m.pb"
     [[ $(cat "$tmp/out") == $'SA\nLA' ]] || fail "classify did not print SA, LA"

@@ -74,26 +74,36 @@ case $case_name in
     done
     [[ $(head -n 1 "$repro/table.csv") == "$header" ]] || fail "table.csv header"
     [[ $(tail -n +2 "$repro/table.csv" | wc -l) -eq 8 ]] || fail "table.csv has not 8 rows"
-    # Every row: 19 columns, finite numbers in range.
-    tail -n +2 "$repro/table.csv" | awk -F, '
+    # Every row: 19 columns, finite numbers in range (read by column name; every
+    # column but variant, algo, from and to is a number).
+    csv_awk "$repro/table.csv" variant algo from to bound seeds success_mean success_std verified_mean \
+      verified_std verified_min episodes_to_90_mean episodes_to_90_std never_90 samples_to_90_mean \
+      samples_to_90_std control_time_mean impulse_mean wall_seconds_mean -- '
       function num(i) { return $i ~ /^-?[0-9]+(\.[0-9]+)?(e[-+]?[0-9]+)?$/ }
       function unit(i) { return num(i) && $i >= 0 && $i <= 1 }
+      NR == 1 { for (i = 1; i <= NF; ++i) text[i] = (i == variant || i == algo || i == from || i == to); next }
       NF != 19 { print "row " NR ": " NF " columns"; bad = 1; next }
       {
-        for (i = 5; i <= 19; ++i) if (!num(i)) { print "row " NR " column " i ": " $i; bad = 1 }
-        if ($1 != "paper" || ($2 != "cem" && $2 != "ddpg")) { print "row " NR ": names"; bad = 1 }
-        if ($5 != 4 && $5 != 2) { print "row " NR ": bound " $5; bad = 1 }
-        want = ($2 == "ddpg" && $3 == "SA") ? 2 : 1
-        if ($6 != want) { print "row " NR ": seeds " $6 ", expected " want; bad = 1 }
-        if (!unit(7) || !unit(9) || !unit(11) || $8 < 0 || $10 < 0 || $11 > $9 + 1e-9) {
+        for (i = 1; i <= NF; ++i) if (!text[i] && !num(i)) { print "row " NR " column " i ": " $i; bad = 1 }
+        if ($variant != "paper" || ($algo != "cem" && $algo != "ddpg")) { print "row " NR ": names"; bad = 1 }
+        if ($bound != 4 && $bound != 2) { print "row " NR ": bound " $bound; bad = 1 }
+        want = ($algo == "ddpg" && $from == "SA") ? 2 : 1
+        if ($seeds != want) { print "row " NR ": seeds " $seeds ", expected " want; bad = 1 }
+        if (!unit(success_mean) || !unit(verified_mean) || !unit(verified_min) || $success_std < 0 ||
+            $verified_std < 0 || $verified_min > $verified_mean + 1e-9) {
           print "row " NR ": success out of range"; bad = 1
         }
-        if ($14 < 0 || $14 > $6) { print "row " NR ": never_90 " $14; bad = 1 }
-        if ($14 == $6 && ($12 != -1 || $15 != -1)) { print "row " NR ": never but to_90"; bad = 1 }
-        if ($14 < $6 && ($12 < 1 || $12 > 3 || $13 < 0 || $15 < 1 || $16 < 0)) {
+        if ($never_90 < 0 || $never_90 > $seeds) { print "row " NR ": never_90 " $never_90; bad = 1 }
+        if ($never_90 == $seeds && ($episodes_to_90_mean != -1 || $samples_to_90_mean != -1)) {
+          print "row " NR ": never but to_90"; bad = 1
+        }
+        if ($never_90 < $seeds && ($episodes_to_90_mean < 1 || $episodes_to_90_mean > 3 ||
+            $episodes_to_90_std < 0 || $samples_to_90_mean < 1 || $samples_to_90_std < 0)) {
           print "row " NR ": to_90 out of range"; bad = 1
         }
-        if ($17 < 0 || $17 > 20 || $18 < 0 || $19 <= 0) { print "row " NR ": time, impulse, wall"; bad = 1 }
+        if ($control_time_mean < 0 || $control_time_mean > 20 || $impulse_mean < 0 || $wall_seconds_mean <= 0) {
+          print "row " NR ": time, impulse, wall"; bad = 1
+        }
       }
       END { exit bad }' >"$tmp/bad" || { cat "$tmp/bad" >&2; fail "table.csv rows out of range"; }
     for algo in cem ddpg; do
@@ -113,8 +123,9 @@ case $case_name in
     # The switches: both bounds, both directions, a control phase in each.
     for b in 4 2; do
       for dir in "SA->LA" "LA->SA"; do
-        grep -q "^$b,$dir,.*,2,[A-Za-z]*$" "$repro/switch_cem.csv" ||
-          fail "switch_cem.csv: no control of $dir at F=$b"
+        csv_awk "$repro/switch_cem.csv" bound segment phase label -- -v b="$b" -v d="$dir" '
+          NR > 1 && $bound == b && $segment == d && $phase == 2 && $label ~ /^[A-Za-z]*$/ { f = 1 }
+          END { exit !f }' || fail "switch_cem.csv: no control of $dir at F=$b"
       done
     done
     ls "$repro" | grep -q "\.tmp\." && fail "a temporary file was left" ;;

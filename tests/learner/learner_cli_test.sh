@@ -46,8 +46,9 @@ case $case_name in
   json_summary)
     run "${quick[@]}" --bounds 4,2 --json
     [[ $status -eq 0 ]] || fail "exit status $status"
-    grep -q '"stages":\[{"bound":4' "$tmp/out" || fail "no stages in the JSON"
-    grep -q '"wall_seconds"' "$tmp/out" || fail "no wall_seconds" ;;
+    jq -e '.stages[0].bound == 4 and .stages[1].bound == 2' "$tmp/out" >/dev/null ||
+      fail "no stages in the JSON"
+    jq -e '.wall_seconds | type == "number"' "$tmp/out" >/dev/null || fail "no wall_seconds" ;;
   report)
     run --in-process --basin-model "$model" --episodes 3 --eval-rollouts 2 --run-dir "$tmp/run" \
       --bounds 4,2
@@ -63,7 +64,8 @@ case $case_name in
     done
     grep -q "| 4 |" "$tmp/run/report.md" || fail "no F=4 row in report.md"
     # Two stages: switch.csv holds both.
-    cut -d, -f2 "$tmp/run/switch.csv" | sort -u | grep -qx 2 || fail "no F=2 switch"
+    csv_awk "$tmp/run/switch.csv" bound -- 'NR > 1 && $bound == 2 { f = 1 } END { exit !f }' ||
+      fail "no F=2 switch"
     "$evaluator" report "$tmp/missing" --basin-model "$model" >"$tmp/out" 2>"$tmp/err"
     [[ $? -eq 2 ]] || fail "missing run directory: exit status not 2" ;;
   resume_in_process) expect_error "resume is for the distributed" "${quick[@]}" --resume ;;
@@ -98,7 +100,9 @@ case $case_name in
     run "${ev[@]}" --run-dir "$tmp/ev2" --idle-timeout 0.5
     [[ $status -eq 1 ]] || fail "no learner: exit status $status, expected 1"
     grep -q "no policy from the learner" "$tmp/err" || fail "no 'no policy' message"
-    [[ -s $tmp/ev2/evaluator.json ]] || fail "no evaluator.json" ;;
+    [[ -s $tmp/ev2/evaluator.json ]] || fail "no evaluator.json"
+    jq -e '.received == 0 and .evaluated == 0 and .finished == false' "$tmp/ev2/evaluator.json" \
+      >/dev/null || fail "evaluator.json: $(cat "$tmp/ev2/evaluator.json")" ;;
   help) run --help; [[ $status -eq 0 ]] || fail "--help exit $status" ;;
   *) echo "unknown case $case_name" >&2; exit 1 ;;
 esac

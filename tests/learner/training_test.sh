@@ -6,6 +6,8 @@
 # evaluation within them reaches >= 95% verified success (ground truth), and
 # that the run directory is complete.
 set -euo pipefail
+# shellcheck source=tests/run_files.sh
+source "$(dirname "${BASH_SOURCE[0]}")/../run_files.sh"
 learner=$1 model=$2 algo=$3 from=$4 to=$5
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -18,7 +20,7 @@ for f in eval.csv summary.json config.toml; do
 done
 rows=$(($(wc -l <"$tmp/run/eval.csv") - 1))
 [[ $rows -eq 100 ]] || { echo "eval.csv has $rows rows, expected 100" >&2; exit 1; }
-# Column 8: verified_success.
-awk -F, 'NR > 1 { if ($8 > best) { best = $8; at = $3 } last = $8 }
-         END { printf "best verified success %.2f at episode %d, final %.2f\n", best, at, last;
-               exit !(best >= 0.95) }' "$tmp/run/eval.csv"
+csv_awk "$tmp/run/eval.csv" episode verified_success -- '
+  NR > 1 { if ($verified_success > best) { best = $verified_success; at = $episode } last = $verified_success }
+  END { printf "best verified success %.2f at episode %d, final %.2f\n", best, at, last;
+        exit !(best >= 0.95) }'
