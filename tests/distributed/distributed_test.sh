@@ -14,7 +14,7 @@
 #   killed_learner DDPG, F = 4 then 2; the learner is SIGKILLed after episode
 #                30 and restarted with --resume: it continues from its
 #                checkpoint (replay buffer restored), published versions keep
-#                increasing (eval.csv column 6), the run completes
+#                increasing (eval.csv policy_version), the run completes
 #   rogue        DDPG, F = 4, 2, 1; attractor-rogue (ROGUE) publishes malformed
 #                trajectories of all seven kinds (200, for 2 s) during the run: every
 #                one is rejected and counted (dds.json), the peer is named in
@@ -24,15 +24,22 @@
 #                resumed one, the actors go on with the second, which finishes
 #   no_learner   an actor alone exits 1 after its idle timeout, naming its discovery
 # Every case but no_learner runs learner, actors and evaluator as separate processes; the
-# evaluator's eval.csv must reach >= 90% verified success (column 8) at F = 4. The domain id comes from this shell's pid, the run id from the
-# case; every process started here is killed on exit, also on failure, and
-# the whole case is bounded by a 100 s deadline (CTest's TIMEOUT is 150 s).
+# evaluator's eval.csv must reach >= 90% verified success (verified_success) at F = 4.
+# Outcomes come from the run files (eval.csv by column name, dds.json through
+# jq) and exit statuses; the actors' and the learner's logs are read only for
+# what no run file holds (each such place says so). The domain id comes from
+# this shell's pid, the run id from the case; every process started here is
+# killed on exit, also on failure, and the whole case is bounded by a 100 s
+# deadline (CTest's TIMEOUT is 150 s).
 set -euo pipefail
+# shellcheck source=tests/run_files.sh
+source "$(dirname "${BASH_SOURCE[0]}")/../run_files.sh"
 learner=$1 actor=$2 evaluator=$3 model=$4 case=$5 rogue=${6:-}
 domain=$(($$ % 200 + 10))
 run_id="distributed-$case-$$"
 tmp=$(mktemp -d)
 pids=()
+declare -A actor_pid=()  # actor id -> pid
 cleanup() {
   for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
   wait 2>/dev/null || true
@@ -69,12 +76,18 @@ start_evaluator() {
 start_actor() {  # ID ENVS
   "$actor" "${common[@]}" --actor-id "$1" --envs "$2" --seed 1 \
     2>"$tmp/actor$1.log" &
+  actor_pid[$1]=$!
   pids+=($!)
 }
 
-wait_for_episode() {  # N: the learner's progress reached episode N
+# N: the run reached F = 4 (stage 0) episode N: eval.csv has a row of it or
+# later (the evaluator evaluates the newest policy, so it lags the learner a
+# little; the faults below only need the run to be that far).
+wait_for_episode() {
+  local csv=$tmp/run/eval.csv
   while ((SECONDS < deadline)); do
-    grep -q "episode $1\]" "$tmp/learner.log" 2>/dev/null && return 0
+    [[ -s $csv ]] && csv_awk "$csv" stage episode -- -v n="$1" \
+      'NR > 1 && $stage == 0 && $episode >= n { found = 1 } END { exit !found }' && return 0
     kill -0 "$learner_pid" 2>/dev/null || return 1
     sleep 0.1
   done
@@ -102,10 +115,11 @@ check_run() {
     learning_curve.png; do
     [[ -s "$tmp/run/$f" ]] || fail "missing $f"
   done
-  awk -F, 'NR > 1 && $2 == 4 { if ($8 > best) { best = $8; at = $3 } last = $8 }
-           END { printf "best verified success at F = 4: %.2f at episode %d, final %.2f\n",
-                        best, at, last;
-                 exit !(best >= 0.9) }' "$tmp/run/eval.csv" || fail "verified success < 0.9"
+  csv_awk "$tmp/run/eval.csv" bound episode verified_success -- '
+    NR > 1 && $bound == 4 { if ($verified_success > best) { best = $verified_success; at = $episode }
+                            last = $verified_success }
+    END { printf "best verified success at F = 4: %.2f at episode %d, final %.2f\n", best, at, last;
+          exit !(best >= 0.9) }' || fail "verified success < 0.9"
 }
 
 # dds.json counts every used trajectory under its actor's id.
@@ -121,13 +135,19 @@ check_used_per_actor() {  # ID...: each of these actors contributed
   done
 }
 
-# An actor exits 0 after the learner's final snapshot.
+# An actor exits 0 after the learner's final snapshot: it must have exited, with
+# status 0, within 5 s of the end of the run (check_run). Its other exit with
+# status 0, no new policy for --idle-timeout (20 s), cannot happen in that time
+# while the learner publishes a new version every episode.
 check_actor_done() {  # ID
+  local pid=${actor_pid[$1]} rc=0
   for _ in $(seq 1 50); do
-    grep -q "final policy" "$tmp/actor$1.log" && return 0
+    kill -0 "$pid" 2>/dev/null || break
     sleep 0.1
   done
-  fail "actor $1 did not see the final policy"
+  ! kill -0 "$pid" 2>/dev/null || fail "actor $1 still runs 5 s after the run ended (no final policy)"
+  wait "$pid" || rc=$?
+  ((rc == 0)) || fail "actor $1 exited with $rc, expected 0 after the final policy"
 }
 
 case "$case" in
@@ -157,6 +177,7 @@ case "$case" in
     start_actor 0 15
     wait_for_episode 10 || fail "the learner did not reach episode 10"
     start_actor 1 15
+    # The version and the time to it are only in the actor's log (no run file).
     got=""
     for _ in $(seq 1 50); do
       got=$(sed -n 's/.*first policy: version \([0-9]*\).*/\1/p' "$tmp/actor1.log")
@@ -171,9 +192,7 @@ case "$case" in
       fail "the late actor got the weights $after s after joining"
     check_run
     check_actor_done 1
-    n=$(sed -n 's/.*done: \([0-9]*\) trajectories.*/\1/p' "$tmp/actor1.log")
-    ((${n:-0} > 0)) || fail "the late actor contributed no trajectories"
-    echo "late actor: $n trajectories"
+    check_used_per_actor 1  # the late actor contributed
     ;;
   killed_actor)
     start_evaluator
@@ -181,14 +200,16 @@ case "$case" in
     start_actor 0 1
     start_actor 1 1
     start_actor 2 1
-    victim=${pids[-1]}
+    victim=${actor_pid[2]}
     wait_for_episode 20 || fail "the learner did not reach episode 20"
     kill -KILL "$victim"
     echo "killed actor 2 at episode 20"
     check_run
     check_actor_done 0
     ! kill -0 "$victim" 2>/dev/null || fail "the killed actor still runs"
-    ! grep -q "final policy" "$tmp/actor2.log" || fail "the killed actor saw the end of the run"
+    rc=0
+    wait "$victim" || rc=$?
+    ((rc == 137)) || fail "the killed actor exited with $rc, not by the SIGKILL (137): it saw the end of the run"
     ;;
   killed_learner)
     start_evaluator
@@ -202,6 +223,7 @@ case "$case" in
     [[ -s $tmp/run/checkpoint.pb ]] || fail "no checkpoint after 30 episodes"
     start_learner ddpg 100 4,2 --checkpoint-every 5 --resume
     check_run
+    # Where it resumed and the restored replay buffer are only in the learner's log.
     line=$(grep -m1 '^resumed from' "$tmp/learner.log") || fail "the learner did not resume"
     echo "$line"
     at=$(sed -n 's/.*stage \([0-9]*\), episode \([0-9]*\),.*/\1 \2/p' <<<"$line")
@@ -210,12 +232,12 @@ case "$case" in
     ((stage == 0 && episode >= 25)) || fail "resumed at stage $stage episode $episode, expected stage 0 episode >= 25"
     ((replay > 0)) || fail "the replay buffer was not restored (replay $replay)"
     # Versions never decrease through the restart; the resumed ones carry incarnation 1.
-    awk -F, 'NR > 2 && $6 + 0 < prev + 0 { print "version " $6 " after " prev; bad = 1 }
-             NR > 1 { prev = $6; if ($6 + 0 >= 2^40) resumed++ }
-             END { printf "%d evaluations of the resumed learner\n", resumed;
-                   exit bad || resumed == 0 }' "$tmp/run/eval.csv" ||
+    csv_awk "$tmp/run/eval.csv" policy_version -- '
+      NR > 2 && $policy_version + 0 < prev + 0 { print "version " $policy_version " after " prev; bad = 1 }
+      NR > 1 { prev = $policy_version; if ($policy_version + 0 >= 2^40) resumed++ }
+      END { printf "%d evaluations of the resumed learner\n", resumed; exit bad || resumed == 0 }' ||
       fail "policy versions did not keep increasing across the restart"
-    awk -F, 'NR > 1 && $2 == 2 { n++ } END { exit !(n > 0) }' "$tmp/run/eval.csv" ||
+    csv_awk "$tmp/run/eval.csv" bound -- 'NR > 1 && $bound == 2 { n++ } END { exit !(n > 0) }' ||
       fail "the resumed run did not reach stage F = 2"
     check_actor_done 0
     ;;
@@ -239,14 +261,18 @@ case "$case" in
     rc=0
     wait "$old_pid" || rc=$?
     ((rc == 1)) || fail "the old learner exited with $rc, expected 1"
+    # The reason is an error message (its wording is what is checked here).
     grep -h "error: a resumed learner (incarnation 1) publishes run" "$tmp/learner-old.log" ||
       fail "the old learner did not say why it stopped"
-    ! grep -q "final policy" "$tmp/actor0.log" "$tmp/actor1.log" ||
-      fail "the old learner's stop ended the actors"
+    # No final snapshot from the old learner: both actors still run (an actor
+    # exits on the final policy) and contribute to the resumed learner (dds.json).
+    for a in 0 1; do
+      kill -0 "${actor_pid[$a]}" 2>/dev/null || fail "the old learner's stop ended actor $a"
+    done
     check_run
     check_used_per_actor 0 1
-    (($(cat "$tmp/actor0.log" "$tmp/actor1.log" | grep -c "final policy") == 2)) ||
-      fail "the actors did not see exactly one final policy each"
+    check_actor_done 0  # each exits 0 on the resumed learner's final policy
+    check_actor_done 1
     ;;
   rogue)
     start_evaluator
@@ -258,13 +284,15 @@ case "$case" in
     "$rogue" --run-id "$run_id" --dds-domain "$domain" --seconds 4 --count 200 --rate 100 \
       >"$tmp/rogue.out" 2>"$tmp/rogue.log" || fail "attractor-rogue failed"
     cat "$tmp/rogue.out"
+    # What the rogue sent is in its own report only (stdout).
     sent=$(sed -n 's/.*total=\([0-9]*\).*/\1/p' "$tmp/rogue.out")
     kill -0 "$learner_pid" 2>/dev/null || fail "the learner ended before the rogue did; lengthen the run"
     check_run
-    rejected=$(sed -n 's/.*"rejected":\([0-9]*\).*/\1/p' "$tmp/run/dds.json")
+    rejected=$(jq -e .rejected "$tmp/run/dds.json") || fail "dds.json has no rejected count"
     echo "rogue sent $sent, learner rejected $rejected"
     ((sent >= 70)) || fail "the rogue sent only $sent samples"
     ((rejected == sent)) || fail "the learner rejected $rejected of $sent rogue samples"
+    # The learner names the peer and the reason in its log (that is the feature).
     for reason in "wrong schema" "wrong run" "does not parse" "validator"; do
       grep -q "ignoring samples from peer 'rogue-publisher'.*$reason" "$tmp/learner.log" ||
         fail "no '$reason' rejection of rogue-publisher in the learner's log"
@@ -272,7 +300,7 @@ case "$case" in
     ;;
   no_learner)
     # An actor that never hears from a learner: exit 1 after its idle timeout,
-    # saying so and how it discovers peers.
+    # saying so and how it discovers peers (its message is what is checked).
     rc=0
     "$actor" --run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 1 \
       --actor-id 0 2>"$tmp/actor0.log" || rc=$?

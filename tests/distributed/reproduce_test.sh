@@ -4,9 +4,11 @@
 # deploy/train --reproduce with F = 4 only, both algorithms, SA -> LA, one
 # seed, 30 episodes and 30 evaluation rollouts, over local DDS with the real
 # processes; then the report's table.csv must be well formed (19 columns,
-# finite numbers in range) and each algorithm must reach >= 90% verified
+# read by name; finite numbers in range) and each algorithm must reach >= 90% verified
 # success at F = 4. Setup (install, build) is skipped: CTest built it.
 set -euo pipefail
+# shellcheck source=tests/run_files.sh
+source "$(dirname "${BASH_SOURCE[0]}")/../run_files.sh"
 repo=$1 build=$2 model=$3
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -30,20 +32,27 @@ for f in "$tmp"/repro/*.png; do
   [[ $(head -c 8 "$f" | od -An -tx1 | tr -d ' \n') == 89504e470d0a1a0a ]] || fail "$f is not a PNG"
 done
 cat "$tmp/repro/table.csv"
-awk -F, '
-  NR == 1 { if (NF != 19 || $1 != "variant" || $9 != "verified_mean") { print "bad header"; exit 1 } next }
+# By column name; every column but variant, algo, from and to is a number.
+csv_awk "$tmp/repro/table.csv" variant algo from to bound seeds success_mean verified_mean -- '
+  NR == 1 {
+    if (NF != 19) { print "bad header"; exit 1 }
+    for (i = 1; i <= NF; ++i) text[i] = (i == variant || i == algo || i == from || i == to)
+    next
+  }
   {
     rows++
     if (NF != 19) { print "row " NR ": " NF " columns"; exit 1 }
-    for (i = 5; i <= 19; ++i)
-      if ($i !~ /^-?[0-9]+(\.[0-9]+)?([eE][-+]?[0-9]+)?$/) { print "row " NR " column " i ": " $i; exit 1 }
-    if ($5 != 4 || $6 != 1) { print "row " NR ": bound " $5 ", seeds " $6; exit 1 }
-    if ($7 < 0 || $7 > 1 || $9 < 0 || $9 > 1) { print "row " NR ": success out of [0, 1]"; exit 1 }
-    if ($9 < 0.9) { print $2 " " $3 "->" $4 ": verified " $9 " < 0.9"; exit 1 }
-    seen[$2]++
+    for (i = 1; i <= NF; ++i)
+      if (!text[i] && $i !~ /^-?[0-9]+(\.[0-9]+)?([eE][-+]?[0-9]+)?$/) { print "row " NR " column " i ": " $i; exit 1 }
+    if ($bound != 4 || $seeds != 1) { print "row " NR ": bound " $bound ", seeds " $seeds; exit 1 }
+    if ($success_mean < 0 || $success_mean > 1 || $verified_mean < 0 || $verified_mean > 1) {
+      print "row " NR ": success out of [0, 1]"; exit 1
+    }
+    if ($verified_mean < 0.9) { print $algo " " $from "->" $to ": verified " $verified_mean " < 0.9"; exit 1 }
+    seen[$algo]++
   }
   END { if (rows != 2 || !seen["cem"] || !seen["ddpg"]) { print "expected a cem and a ddpg row"; exit 1 } }
-' "$tmp/repro/table.csv" || fail "table.csv"
+' || fail "table.csv"
 grep -q '| paper | cem | SA->LA | 4 |' "$tmp/repro/report.md" || fail "no cem row in report.md"
 grep -q '| paper | ddpg | SA->LA | 4 |' "$tmp/repro/report.md" || fail "no ddpg row in report.md"
 echo "reduced reproduction: ok"
