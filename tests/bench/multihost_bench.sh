@@ -15,6 +15,9 @@
 # (neither is busy: the actors wait for policies, the learner for
 # trajectories; the round trip over DDS and the synchronous steps bound it).
 # Writes scale.csv and scale.png (env steps/s against N) into --out.
+# dds.json is read through jq; three figures are in no run file and come from
+# output: the learner's wall time (its stdout table), each actor's env steps
+# (its "done:" line) and that an actor started ("waiting for a policy").
 #   multihost_bench.sh REPO LEARNER ACTOR EVALUATOR MODEL [--actors 2,4,8]
 #                      [--algos ddpg,cem] [--ddpg-episodes 1000] [--cem-episodes 100] [--out DIR]
 # Needs root and iproute2 (exit 77 otherwise). Bounded: 60 s per run, 600 s in all.
@@ -66,7 +69,7 @@ for algo in "${algo_list[@]}"; do
       start_actor "$host" "$a" "bench-$run-$a"
       actor_pids+=($!)
     done
-    for ((a = 0; a < n; a++)); do
+    for ((a = 0; a < n; a++)); do  # started: only its log says
       wait_for 20 grep -qs "waiting for a policy" "$tmp/bench-$run-$a.log" || fail "actor $a did not start"
     done
     episodes=$ddpg_episodes
@@ -87,6 +90,7 @@ for algo in "${algo_list[@]}"; do
     for ((a = 0; a < n; a++)); do
       wait "${actor_pids[$a]}" || true
     done
+    # Not in a run file: the learner's wall time (stdout) and the env steps each actor produced (its log).
     wall=$(sed -n 's/^learner [a-z]* [A-Z]*->[A-Z]*, \([0-9.]*\) s.*/\1/p' "$tmp/bench-learner-$run.out")
     [[ -n $wall ]] || fail "no wall time in the learner's output"
     produced=0

@@ -39,6 +39,12 @@
 #                      the same host: it resumes at a checkpoint of stage 0,
 #                      both remote actors (still running) contribute to the
 #                      resumed learner, policy versions keep increasing.
+# Outcomes come from the run files (eval.csv by column name, dds.json through
+# jq), exit statuses and the interface counters. The logs are read only for
+# what no run file holds: the learner's current episode and its per-episode
+# progress (to time the faults and the pauses), when an actor got its first
+# policy, when the learner used a given actor's trajectories again, where a
+# resumed learner resumed. Each such place says so.
 # Bounded: 110 s per case (CTest TIMEOUT 180 s).
 set -euo pipefail
 repo=$1 learner=$2 actor=$3 evaluator=$4 model=$5 case_name=${6:-ddpg_smoke}
@@ -51,20 +57,25 @@ budget=110
 source "$(dirname "${BASH_SOURCE[0]}")/topology.sh"
 topology_up
 
+# The learner's own episode, from its log: the fault's episode must be the one
+# the learner is at (eval.csv lags it, and check_after counts only what came
+# after the fault).
 learner_episode() {  # the last N of the learner's "[F=4 episode N] version ..." lines (0: none yet)
   sed -n 's/.*\[F=4 episode \([0-9]*\)\] version.*/\1/p' "$tmp/learner.log" 2>/dev/null | tail -n 1 | grep . || echo 0
 }
 reached_episode() { (($(learner_episode) >= $1)); }
-learner_said() { cat "$tmp"/learner*.log | grep -q -- "$1"; }  # TEXT: in a learner log
+learner_said() { cat "$tmp"/learner*.log | grep -q -- "$1"; }  # TEXT: in a learner log (timing only)
 drill_run() {  # BOUNDS EPISODES [FLAGS...]: hosts up, the run started, the learner at F = 4 episode 20
   start_hosts
   monitor_progress
   start_run 20 --algo ddpg --bounds "$1" --episodes "$2" --seed 1 "${@:3}"
   wait_for 40 reached_episode 20 || fail "the learner did not reach episode 20 at F = 4 (at $(learner_episode))"
 }
-check_after() {  # EPISODE: verified success (column 8) at F = 4 (column 2) after EPISODE (column 3) >= 0.9
+check_after() {  # EPISODE: verified_success at F = 4 (bound) after EPISODE (episode) >= 0.9 in eval.csv
   local best
-  best=$(awk -F, -v k="$1" 'NR > 1 && $2 + 0 == 4 && $3 > k && $8 > b { b = $8 } END { print b + 0 }' "$tmp/run/eval.csv")
+  best=$(csv_awk "$tmp/run/eval.csv" bound episode verified_success -- -v k="$1" '
+    NR > 1 && $bound + 0 == 4 && $episode > k && $verified_success > b { b = $verified_success }
+    END { print b + 0 }') || fail "eval.csv lacks a column"
   echo "F = 4: best verified success after episode $1: $best"
   awk -v a="$best" 'BEGIN { exit !(a >= 0.9) }' || fail "after the fault the best verified success at F = 4 is $best < 0.9"
 }
@@ -99,13 +110,13 @@ case_ddpg_smoke() {
   start_hosts
   start_run 20 --algo ddpg --bounds 4 --episodes 40 --seed 1
   wait_run
+  check_contributed 0 1  # actor1 runs actor id 0, actor2 id 1
   for h in actor1 actor2; do
-    n=$(actor_done "$h")
-    ((${n:-0} > 0)) || fail "the actor in $h contributed no trajectories (done: '${n}')"
+    actor_exit "$h"
     read -r rx0 tx0 <<<"${before[$h]}"
     read -r rx1 tx1 <<<"$(rx_tx "$h")"
     drx=$((rx1 - rx0)) dtx=$((tx1 - tx0))
-    echo "$h (${addr[$h]}): $n trajectories; eth0 RX +$drx bytes, TX +$dtx bytes"
+    echo "$h (${addr[$h]}): eth0 RX +$drx bytes, TX +$dtx bytes"
     # In: policies (~70 KB each in float32); out: its trajectories (a few KB each).
     ((drx > 100000)) || fail "$h: only RX +$drx bytes crossed its veth (expected > 100 KB of policies)"
     ((dtx > 20000)) || fail "$h: only TX +$dtx bytes crossed its veth (expected > 20 KB of trajectories)"
@@ -123,17 +134,15 @@ case_actor_host_killed() {
   echo "episode $kill_ep at F = 4: SIGKILL to every process in actor1 (pids $victims)"
   sleep 2
   start_actor actor1 2 actor1-restarted
+  # When it got its first policy: only its log says (a figure).
   wait_for 30 grep -qs "first policy" "$tmp/actor1-restarted.log" ||
     fail "the restarted actor in actor1 got no policy"
   t_first=$(now)
   first=$(grep -m1 "first policy" "$tmp/actor1-restarted.log")
   wait_run
   check_after "$kill_ep"
-  for h in actor2 actor1-restarted; do
-    n=$(actor_done "$h")
-    ((${n:-0} > 0)) || fail "the actor $h contributed no trajectories (done: '${n}')"
-    echo "$h: $n trajectories"
-  done
+  actor_exit actor2
+  actor_exit actor1-restarted
   check_contributed 1 2
   echo "fault cost: $(seconds_between "$t_kill" "$t_first") s from the kill to the restarted actor's first policy" \
     "(2 s of it the pause before the restart; its log: ${first#*first policy: }); the learner's longest pause" \
@@ -152,6 +161,7 @@ case_link_cut() {
   echo "during the 10 s cut the learner did $(($(learner_episodes) - ep_cut)) episodes (actor2 alone)"
   t_up=$(now)
   ip -n "$hub" link set p-actor1 up
+  # The time of the reuse is in the learner's log only (dds.json: the totals).
   wait_for 20 learner_said "actor 0: trajectories used again" ||
     fail "actor1's trajectories were not used again within 20 s of the restore"
   t_back=$(now)
@@ -178,6 +188,7 @@ case_server_killed() {
   start_actor actor2 2 actor-new
   sleep 3
   still_running
+  # Whether (and when) the new actor got a policy: only its log says.
   ! grep -qs "first policy" "$tmp/actor-new.log" ||
     fail "an actor found the learner while the only discovery server was down"
   echo "server down 5 s: the learner's longest pause in its first 2 s $pause s; a new actor (id 2)" \
@@ -236,6 +247,7 @@ case_learner_killed() {
   [[ -s $tmp/run/checkpoint.pb ]] || fail "no checkpoint after $kill_ep episodes"
   sleep 1
   start_learner learner-resumed --resume
+  # When the resumed learner used a trajectory and where it resumed: only its log says.
   wait_for 30 grep -q "actor [01]: first trajectory used" "$tmp/learner-resumed.log" ||
     fail "the resumed learner used no trajectory within 30 s"
   t_first=$(now)
@@ -246,8 +258,10 @@ case_learner_killed() {
   wait_run
   check_after "$kill_ep"
   check_contributed 0 1
-  awk -F, 'NR > 2 && $6 + 0 < prev + 0 { bad = 1 } NR > 1 { prev = $6; if ($6 + 0 >= 2^40) r++ }
-           END { exit bad || r == 0 }' "$tmp/run/eval.csv" || fail "policy versions did not keep increasing across the restart"
+  csv_awk "$tmp/run/eval.csv" policy_version -- '
+    NR > 2 && $policy_version + 0 < prev + 0 { bad = 1 }
+    NR > 1 { prev = $policy_version; if ($policy_version + 0 >= 2^40) r++ }
+    END { exit bad || r == 0 }' || fail "policy versions did not keep increasing across the restart"
   echo "fault cost: $(seconds_between "$t_kill" "$t_first") s from the kill to the resumed learner's first used trajectory" \
     "(1 s of it the pause before the restart); episodes $((episode + 1))..$kill_ep redone;" \
     "stale in the resumed learner: $(jq .stale "$tmp/run/dds.json")"

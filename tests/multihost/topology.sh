@@ -17,10 +17,13 @@
 # Before sourcing set: repo learner actor evaluator model (paths), servers (1
 # or 2), budget (seconds: the deadline). Gives: topology_up, in_ns, start_ds,
 # start_actor, start_run, restart_learner, wait_for, wait_pid, wait_run,
-# actor_done, rx_tx, learner_episodes, monitor_progress, longest_pause, fail,
-# now, plus, seconds_between, kill_host; variables tmp, hub, addr, pids,
+# actor_exit, rx_tx, learner_episodes, monitor_progress, longest_pause, fail,
+# now, plus, seconds_between, kill_host, and csv_col, csv_awk
+# (tests/run_files.sh); variables tmp, hub, addr, pids, actor_pid,
 # learner_pid, evaluator_pid.
 
+# shellcheck source=tests/run_files.sh
+source "$(dirname "${BASH_SOURCE[0]}")/../run_files.sh"
 [[ $EUID -eq 0 ]] || { echo "SKIP: needs root for ip netns"; exit 77; }
 command -v ip >/dev/null || { echo "SKIP: needs iproute2 (ip)"; exit 77; }
 command -v fast-discovery-server >/dev/null || { echo "SKIP: needs fast-discovery-server (fastdds-tools)"; exit 77; }
@@ -40,6 +43,7 @@ run_id="multihost-$id"
 domain=$((id % 200 + 10))
 tmp=$(mktemp -d)
 pids=()
+declare -A actor_pid=()  # LOGNAME of start_actor -> pid
 cleanup() {
   for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
   wait 2>/dev/null || true
@@ -124,6 +128,7 @@ start_actor() {  # HOST ACTOR_ID LOGNAME [FLAGS...]: deploy/actor in HOST, stder
   ip netns exec "$(ns "$h")" "$repo/deploy/actor" "${role[@]}" --interface "${addr[$h]}" \
     --basin-model "$model" --idle-timeout 30 --actor-id "$aid" --envs "${actor_envs:-1}" --seed 1 "$@" \
     >"$tmp/$log.out" 2>"$tmp/$log.log" &
+  actor_pid[$log]=$!
   pids+=($!)
 }
 learner_flags=()
@@ -168,21 +173,19 @@ wait_run() {  # learner and evaluator exit 0, eval.csv has rows
   ((rows > 0)) || fail "eval.csv has no rows"
   echo "eval.csv: $rows rows; last: $(tail -n 1 "$tmp/run/eval.csv")"
 }
-actor_done() {  # LOGNAME: N of its "done: N trajectories" (actors exit on the final snapshot); "" at the deadline
-  local n=""
-  while ((SECONDS < deadline)); do
-    n=$(sed -n 's/.*done: \([0-9]*\) trajectories.*/\1/p' "$tmp/$1.log")
-    [[ -n $n ]] && break
-    sleep 0.2
-  done
-  echo "$n"
+actor_exit() {  # LOGNAME: the actor of start_actor exits 0 (on the final snapshot) before the deadline
+  local rc=0
+  wait_pid "${actor_pid[$1]}" "the actor $1" || rc=$?
+  ((rc == 0)) || fail "the actor $1 exited with status $rc"
 }
 rx_tx() {  # HOST: "RX_BYTES TX_BYTES" of its eth0
   in_ns "$1" cat /sys/class/net/eth0/statistics/rx_bytes /sys/class/net/eth0/statistics/tx_bytes | paste -sd' '
 }
 
 # The learner's progress: its episode lines so far (all stages, all of its
-# logs: a resumed learner writes another).
+# logs: a resumed learner writes another). From the log on purpose: the pauses
+# are timed per episode, which no run file records (eval.csv holds the
+# evaluated ones only).
 learner_episodes() { cat "$tmp"/learner*.log 2>/dev/null | grep -c 'episode [0-9]*\] version' || true; }
 # In the background, "TIME EPISODES" every 0.1 s into $tmp/progress.txt.
 monitor_progress() {
@@ -219,6 +222,7 @@ start_hosts() {
   start_actor actor1 0 actor1
   start_actor actor2 1 actor2
   local h
+  # Started: only its log says so (waiting for a policy).
   for h in actor1 actor2; do
     wait_for 20 grep -q "waiting for a policy" "$tmp/$h.log" || fail "the actor in $h did not start"
   done
