@@ -148,7 +148,7 @@ TEST_F(TrainerTest, RunDirectoryIsWrittenOnceAndNeverOverwritten) {
   ASSERT_EQ(saved.values_size(), loaded.num_params());
   EXPECT_EQ(saved.SerializeAsString(), r.stages[0].policy.SerializeAsString());
   EXPECT_THROW(WriteRun(dir.string(), c, "duffing", r), InputError);
-  EXPECT_THROW(CheckRunDirectoryFree(dir.string()), InputError);
+  EXPECT_THROW(CreateRunDirectory(dir.string(), RunWriter::kInProcessLearner), InputError);
   std::filesystem::remove_all(dir);
 }
 
@@ -156,18 +156,18 @@ TEST_F(TrainerTest, RunDirectoryIsWrittenOnceAndNeverOverwritten) {
 // paper's runs keep the config.toml they always had (--resume compares it).
 TEST_F(TrainerTest, ConfigTomlCarriesTheCemVariantSettings) {
   TrainerConfig c = Short("cem");
-  EXPECT_EQ(ConfigToml(c, "duffing").find("[cem]"), std::string::npos);
+  EXPECT_EQ(ConfigTomlText(RunConfigOf(c, "duffing")).find("[cem]"), std::string::npos);
   c.cem.target = "unclipped";
-  const std::string toml = ConfigToml(c, "duffing");
+  const std::string toml = ConfigTomlText(RunConfigOf(c, "duffing"));
   EXPECT_NE(
       toml.find("[cem]\nelite_fraction = 0.8\narchive_episodes = 1\ntarget = \"unclipped\"\n"),
       std::string::npos)
       << toml;
   c.cem.target = "action";
   c.cem.archive_episodes = 10;
-  EXPECT_NE(ConfigToml(c, "duffing").find("archive_episodes = 10"), std::string::npos);
+  EXPECT_NE(ConfigTomlText(RunConfigOf(c, "duffing")).find("archive_episodes = 10"), std::string::npos);
   c.algo = "ddpg";
-  EXPECT_EQ(ConfigToml(c, "duffing").find("[cem]"), std::string::npos);
+  EXPECT_EQ(ConfigTomlText(RunConfigOf(c, "duffing")).find("[cem]"), std::string::npos);
 }
 
 TEST_F(TrainerTest, BadConfigsAreRefusedByName) {
