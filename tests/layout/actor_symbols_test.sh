@@ -16,7 +16,8 @@ if readelf -d "$actor" | grep -E 'NEEDED.*libsvm'; then
   exit 1
 fi
 # Control: the same patterns find what they look for in the learner.
+learner_symbols=$(nm -C "$learner")
 for want in CemLearner DdpgLearner svm_train; do
-  nm -C "$learner" | grep -q "$want" || { echo "FAIL: control: '$want' not in $learner" >&2; exit 1; }
+  grep -q "$want" <<<"$learner_symbols" || { echo "FAIL: control: '$want' not in $learner" >&2; exit 1; }
 done
 echo "attractor-actor: $(wc -l <<<"$symbols") symbols, none of CEM, DDPG, the learner or libsvm"

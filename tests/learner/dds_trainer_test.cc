@@ -28,10 +28,10 @@ class LearnerLoop : public ::testing::Test {
  protected:
   LearnerLoop()
       : system_(MakeSystem("duffing")),
-        // The target basin is never reached: every episode runs its 80 steps.
+        // LA from x = la_from_ on; by default never: every episode runs its 80 steps.
         reward_(std::make_shared<attractor::testing::FunctionClassifier>(
             attractor::testing::TwoNamedAttractors(),
-            [](std::span<const double> o) { return o[0] < 100.0 ? 0 : 1; }, 3)),
+            [this](std::span<const double> o) { return o[0] < la_from_ ? 0 : 1; }, 3)),
         truth_(system_, attractor::testing::TwoNamedAttractors()),
         trajectories_(&clock_),
         other_learners_(&clock_) {
@@ -75,6 +75,7 @@ class LearnerLoop : public ::testing::Test {
     return TrainOverChannels(system_, reward_, truth_, config_, options_, channels, nullptr);
   }
 
+  double la_from_ = 100.0;
   SystemPtr system_;
   std::shared_ptr<attractor::testing::FunctionClassifier> reward_;
   GroundTruthLabeler truth_;
@@ -156,6 +157,7 @@ TEST_F(LearnerLoop, CemBatchIsTheCurrentVersionOnly) {
   config_.algo = "cem";
   config_.episodes = 2;
   config_.cem.trajectories = 4;
+  la_from_ = 1.0;  // reachable: successful trajectories make an elite, the fit a new version
   std::optional<pb::PolicySnapshot> first;
   bool sent_stale = false;
   script_ = [&] {
