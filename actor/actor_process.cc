@@ -6,12 +6,12 @@
 #include <ostream>
 #include <string>
 
-#include "common/rollout/rollout.h"
 #include "common/dds/channels.h"
 #include "common/errors.h"
-#include "common/proto_convert.h"
 #include "common/policy/mlp_policy.h"
 #include "common/policy/network_proto.h"
+#include "common/proto_convert.h"
+#include "common/rollout/rollout.h"
 
 namespace attractor {
 namespace {
@@ -169,8 +169,8 @@ class Actor {
   uint64_t version_ = 0;
   int stages_ = 0;
   long steps_before_worker_ = 0;
-  int64_t limit_ = 0;        // trajectories per version, 0 = none
-  int64_t per_version_ = 0;  // published under version_
+  int64_t limit_ = 0;           // trajectories per version, 0 = none
+  int64_t per_version_ = 0;     // published under version_
   double limit_reached_ = 0.0;  // clock_ times
   double last_new_version_ = 0.0;
   double joined_ = 0.0;
@@ -204,8 +204,8 @@ ActorExit RunActor(SystemPtr system, RewardBasins& basins, const ActorOptions& o
   dds::DdsOutbox<pb::Trajectory> trajectories(participant, pb::PAYLOAD_KIND_TRAJECTORY,
                                               dds::WriterOptions{.sender_id = options.actor_id});
   const SteadyClock clock;
-  return RunActorLoop(std::move(system), basins, options, policies, trajectories, clock, log,
-                      stats, stop);
+  return RunActorLoop(std::move(system), basins, options, policies, trajectories, clock, log, stats,
+                      stop);
 }
 
 }  // namespace attractor

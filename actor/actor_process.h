@@ -22,14 +22,14 @@
 #include <iosfwd>
 #include <memory>
 
-#include "common/rollout/noise.h"
 #include "attractor.pb.h"
-#include "common/channels.h"
 #include "common/basins/basin_classifier.h"
+#include "common/basins/reward_basins.h"
+#include "common/channels.h"
 #include "common/dds/participant.h"
 #include "common/dynamical_system.h"
 #include "common/integrator.h"
-#include "common/basins/reward_basins.h"
+#include "common/rollout/noise.h"
 
 namespace attractor {
 

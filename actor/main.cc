@@ -7,13 +7,13 @@
 #include <CLI/CLI.hpp>
 
 #include "actor/actor_process.h"
+#include "common/basins/reward_basins.h"
 #include "common/cli/noise_flags.h"
 #include "common/cli/run_main.h"
 #include "common/cli/system_flags.h"
 #include "common/dds/cli_flags.h"
 #include "common/errors.h"
 #include "common/systems.h"
-#include "common/basins/reward_basins.h"
 
 namespace {
 
@@ -55,8 +55,7 @@ int main(int argc, char** argv) {
     RewardBasins basins = LoadRewardBasins(system_config, basin_model);
     cli::InstallStopHandlers();
     ActorStats stats;
-    const ActorExit how =
-        RunActor(system, basins, options, &std::cerr, &stats, &cli::StopFlag());
+    const ActorExit how = RunActor(system, basins, options, &std::cerr, &stats, &cli::StopFlag());
     std::cerr << "[actor " << options.actor_id << "] done: " << stats.trajectories
               << " trajectories, " << stats.env_steps << " env steps, versions "
               << stats.first_version << ".." << stats.last_version << " (" << stats.versions

@@ -24,15 +24,15 @@
 namespace attractor {
 
 struct EpisodeConfig {
-  double bound = 4.0;            // F > 0: the action is clipped to [-F, F]
-  double dt = 0.25;              // control step > 0, action held over it
-  double t1 = 15.0;              // Phase 1 base duration >= 0
-  double t2 = 20.0;              // Phase 2 limit > 0: ceil(t2 / dt) steps at most
-  double success_reward = 100.0; // reward for reaching the target basin
-  int from = 0;                  // initial attractor (index into the AttractorSet)
-  int to = 1;                    // target attractor
-  Domain domain;                 // where s0 is sampled; empty: system default
-  int max_sample_tries = 100000; // rejection-sampling limit for s0
+  double bound = 4.0;             // F > 0: the action is clipped to [-F, F]
+  double dt = 0.25;               // control step > 0, action held over it
+  double t1 = 15.0;               // Phase 1 base duration >= 0
+  double t2 = 20.0;               // Phase 2 limit > 0: ceil(t2 / dt) steps at most
+  double success_reward = 100.0;  // reward for reaching the target basin
+  int from = 0;                   // initial attractor (index into the AttractorSet)
+  int to = 1;                     // target attractor
+  Domain domain;                  // where s0 is sampled; empty: system default
+  int max_sample_tries = 100000;  // rejection-sampling limit for s0
   // The reward classifier setting (common/basins/reward_basins.h): "" = the basin
   // model's; carried to actors and the evaluator with the policy.
   std::string reward;
@@ -46,8 +46,8 @@ int MaxControlSteps(const EpisodeConfig& config);
 
 class EnvBatch {
  public:
-  EnvBatch(SystemPtr system, std::shared_ptr<BasinClassifier> basins, EpisodeConfig config,
-           int n, IntegratorOptions integrator = {});
+  EnvBatch(SystemPtr system, std::shared_ptr<BasinClassifier> basins, EpisodeConfig config, int n,
+           IntegratorOptions integrator = {});
 
   int size() const { return n_; }
   int obs_dim() const { return dim_ + 1; }
@@ -69,7 +69,7 @@ class EnvBatch {
   // Observation [x..., phi] of env i.
   std::span<const double> obs(int i) const { return {&obs_[i * (dim_ + 1)], size_t(dim_ + 1)}; }
   std::span<const double> observations() const { return obs_; }
-  double reward(int i) const { return reward_[i]; }       // of the last step
+  double reward(int i) const { return reward_[i]; }          // of the last step
   double applied_action(int i) const { return action_[i]; }  // clipped, last step
   bool done(int i) const { return done_[i] != 0; }
   bool reached(int i) const { return reached_[i] != 0; }  // target basin reached

@@ -13,12 +13,12 @@
 #include <vector>
 
 #include "common/atomic_file.h"
+#include "common/basins/basin_grid.h"
+#include "common/basins/basin_model.h"
 #include "common/errors.h"
 #include "common/integrator.h"
 #include "common/proto_convert.h"
 #include "common/systems.h"
-#include "common/basins/basin_grid.h"
-#include "common/basins/basin_model.h"
 #include "evaluator/gnuplot.h"
 
 namespace attractor {
@@ -32,8 +32,7 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
   if (command.slices < 1 || command.slices > 16)
     throw InputError("slices must be in [1, 16], got " + std::to_string(command.slices));
   if (command.resolution < 2 || command.resolution > 2000)
-    throw InputError("resolution must be in [2, 2000], got " +
-                     std::to_string(command.resolution));
+    throw InputError("resolution must be in [2, 2000], got " + std::to_string(command.resolution));
   if (command.out_path.empty()) throw InputError("--out PNG is required");
   SystemPtr system = BuildSystem(command.system);
   const pb::SystemSpec expected = ToProto(*system, system->DefaultDomain());
@@ -42,7 +41,8 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
   const std::string gnuplot = FindGnuplot(command.gnuplot);
   CheckWritableDirectory(command.out_path);
   std::filesystem::path csv_path = command.csv_path;
-  if (csv_path.empty()) csv_path = std::filesystem::path(command.out_path).replace_extension(".csv");
+  if (csv_path.empty())
+    csv_path = std::filesystem::path(command.out_path).replace_extension(".csv");
   CheckWritableDirectory(csv_path.string());
 
   auto classifier = MakeClassifier(model);
@@ -128,8 +128,7 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
   // Script: a grid of slices, one legend entry per attractor.
   const int cols = static_cast<int>(std::ceil(std::sqrt(command.slices)));
   const int rows = (command.slices + cols - 1) / cols;
-  const std::string png_tmp =
-      command.out_path + ".tmp." + std::to_string(getpid()) + ".png";
+  const std::string png_tmp = command.out_path + ".tmp." + std::to_string(getpid()) + ".png";
   std::ostringstream gp;
   gp << "set terminal pngcairo size " << 520 * cols << "," << 480 * rows
      << " font 'sans,10'\nset output " << GnuplotQuoted(png_tmp) << "\n"

@@ -13,20 +13,20 @@
 
 #include <filesystem>
 
-#include <nlohmann/json.hpp>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <span>
 
 #include "common/atomic_file.h"
 #include "common/attractors.h"
-#include "common/errors.h"
-#include "common/format.h"
-#include "common/labeler.h"
-#include "common/proto_convert.h"
 #include "common/basins/basin_grid.h"
 #include "common/basins/basin_model.h"
 #include "common/basins/grid_refinement.h"
 #include "common/basins/svm_classifier.h"
+#include "common/errors.h"
+#include "common/format.h"
+#include "common/labeler.h"
+#include "common/proto_convert.h"
 
 namespace attractor {
 namespace {

@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "common/basins/build.h"
 #include "common/config.h"
 #include "common/episode.h"
-#include "common/basins/build.h"
 
 namespace attractor {
 

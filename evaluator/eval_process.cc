@@ -13,10 +13,10 @@
 #include "common/atomic_file.h"
 #include "common/dds/topics.h"
 #include "common/errors.h"
-#include "common/proto_convert.h"
-#include "evaluator/run_report.h"
 #include "common/policy/mlp_policy.h"
 #include "common/policy/network_proto.h"
+#include "common/proto_convert.h"
+#include "evaluator/run_report.h"
 
 namespace attractor {
 namespace fs = std::filesystem;

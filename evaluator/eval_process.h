@@ -28,10 +28,10 @@
 
 #include "attractor.pb.h"
 #include "common/basins/basin_classifier.h"
+#include "common/basins/reward_basins.h"
 #include "common/config.h"
 #include "common/dds/participant.h"
 #include "common/labeler.h"
-#include "common/basins/reward_basins.h"
 #include "common/rollout/evaluation.h"
 #include "common/run/run_dir.h"
 

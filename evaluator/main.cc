@@ -8,6 +8,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/basins/build.h"
+#include "common/basins/reward_basins.h"
 #include "common/cli/run_main.h"
 #include "common/cli/system_flags.h"
 #include "common/config.h"
@@ -19,8 +21,6 @@
 #include "evaluator/eval_process.h"
 #include "evaluator/reproduction_report.h"
 #include "evaluator/run_report.h"
-#include "common/basins/build.h"
-#include "common/basins/reward_basins.h"
 
 namespace {
 
@@ -32,7 +32,6 @@ using attractor::cli::AddSystemFlags;
 using attractor::cli::kNonNegative;
 using attractor::cli::Resolve;
 using attractor::cli::SystemFlags;
-
 
 }  // namespace
 

@@ -14,14 +14,14 @@
 #include <vector>
 
 #include "common/atomic_file.h"
+#include "common/basins/build.h"
+#include "common/basins/reward_basins.h"
 #include "common/errors.h"
+#include "common/run/run_dir.h"
 #include "common/systems.h"
 #include "evaluator/basin_plot.h"
 #include "evaluator/gnuplot.h"
-#include "common/run/run_dir.h"
 #include "evaluator/switch_replay.h"
-#include "common/basins/build.h"
-#include "common/basins/reward_basins.h"
 
 namespace attractor {
 namespace {

@@ -12,17 +12,17 @@
 #include <vector>
 
 #include "common/atomic_file.h"
-#include "common/errors.h"
-#include "common/episode.h"
-#include "common/integrator.h"
-#include "common/systems.h"
-#include "evaluator/gnuplot.h"
-#include "common/run/run_dir.h"
-#include "evaluator/switch_replay.h"
 #include "common/basins/build.h"
 #include "common/basins/reward_basins.h"
+#include "common/episode.h"
+#include "common/errors.h"
+#include "common/integrator.h"
 #include "common/policy/mlp_policy.h"
 #include "common/policy/network_proto.h"
+#include "common/run/run_dir.h"
+#include "common/systems.h"
+#include "evaluator/gnuplot.h"
+#include "evaluator/switch_replay.h"
 
 namespace attractor {
 namespace {
@@ -49,10 +49,9 @@ SwitchStart DrawSwitchStart(SystemPtr system, BasinClassifier& basins, const Epi
   return {std::vector<double>(s0.begin(), s0.end()), env.phase1_duration(0)};
 }
 
-SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins,
-                           const MlpPolicy& policy, const EpisodeConfig& ep,
-                           const SwitchStart& start, const IntegratorOptions& integ, double t0,
-                           double free_time) {
+SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins, const MlpPolicy& policy,
+                           const EpisodeConfig& ep, const SwitchStart& start,
+                           const IntegratorOptions& integ, double t0, double free_time) {
   const double omega = system->ForcingFrequency();
   BatchIntegrator integrator(system, integ);
   std::vector<double> x = {start.s0[0], start.s0[1]};
@@ -148,14 +147,17 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
   const std::string data = GnuplotQuoted(tmp / "curve.dat");
   gp << "set terminal pngcairo size 1100,800 font 'sans,10'\nset output "
      << GnuplotQuoted(curve_tmp) << "\nset multiplot layout 2,2 title "
-     << GnuplotQuoted(algo + " " + from + " -> " + to + ": bounds " + [&] {
-          std::string b;
-          for (const auto& s : stages) b += (b.empty() ? "" : ", ") + Fmt(s.bound, 0);
-          return b;
-        }()) << "\nset grid\nset key bottom right\n";
+     << GnuplotQuoted(algo + " " + from + " -> " + to + ": bounds " +
+                      [&] {
+                        std::string b;
+                        for (const auto& s : stages) b += (b.empty() ? "" : ", ") + Fmt(s.bound, 0);
+                        return b;
+                      }())
+     << "\nset grid\nset key bottom right\n";
   for (size_t i = 1; i < stages.size(); ++i) {
-    gp << "set arrow " << i << " from " << stages[i].last.global_episode - stages[i].last.episode + 0.5
-       << ", graph 0 to " << stages[i].last.global_episode - stages[i].last.episode + 0.5
+    gp << "set arrow " << i << " from "
+       << stages[i].last.global_episode - stages[i].last.episode + 0.5 << ", graph 0 to "
+       << stages[i].last.global_episode - stages[i].last.episode + 0.5
        << ", graph 1 nohead dt 2 lc rgb '#888888'\n";
   }
   gp << "set xlabel 'episode'\nset ylabel 'success rate'\nset yrange [0:1.05]\n"
@@ -165,8 +167,9 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
      << "plot " << data << " using 2:3 with lines lw 1.5 title 'success (classifier)', " << data
      << " using 2:4 with lines lw 1.5 title 'verified (ground truth)'\n";
   for (size_t i = 1; i < stages.size(); ++i)
-    gp << "set arrow " << i << " from " << stages[i].last.global_episode - stages[i].last.episode + 0.5
-       << ", graph 0 to " << stages[i].last.global_episode - stages[i].last.episode + 0.5
+    gp << "set arrow " << i << " from "
+       << stages[i].last.global_episode - stages[i].last.episode + 0.5 << ", graph 0 to "
+       << stages[i].last.global_episode - stages[i].last.episode + 0.5
        << ", graph 1 nohead dt 2 lc rgb '#888888'\n";
   gp << "set xlabel 'episode'\nset ylabel 'return'\nset autoscale y\n"
      << "plot " << data << " using 1:($5-$6):($5+$6) with filledcurves fc rgb '#cccccc' "
@@ -193,10 +196,9 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
   csv << "stage,bound,t,x,v,action,phase\n";
   const std::string switch_png = (dir / "switch.png").string();
   const std::string switch_tmp = switch_png + ".tmp." + std::to_string(getpid()) + ".png";
-  sgp << "set terminal pngcairo size 1100," << 330 * stages.size()
-      << " font 'sans,10'\nset output " << GnuplotQuoted(switch_tmp) << "\nset multiplot layout "
-      << stages.size() << ",1 title " << GnuplotQuoted(algo + " " + from + " -> " + to)
-      << "\nset grid\n";
+  sgp << "set terminal pngcairo size 1100," << 330 * stages.size() << " font 'sans,10'\nset output "
+      << GnuplotQuoted(switch_tmp) << "\nset multiplot layout " << stages.size() << ",1 title "
+      << GnuplotQuoted(algo + " " + from + " -> " + to) << "\nset grid\n";
   int drawn = 0;
   for (size_t i = 0; i < stages.size(); ++i) {
     std::ostringstream name;
@@ -223,14 +225,17 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
     }
     const std::string file = tmp / ("switch" + std::to_string(i) + ".dat");
     WriteFileAtomically(file, d.str());
-    sgp << "set title " << GnuplotQuoted("F = " + Fmt(ep.bound, 0) + ": control " +
-                                         Fmt(std::max(0.0, c1 - c0)) + " time units")
-        << "\nset xlabel 't'\nset ylabel 'x'\nset y2label 'action'\nset y2tics\nset ytics nomirror\n"
+    sgp << "set title "
+        << GnuplotQuoted("F = " + Fmt(ep.bound, 0) + ": control " + Fmt(std::max(0.0, c1 - c0)) +
+                         " time units")
+        << "\nset xlabel 't'\nset ylabel 'x'\nset y2label 'action'\nset y2tics\nset ytics "
+           "nomirror\n"
         << "set y2range [" << -1.2 * ep.bound << ":" << 1.2 * ep.bound << "]\n"
         << "set object 1 rect from " << c0 << ", graph 0 to " << c1
         << ", graph 1 fc rgb '#ffe0b0' fs solid 0.6 behind\n"
-        << "plot " << GnuplotQuoted(file) << " using 1:2 with lines lw 1.2 lc rgb '#4477aa' title 'x', "
-        << GnuplotQuoted(file) << " using 1:3 axes x1y2 with steps lw 1 lc rgb '#ee6677' "
+        << "plot " << GnuplotQuoted(file)
+        << " using 1:2 with lines lw 1.2 lc rgb '#4477aa' title 'x', " << GnuplotQuoted(file)
+        << " using 1:3 axes x1y2 with steps lw 1 lc rgb '#ee6677' "
         << "title 'action (shaded: control)'\nunset object 1\n";
     ++drawn;
   }

@@ -36,10 +36,10 @@ SwitchStart DrawSwitchStart(SystemPtr system, BasinClassifier& basins, const Epi
 // From start (at time t0): Phase 1 (free, start.phase1 long), control by
 // policy (action clipped to [-F, F]) until the classifier says ep.to or T2
 // has passed, then free_time of free motion.
-SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins,
-                           const MlpPolicy& policy, const EpisodeConfig& ep,
-                           const SwitchStart& start, const IntegratorOptions& integ,
-                           double t0 = 0.0, double free_time = 40.0);
+SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins, const MlpPolicy& policy,
+                           const EpisodeConfig& ep, const SwitchStart& start,
+                           const IntegratorOptions& integ, double t0 = 0.0,
+                           double free_time = 40.0);
 
 // The switch of an episode with this seed (DrawSwitchStart, then the above).
 std::vector<SwitchSample> SimulateSwitch(SystemPtr system, BasinClassifier& basins,

@@ -15,11 +15,11 @@
 #include <vector>
 
 #include "attractor.pb.h"
+#include "common/policy/mlp.h"
+#include "common/policy/mlp_policy.h"
 #include "common/rng.h"
 #include "learner/adam.h"
 #include "learner/cem_fit.h"
-#include "common/policy/mlp.h"
-#include "common/policy/mlp_policy.h"
 
 namespace attractor::learner {
 

@@ -16,10 +16,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "common/rng.h"
-#include "learner/adam.h"
 #include "common/policy/mlp.h"
 #include "common/policy/scalar.h"
+#include "common/rng.h"
+#include "learner/adam.h"
 
 namespace attractor::learner {
 

@@ -7,10 +7,10 @@
 
 #include <cstdint>
 
-#include "common/rollout/rollout.h"
-#include "common/rng.h"
-#include "learner/ddpg_update.h"
 #include "common/policy/mlp_policy.h"
+#include "common/rng.h"
+#include "common/rollout/rollout.h"
+#include "learner/ddpg_update.h"
 #include "learner/replay_buffer.h"
 
 namespace attractor::learner {

@@ -26,10 +26,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "learner/adam.h"
-#include "learner/critic.h"
 #include "common/policy/mlp.h"
 #include "common/policy/scalar.h"
+#include "learner/adam.h"
+#include "learner/critic.h"
 
 namespace attractor::learner {
 

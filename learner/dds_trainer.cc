@@ -14,10 +14,10 @@
 #include <thread>
 #include <vector>
 
-#include "common/rollout/rollout.h"
 #include "common/dds/channels.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
+#include "common/rollout/rollout.h"
 
 namespace attractor::learner {
 namespace {
@@ -219,8 +219,8 @@ class ChannelSource final : public ExperienceSource {
       }
       if (Since(last_arrival_) > options_.idle_timeout) {
         std::ostringstream msg;
-        msg << "no trajectory arrived for " << options_.idle_timeout << " s ("
-            << reader_.Peers() << " actors matched; are attractor-actor processes "
+        msg << "no trajectory arrived for " << options_.idle_timeout << " s (" << reader_.Peers()
+            << " actors matched; are attractor-actor processes "
             << "running with the same --dds-domain and --run-id?; " << reader_.Status() << ")";
         if (reader_.Rejected() > 0) msg << "; last rejection: " << reader_.LastRejection();
         throw std::runtime_error(msg.str());
@@ -373,7 +373,7 @@ class ChannelSource final : public ExperienceSource {
   pb::EpisodeConfig episode_;
   std::vector<uint64_t> published_;  // versions, ascending
   double credit_ = 0.0;              // ddpg rate limiter: updates owed
-  double last_arrival_;  // clock_ times
+  double last_arrival_;              // clock_ times
   DdsRunStats stats_;
   std::map<uint32_t, double> last_used_;  // per tracked actor id
   int64_t stats_printed_at_ = -1;
@@ -444,8 +444,7 @@ DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> r
       policies, episode_policies, reports, trajectories, other_learners, clock,
       // Reliable delivery of the final snapshot before the writers go away.
       [] { std::this_thread::sleep_for(std::chrono::milliseconds(500)); }};
-  return TrainOverChannels(system, reward_basins, truth, config, options, channels, progress,
-                           stop);
+  return TrainOverChannels(system, reward_basins, truth, config, options, channels, progress, stop);
 }
 
 std::string LearnerTable(const TrainerConfig& c, const DdsTrainResult& r) {

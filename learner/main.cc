@@ -10,16 +10,16 @@
 
 #include <CLI/CLI.hpp>
 
-#include "common/cli/noise_flags.h"
 #include "common/atomic_file.h"
+#include "common/basins/build.h"
+#include "common/basins/reward_basins.h"
+#include "common/cli/noise_flags.h"
 #include "common/cli/run_main.h"
 #include "common/cli/system_flags.h"
 #include "common/dds/cli_flags.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
 #include "common/systems.h"
-#include "common/basins/build.h"
-#include "common/basins/reward_basins.h"
 #include "learner/checkpoint.h"
 #include "learner/dds_trainer.h"
 #include "learner/trainer.h"
@@ -195,8 +195,8 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
   using namespace attractor;
   learner::TrainerConfig& config = c.config;
   const std::shared_ptr<BasinClassifier> reward = basins.For(config.episode.reward);
-  PrepareDistributedRunDir(c.run_dir,
-                           ConfigTomlText(learner::RunConfigOf(config, system->Name())), c.resume);
+  PrepareDistributedRunDir(c.run_dir, ConfigTomlText(learner::RunConfigOf(config, system->Name())),
+                           c.resume);
   config.evaluate = false;  // attractor-evaluator evaluates
   config.checkpoint_path = RunFile(c.run_dir, "checkpoint.pb");
   config.resume = c.resume;

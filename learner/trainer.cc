@@ -8,11 +8,11 @@
 #include <iomanip>
 #include <sstream>
 
-#include "common/rollout/rollout.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
-#include "common/proto_convert.h"
 #include "common/policy/mlp_policy.h"
+#include "common/proto_convert.h"
+#include "common/rollout/rollout.h"
 
 namespace attractor::learner {
 namespace {

@@ -29,16 +29,16 @@
 #include <string>
 #include <vector>
 
-#include "common/rollout/noise.h"
 #include "common/basins/basin_classifier.h"
 #include "common/episode.h"
 #include "common/labeler.h"
+#include "common/policy/network_proto.h"
 #include "common/rollout/evaluation.h"
+#include "common/rollout/noise.h"
 #include "common/run/run_dir.h"
 #include "learner/cem.h"
 #include "learner/checkpoint.h"
 #include "learner/ddpg.h"
-#include "common/policy/network_proto.h"
 
 namespace attractor::learner {
 

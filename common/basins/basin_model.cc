@@ -4,12 +4,12 @@
 #include <thread>
 
 #include "common/atomic_file.h"
-#include "common/errors.h"
-#include "common/proto_convert.h"
-#include "common/rng.h"
 #include "common/basins/fast_classifier.h"
 #include "common/basins/grid_refinement.h"
 #include "common/basins/svm_classifier.h"
+#include "common/errors.h"
+#include "common/proto_convert.h"
+#include "common/rng.h"
 
 namespace attractor {
 namespace {
@@ -214,8 +214,8 @@ std::unique_ptr<BasinClassifier> MakeClassifier(const pb::BasinModel& model) {
   const GridSpec grid = GridFromProto(model.grid());
   if (model.refine() <= 1) return std::make_unique<FastClassifier>(grid, std::move(labels), set);
   const int factor = static_cast<int>(model.refine());
-  const std::vector<uint64_t> points = DeltaDecode(std::vector<uint64_t>(
-      model.refined_points().begin(), model.refined_points().end()));
+  const std::vector<uint64_t> points = DeltaDecode(
+      std::vector<uint64_t>(model.refined_points().begin(), model.refined_points().end()));
   const std::vector<int8_t> point_labels(model.refined_labels().begin(),
                                          model.refined_labels().end());
   // Smoothing sigma: 1 fine step (measured on 50^3 refined 2x, 20000 states:

@@ -19,8 +19,8 @@
 #include "attractor.pb.h"
 #include "common/attractors.h"
 #include "common/basins/basin_classifier.h"
-#include "common/labeler.h"
 #include "common/basins/basin_grid.h"
+#include "common/labeler.h"
 
 namespace attractor {
 

@@ -14,8 +14,8 @@
 #include <span>
 
 #include "common/basins/basin_classifier.h"
-#include "common/labeler.h"
 #include "common/basins/fast_classifier.h"
+#include "common/labeler.h"
 
 namespace attractor {
 

@@ -200,8 +200,8 @@ bool Refine(Build& b, const AttractorSet& set, pb::BasinModel* model, std::strin
   model->set_refine(static_cast<uint32_t>(refine));
   for (uint64_t d : DeltaEncode(points)) model->add_refined_points(d);
   model->set_refined_labels(std::string(point_labels.begin(), point_labels.end()));
-  *said += "refined boundary cells " + std::to_string(refine) + "x per axis: " +
-           std::to_string(points.size()) + " more points labeled in " +
+  *said += "refined boundary cells " + std::to_string(refine) +
+           "x per axis: " + std::to_string(points.size()) + " more points labeled in " +
            Fmt("%.1f", SecondsSince(start)) + " s\n";
   return true;
 }
@@ -262,8 +262,7 @@ int BuildBasinModel(const BasinBuildOptions& o, std::ostream& out, std::ostream&
   if (kind == ClassifierKind::kSvm) FitTheSvm(b, &model, &said, err);
 
   std::unique_ptr<BasinClassifier> classifier = MakeClassifier(model);
-  const AccuracyReport r =
-      MeasureAccuracy(model, *classifier, o.check_samples, o.seed, o.threads);
+  const AccuracyReport r = MeasureAccuracy(model, *classifier, o.check_samples, o.seed, o.threads);
   model.set_accuracy_random(r.random.accuracy());
   model.set_samples_random(static_cast<uint32_t>(r.random.samples));
   model.set_accuracy_boundary(r.boundary.accuracy());
@@ -271,8 +270,8 @@ int BuildBasinModel(const BasinBuildOptions& o, std::ostream& out, std::ostream&
   model.set_latency_ns(r.latency_ns);
   if (o.stop && o.stop->load()) {
     b.Save(b.labels);
-    err << "interrupted while measuring accuracy: the labeled grid is saved to '"
-        << b.partial_path << "'; rerun the same command to finish\n";
+    err << "interrupted while measuring accuracy: the labeled grid is saved to '" << b.partial_path
+        << "'; rerun the same command to finish\n";
     return 130;
   }
   SaveBasinModel(o.out_path, model);

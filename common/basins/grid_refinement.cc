@@ -35,8 +35,8 @@ GridSpec RefineGrid(const GridSpec& coarse, int factor) {
                      std::to_string(factor));
   GridSpec fine = coarse;
   for (size_t a = 0; a < fine.sizes.size(); ++a)
-    fine.sizes[a] = coarse.domain[a].periodic ? coarse.sizes[a] * factor
-                                              : (coarse.sizes[a] - 1) * factor + 1;
+    fine.sizes[a] =
+        coarse.domain[a].periodic ? coarse.sizes[a] * factor : (coarse.sizes[a] - 1) * factor + 1;
   return fine;
 }
 
@@ -158,7 +158,8 @@ bool LabelPoints(SystemPtr system, const AttractorSet& attractors, const GridSpe
       failed = true;
     }
   };
-  const int threads = static_cast<int>(std::min<size_t>(options.threads, std::max<size_t>(chunks, 1)));
+  const int threads =
+      static_cast<int>(std::min<size_t>(options.threads, std::max<size_t>(chunks, 1)));
   std::vector<std::thread> pool;
   for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
   for (auto& t : pool) t.join();

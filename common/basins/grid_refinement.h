@@ -16,8 +16,8 @@
 #include <vector>
 
 #include "common/attractors.h"
-#include "common/dynamical_system.h"
 #include "common/basins/basin_grid.h"
+#include "common/dynamical_system.h"
 
 namespace attractor {
 

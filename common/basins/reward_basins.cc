@@ -4,10 +4,10 @@
 #include <filesystem>
 
 #include "common/atomic_file.h"
-#include "common/errors.h"
-#include "common/proto_convert.h"
 #include "common/basins/basin_model.h"
 #include "common/basins/boundary_truth.h"
+#include "common/errors.h"
+#include "common/proto_convert.h"
 
 namespace attractor {
 

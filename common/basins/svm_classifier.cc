@@ -78,8 +78,9 @@ LibsvmModel ParseLibsvmModel(const std::string& text, int features) {
   m.coef.assign(m.classes > 1 ? m.classes - 1 : 0, std::vector<double>(m.total));
   m.sv.assign(static_cast<size_t>(m.total) * features, 0.0);
   for (int i = 0; i < m.total; ++i) {
-    if (!std::getline(in, line)) Bad("truncated: " + std::to_string(i) + " of " +
-                                     std::to_string(m.total) + " support vectors");
+    if (!std::getline(in, line))
+      Bad("truncated: " + std::to_string(i) + " of " + std::to_string(m.total) +
+          " support vectors");
     const char* p = line.c_str();
     char* end = nullptr;
     for (auto& row : m.coef) {
@@ -131,7 +132,8 @@ SvmClassifier::SvmClassifier(const pb::SvmModel& model, GridSpec grid, Attractor
   LibsvmModel m = ParseLibsvmModel(model.libsvm_model(), features_);
   const int k = static_cast<int>(attractors_.attractors.size());
   for (int l : m.labels)
-    if (l < 0 || l >= k) throw InputError("svm model: class label " + std::to_string(l) + " out of range");
+    if (l < 0 || l >= k)
+      throw InputError("svm model: class label " + std::to_string(l) + " out of range");
   labels_ = std::move(m.labels);
   per_class_ = std::move(m.per_class);
   rho_ = std::move(m.rho);

@@ -6,7 +6,8 @@
 // search, each candidate trained on a random subsample of the grid points
 // (search_points) and scored on a disjoint held-out subsample; the final model
 // is trained on a larger random subsample (train_points, which includes the
-// search subsample and excludes the held-out one) with the best pair. Undecided grid points are left out.
+// search subsample and excludes the held-out one) with the best pair. Undecided grid points are
+// left out.
 //
 // The model is stored as libsvm's own model file text (pb::SvmModel). FitSvm
 // (svm_fit.cc, target attractor_basin_build) trains with libsvm;

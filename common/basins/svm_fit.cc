@@ -141,8 +141,7 @@ pb::SvmModel FitSvm(const GridSpec& grid, std::span<const int8_t> labels,
         const svm_parameter param = Parameters(c, gamma, options.cache_mb);
         svm_model* m = svm_train(&se.prob, &param);
         int correct = 0;
-        for (size_t i = 0; i < validation; ++i)
-          correct += svm_predict(m, va.rows[i]) == va.y[i];
+        for (size_t i = 0; i < validation; ++i) correct += svm_predict(m, va.rows[i]) == va.y[i];
         svm_free_and_destroy_model(&m);
         const double acc = static_cast<double>(correct) / static_cast<double>(validation);
         if (acc > best_acc) {

@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "common/dynamical_system.h"
-#include "common/policy/policy.h"
 #include "common/policy/mlp.h"
+#include "common/policy/policy.h"
 
 namespace attractor {
 

@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "common/rollout/rollout.h"
 #include "common/errors.h"
+#include "common/rollout/rollout.h"
 
 namespace attractor {
 

@@ -9,9 +9,9 @@ RolloutWorker::RolloutWorker(SystemPtr system, std::shared_ptr<BasinClassifier> 
                              IntegratorOptions integrator)
     : config_(config),
       envs_(system, reward_basins, episode, config.envs, integrator),
-      recorder_template_(ToProto(*system, episode.domain.empty() ? system->DefaultDomain()
-                                                                 : episode.domain),
-                         ToProto(episode, reward_basins->attractors())) {
+      recorder_template_(
+          ToProto(*system, episode.domain.empty() ? system->DefaultDomain() : episode.domain),
+          ToProto(episode, reward_basins->attractors())) {
   Validate(config_.noise);
   for (int i = 0; i < config_.envs; ++i) {
     seed_streams_.emplace_back(config_.seed * 1000003ULL + static_cast<uint64_t>(i));

@@ -14,13 +14,13 @@
 #include <span>
 #include <vector>
 
-#include "common/rollout/noise.h"
 #include "attractor.pb.h"
 #include "common/basins/basin_classifier.h"
 #include "common/episode.h"
 #include "common/policy/policy.h"
 #include "common/proto_convert.h"
 #include "common/rng.h"
+#include "common/rollout/noise.h"
 
 namespace attractor {
 
@@ -71,8 +71,9 @@ class RolloutWorker {
   void StartEpisodes(std::span<const int> envs);
   // Chooses noisy actions for the active envs and steps them; records.
   // Returns (env, trajectory) for the episodes that ended.
-  std::vector<std::pair<int, pb::Trajectory>> StepActive(const Policy& policy, uint64_t policy_version,
-                                         std::vector<Transition>* transitions);
+  std::vector<std::pair<int, pb::Trajectory>> StepActive(const Policy& policy,
+                                                         uint64_t policy_version,
+                                                         std::vector<Transition>* transitions);
 
   RolloutConfig config_;
   EnvBatch envs_;

@@ -7,8 +7,8 @@
 #include <iomanip>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
 #include <toml++/toml.h>
+#include <nlohmann/json.hpp>
 
 #include "common/atomic_file.h"
 #include "common/errors.h"
@@ -50,8 +50,8 @@ std::string Dump(const Json& j) {
 std::string ConfigTomlText(const RunConfig& c) {
   std::ostringstream cfg;
   cfg << "# effective configuration of this run\n[run]\nalgo = " << TomlString(c.algo)
-      << "\nfrom = " << TomlString(c.from) << "\nto = " << TomlString(c.to)
-      << "\nseed = " << c.seed << "\nepisodes = " << c.episodes << "\nbounds = [";
+      << "\nfrom = " << TomlString(c.from) << "\nto = " << TomlString(c.to) << "\nseed = " << c.seed
+      << "\nepisodes = " << c.episodes << "\nbounds = [";
   for (size_t i = 0; i < c.bounds.size(); ++i) cfg << (i ? ", " : "") << c.bounds[i];
   cfg << "]\neval_rollouts = " << c.eval_rollouts << "\nupdates_per_step = " << c.updates_per_step
       << "\nreward = " << TomlString(c.reward);

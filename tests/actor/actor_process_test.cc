@@ -105,9 +105,7 @@ TEST_F(ActorLoop, TakesNewerVersionsIgnoresOlderOnes) {
 TEST_F(ActorLoop, RepublishedVersionLetsItGoOn) {
   policies_.Push(Snapshot(5));
   int step = 0;
-  policies_.on_empty = [&] {
-    policies_.Push(step++ < 2 ? Snapshot(5) : Final());
-  };
+  policies_.on_empty = [&] { policies_.Push(step++ < 2 ? Snapshot(5) : Final()); };
   EXPECT_EQ(Run(), ActorExit::kFinal);
   EXPECT_EQ(Versions(), (std::vector<uint64_t>{5, 5, 5}));
   EXPECT_EQ(stats_.versions, 1);  // one distinct version

@@ -9,12 +9,12 @@
 #include <vector>
 
 #include "common/attractors.h"
+#include "common/basins/fast_classifier.h"
 #include "common/episode.h"
 #include "common/integrator.h"
 #include "common/labeler.h"
 #include "common/rng.h"
 #include "common/systems.h"
-#include "common/basins/fast_classifier.h"
 #include "fakes/fake_classifiers.h"
 
 namespace attractor {
@@ -196,9 +196,9 @@ BENCHMARK(BM_FastClassify)->Arg(20)->Arg(50);
 // ---- Learner networks (learner/). Self-contained block: its own includes and
 // namespace. Each benchmark runs for float and double (learner/scalar.h picks
 // float from these figures). Eigen runs single-threaded.
+#include "common/policy/mlp.h"
 #include "learner/cem_fit.h"
 #include "learner/ddpg_update.h"
-#include "common/policy/mlp.h"
 
 namespace attractor::learner {
 namespace {

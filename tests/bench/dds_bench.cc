@@ -42,18 +42,18 @@
 #include <CLI/CLI.hpp>
 
 #include "attractor.pb.h"
+#include "common/basins/build.h"
+#include "common/basins/reward_basins.h"
 #include "common/cli/system_flags.h"
 #include "common/config.h"
 #include "common/dds/participant.h"
 #include "common/dds/topics.h"
 #include "common/episode.h"
 #include "common/errors.h"
-#include "common/proto_convert.h"
-#include "common/basins/build.h"
-#include "common/basins/reward_basins.h"
-#include "learner/ddpg.h"
 #include "common/policy/mlp_policy.h"
 #include "common/policy/network_proto.h"
+#include "common/proto_convert.h"
+#include "learner/ddpg.h"
 
 namespace attractor {
 namespace {

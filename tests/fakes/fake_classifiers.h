@@ -2,8 +2,8 @@
 // they live). Real classifiers are tested against real simulation elsewhere.
 #pragma once
 
-#include <span>
 #include <functional>
+#include <span>
 
 #include "common/basins/basin_classifier.h"
 

@@ -70,8 +70,8 @@ class LearnerLoop : public ::testing::Test {
   }
 
   DdsTrainResult Run() {
-    const LearnerChannels channels{policies_,       episode_policies_, reports_, trajectories_,
-                                   other_learners_, clock_,            {}};
+    const LearnerChannels channels{
+        policies_, episode_policies_, reports_, trajectories_, other_learners_, clock_, {}};
     return TrainOverChannels(system_, reward_, truth_, config_, options_, channels, nullptr);
   }
 

@@ -7,9 +7,9 @@
 #include <fstream>
 
 #include "common/errors.h"
+#include "common/policy/network_proto.h"
 #include "common/systems.h"
 #include "fakes/fake_classifiers.h"
-#include "common/policy/network_proto.h"
 
 namespace attractor::learner {
 namespace {
@@ -165,7 +165,8 @@ TEST_F(TrainerTest, ConfigTomlCarriesTheCemVariantSettings) {
       << toml;
   c.cem.target = "action";
   c.cem.archive_episodes = 10;
-  EXPECT_NE(ConfigTomlText(RunConfigOf(c, "duffing")).find("archive_episodes = 10"), std::string::npos);
+  EXPECT_NE(ConfigTomlText(RunConfigOf(c, "duffing")).find("archive_episodes = 10"),
+            std::string::npos);
   c.algo = "ddpg";
   EXPECT_EQ(ConfigTomlText(RunConfigOf(c, "duffing")).find("[cem]"), std::string::npos);
 }

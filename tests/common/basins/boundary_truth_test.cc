@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "common/attractors.h"
+#include "common/basins/basin_grid.h"
 #include "common/rng.h"
 #include "common/systems.h"
-#include "common/basins/basin_grid.h"
 
 namespace attractor {
 namespace {

@@ -18,7 +18,6 @@ namespace {
 using testing::LabelsOf;
 using testing::TwoAttractors;
 
-
 TEST(FastClassifier, HalfSpaceBoundaryMidwayBetweenPoints) {
   auto sys = MakeSystem("duffing");
   const GridSpec grid = MakeGrid(*sys, 21);  // x step 1

@@ -7,12 +7,12 @@
 #include <filesystem>
 #include <string>
 
+#include "common/basins/basin_model.h"
+#include "common/basins/fast_classifier.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
 #include "common/rng.h"
 #include "common/systems.h"
-#include "common/basins/basin_model.h"
-#include "common/basins/fast_classifier.h"
 #include "fakes/grid_labels.h"
 
 namespace attractor {
@@ -23,7 +23,6 @@ using testing::TwoAttractors;
 
 // A curved two-basin pattern with bands narrower than a coarse cell.
 int Truth(const double* o) { return std::sin(0.9 * o[0] + 0.3 * o[1] + o[2]) > 0.3 ? 1 : 0; }
-
 
 TEST(GridRefinement, FineGridSharesCoarsePoints) {
   auto sys = MakeSystem("duffing");

@@ -7,11 +7,11 @@
 #include <filesystem>
 #include <string>
 
+#include "common/basins/basin_model.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
-#include "common/systems.h"
-#include "common/basins/basin_model.h"
 #include "common/rng.h"
+#include "common/systems.h"
 
 #include <libsvm/svm.h>
 

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "common/rollout/rollout.h"
 #include "common/labeler.h"
+#include "common/rollout/rollout.h"
 #include "common/systems.h"
 
 namespace attractor {
