@@ -139,131 +139,200 @@ TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basi
   return Train(system, reward_basins, truth, config, source, progress, stop);
 }
 
-TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
-                  GroundTruthLabeler& truth, const TrainerConfig& config, ExperienceSource& source,
-                  std::ostream* progress, const std::atomic<bool>* stop) {
-  const AttractorSet& attractors = reward_basins->attractors();
-  Validate(config, attractors);
-  const auto t0 = Clock::now();
-  const Domain domain = DomainOf(*system, config);
-  const ObservationScaler scaler(domain);
+namespace {
 
-  std::unique_ptr<CemLearner> cem;
-  std::unique_ptr<DdpgLearner> ddpg;
-  if (config.algo == "cem") {
-    CemOptions o = config.cem;
-    o.seed = config.seed;
-    cem = std::make_unique<CemLearner>(o, scaler);
-  } else {
-    DdpgLearnerOptions o = config.ddpg;
-    o.seed = config.seed;
-    ddpg = std::make_unique<DdpgLearner>(o, scaler);
+// One training run (Train below), its steps as methods.
+class TrainingRun {
+ public:
+  TrainingRun(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+              GroundTruthLabeler& truth, const TrainerConfig& config, ExperienceSource& source,
+              std::ostream* progress, const std::atomic<bool>* stop)
+      : system_(std::move(system)),
+        reward_basins_(std::move(reward_basins)),
+        truth_(truth),
+        config_(config),
+        source_(source),
+        progress_(progress),
+        stop_(stop),
+        attractors_(reward_basins_->attractors()),
+        t0_(Clock::now()),
+        domain_(DomainOf(*system_, config)),
+        scaler_(domain_),
+        spec_(ToProto(*system_, domain_)) {}
+
+  TrainResult Run() {
+    MakeLearners();
+    if (config_.resume) Resume();
+    result_.start = at_;
+    source_.Start(at_);
+    env_steps_ = static_cast<long>(at_.env_steps);
+    global_episode_ =
+        static_cast<int>(at_.stage) * config_.episodes + static_cast<int>(at_.episode);
+    for (size_t stage = at_.stage; stage < config_.bounds.size() && !Stopped(); ++stage)
+      if (!RunStage(stage)) break;
+    result_.stopped = Stopped();
+    result_.wall_seconds = Since(t0_);
+    result_.rejected = cem_ ? cem_->rejected() : ddpg_->rejected();
+    result_.refused_updates = ddpg_ ? ddpg_->refused_updates() : 0;
+    return result_;
   }
-  const Learners learners{cem.get(), ddpg.get()};
-  const pb::SystemSpec spec = ToProto(*system, domain);
 
-  TrainResult result;
-  RunPosition at;  // stage, episodes done in it, env steps, incarnation
-  if (config.resume) {
-    const pb::Checkpoint c = LoadCheckpoint(config.checkpoint_path, spec, config.algo);
-    at = cem ? Restore(c, cem.get()) : Restore(c, ddpg.get());
-    if (at.stage >= config.bounds.size() || at.episode > static_cast<uint32_t>(config.episodes))
-      throw InputError("checkpoint '" + config.checkpoint_path + "' is at stage " +
-                       std::to_string(at.stage) + " episode " + std::to_string(at.episode) +
+ private:
+  bool Stopped() const { return stop_ && stop_->load(); }
+
+  // The CEM or the DDPG learner, seeded with the run's seed.
+  void MakeLearners() {
+    if (config_.algo == "cem") {
+      CemOptions o = config_.cem;
+      o.seed = config_.seed;
+      cem_ = std::make_unique<CemLearner>(o, scaler_);
+    } else {
+      DdpgLearnerOptions o = config_.ddpg;
+      o.seed = config_.seed;
+      ddpg_ = std::make_unique<DdpgLearner>(o, scaler_);
+    }
+    learners_ = Learners{cem_.get(), ddpg_.get()};
+  }
+
+  // The learners, position and counters of the checkpoint; incarnation + 1.
+  void Resume() {
+    const pb::Checkpoint c = LoadCheckpoint(config_.checkpoint_path, spec_, config_.algo);
+    at_ = cem_ ? Restore(c, cem_.get()) : Restore(c, ddpg_.get());
+    if (at_.stage >= config_.bounds.size() || at_.episode > static_cast<uint32_t>(config_.episodes))
+      throw InputError("checkpoint '" + config_.checkpoint_path + "' is at stage " +
+                       std::to_string(at_.stage) + " episode " + std::to_string(at_.episode) +
                        ", beyond this run's curriculum");
-    ++at.incarnation;
-    if (progress)
-      *progress << "resumed from " << config.checkpoint_path << ": stage " << at.stage
-                << ", episode " << at.episode << ", " << at.env_steps << " env steps, version "
-                << learners.version() << ", replay " << (ddpg ? ddpg->replay().size() : 0)
-                << " transitions, incarnation " << at.incarnation << "\n";
+    ++at_.incarnation;
+    if (progress_)
+      *progress_ << "resumed from " << config_.checkpoint_path << ": stage " << at_.stage
+                 << ", episode " << at_.episode << ", " << at_.env_steps << " env steps, version "
+                 << learners_.version() << ", replay " << (ddpg_ ? ddpg_->replay().size() : 0)
+                 << " transitions, incarnation " << at_.incarnation << "\n";
   }
-  result.start = at;
-  source.Start(at);
-  long env_steps = static_cast<long>(at.env_steps);
-  int global_episode = static_cast<int>(at.stage) * config.episodes + static_cast<int>(at.episode);
-  auto stopped = [&] { return stop && stop->load(); };
-  auto checkpoint = [&](const RunPosition& where) {
-    if (config.checkpoint_path.empty()) return;
-    SaveCheckpoint(config.checkpoint_path,
-                   cem ? MakeCheckpoint(*cem, spec, where) : MakeCheckpoint(*ddpg, spec, where));
-    ++result.checkpoints;
-  };
-  for (size_t stage = at.stage; stage < config.bounds.size() && !stopped(); ++stage) {
-    EpisodeConfig ep = config.episode;
-    ep.bound = config.bounds[stage];
-    ep.from = attractors.Find(config.from);
-    ep.to = attractors.Find(config.to);
+
+  void Checkpoint(const RunPosition& where) {
+    if (config_.checkpoint_path.empty()) return;
+    SaveCheckpoint(config_.checkpoint_path, cem_ ? MakeCheckpoint(*cem_, spec_, where)
+                                                 : MakeCheckpoint(*ddpg_, spec_, where));
+    ++result_.checkpoints;
+  }
+
+  // The episodes of one bound; false if the run stopped before the stage's
+  // first episode.
+  bool RunStage(size_t stage) {
+    EpisodeConfig ep = config_.episode;
+    ep.bound = config_.bounds[stage];
+    ep.from = attractors_.Find(config_.from);
+    ep.to = attractors_.Find(config_.to);
     // A resumed stage keeps the replay buffer of its checkpoint.
-    const int first = stage == at.stage ? static_cast<int>(at.episode) + 1 : 1;
-    if (ddpg && first == 1) ddpg->replay().Clear();
-    if (cem) cem->ClearArchive();
-    if (first > config.episodes) continue;  // the checkpoint ended this stage
-    source.BeginStage(static_cast<int>(stage), ep, learners);
-    MlpPolicy policy(learners.policy(), scaler);
+    const int first = stage == at_.stage ? static_cast<int>(at_.episode) + 1 : 1;
+    if (ddpg_ && first == 1) ddpg_->replay().Clear();
+    if (cem_) cem_->ClearArchive();
+    if (first > config_.episodes) return true;  // the checkpoint ended this stage
+    source_.BeginStage(static_cast<int>(stage), ep, learners_);
+    MlpPolicy policy(learners_.policy(), scaler_);
     StageSummary summary;
     summary.bound = ep.bound;
-    const long stage_start_steps = env_steps;
+    const long stage_start_steps = env_steps_;
     int done = 0;
-    for (int e = first; e <= config.episodes && !stopped(); ++e) {
-      const auto te = Clock::now();
-      const long steps = source.RunEpisode(learners);
-      if (steps < 0) break;  // stopped while collecting
-      env_steps += steps;
+    for (int e = first; e <= config_.episodes && !Stopped(); ++e) {
+      if (!RunEpisode(stage, ep, e, policy, stage_start_steps, &summary)) break;
       done = e;
-      EvalRow row;
-      row.stage = static_cast<int>(stage);
-      row.bound = ep.bound;
-      row.episode = e;
-      row.global_episode = ++global_episode;
-      row.env_steps = env_steps;
-      row.policy_version = learners.version();
-      if (config.evaluate) {
-        policy.Assign(learners.policy());
-        row.eval =
-            Evaluate(policy, system, reward_basins, truth, ep, config.eval, config.integrator);
-        row.evaluated = true;
-      }
-      row.wall_seconds = Since(t0);
-      const double dt = Since(te);
-      Progress(progress, row, dt > 0 ? static_cast<long>(steps / dt) : 0);
-      if (ddpg && progress && std::getenv("ATTRACTOR_DDPG_DIAG") && (e <= 3 || e % 10 == 0)) {
-        const auto d = ddpg->Diagnose();
-        char line[320];
-        std::snprintf(
-            line, sizeof line,
-            "[ddpg diag F=%g episode %d] |z| mean %.2f max %.2f  >3 %.2f  >9 %.2f  "
-            "Q(s,pi) mean %.2f max %.2f  r mean %.2f  critic loss %.3g  |grad actor| %.3g",
-            ep.bound, e, d.mean_abs_z, d.max_abs_z, d.frac_z_above_3, d.frac_z_above_9, d.mean_q_pi,
-            d.max_q_pi, d.mean_r, d.critic_loss, d.actor_grad_norm);
-        *progress << line << '\n' << std::flush;
-      }
-      if (summary.episodes_to_90 < 0 && row.evaluated && row.eval.verified_success >= 0.9) {
-        summary.episodes_to_90 = e;
-        summary.env_steps_to_90 = env_steps - stage_start_steps;
-      }
-      result.curve.push_back(row);
-      source.EpisodeDone(row, learners);
-      const RunPosition here{static_cast<uint32_t>(stage), static_cast<uint32_t>(e),
-                             static_cast<uint64_t>(env_steps), at.incarnation};
-      if (e == config.episodes || global_episode % config.checkpoint_every == 0 || stopped())
-        checkpoint(here);
     }
-    if (done == 0) break;  // stopped before this stage's first episode
-    const EvalRow& last = result.curve.back();
+    if (done == 0) return false;
+    const EvalRow& last = result_.curve.back();
     summary.episodes = done;
-    summary.env_steps = env_steps - stage_start_steps;
+    summary.env_steps = env_steps_ - stage_start_steps;
     summary.success = last.eval.success;
     summary.verified_success = last.eval.verified_success;
     summary.final_eval = last.eval;
-    summary.policy = ToProto(learners.policy());
-    result.stages.push_back(summary);
+    summary.policy = ToProto(learners_.policy());
+    result_.stages.push_back(summary);
+    return true;
   }
-  result.stopped = stopped();
-  result.wall_seconds = Since(t0);
-  result.rejected = cem ? cem->rejected() : ddpg->rejected();
-  result.refused_updates = ddpg ? ddpg->refused_updates() : 0;
-  return result;
+
+  // Episode e of the stage: experience and learning, evaluation, progress,
+  // checkpoint. False if the source stopped while collecting.
+  bool RunEpisode(size_t stage, const EpisodeConfig& ep, int e, MlpPolicy& policy,
+                  long stage_start_steps, StageSummary* summary) {
+    const auto te = Clock::now();
+    const long steps = source_.RunEpisode(learners_);
+    if (steps < 0) return false;
+    env_steps_ += steps;
+    EvalRow row;
+    row.stage = static_cast<int>(stage);
+    row.bound = ep.bound;
+    row.episode = e;
+    row.global_episode = ++global_episode_;
+    row.env_steps = env_steps_;
+    row.policy_version = learners_.version();
+    if (config_.evaluate) {
+      policy.Assign(learners_.policy());
+      row.eval =
+          Evaluate(policy, system_, reward_basins_, truth_, ep, config_.eval, config_.integrator);
+      row.evaluated = true;
+    }
+    row.wall_seconds = Since(t0_);
+    const double dt = Since(te);
+    Progress(progress_, row, dt > 0 ? static_cast<long>(steps / dt) : 0);
+    if (ddpg_ && progress_ && std::getenv("ATTRACTOR_DDPG_DIAG") && (e <= 3 || e % 10 == 0))
+      DdpgDiagnostics(ep, e);
+    if (summary->episodes_to_90 < 0 && row.evaluated && row.eval.verified_success >= 0.9) {
+      summary->episodes_to_90 = e;
+      summary->env_steps_to_90 = env_steps_ - stage_start_steps;
+    }
+    result_.curve.push_back(row);
+    source_.EpisodeDone(row, learners_);
+    const RunPosition here{static_cast<uint32_t>(stage), static_cast<uint32_t>(e),
+                           static_cast<uint64_t>(env_steps_), at_.incarnation};
+    if (e == config_.episodes || global_episode_ % config_.checkpoint_every == 0 || Stopped())
+      Checkpoint(here);
+    return true;
+  }
+
+  // ATTRACTOR_DDPG_DIAG=1: the actor's pre-tanh output, Q, critic loss and
+  // actor gradient (README, the DDPG collapse).
+  void DdpgDiagnostics(const EpisodeConfig& ep, int e) {
+    const auto d = ddpg_->Diagnose();
+    char line[320];
+    std::snprintf(line, sizeof line,
+                  "[ddpg diag F=%g episode %d] |z| mean %.2f max %.2f  >3 %.2f  >9 %.2f  "
+                  "Q(s,pi) mean %.2f max %.2f  r mean %.2f  critic loss %.3g  |grad actor| %.3g",
+                  ep.bound, e, d.mean_abs_z, d.max_abs_z, d.frac_z_above_3, d.frac_z_above_9,
+                  d.mean_q_pi, d.max_q_pi, d.mean_r, d.critic_loss, d.actor_grad_norm);
+    *progress_ << line << '\n' << std::flush;
+  }
+
+  SystemPtr system_;
+  std::shared_ptr<BasinClassifier> reward_basins_;
+  GroundTruthLabeler& truth_;
+  const TrainerConfig& config_;
+  ExperienceSource& source_;
+  std::ostream* progress_;
+  const std::atomic<bool>* stop_;
+  const AttractorSet& attractors_;
+  const Clock::time_point t0_;
+  const Domain domain_;
+  const ObservationScaler scaler_;
+  const pb::SystemSpec spec_;
+  std::unique_ptr<CemLearner> cem_;
+  std::unique_ptr<DdpgLearner> ddpg_;
+  Learners learners_;
+  TrainResult result_;
+  RunPosition at_;  // stage, episodes done in it, env steps, incarnation
+  long env_steps_ = 0;
+  int global_episode_ = 0;
+};
+
+}  // namespace
+
+TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
+                  GroundTruthLabeler& truth, const TrainerConfig& config, ExperienceSource& source,
+                  std::ostream* progress, const std::atomic<bool>* stop) {
+  Validate(config, reward_basins->attractors());
+  return TrainingRun(std::move(system), std::move(reward_basins), truth, config, source, progress,
+                     stop)
+      .Run();
 }
 
 RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {

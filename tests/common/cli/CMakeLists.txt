@@ -1,1 +1,1 @@
-# (common/cli tests: see below)
+attractor_unit_tests(attractor_cli cli run_main)
