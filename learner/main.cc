@@ -57,7 +57,7 @@ struct LearnerCommand {
   attractor::learner::TrainerConfig config;
   attractor::learner::DdsRunOptions dds;
   bool in_process = false, json = false, resume = false, prepare_basins = false;
-  std::string bounds = "4,2,1", run_dir, basin_model;
+  std::string bounds = "4,2,1", run_dir, basin_model, check_run_dir;
 };
 
 void AddFlags(CLI::App& app, LearnerCommand& command) {
@@ -148,6 +148,10 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
   app.add_flag("--prepare-basins", prepare_basins,
                "load (or build and cache) the basin model of this system, print its path and "
                "exit (deploy/train runs this before it starts actors)");
+  app.add_option("--check-run-dir", command.check_run_dir,
+                 "exit 2 (one line) if DIR already holds a run, 0 otherwise (deploy/train "
+                 "runs this before it starts any process)")
+      ->type_name("DIR");
 }
 
 // The training settings of the command line (checked before the basin model
@@ -231,6 +235,10 @@ int main(int argc, char** argv) {
   if (const int status = cli::Parse(app, argc, argv, kProgram); status >= 0) return status;
   return cli::RunMain(kProgram, [&] {
     const SystemConfig system_config = cli::Resolve(command.flags);
+    if (!command.check_run_dir.empty()) {
+      CheckNoRun(command.check_run_dir, RunWriter::kInProcessLearner);  // every writer's files
+      return cli::kExitOk;
+    }
     if (command.prepare_basins) {
       std::cout << PrepareRewardBasins(system_config, command.basin_model).path << "\n";
       return cli::kExitOk;

@@ -310,7 +310,7 @@ std::vector<std::string> OwnedFiles(RunWriter writer) {
   return {};
 }
 
-void CreateRunDirectory(const std::string& dir, RunWriter writer) {
+void CheckNoRun(const std::string& dir, RunWriter writer) {
   for (const std::string& f : OwnedFiles(writer)) {
     if (!fs::exists(fs::path(dir) / f)) continue;
     if (writer == RunWriter::kEvaluator)
@@ -320,6 +320,10 @@ void CreateRunDirectory(const std::string& dir, RunWriter writer) {
                      "); choose another --run-dir" +
                      (writer == RunWriter::kLearner ? " or --resume it" : ""));
   }
+}
+
+void CreateRunDirectory(const std::string& dir, RunWriter writer) {
+  CheckNoRun(dir, writer);
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw InputError("cannot create run directory '" + dir + "': " + ec.message());

@@ -184,7 +184,9 @@ enum class RunWriter { kInProcessLearner, kLearner, kEvaluator };
 // The files whose presence means that writer's run is already there.
 std::vector<std::string> OwnedFiles(RunWriter writer);
 // Throws InputError if dir holds one of writer's files ("already holds a run
-// (FILE); choose another --run-dir"); otherwise creates dir (and parents).
+// (FILE); choose another --run-dir").
+void CheckNoRun(const std::string& dir, RunWriter writer);
+// CheckNoRun, then creates dir (and parents).
 void CreateRunDirectory(const std::string& dir, RunWriter writer);
 // --resume of the distributed learner: dir must hold config.toml and
 // checkpoint.pb, and config.toml must be config_toml exactly. Throws InputError.

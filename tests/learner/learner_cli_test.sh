@@ -33,6 +33,15 @@ case $case_name in
     cp "$tmp/run/summary.json" "$tmp/summary.before"
     expect_error "already holds a run" "${quick[@]}" --bounds 4
     cmp -s "$tmp/run/summary.json" "$tmp/summary.before" || fail "the first run was overwritten" ;;
+  check_run_dir)
+    # deploy/train's check before it starts anything: the run module's own.
+    run --check-run-dir "$tmp/fresh"
+    [[ $status -eq 0 ]] || fail "a fresh directory was refused ($status)"
+    [[ ! -e $tmp/fresh ]] || fail "the check created the directory"
+    mkdir -p "$tmp/taken" && echo x >"$tmp/taken/checkpoint.pb"
+    expect_error "already holds a run \(checkpoint.pb\)" --check-run-dir "$tmp/taken"
+    rm "$tmp/taken/checkpoint.pb" && echo x >"$tmp/taken/summary.json"
+    expect_error "already holds a run \(summary.json\)" --check-run-dir "$tmp/taken" ;;
   preact_negative) expect_error "pre-activation penalty" "${quick[@]}" --ddpg-preact-penalty -1 ;;
   preact_config)
     # The variant's value is in config.toml; the paper's settings leave the file as it was.
