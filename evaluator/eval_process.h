@@ -72,7 +72,7 @@ size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_
 // after writing what was evaluated). progress (may be null) gets one line per
 // evaluation.
 // basins: the reward classifiers (each snapshot's reward setting picks one,
-// learner/basin_source.h) and the ground truth.
+// common/basins/reward_basins.h) and the ground truth.
 EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins,
                              const EvaluatorOptions& options, std::ostream* progress,
                              const std::atomic<bool>* stop = nullptr);

@@ -30,7 +30,7 @@ struct ReportCommand {
   // The run's algorithm and direction; if algo is empty they come from the
   // run directory's config.toml.
   std::string algo, from, to;
-  std::string reward;  // the run's reward setting (learner/basin_source.h); with algo
+  std::string reward;  // the run's reward setting (common/basins/reward_basins.h); with algo
 };
 // Throws InputError for a missing or malformed run directory (naming the
 // file and line) or a missing gnuplot.

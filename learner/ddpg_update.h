@@ -17,7 +17,7 @@
 // States are used as given; callers should scale them to O(1) (e.g. by the
 // system's sampling domain): with He initialization, raw Duffing states (|v| up
 // to 15) saturate the tanh output at the start and the actor barely moves
-// (measured in tests/learner/ddpg_update_test.cc, ActorMovesTowardsTheBestAction).
+// (measured in tests/tests/learner/ddpg_update_test.cc, ActorMovesTowardsTheBestAction).
 //
 // Ownership: owns the actor, critic, their targets and optimizers. Not
 // thread-safe.

@@ -1,5 +1,5 @@
 // The reward classifier of the "boundary-truth" variant: the fast grid
-// classifier (evaluator/fast_classifier.h) away from basin boundaries, and the
+// classifier (common/basins/fast_classifier.h) away from basin boundaries, and the
 // ground-truth labeler (common/labeler.h: free simulation until an attractor
 // captures the state) for states in grid cells whose corners disagree. All of
 // the fast classifier's errors near the boundary go, at the cost of one

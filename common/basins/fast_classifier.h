@@ -9,7 +9,7 @@
 // corner labels, against 98.6% and 90% for interpolating the raw indicators
 // (whose errors all lie in such cells; sigma 0.8 and 1.2 and cubic
 // interpolation measured no better). The model builder therefore refines the
-// boundary cells (evaluator/grid_refinement.h) and hands this class the finer
+// boundary cells (common/basins/grid_refinement.h) and hands this class the finer
 // grid: 99.7% and 98.2% (README). Periodic axes wrap (grid point k
 // at lo + (hi - lo) k / n; the cell after point n - 1 ends at point 0); on non-periodic axes
 // queries are clamped to the domain and the smoothing repeats the edge points beyond it.

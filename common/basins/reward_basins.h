@@ -19,7 +19,7 @@ namespace attractor {
 // The reward settings of an episode (EpisodeConfig::reward): "" (or
 // "model"): the basin model's classifier; "boundary-truth": the model's grid
 // classifier away from basin boundaries and the ground truth in boundary
-// cells (evaluator/boundary_truth.h; fast models only).
+// cells (common/basins/boundary_truth.h; fast models only).
 inline constexpr char kRewardBoundaryTruth[] = "boundary-truth";
 // Throws InputError for an unknown setting.
 void ValidateReward(const std::string& reward);

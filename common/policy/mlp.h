@@ -3,7 +3,7 @@
 //
 // Parameters are one flat contiguous vector (per layer: W out x in column-major,
 // then b), so optimizers, soft target updates and serialization are plain loops
-// or one copy. Batches are one column per sample (learner/scalar.h).
+// or one copy. Batches are one column per sample (common/policy/scalar.h).
 //
 // Ownership: the network owns its parameters and its forward/backward
 // workspace. Not thread-safe: Forward and Backward reuse internal buffers (one

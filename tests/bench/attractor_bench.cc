@@ -194,7 +194,7 @@ BENCHMARK(BM_FastClassify)->Arg(20)->Arg(50);
 }  // namespace attractor
 
 // ---- Learner networks (learner/). Self-contained block: its own includes and
-// namespace. Each benchmark runs for float and double (learner/scalar.h picks
+// namespace. Each benchmark runs for float and double (common/policy/scalar.h picks
 // float from these figures). Eigen runs single-threaded.
 #include "common/policy/mlp.h"
 #include "learner/cem_fit.h"
