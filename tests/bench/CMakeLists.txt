@@ -8,6 +8,7 @@ target_link_libraries(attractor-bench PRIVATE attractor_common attractor_basins 
 add_executable(attractor-dds-bench dds_bench.cc)
 target_include_directories(attractor-dds-bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(attractor-dds-bench PRIVATE attractor_common attractor_learner attractor_basin_build attractor_dds
+                                                  nlohmann_json::nlohmann_json
                                                   CLI11::CLI11 attractor_warnings)
 # Smoke run: a short window, one layout; passes if it exits 0 (nothing lost)
 # and printed the table (no speed thresholds).

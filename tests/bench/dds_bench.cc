@@ -40,6 +40,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "attractor.pb.h"
 #include "common/basins/build.h"
@@ -469,26 +470,41 @@ int Run(const Options& o) {
   };
 
   if (o.json) {
-    std::ostringstream js;
-    js << "{\"cores\":" << cores << ",\"load_average\":[" << load[0] << "," << load[1] << ","
-       << load[2] << "],\"algorithm\":\"" << o.algo << "\",\"bound\":4,\"from\":\"SA\","
-       << "\"to\":\"LA\",\"warmup_seconds\":" << o.warmup << ",\"seconds\":" << o.seconds
-       << ",\"runs\":[";
+    using Json = nlohmann::ordered_json;
+    Json runs = Json::array();
     for (std::size_t i = 0; i < results.size(); ++i) {
       const RunResult& r = results[i];
-      js << (i ? "," : "") << "{\"envs\":" << r.envs << ",\"actors\":" << r.actors
-         << ",\"window_seconds\":" << r.window << ",\"trajectories\":" << r.trajectories
-         << ",\"env_steps\":" << r.steps << ",\"trajectories_per_second\":" << r.TrajectoryRate()
-         << ",\"env_steps_per_second\":" << r.StepRate();
-      if (r.actors == 2) js << ",\"efficiency\":" << efficiency(i);
-      js << ",\"actor_cpu\":" << r.actor_cpu << ",\"bench_cpu\":" << r.bench_cpu
-         << ",\"other_cpu\":" << r.other_cpu << ",\"ingested\":" << r.ingested
-         << ",\"lost\":" << r.lost << ",\"out_of_order\":" << r.out_of_order
-         << ",\"rejected\":" << r.rejected << ",\"unknown_sender\":" << r.unknown_sender
-         << ",\"missed_at_start\":" << r.missed_at_start << ",\"backlog\":" << r.backlog << "}";
+      Json run = {{"envs", r.envs},
+                  {"actors", r.actors},
+                  {"window_seconds", r.window},
+                  {"trajectories", r.trajectories},
+                  {"env_steps", r.steps},
+                  {"trajectories_per_second", r.TrajectoryRate()},
+                  {"env_steps_per_second", r.StepRate()}};
+      if (r.actors == 2) run["efficiency"] = efficiency(i);
+      run["actor_cpu"] = r.actor_cpu;
+      run["bench_cpu"] = r.bench_cpu;
+      run["other_cpu"] = r.other_cpu;
+      run["ingested"] = r.ingested;
+      run["lost"] = r.lost;
+      run["out_of_order"] = r.out_of_order;
+      run["rejected"] = r.rejected;
+      run["unknown_sender"] = r.unknown_sender;
+      run["missed_at_start"] = r.missed_at_start;
+      run["backlog"] = r.backlog;
+      runs.push_back(run);
     }
-    js << "],\"lost\":" << lost << "}\n";
-    std::cout << js.str();
+    const Json js = {{"cores", cores},
+                     {"load_average", {load[0], load[1], load[2]}},
+                     {"algorithm", o.algo},
+                     {"bound", 4},
+                     {"from", "SA"},
+                     {"to", "LA"},
+                     {"warmup_seconds", o.warmup},
+                     {"seconds", o.seconds},
+                     {"runs", runs},
+                     {"lost", lost}};
+    std::cout << js.dump(-1, ' ', false, Json::error_handler_t::replace) << "\n";
   } else {
     std::printf(
         "%s: %u cores, load average %.2f %.2f %.2f at start; %s snapshot, SA->LA, F = 4; "
