@@ -37,6 +37,216 @@ std::string Fmt(double v, int digits = 2) {
   return s.str();
 }
 
+// The run's algorithm, direction and reward setting.
+struct RunIdentity {
+  std::string algo, from, to, reward;
+};
+
+// The command's identity of the run, else (no algo given) config.toml's.
+RunIdentity IdentityOf(const ReportCommand& command, const fs::path& dir) {
+  RunIdentity id{command.algo, command.from, command.to, command.reward};
+  if (id.algo.empty()) {
+    const RunConfig run = ReadRunConfig((dir / "config.toml").string());
+    id.algo = run.algo;
+    id.from = run.from;
+    id.to = run.to;
+    id.reward = run.reward;
+  }
+  return id;
+}
+
+// A stage of the run: its bound, final evaluation and first episode with 90%
+// verified success (-1: never).
+struct Stage {
+  double bound;
+  CurveRow last;
+  int to90 = -1;
+  double steps_at_start = 0;
+};
+
+// Stage summaries from the curve.
+std::vector<Stage> StagesOf(const std::vector<CurveRow>& rows) {
+  std::vector<Stage> stages;
+  double prev_steps = 0;
+  for (const auto& r : rows) {
+    if (stages.empty() || stages.back().last.stage != r.stage)
+      stages.push_back({r.bound, r, -1, prev_steps});
+    auto& s = stages.back();
+    s.last = r;
+    if (s.to90 < 0 && r.verified >= 0.9) s.to90 = r.episode;
+    prev_steps = r.env_steps;
+  }
+  return stages;
+}
+
+// The bounds of the stages, ", "-separated.
+std::string BoundList(const std::vector<Stage>& stages) {
+  std::string b;
+  for (const auto& s : stages) b += (b.empty() ? "" : ", ") + Fmt(s.bound, 0);
+  return b;
+}
+
+// Gnuplot arrows at the stage boundaries (on the episode axis).
+std::string StageArrows(const std::vector<Stage>& stages) {
+  std::ostringstream gp;
+  for (size_t i = 1; i < stages.size(); ++i) {
+    gp << "set arrow " << i << " from "
+       << stages[i].last.global_episode - stages[i].last.episode + 0.5 << ", graph 0 to "
+       << stages[i].last.global_episode - stages[i].last.episode + 0.5
+       << ", graph 1 nohead dt 2 lc rgb '#888888'\n";
+  }
+  return gp.str();
+}
+
+// learning_curve.png: success and return against episode and against
+// training samples; returns its path.
+std::string LearningCurveFigure(const std::string& gnuplot, const TempDir& tmp, const fs::path& dir,
+                                const std::vector<CurveRow>& rows, const std::vector<Stage>& stages,
+                                const RunIdentity& id) {
+  // Learning curve data: one block per stage (gnuplot's "index").
+  {
+    std::ostringstream d;
+    for (const auto& r : rows)
+      d << r.global_episode << ' ' << r.env_steps << ' ' << r.success << ' ' << r.verified << ' '
+        << r.ret << ' ' << r.ret_std << '\n';
+    WriteFileAtomically(tmp / "curve.dat", d.str());
+  }
+  const std::string curve_png = (dir / "learning_curve.png").string();
+  const std::string curve_tmp = curve_png + ".tmp." + std::to_string(getpid()) + ".png";
+  std::ostringstream gp;
+  const std::string data = GnuplotQuoted(tmp / "curve.dat");
+  gp << "set terminal pngcairo size 1100,800 font 'sans,10'\nset output "
+     << GnuplotQuoted(curve_tmp) << "\nset multiplot layout 2,2 title "
+     << GnuplotQuoted(id.algo + " " + id.from + " -> " + id.to + ": bounds " + BoundList(stages))
+     << "\nset grid\nset key bottom right\n";
+  gp << StageArrows(stages);
+  gp << "set xlabel 'episode'\nset ylabel 'success rate'\nset yrange [0:1.05]\n"
+     << "plot " << data << " using 1:3 with lines lw 1.5 title 'success (classifier)', " << data
+     << " using 1:4 with lines lw 1.5 title 'verified (ground truth)'\n";
+  gp << "unset arrow\nset xlabel 'training samples (control steps)'\n"
+     << "plot " << data << " using 2:3 with lines lw 1.5 title 'success (classifier)', " << data
+     << " using 2:4 with lines lw 1.5 title 'verified (ground truth)'\n";
+  gp << StageArrows(stages);
+  gp << "set xlabel 'episode'\nset ylabel 'return'\nset autoscale y\n"
+     << "plot " << data << " using 1:($5-$6):($5+$6) with filledcurves fc rgb '#cccccc' "
+     << "title 'mean +- std', " << data << " using 1:5 with lines lw 1.5 title 'mean return'\n";
+  gp << "unset arrow\nset xlabel 'training samples (control steps)'\n"
+     << "plot " << data << " using 2:($5-$6):($5+$6) with filledcurves fc rgb '#cccccc' "
+     << "title 'mean +- std', " << data << " using 2:5 with lines lw 1.5 title 'mean return'\n"
+     << "unset multiplot\nset output\n";
+  RunGnuplot(gnuplot, gp.str(), tmp, curve_tmp, curve_png);
+  return curve_png;
+}
+
+// The switch episodes of the run, but their bound; throws InputError when the
+// model lacks the run's attractors.
+EpisodeConfig SwitchEpisode(const AttractorSet& set, const RunIdentity& id,
+                            const DynamicalSystem& system, const SystemConfig& config) {
+  EpisodeConfig ep;
+  ep.from = set.Find(id.from);
+  ep.to = set.Find(id.to);
+  if (ep.from < 0 || ep.to < 0)
+    throw InputError("config.toml names attractors " + id.from + ", " + id.to + " (model has " +
+                     set.Names() + ")");
+  ep.domain = ResolveDomain(system, config);
+  return ep;
+}
+
+// The policy of a policy file; throws InputError when it does not parse.
+MlpPolicy ReadPolicy(const fs::path& pf, const ObservationScaler& scaler) {
+  pb::NetworkParams params;
+  {
+    std::ifstream in(pf, std::ios::binary);
+    if (!params.ParseFromIstream(&in)) throw InputError("'" + pf.string() + "' does not parse");
+  }
+  return MlpPolicy(MlpFromProto(params), scaler);
+}
+
+// Panel i of switch.png, the switch at bound: writes its data file and
+// appends its samples to csv; returns its gnuplot commands.
+std::string SwitchPanel(const TempDir& tmp, size_t i, double bound,
+                        const std::vector<SwitchSample>& trace, std::ostringstream& csv) {
+  std::ostringstream d;
+  double c0 = -1, c1 = -1;
+  for (const auto& s : trace) {
+    d << s.t << ' ' << s.x << ' ' << s.action << '\n';
+    csv << i << ',' << bound << ',' << s.t << ',' << s.x << ',' << s.v << ',' << s.action << ','
+        << s.phase << '\n';
+    if (s.phase == 2 && c0 < 0) c0 = s.t - 0.05;
+    if (s.phase == 2) c1 = s.t;
+  }
+  const std::string file = tmp / ("switch" + std::to_string(i) + ".dat");
+  WriteFileAtomically(file, d.str());
+  std::ostringstream sgp;
+  sgp << "set title "
+      << GnuplotQuoted("F = " + Fmt(bound, 0) + ": control " + Fmt(std::max(0.0, c1 - c0)) +
+                       " time units")
+      << "\nset xlabel 't'\nset ylabel 'x'\nset y2label 'action'\nset y2tics\nset ytics "
+         "nomirror\n"
+      << "set y2range [" << -1.2 * bound << ":" << 1.2 * bound << "]\n"
+      << "set object 1 rect from " << c0 << ", graph 0 to " << c1
+      << ", graph 1 fc rgb '#ffe0b0' fs solid 0.6 behind\n"
+      << "plot " << GnuplotQuoted(file)
+      << " using 1:2 with lines lw 1.2 lc rgb '#4477aa' title 'x', " << GnuplotQuoted(file)
+      << " using 1:3 axes x1y2 with steps lw 1 lc rgb '#ee6677' "
+      << "title 'action (shaded: control)'\nunset object 1\n";
+  return sgp.str();
+}
+
+// switch.png and switch.csv: one switch per stage with a policy file, replayed
+// with the reward basin model; returns the number drawn (0: nothing written).
+int SwitchFigure(const ReportCommand& command, const std::string& gnuplot, const TempDir& tmp,
+                 const fs::path& dir, const std::vector<Stage>& stages, const RunIdentity& id) {
+  SystemPtr system = BuildSystem(command.system);
+  RewardBasins basins = PrepareRewardBasins(command.system, command.basin_model);
+  EpisodeConfig ep = SwitchEpisode(basins.classifier->attractors(), id, *system, command.system);
+  const ObservationScaler scaler(ep.domain);
+  std::ostringstream csv, sgp;
+  csv << "stage,bound,t,x,v,action,phase\n";
+  const std::string switch_png = (dir / "switch.png").string();
+  const std::string switch_tmp = switch_png + ".tmp." + std::to_string(getpid()) + ".png";
+  sgp << "set terminal pngcairo size 1100," << 330 * stages.size() << " font 'sans,10'\nset output "
+      << GnuplotQuoted(switch_tmp) << "\nset multiplot layout " << stages.size() << ",1 title "
+      << GnuplotQuoted(id.algo + " " + id.from + " -> " + id.to) << "\nset grid\n";
+  int drawn = 0;
+  for (size_t i = 0; i < stages.size(); ++i) {
+    std::ostringstream name;
+    name << "policy-F" << stages[i].bound << ".pb";
+    const fs::path pf = dir / name.str();
+    if (!fs::exists(pf)) continue;
+    const MlpPolicy policy = ReadPolicy(pf, scaler);
+    ep.bound = stages[i].bound;
+    const auto trace = SimulateSwitch(system, *basins.For(id.reward), policy, ep, command.seed,
+                                      command.system.integrator);
+    sgp << SwitchPanel(tmp, i, ep.bound, trace, csv);
+    ++drawn;
+  }
+  sgp << "unset multiplot\nset output\n";
+  if (drawn > 0) {
+    RunGnuplot(gnuplot, sgp.str(), tmp, switch_tmp, switch_png);
+    WriteFileAtomically((dir / "switch.csv").string(), csv.str());
+  }
+  return drawn;
+}
+
+// report.md: the stage table and the figures (switch.png if drawn).
+std::string ReportMd(const RunIdentity& id, const std::vector<Stage>& stages, bool switch_drawn) {
+  std::ostringstream md;
+  md << "# " << id.algo << " " << id.from << " -> " << id.to << "\n\n"
+     << "| bound | success | verified | episodes | episodes to 90% verified | samples | "
+        "control time | impulse |\n|---|---|---|---|---|---|---|---|\n";
+  for (const auto& s : stages)
+    md << "| " << s.bound << " | " << Fmt(s.last.success) << " | " << Fmt(s.last.verified) << " | "
+       << s.last.episode << " | " << (s.to90 < 0 ? std::string("never") : std::to_string(s.to90))
+       << " | " << static_cast<long>(s.last.env_steps - s.steps_at_start) << " | "
+       << Fmt(s.last.time) << " | " << Fmt(s.last.impulse) << " |\n";
+  md << "\nSuccess: the reward classifier said the target basin was reached; verified: the "
+        "ground truth agrees. Final evaluation of each stage.\n\n"
+     << "![learning curve](learning_curve.png)\n\n";
+  if (switch_drawn) md << "![controlled switch](switch.png)\n";
+  return md.str();
+}
+
 }  // namespace
 
 SwitchStart DrawSwitchStart(SystemPtr system, BasinClassifier& basins, const EpisodeConfig& ep,
@@ -104,163 +314,15 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
   const fs::path dir = command.run_dir;
   if (!fs::is_directory(dir)) throw InputError("run directory '" + command.run_dir + "' not found");
   const auto rows = ReadCurve((dir / "eval.csv").string());
-  std::string algo = command.algo, from = command.from, to = command.to, reward = command.reward;
-  if (algo.empty()) {
-    const RunConfig run = ReadRunConfig((dir / "config.toml").string());
-    algo = run.algo;
-    from = run.from;
-    to = run.to;
-    reward = run.reward;
-  }
+  const RunIdentity id = IdentityOf(command, dir);
   const std::string gnuplot = FindGnuplot(command.gnuplot);
-
-  // Stage summaries from the curve.
-  struct Stage {
-    double bound;
-    CurveRow last;
-    int to90 = -1;
-    double steps_at_start = 0;
-  };
-  std::vector<Stage> stages;
-  double prev_steps = 0;
-  for (const auto& r : rows) {
-    if (stages.empty() || stages.back().last.stage != r.stage)
-      stages.push_back({r.bound, r, -1, prev_steps});
-    auto& s = stages.back();
-    s.last = r;
-    if (s.to90 < 0 && r.verified >= 0.9) s.to90 = r.episode;
-    prev_steps = r.env_steps;
-  }
-
+  const std::vector<Stage> stages = StagesOf(rows);
   TempDir tmp;
-  // Learning curve data: one block per stage (gnuplot's "index").
-  {
-    std::ostringstream d;
-    for (const auto& r : rows)
-      d << r.global_episode << ' ' << r.env_steps << ' ' << r.success << ' ' << r.verified << ' '
-        << r.ret << ' ' << r.ret_std << '\n';
-    WriteFileAtomically(tmp / "curve.dat", d.str());
-  }
-  const std::string curve_png = (dir / "learning_curve.png").string();
-  const std::string curve_tmp = curve_png + ".tmp." + std::to_string(getpid()) + ".png";
-  std::ostringstream gp;
-  const std::string data = GnuplotQuoted(tmp / "curve.dat");
-  gp << "set terminal pngcairo size 1100,800 font 'sans,10'\nset output "
-     << GnuplotQuoted(curve_tmp) << "\nset multiplot layout 2,2 title "
-     << GnuplotQuoted(algo + " " + from + " -> " + to + ": bounds " +
-                      [&] {
-                        std::string b;
-                        for (const auto& s : stages) b += (b.empty() ? "" : ", ") + Fmt(s.bound, 0);
-                        return b;
-                      }())
-     << "\nset grid\nset key bottom right\n";
-  for (size_t i = 1; i < stages.size(); ++i) {
-    gp << "set arrow " << i << " from "
-       << stages[i].last.global_episode - stages[i].last.episode + 0.5 << ", graph 0 to "
-       << stages[i].last.global_episode - stages[i].last.episode + 0.5
-       << ", graph 1 nohead dt 2 lc rgb '#888888'\n";
-  }
-  gp << "set xlabel 'episode'\nset ylabel 'success rate'\nset yrange [0:1.05]\n"
-     << "plot " << data << " using 1:3 with lines lw 1.5 title 'success (classifier)', " << data
-     << " using 1:4 with lines lw 1.5 title 'verified (ground truth)'\n";
-  gp << "unset arrow\nset xlabel 'training samples (control steps)'\n"
-     << "plot " << data << " using 2:3 with lines lw 1.5 title 'success (classifier)', " << data
-     << " using 2:4 with lines lw 1.5 title 'verified (ground truth)'\n";
-  for (size_t i = 1; i < stages.size(); ++i)
-    gp << "set arrow " << i << " from "
-       << stages[i].last.global_episode - stages[i].last.episode + 0.5 << ", graph 0 to "
-       << stages[i].last.global_episode - stages[i].last.episode + 0.5
-       << ", graph 1 nohead dt 2 lc rgb '#888888'\n";
-  gp << "set xlabel 'episode'\nset ylabel 'return'\nset autoscale y\n"
-     << "plot " << data << " using 1:($5-$6):($5+$6) with filledcurves fc rgb '#cccccc' "
-     << "title 'mean +- std', " << data << " using 1:5 with lines lw 1.5 title 'mean return'\n";
-  gp << "unset arrow\nset xlabel 'training samples (control steps)'\n"
-     << "plot " << data << " using 2:($5-$6):($5+$6) with filledcurves fc rgb '#cccccc' "
-     << "title 'mean +- std', " << data << " using 2:5 with lines lw 1.5 title 'mean return'\n"
-     << "unset multiplot\nset output\n";
-  RunGnuplot(gnuplot, gp.str(), tmp, curve_tmp, curve_png);
-
-  // Switch time series, one row of panels per stage policy.
-  SystemPtr system = BuildSystem(command.system);
-  RewardBasins basins = PrepareRewardBasins(command.system, command.basin_model);
-  const AttractorSet& set = basins.classifier->attractors();
-  EpisodeConfig ep;
-  ep.from = set.Find(from);
-  ep.to = set.Find(to);
-  if (ep.from < 0 || ep.to < 0)
-    throw InputError("config.toml names attractors " + from + ", " + to + " (model has " +
-                     set.Names() + ")");
-  ep.domain = ResolveDomain(*system, command.system);
-  const ObservationScaler scaler(ep.domain);
-  std::ostringstream csv, sgp;
-  csv << "stage,bound,t,x,v,action,phase\n";
-  const std::string switch_png = (dir / "switch.png").string();
-  const std::string switch_tmp = switch_png + ".tmp." + std::to_string(getpid()) + ".png";
-  sgp << "set terminal pngcairo size 1100," << 330 * stages.size() << " font 'sans,10'\nset output "
-      << GnuplotQuoted(switch_tmp) << "\nset multiplot layout " << stages.size() << ",1 title "
-      << GnuplotQuoted(algo + " " + from + " -> " + to) << "\nset grid\n";
-  int drawn = 0;
-  for (size_t i = 0; i < stages.size(); ++i) {
-    std::ostringstream name;
-    name << "policy-F" << stages[i].bound << ".pb";
-    const fs::path pf = dir / name.str();
-    if (!fs::exists(pf)) continue;
-    pb::NetworkParams params;
-    {
-      std::ifstream in(pf, std::ios::binary);
-      if (!params.ParseFromIstream(&in)) throw InputError("'" + pf.string() + "' does not parse");
-    }
-    const MlpPolicy policy(MlpFromProto(params), scaler);
-    ep.bound = stages[i].bound;
-    const auto trace = SimulateSwitch(system, *basins.For(reward), policy, ep, command.seed,
-                                      command.system.integrator);
-    std::ostringstream d;
-    double c0 = -1, c1 = -1;
-    for (const auto& s : trace) {
-      d << s.t << ' ' << s.x << ' ' << s.action << '\n';
-      csv << i << ',' << stages[i].bound << ',' << s.t << ',' << s.x << ',' << s.v << ','
-          << s.action << ',' << s.phase << '\n';
-      if (s.phase == 2 && c0 < 0) c0 = s.t - 0.05;
-      if (s.phase == 2) c1 = s.t;
-    }
-    const std::string file = tmp / ("switch" + std::to_string(i) + ".dat");
-    WriteFileAtomically(file, d.str());
-    sgp << "set title "
-        << GnuplotQuoted("F = " + Fmt(ep.bound, 0) + ": control " + Fmt(std::max(0.0, c1 - c0)) +
-                         " time units")
-        << "\nset xlabel 't'\nset ylabel 'x'\nset y2label 'action'\nset y2tics\nset ytics "
-           "nomirror\n"
-        << "set y2range [" << -1.2 * ep.bound << ":" << 1.2 * ep.bound << "]\n"
-        << "set object 1 rect from " << c0 << ", graph 0 to " << c1
-        << ", graph 1 fc rgb '#ffe0b0' fs solid 0.6 behind\n"
-        << "plot " << GnuplotQuoted(file)
-        << " using 1:2 with lines lw 1.2 lc rgb '#4477aa' title 'x', " << GnuplotQuoted(file)
-        << " using 1:3 axes x1y2 with steps lw 1 lc rgb '#ee6677' "
-        << "title 'action (shaded: control)'\nunset object 1\n";
-    ++drawn;
-  }
-  sgp << "unset multiplot\nset output\n";
-  if (drawn > 0) {
-    RunGnuplot(gnuplot, sgp.str(), tmp, switch_tmp, switch_png);
-    WriteFileAtomically((dir / "switch.csv").string(), csv.str());
-  }
-
-  std::ostringstream md;
-  md << "# " << algo << " " << from << " -> " << to << "\n\n"
-     << "| bound | success | verified | episodes | episodes to 90% verified | samples | "
-        "control time | impulse |\n|---|---|---|---|---|---|---|---|\n";
-  for (const auto& s : stages)
-    md << "| " << s.bound << " | " << Fmt(s.last.success) << " | " << Fmt(s.last.verified) << " | "
-       << s.last.episode << " | " << (s.to90 < 0 ? std::string("never") : std::to_string(s.to90))
-       << " | " << static_cast<long>(s.last.env_steps - s.steps_at_start) << " | "
-       << Fmt(s.last.time) << " | " << Fmt(s.last.impulse) << " |\n";
-  md << "\nSuccess: the reward classifier said the target basin was reached; verified: the "
-        "ground truth agrees. Final evaluation of each stage.\n\n"
-     << "![learning curve](learning_curve.png)\n\n";
-  if (drawn > 0) md << "![controlled switch](switch.png)\n";
-  WriteFileAtomically((dir / "report.md").string(), md.str());
+  const std::string curve_png = LearningCurveFigure(gnuplot, tmp, dir, rows, stages, id);
+  const int drawn = SwitchFigure(command, gnuplot, tmp, dir, stages, id);
+  WriteFileAtomically((dir / "report.md").string(), ReportMd(id, stages, drawn > 0));
   out << "wrote " << (dir / "report.md").string() << ", " << curve_png
-      << (drawn > 0 ? ", " + switch_png : std::string()) << "\n";
+      << (drawn > 0 ? ", " + (dir / "switch.png").string() : std::string()) << "\n";
 }
 
 }  // namespace attractor
