@@ -5,10 +5,12 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "common/atomic_file.h"
 #include "common/dds/topics.h"
@@ -60,6 +62,303 @@ struct StageTrack {
   long start_steps = -1;  // env steps when the stage began
 };
 
+// One evaluator run: the DDS endpoints, the evaluated curve, the stage results
+// and the files of the run directory (which must exist).
+class Evaluator {
+ public:
+  // Joins the run, opens the snapshot reader and report writer, starts eval.csv.
+  Evaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
+            std::ostream* progress);
+
+  // Evaluates snapshots until the final one, *stop or the idle timeout; then Finish().
+  EvaluatorResult Run(const std::atomic<bool>* stop);
+
+ private:
+  // Joins the run's DDS domain and says so on progress.
+  static std::shared_ptr<dds::Participant> Join(const EvaluatorOptions& o, std::ostream* progress);
+  // Queues one arrived snapshot.
+  void Queue(const dds::Received& r);
+  // Throws the idle-timeout error, after writing what was evaluated.
+  [[noreturn]] void FailIdle();
+  // Evaluates the next pending snapshot (NextToEvaluate) and records the ones skipped.
+  void EvaluateNext();
+  // The stage summary of row's stage, after row (evaluated with policy).
+  void Track(const EvalRow& row, const pb::NetworkParams& policy);
+  // Rewinds to the resumed learner's s: lost episodes' evaluations go to eval-rewound.csv.
+  void RewindTo(const pb::PolicySnapshot& s);
+  // Evaluates s: eval.csv, the curve, the stage, the EvalReport and the progress line.
+  void Evaluate(const pb::PolicySnapshot& s);
+  // Publishes the EvalReport of s, evaluated as row.
+  void Publish(const pb::PolicySnapshot& s, const EvalRow& row);
+  // The progress line of row.
+  void PrintProgress(const EvalRow& row);
+  // Records s as the last evaluated snapshot and what it says about the run.
+  void Remember(const pb::PolicySnapshot& s);
+  // Writes what was evaluated: summary.json, stage policies, evaluator.json, report.
+  void Finish();
+  // Writes the report of the run directory (figures, report.md).
+  void WriteReport();
+
+  const EvaluatorOptions& o_;
+  SystemPtr system_;
+  RewardBasins& basins_;
+  std::ostream* progress_;
+  const fs::path dir_;
+  const AttractorSet& attractors_;
+  const Domain domain_;
+  const ObservationScaler scaler_;
+  std::shared_ptr<dds::Participant> participant_;
+  dds::EnvelopeReader reader_;
+  dds::EnvelopeWriter reports_;
+
+  EvaluatorResult out_;
+  std::map<uint32_t, StageTrack> stages_;
+  std::deque<pb::PolicySnapshot> pending_;
+  const std::string csv_path_;
+  std::ofstream csv_;
+  Clock::time_point t0_;
+  Clock::time_point last_arrival_;
+  std::optional<Clock::time_point> first_eval_time_;
+  long first_eval_steps_ = 0;
+  std::optional<pb::PolicySnapshot> last_;  // the last evaluated snapshot
+  size_t skipped_reported_ = 0;
+};
+
+Evaluator::Evaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
+                     std::ostream* progress)
+    : o_(o),
+      system_(std::move(system)),
+      basins_(basins),
+      progress_(progress),
+      dir_(o.run_dir),
+      attractors_(basins.classifier->attractors()),
+      domain_(ResolveDomain(*system_, o.system)),
+      scaler_(domain_),
+      participant_(Join(o, progress)),
+      reader_(participant_, pb::PAYLOAD_KIND_EPISODE_POLICY,
+              SnapshotChecks(ToProto(*system_, domain_), attractors_)),
+      reports_(participant_, pb::PAYLOAD_KIND_EVAL_REPORT),
+      csv_path_((dir_ / "eval.csv").string()) {
+  WriteFileAtomically(csv_path_, EvalCsvHeader());
+  csv_.open(csv_path_, std::ios::app);
+  t0_ = Clock::now();
+  last_arrival_ = Clock::now();
+}
+
+std::shared_ptr<dds::Participant> Evaluator::Join(const EvaluatorOptions& o,
+                                                  std::ostream* progress) {
+  auto participant = dds::MakeParticipant(o.participant);
+  if (progress)
+    *progress << "evaluator: run '" << o.participant.run_id << "' on DDS domain "
+              << o.participant.domain_id << ", " << o.eval.rollouts << " rollouts per evaluation\n";
+  return participant;
+}
+
+EvaluatorResult Evaluator::Run(const std::atomic<bool>* stop) {
+  while (!(stop && stop->load())) {
+    while (auto r = reader_.TryPop()) Queue(*r);
+    if (pending_.empty()) {
+      if (out_.finished) break;
+      if (Since(last_arrival_) > o_.idle_timeout) FailIdle();
+      if (auto r = reader_.WaitPop(std::chrono::milliseconds(100))) Queue(*r);
+      continue;
+    }
+    EvaluateNext();
+  }
+  Finish();
+  return std::move(out_);
+}
+
+void Evaluator::Queue(const dds::Received& r) {
+  pending_.push_back(r.As<pb::PolicySnapshot>());
+  ++out_.received;
+  last_arrival_ = Clock::now();
+}
+
+void Evaluator::FailIdle() {
+  Finish();
+  std::ostringstream msg;
+  msg << "no policy from the learner for " << o_.idle_timeout << " s (" << reader_.MatchedWriters()
+      << " learners matched; is attractor-learner running with "
+      << "the same --dds-domain and --run-id?; " << participant_->DiscoveryStatus() << ")";
+  if (reader_.RejectedTotal() > 0) msg << "; last rejection: " << reader_.LastRejection();
+  throw std::runtime_error(msg.str());
+}
+
+void Evaluator::EvaluateNext() {
+  const size_t next = NextToEvaluate(pending_, o_.every_episode);
+  for (size_t i = 0; i < next; ++i) out_.skipped_versions.push_back(pending_[i].version());
+  const pb::PolicySnapshot s = pending_[next];
+  pending_.erase(pending_.begin(), pending_.begin() + static_cast<long>(next) + 1);
+  // The final snapshot repeats the last episode's policy: evaluated once.
+  const bool repeat = last_ && s.final() && s.version() == last_->version() &&
+                      s.global_episode() == last_->global_episode() &&
+                      s.incarnation() == last_->incarnation();
+  // (A run stopped before its first episode has nothing to evaluate.)
+  if (!repeat && !(s.final() && s.global_episode() == 0)) Evaluate(s);
+  if (s.final()) out_.finished = true;
+}
+
+void Evaluator::Track(const EvalRow& row, const pb::NetworkParams& policy) {
+  const uint32_t stage = static_cast<uint32_t>(row.stage);
+  StageTrack& t = stages_[stage];
+  if (t.start_steps < 0) {
+    // The stage began where the previous stage's last evaluation ended.
+    t.start_steps = 0;
+    if (auto prev = stages_.find(stage - 1); stage > 0 && prev != stages_.end())
+      t.start_steps = prev->second.summary.env_steps + std::max(0L, prev->second.start_steps);
+  }
+  StageSummary& sum = t.summary;
+  sum.bound = row.bound;
+  sum.episodes = row.episode;
+  sum.env_steps = row.env_steps - t.start_steps;
+  sum.success = row.eval.success;
+  sum.verified_success = row.eval.verified_success;
+  sum.final_eval = row.eval;
+  sum.policy = policy;
+  if (sum.episodes_to_90 < 0 && row.eval.verified_success >= 0.9) {
+    sum.episodes_to_90 = row.episode;
+    sum.env_steps_to_90 = sum.env_steps;
+  }
+}
+
+void Evaluator::RewindTo(const pb::PolicySnapshot& s) {
+  RunResult& result = out_.result;
+  ++out_.rewinds;
+  std::vector<EvalRow> kept, lost;
+  for (auto& row : result.curve)
+    (row.global_episode <= static_cast<int>(s.global_episode()) - 1 ? kept : lost)
+        .push_back(std::move(row));
+  if (progress_)
+    *progress_ << "[evaluator] the learner resumed at episode " << s.global_episode()
+               << " (incarnation " << s.incarnation() << "): " << lost.size()
+               << " evaluations of lost episodes move to eval-rewound.csv\n";
+  std::string moved;
+  const fs::path rewound = dir_ / "eval-rewound.csv";
+  if (fs::exists(rewound)) moved = ReadWholeFile(rewound.string());
+  if (moved.empty()) moved = EvalCsvHeader();
+  for (const auto& row : lost) moved += EvalCsvLine(row);
+  WriteFileAtomically(rewound.string(), moved);
+  out_.rewound_rows += static_cast<int64_t>(lost.size());
+  result.curve = std::move(kept);
+  csv_.close();
+  WriteFileAtomically(csv_path_, EvalCsvText(result.curve));
+  csv_.open(csv_path_, std::ios::app);
+  // Stage results from the rewind point on are recomputed as evaluations
+  // come; the kept evaluations of the rewound stage still count for 90%.
+  stages_.erase(stages_.lower_bound(s.stage()), stages_.end());
+  for (const auto& row : result.curve)
+    if (row.stage == static_cast<int>(s.stage())) Track(row, s.actor());
+}
+
+void Evaluator::Evaluate(const pb::PolicySnapshot& s) {
+  // A snapshot of a newer incarnation whose episode is not after the last
+  // evaluated one: the learner resumed from a checkpoint.
+  if (last_ && s.incarnation() > last_->incarnation() &&
+      s.global_episode() <= last_->global_episode())
+    RewindTo(s);
+  const MlpPolicy policy(MlpFromProto(s.actor()), scaler_);
+  const EpisodeConfig ep = FromProto(s.episode(), attractors_, domain_);
+  EvalRow row;
+  row.stage = static_cast<int>(s.stage());
+  row.bound = ep.bound;
+  row.episode = static_cast<int>(s.stage_episode());
+  row.global_episode = static_cast<int>(s.global_episode());
+  row.env_steps = static_cast<long>(s.env_steps());
+  row.policy_version = s.version();
+  row.eval = attractor::Evaluate(policy, system_, basins_.For(ep.reward), *basins_.truth, ep,
+                                 o_.eval, o_.system.integrator);
+  row.evaluated = true;
+  row.wall_seconds = Since(t0_);
+  csv_ << EvalCsvLine(row) << std::flush;
+  out_.result.curve.push_back(row);
+  ++out_.evaluated;
+
+  Track(row, s.actor());
+  Publish(s, row);
+  PrintProgress(row);
+  Remember(s);
+}
+
+void Evaluator::Publish(const pb::PolicySnapshot& s, const EvalRow& row) {
+  pb::EvalReport r;
+  r.set_policy_version(s.version());
+  *r.mutable_episode() = s.episode();
+  r.set_episode_index(s.global_episode());
+  r.set_rollouts(static_cast<uint32_t>(row.eval.rollouts));
+  r.set_success(row.eval.success);
+  r.set_verified_success(row.eval.verified_success);
+  r.set_mean_return(row.eval.mean_return);
+  r.set_std_return(row.eval.std_return);
+  r.set_env_steps(s.env_steps());
+  reports_.Publish(s.global_episode(), r);
+}
+
+void Evaluator::PrintProgress(const EvalRow& row) {
+  if (!first_eval_time_) {
+    first_eval_time_ = Clock::now();
+    first_eval_steps_ = row.env_steps;
+  }
+  if (!progress_) return;
+  const double dt = Since(*first_eval_time_);
+  char line[320];
+  std::snprintf(line, sizeof line,
+                "[F=%g episode %d] success %.2f verified %.2f return %.1f +- %.1f  "
+                "env steps %ld (%ld/s)  %.1fs",
+                row.bound, row.episode, row.eval.success, row.eval.verified_success,
+                row.eval.mean_return, row.eval.std_return, row.env_steps,
+                dt > 0 ? static_cast<long>((row.env_steps - first_eval_steps_) / dt) : 0L,
+                row.wall_seconds);
+  *progress_ << line;
+  if (out_.skipped_versions.size() > skipped_reported_)
+    *progress_ << "  (behind: skipped " << out_.skipped_versions.size() - skipped_reported_ << ")";
+  *progress_ << '\n' << std::flush;
+  skipped_reported_ = out_.skipped_versions.size();
+}
+
+void Evaluator::Remember(const pb::PolicySnapshot& s) {
+  last_ = s;
+  out_.run.algo = s.algorithm();
+  out_.run.from = s.episode().from_attractor();
+  out_.run.to = s.episode().to_attractor();
+  out_.run.seed = s.seed();
+  out_.run.episodes = static_cast<int>(s.episodes_per_stage());
+  out_.run.reward = s.episode().reward();
+}
+
+void Evaluator::Finish() {
+  RunResult& result = out_.result;
+  csv_.close();
+  result.stages.clear();
+  out_.run.bounds.clear();
+  for (const auto& [stage, t] : stages_) {
+    result.stages.push_back(t.summary);
+    out_.run.bounds.push_back(t.summary.bound);
+  }
+  result.wall_seconds = Since(t0_);
+  out_.rejected = static_cast<int64_t>(reader_.RejectedTotal());
+  out_.run.eval_rollouts = o_.eval.rollouts;
+  if (!result.curve.empty()) WriteResults(o_.run_dir, out_.run, result);
+  WriteFileAtomically((dir_ / "evaluator.json").string(), EvaluatorJson(out_));
+  if (o_.report && !result.curve.empty()) WriteReport();
+}
+
+void Evaluator::WriteReport() {
+  ReportCommand command;
+  command.system = o_.system;
+  command.run_dir = o_.run_dir;
+  command.basin_model = o_.basin_model;
+  command.seed = out_.run.seed;
+  command.gnuplot = o_.gnuplot;
+  command.algo = out_.run.algo;
+  command.from = out_.run.from;
+  command.to = out_.run.to;
+  command.reward = out_.run.reward;
+  std::ostringstream said;
+  RunReport(command, said);
+  if (progress_) *progress_ << "[evaluator] " << said.str() << std::flush;
+}
+
 }  // namespace
 
 void Validate(const EvaluatorOptions& o) {
@@ -86,222 +385,9 @@ size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_
 EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
                              std::ostream* progress, const std::atomic<bool>* stop) {
   Validate(o);
-  const fs::path dir(o.run_dir);
   CreateRunDirectory(o.run_dir, RunWriter::kEvaluator);
-
-  const AttractorSet& attractors = basins.classifier->attractors();
-  const Domain domain = ResolveDomain(*system, o.system);
-  const ObservationScaler scaler(domain);
-  auto participant = dds::MakeParticipant(o.participant);
-  if (progress)
-    *progress << "evaluator: run '" << o.participant.run_id << "' on DDS domain "
-              << o.participant.domain_id << ", " << o.eval.rollouts << " rollouts per evaluation\n";
-  dds::EnvelopeReader reader(participant, pb::PAYLOAD_KIND_EPISODE_POLICY,
-                             SnapshotChecks(ToProto(*system, domain), attractors));
-  dds::EnvelopeWriter reports(participant, pb::PAYLOAD_KIND_EVAL_REPORT);
-
-  EvaluatorResult out;
-  RunResult& result = out.result;
-  std::map<uint32_t, StageTrack> stages;
-  std::deque<pb::PolicySnapshot> pending;
-  const std::string csv_path = (dir / "eval.csv").string();
-  WriteFileAtomically(csv_path, EvalCsvHeader());
-  std::ofstream csv(csv_path, std::ios::app);
-  const auto t0 = Clock::now();
-  auto last_arrival = Clock::now();
-  std::optional<Clock::time_point> first_eval_time;
-  long first_eval_steps = 0;
-  std::optional<pb::PolicySnapshot> last;  // the last evaluated snapshot
-  size_t skipped_reported = 0;
-
-  // The stage summary of row's stage, after row (evaluated with policy).
-  auto track = [&](const EvalRow& row, const pb::NetworkParams& policy) {
-    const uint32_t stage = static_cast<uint32_t>(row.stage);
-    StageTrack& t = stages[stage];
-    if (t.start_steps < 0) {
-      // The stage began where the previous stage's last evaluation ended.
-      t.start_steps = 0;
-      if (auto prev = stages.find(stage - 1); stage > 0 && prev != stages.end())
-        t.start_steps = prev->second.summary.env_steps + std::max(0L, prev->second.start_steps);
-    }
-    StageSummary& sum = t.summary;
-    sum.bound = row.bound;
-    sum.episodes = row.episode;
-    sum.env_steps = row.env_steps - t.start_steps;
-    sum.success = row.eval.success;
-    sum.verified_success = row.eval.verified_success;
-    sum.final_eval = row.eval;
-    sum.policy = policy;
-    if (sum.episodes_to_90 < 0 && row.eval.verified_success >= 0.9) {
-      sum.episodes_to_90 = row.episode;
-      sum.env_steps_to_90 = sum.env_steps;
-    }
-  };
-
-  // A snapshot of a newer incarnation whose episode is not after the last
-  // evaluated one: the learner resumed from a checkpoint.
-  auto rewind_to = [&](const pb::PolicySnapshot& s) {
-    ++out.rewinds;
-    std::vector<EvalRow> kept, lost;
-    for (auto& row : result.curve)
-      (row.global_episode <= static_cast<int>(s.global_episode()) - 1 ? kept : lost)
-          .push_back(std::move(row));
-    if (progress)
-      *progress << "[evaluator] the learner resumed at episode " << s.global_episode()
-                << " (incarnation " << s.incarnation() << "): " << lost.size()
-                << " evaluations of lost episodes move to eval-rewound.csv\n";
-    std::string moved;
-    const fs::path rewound = dir / "eval-rewound.csv";
-    if (fs::exists(rewound)) moved = ReadWholeFile(rewound.string());
-    if (moved.empty()) moved = EvalCsvHeader();
-    for (const auto& row : lost) moved += EvalCsvLine(row);
-    WriteFileAtomically(rewound.string(), moved);
-    out.rewound_rows += static_cast<int64_t>(lost.size());
-    result.curve = std::move(kept);
-    csv.close();
-    WriteFileAtomically(csv_path, EvalCsvText(result.curve));
-    csv.open(csv_path, std::ios::app);
-    // Stage results from the rewind point on are recomputed as evaluations
-    // come; the kept evaluations of the rewound stage still count for 90%.
-    stages.erase(stages.lower_bound(s.stage()), stages.end());
-    for (const auto& row : result.curve)
-      if (row.stage == static_cast<int>(s.stage())) track(row, s.actor());
-  };
-
-  auto evaluate = [&](const pb::PolicySnapshot& s) {
-    if (last && s.incarnation() > last->incarnation() &&
-        s.global_episode() <= last->global_episode())
-      rewind_to(s);
-    const MlpPolicy policy(MlpFromProto(s.actor()), scaler);
-    const EpisodeConfig ep = FromProto(s.episode(), attractors, domain);
-    EvalRow row;
-    row.stage = static_cast<int>(s.stage());
-    row.bound = ep.bound;
-    row.episode = static_cast<int>(s.stage_episode());
-    row.global_episode = static_cast<int>(s.global_episode());
-    row.env_steps = static_cast<long>(s.env_steps());
-    row.policy_version = s.version();
-    row.eval = Evaluate(policy, system, basins.For(ep.reward), *basins.truth, ep, o.eval,
-                        o.system.integrator);
-    row.evaluated = true;
-    row.wall_seconds = Since(t0);
-    csv << EvalCsvLine(row) << std::flush;
-    result.curve.push_back(row);
-    ++out.evaluated;
-
-    track(row, s.actor());
-
-    pb::EvalReport r;
-    r.set_policy_version(s.version());
-    *r.mutable_episode() = s.episode();
-    r.set_episode_index(s.global_episode());
-    r.set_rollouts(static_cast<uint32_t>(row.eval.rollouts));
-    r.set_success(row.eval.success);
-    r.set_verified_success(row.eval.verified_success);
-    r.set_mean_return(row.eval.mean_return);
-    r.set_std_return(row.eval.std_return);
-    r.set_env_steps(s.env_steps());
-    reports.Publish(s.global_episode(), r);
-
-    if (!first_eval_time) {
-      first_eval_time = Clock::now();
-      first_eval_steps = row.env_steps;
-    }
-    const double dt = Since(*first_eval_time);
-    if (progress) {
-      char line[320];
-      std::snprintf(line, sizeof line,
-                    "[F=%g episode %d] success %.2f verified %.2f return %.1f +- %.1f  "
-                    "env steps %ld (%ld/s)  %.1fs",
-                    row.bound, row.episode, row.eval.success, row.eval.verified_success,
-                    row.eval.mean_return, row.eval.std_return, row.env_steps,
-                    dt > 0 ? static_cast<long>((row.env_steps - first_eval_steps) / dt) : 0L,
-                    row.wall_seconds);
-      *progress << line;
-      if (out.skipped_versions.size() > skipped_reported)
-        *progress << "  (behind: skipped " << out.skipped_versions.size() - skipped_reported << ")";
-      *progress << '\n' << std::flush;
-      skipped_reported = out.skipped_versions.size();
-    }
-    last = s;
-    out.run.algo = s.algorithm();
-    out.run.from = s.episode().from_attractor();
-    out.run.to = s.episode().to_attractor();
-    out.run.seed = s.seed();
-    out.run.episodes = static_cast<int>(s.episodes_per_stage());
-    out.run.reward = s.episode().reward();
-  };
-
-  // Writes what was evaluated: summary.json, the stage policies,
-  // evaluator.json and the report.
-  auto finish = [&] {
-    csv.close();
-    result.stages.clear();
-    out.run.bounds.clear();
-    for (const auto& [stage, t] : stages) {
-      result.stages.push_back(t.summary);
-      out.run.bounds.push_back(t.summary.bound);
-    }
-    result.wall_seconds = Since(t0);
-    out.rejected = static_cast<int64_t>(reader.RejectedTotal());
-    out.run.eval_rollouts = o.eval.rollouts;
-    if (!result.curve.empty()) WriteResults(o.run_dir, out.run, result);
-    WriteFileAtomically((dir / "evaluator.json").string(), EvaluatorJson(out));
-    if (o.report && !result.curve.empty()) {
-      ReportCommand command;
-      command.system = o.system;
-      command.run_dir = o.run_dir;
-      command.basin_model = o.basin_model;
-      command.seed = out.run.seed;
-      command.gnuplot = o.gnuplot;
-      command.algo = out.run.algo;
-      command.from = out.run.from;
-      command.to = out.run.to;
-      command.reward = out.run.reward;
-      std::ostringstream said;
-      RunReport(command, said);
-      if (progress) *progress << "[evaluator] " << said.str() << std::flush;
-    }
-  };
-
-  while (!(stop && stop->load())) {
-    while (auto r = reader.TryPop()) {
-      pending.push_back(r->As<pb::PolicySnapshot>());
-      ++out.received;
-      last_arrival = Clock::now();
-    }
-    if (pending.empty()) {
-      if (out.finished) break;
-      if (Since(last_arrival) > o.idle_timeout) {
-        finish();
-        std::ostringstream msg;
-        msg << "no policy from the learner for " << o.idle_timeout << " s ("
-            << reader.MatchedWriters() << " learners matched; is attractor-learner running with "
-            << "the same --dds-domain and --run-id?; " << participant->DiscoveryStatus() << ")";
-        if (reader.RejectedTotal() > 0) msg << "; last rejection: " << reader.LastRejection();
-        throw std::runtime_error(msg.str());
-      }
-      if (auto r = reader.WaitPop(std::chrono::milliseconds(100))) {
-        pending.push_back(r->As<pb::PolicySnapshot>());
-        ++out.received;
-        last_arrival = Clock::now();
-      }
-      continue;
-    }
-    const size_t next = NextToEvaluate(pending, o.every_episode);
-    for (size_t i = 0; i < next; ++i) out.skipped_versions.push_back(pending[i].version());
-    const pb::PolicySnapshot s = pending[next];
-    pending.erase(pending.begin(), pending.begin() + static_cast<long>(next) + 1);
-    // The final snapshot repeats the last episode's policy: evaluated once.
-    const bool repeat = last && s.final() && s.version() == last->version() &&
-                        s.global_episode() == last->global_episode() &&
-                        s.incarnation() == last->incarnation();
-    // (A run stopped before its first episode has nothing to evaluate.)
-    if (!repeat && !(s.final() && s.global_episode() == 0)) evaluate(s);
-    if (s.final()) out.finished = true;
-  }
-  finish();
-  return out;
+  Evaluator evaluator(std::move(system), basins, o, progress);
+  return evaluator.Run(stop);
 }
 
 }  // namespace attractor
