@@ -13,7 +13,7 @@
 #include <utility>
 
 #include "common/atomic_file.h"
-#include "common/dds/topics.h"
+#include "common/dds/channels.h"
 #include "common/errors.h"
 #include "common/policy/mlp_policy.h"
 #include "common/policy/network_proto.h"
@@ -23,12 +23,6 @@
 namespace attractor {
 namespace fs = std::filesystem;
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double Since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Snapshots of another system, with an unknown algorithm, a network that does
 // not load or an episode this basin model cannot run are rejected (counted).
@@ -66,18 +60,18 @@ struct StageTrack {
 // and the files of the run directory (which must exist).
 class Evaluator {
  public:
-  // Joins the run, opens the snapshot reader and report writer, starts eval.csv.
+  // Reads snapshots from snapshots, publishes reports, starts eval.csv.
   Evaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
-            std::ostream* progress);
+            Inbox<pb::PolicySnapshot>& snapshots, Outbox<pb::EvalReport>& reports,
+            const Clock& clock, std::ostream* progress);
 
   // Evaluates snapshots until the final one, *stop or the idle timeout; then Finish().
   EvaluatorResult Run(const std::atomic<bool>* stop);
 
  private:
-  // Joins the run's DDS domain and says so on progress.
-  static std::shared_ptr<dds::Participant> Join(const EvaluatorOptions& o, std::ostream* progress);
+  double Since(double t0) const { return clock_.Now() - t0; }
   // Queues one arrived snapshot.
-  void Queue(const dds::Received& r);
+  void Queue(pb::PolicySnapshot s);
   // Throws the idle-timeout error, after writing what was evaluated.
   [[noreturn]] void FailIdle();
   // Evaluates the next pending snapshot (NextToEvaluate) and records the ones skipped.
@@ -107,25 +101,26 @@ class Evaluator {
   const AttractorSet& attractors_;
   const Domain domain_;
   const ObservationScaler scaler_;
-  std::shared_ptr<dds::Participant> participant_;
-  dds::EnvelopeReader reader_;
-  dds::EnvelopeWriter reports_;
+  Inbox<pb::PolicySnapshot>& reader_;
+  Outbox<pb::EvalReport>& reports_;
+  const Clock& clock_;
 
   EvaluatorResult out_;
   std::map<uint32_t, StageTrack> stages_;
   std::deque<pb::PolicySnapshot> pending_;
   const std::string csv_path_;
   std::ofstream csv_;
-  Clock::time_point t0_;
-  Clock::time_point last_arrival_;
-  std::optional<Clock::time_point> first_eval_time_;
+  double t0_;  // clock_ times
+  double last_arrival_;
+  std::optional<double> first_eval_time_;
   long first_eval_steps_ = 0;
   std::optional<pb::PolicySnapshot> last_;  // the last evaluated snapshot
   size_t skipped_reported_ = 0;
 };
 
 Evaluator::Evaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
-                     std::ostream* progress)
+                     Inbox<pb::PolicySnapshot>& snapshots, Outbox<pb::EvalReport>& reports,
+                     const Clock& clock, std::ostream* progress)
     : o_(o),
       system_(std::move(system)),
       basins_(basins),
@@ -134,33 +129,23 @@ Evaluator::Evaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOpti
       attractors_(basins.classifier->attractors()),
       domain_(ResolveDomain(*system_, o.system)),
       scaler_(domain_),
-      participant_(Join(o, progress)),
-      reader_(participant_, pb::PAYLOAD_KIND_EPISODE_POLICY,
-              SnapshotChecks(ToProto(*system_, domain_), attractors_)),
-      reports_(participant_, pb::PAYLOAD_KIND_EVAL_REPORT),
+      reader_(snapshots),
+      reports_(reports),
+      clock_(clock),
       csv_path_((dir_ / "eval.csv").string()) {
   WriteFileAtomically(csv_path_, EvalCsvHeader());
   csv_.open(csv_path_, std::ios::app);
-  t0_ = Clock::now();
-  last_arrival_ = Clock::now();
-}
-
-std::shared_ptr<dds::Participant> Evaluator::Join(const EvaluatorOptions& o,
-                                                  std::ostream* progress) {
-  auto participant = dds::MakeParticipant(o.participant);
-  if (progress)
-    *progress << "evaluator: run '" << o.participant.run_id << "' on DDS domain "
-              << o.participant.domain_id << ", " << o.eval.rollouts << " rollouts per evaluation\n";
-  return participant;
+  t0_ = clock_.Now();
+  last_arrival_ = clock_.Now();
 }
 
 EvaluatorResult Evaluator::Run(const std::atomic<bool>* stop) {
   while (!(stop && stop->load())) {
-    while (auto r = reader_.TryPop()) Queue(*r);
+    while (auto r = reader_.TryPop()) Queue(std::move(*r));
     if (pending_.empty()) {
       if (out_.finished) break;
       if (Since(last_arrival_) > o_.idle_timeout) FailIdle();
-      if (auto r = reader_.WaitPop(std::chrono::milliseconds(100))) Queue(*r);
+      if (auto r = reader_.WaitPop(0.1)) Queue(std::move(*r));
       continue;
     }
     EvaluateNext();
@@ -169,26 +154,30 @@ EvaluatorResult Evaluator::Run(const std::atomic<bool>* stop) {
   return std::move(out_);
 }
 
-void Evaluator::Queue(const dds::Received& r) {
-  pending_.push_back(r.As<pb::PolicySnapshot>());
+void Evaluator::Queue(pb::PolicySnapshot s) {
+  pending_.push_back(std::move(s));
   ++out_.received;
-  last_arrival_ = Clock::now();
+  last_arrival_ = clock_.Now();
 }
 
 void Evaluator::FailIdle() {
   Finish();
   std::ostringstream msg;
-  msg << "no policy from the learner for " << o_.idle_timeout << " s (" << reader_.MatchedWriters()
+  msg << "no policy from the learner for " << o_.idle_timeout << " s (" << reader_.Peers()
       << " learners matched; is attractor-learner running with "
-      << "the same --dds-domain and --run-id?; " << participant_->DiscoveryStatus() << ")";
-  if (reader_.RejectedTotal() > 0) msg << "; last rejection: " << reader_.LastRejection();
+      << "the same --dds-domain and --run-id?; " << reader_.Status() << ")";
+  if (reader_.Rejected() > 0) msg << "; last rejection: " << reader_.LastRejection();
   throw std::runtime_error(msg.str());
 }
 
 void Evaluator::EvaluateNext() {
   const size_t next = NextToEvaluate(pending_, o_.every_episode);
-  for (size_t i = 0; i < next; ++i) out_.skipped_versions.push_back(pending_[i].version());
   const pb::PolicySnapshot s = pending_[next];
+  // Skipped: passed over, unless it is the chosen policy itself (the final
+  // snapshot repeats the last episode's).
+  for (size_t i = 0; i < next; ++i)
+    if (pending_[i].version() != s.version() || pending_[i].incarnation() != s.incarnation())
+      out_.skipped_versions.push_back(pending_[i].version());
   pending_.erase(pending_.begin(), pending_.begin() + static_cast<long>(next) + 1);
   // The final snapshot repeats the last episode's policy: evaluated once.
   const bool repeat = last_ && s.final() && s.version() == last_->version() &&
@@ -296,7 +285,7 @@ void Evaluator::Publish(const pb::PolicySnapshot& s, const EvalRow& row) {
 
 void Evaluator::PrintProgress(const EvalRow& row) {
   if (!first_eval_time_) {
-    first_eval_time_ = Clock::now();
+    first_eval_time_ = clock_.Now();
     first_eval_steps_ = row.env_steps;
   }
   if (!progress_) return;
@@ -336,7 +325,7 @@ void Evaluator::Finish() {
     out_.run.bounds.push_back(t.summary.bound);
   }
   result.wall_seconds = Since(t0_);
-  out_.rejected = static_cast<int64_t>(reader_.RejectedTotal());
+  out_.rejected = static_cast<int64_t>(reader_.Rejected());
   out_.run.eval_rollouts = o_.eval.rollouts;
   if (!result.curve.empty()) WriteResults(o_.run_dir, out_.run, result);
   WriteFileAtomically((dir_ / "evaluator.json").string(), EvaluatorJson(out_));
@@ -382,12 +371,31 @@ size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_
   return i;
 }
 
+EvaluatorResult RunEvaluatorLoop(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
+                                 Inbox<pb::PolicySnapshot>& snapshots,
+                                 Outbox<pb::EvalReport>& reports, const Clock& clock,
+                                 std::ostream* progress, const std::atomic<bool>* stop) {
+  Validate(o);
+  CreateRunDirectory(o.run_dir, RunWriter::kEvaluator);
+  Evaluator evaluator(std::move(system), basins, o, snapshots, reports, clock, progress);
+  return evaluator.Run(stop);
+}
+
 EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
                              std::ostream* progress, const std::atomic<bool>* stop) {
   Validate(o);
-  CreateRunDirectory(o.run_dir, RunWriter::kEvaluator);
-  Evaluator evaluator(std::move(system), basins, o, progress);
-  return evaluator.Run(stop);
+  CreateRunDirectory(o.run_dir, RunWriter::kEvaluator);  // refused before any DDS entity
+  auto participant = dds::MakeParticipant(o.participant);
+  if (progress)
+    *progress << "evaluator: run '" << o.participant.run_id << "' on DDS domain "
+              << o.participant.domain_id << ", " << o.eval.rollouts << " rollouts per evaluation\n";
+  const Domain domain = ResolveDomain(*system, o.system);
+  dds::DdsInbox<pb::PolicySnapshot> snapshots(
+      participant, pb::PAYLOAD_KIND_EPISODE_POLICY,
+      SnapshotChecks(ToProto(*system, domain), basins.classifier->attractors()));
+  dds::DdsOutbox<pb::EvalReport> reports(participant, pb::PAYLOAD_KIND_EVAL_REPORT);
+  const SteadyClock clock;
+  return RunEvaluatorLoop(std::move(system), basins, o, snapshots, reports, clock, progress, stop);
 }
 
 }  // namespace attractor

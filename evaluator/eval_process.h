@@ -29,6 +29,7 @@
 #include "attractor.pb.h"
 #include "common/basins/basin_classifier.h"
 #include "common/basins/reward_basins.h"
+#include "common/channels.h"
 #include "common/config.h"
 #include "common/dds/participant.h"
 #include "common/labeler.h"
@@ -76,5 +77,13 @@ size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_
 EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins,
                              const EvaluatorOptions& options, std::ostream* progress,
                              const std::atomic<bool>* stop = nullptr);
+// The evaluator's loop over any transport and clock: what RunEvaluator runs
+// over DDS (options.participant unused but for Validate); unit tests run it
+// on the fakes of tests/fakes.
+EvaluatorResult RunEvaluatorLoop(SystemPtr system, RewardBasins& basins,
+                                 const EvaluatorOptions& options,
+                                 Inbox<pb::PolicySnapshot>& snapshots,
+                                 Outbox<pb::EvalReport>& reports, const Clock& clock,
+                                 std::ostream* progress, const std::atomic<bool>* stop = nullptr);
 
 }  // namespace attractor

@@ -33,3 +33,10 @@ endforeach()
 foreach(case IN LISTS reproduction_cli_cases)
   set_tests_properties(evaluator.reproduction_cli.${case} PROPERTIES FIXTURES_REQUIRED basin_model)
 endforeach()
+
+# The evaluator process's loop on the fakes of tests/fakes (no DDS).
+add_executable(evaluator_loop_test evaluator_loop_test.cc)
+target_include_directories(evaluator_loop_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(evaluator_loop_test PRIVATE attractor_evaluator_dds GTest::gtest_main
+                                                  nlohmann_json::nlohmann_json attractor_warnings)
+gtest_discover_tests(evaluator_loop_test TEST_PREFIX "evaluator." PROPERTIES TIMEOUT 120)
