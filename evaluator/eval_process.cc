@@ -290,15 +290,8 @@ void Evaluator::PrintProgress(const EvalRow& row) {
   }
   if (!progress_) return;
   const double dt = Since(*first_eval_time_);
-  char line[320];
-  std::snprintf(line, sizeof line,
-                "[F=%g episode %d] success %.2f verified %.2f return %.1f +- %.1f  "
-                "env steps %ld (%ld/s)  %.1fs",
-                row.bound, row.episode, row.eval.success, row.eval.verified_success,
-                row.eval.mean_return, row.eval.std_return, row.env_steps,
-                dt > 0 ? static_cast<long>((row.env_steps - first_eval_steps_) / dt) : 0L,
-                row.wall_seconds);
-  *progress_ << line;
+  *progress_ << ProgressLine(
+      row, dt > 0 ? static_cast<long>((row.env_steps - first_eval_steps_) / dt) : 0L);
   if (out_.skipped_versions.size() > skipped_reported_)
     *progress_ << "  (behind: skipped " << out_.skipped_versions.size() - skipped_reported_ << ")";
   *progress_ << '\n' << std::flush;

@@ -24,22 +24,7 @@ double Since(Clock::time_point t0) {
 }
 
 void Progress(std::ostream* out, const EvalRow& row, long steps_per_second) {
-  if (!out) return;
-  char line[256];
-  if (!row.evaluated) {
-    std::snprintf(line, sizeof line, "[F=%g episode %d] version %llu  env steps %ld (%ld/s)  %.1fs",
-                  row.bound, row.episode, static_cast<unsigned long long>(row.policy_version),
-                  row.env_steps, steps_per_second, row.wall_seconds);
-    *out << line << '\n' << std::flush;
-    return;
-  }
-  std::snprintf(line, sizeof line,
-                "[F=%g episode %d] success %.2f verified %.2f return %.1f +- %.1f  "
-                "env steps %ld (%ld/s)  %.1fs",
-                row.bound, row.episode, row.eval.success, row.eval.verified_success,
-                row.eval.mean_return, row.eval.std_return, row.env_steps, steps_per_second,
-                row.wall_seconds);
-  *out << line << '\n' << std::flush;
+  if (out) *out << ProgressLine(row, steps_per_second) << '\n' << std::flush;
 }
 
 }  // namespace

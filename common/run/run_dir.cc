@@ -245,6 +245,22 @@ void WriteResults(const std::string& dir, const RunConfig& c, const RunResult& r
   WriteFileAtomically(RunFile(dir, "summary.json"), SummaryJson(c, r));
 }
 
+std::string ProgressLine(const EvalRow& row, long steps_per_second) {
+  char line[320];
+  if (!row.evaluated)
+    std::snprintf(line, sizeof line, "[F=%g episode %d] version %llu  env steps %ld (%ld/s)  %.1fs",
+                  row.bound, row.episode, static_cast<unsigned long long>(row.policy_version),
+                  row.env_steps, steps_per_second, row.wall_seconds);
+  else
+    std::snprintf(line, sizeof line,
+                  "[F=%g episode %d] success %.2f verified %.2f return %.1f +- %.1f  "
+                  "env steps %ld (%ld/s)  %.1fs",
+                  row.bound, row.episode, row.eval.success, row.eval.verified_success,
+                  row.eval.mean_return, row.eval.std_return, row.env_steps, steps_per_second,
+                  row.wall_seconds);
+  return line;
+}
+
 std::string SuccessTable(const RunConfig& c, const RunResult& r) {
   std::ostringstream out;
   char line[256];

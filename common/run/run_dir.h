@@ -135,6 +135,10 @@ MlpPolicy LoadPolicy(const std::string& path, const Domain& domain);
 // eval.csv, summary.json and the stage policies of result into dir.
 void WriteResults(const std::string& dir, const RunConfig& config, const RunResult& result);
 
+// The progress line of an episode (no newline): "[F=4 episode 12] success
+// 0.95 verified 0.93 return ... env steps N (R/s)  T s"; without evaluation
+// the policy version instead of the success figures.
+std::string ProgressLine(const EvalRow& row, long steps_per_second);
 // The success table printed at the end of a run.
 std::string SuccessTable(const RunConfig& config, const RunResult& result);
 

@@ -6,22 +6,12 @@
 #include <string>
 
 #include "common/errors.h"
+#include "testing/expect_refused.h"
 
 namespace attractor {
 namespace {
 
-// Expects FromProto to throw InputError mentioning `what`, leaving net as it was.
-template <typename Net>
-void ExpectRefused(const pb::NetworkParams& msg, Net* net, const std::string& what) {
-  const Vector<Scalar> before = net->params();
-  try {
-    FromProto(msg, net);
-    ADD_FAILURE() << "accepted; expected a refusal about " << what;
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
-  }
-  EXPECT_EQ(net->params(), before);
-}
+using attractor::testing::ExpectRefused;
 
 TEST(NetworkProto, MlpRoundTripIsExact) {
   Mlp a({3, 128, 128, 1}, Activation::kTanh);
