@@ -155,25 +155,26 @@ int SvmClassifier::ClassifyOne(const double* obs) const {
     if (!std::isfinite(feat[j])) return kUndecided;
   const int classes = static_cast<int>(labels_.size());
   if (classes == 1) return labels_[0];
-  // The kernel value of every support vector, then libsvm's one-vs-one vote
-  // (svm_predict): pair (i, j) votes i when its decision value is > 0.
-  const int n = support_vectors();
-  double kernel_small[256];
-  std::vector<double> kernel_big;
-  double* kv = kernel_small;
-  if (n > 256) {
-    kernel_big.resize(n);
-    kv = kernel_big.data();
-  }
-  for (int s = 0; s < n; ++s) {
+  // exp(-gamma |sv_s - feat|^2)
+  auto kernel = [&](int s) {
     const double* sv = &sv_[static_cast<size_t>(s) * features_];
     double d2 = 0.0;
     for (int j = 0; j < features_; ++j) {
       const double d = sv[j] - feat[j];
       d2 += d * d;
     }
-    kv[s] = std::exp(-gamma_ * d2);
+    return std::exp(-gamma_ * d2);
+  };
+  const int n = support_vectors();
+  if (classes == 2) {  // one decision function: > 0 is the first label
+    double sum = -rho_[0];
+    for (int s = 0; s < n; ++s) sum += coef_[0][s] * kernel(s);
+    return sum > 0 ? labels_[0] : labels_[1];
   }
+  // libsvm's one-vs-one vote (svm_predict): pair (i, j) votes i when its
+  // decision value is > 0.
+  std::vector<double> kv(n);
+  for (int s = 0; s < n; ++s) kv[s] = kernel(s);
   int votes[64] = {0};
   for (int i = 0, p = 0; i < classes; ++i)
     for (int j = i + 1; j < classes; ++j, ++p) {

@@ -21,11 +21,9 @@ check() {
       # Links to another role's libraries (attractor_<other>..., attractor_report is the evaluator's).
       local targets="attractor_${other}[a-z_]*"
       [[ $other == evaluator ]] && targets="attractor_(evaluator|report)[a-z_]*"
-      [[ $other == actor ]] && targets="attractor_actor[a-z_]*"
       if [[ -f $src/$role/CMakeLists.txt ]] &&
         grep -nE "target_link_libraries\(|^\s+(PUBLIC|PRIVATE|INTERFACE)?\s*attractor_" "$src/$role/CMakeLists.txt" |
-        grep -E "\b${targets}\b" | grep -vE "\b(add_library|add_executable)\(" |
-        sed "s|^|$role/CMakeLists.txt:|"; then
+        grep -E "\b${targets}\b" | sed "s|^|$role/CMakeLists.txt:|"; then
         bad=1
       fi
     done
