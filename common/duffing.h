@@ -19,6 +19,7 @@ class Duffing final : public DynamicalSystem {
 
   std::string Name() const override { return "duffing"; }
   int Dim() const override { return 2; }
+  std::vector<std::string> Variables() const override { return {"x", "v"}; }
   double ForcingFrequency() const override { return omega_; }
   const std::vector<Param>& Params() const override { return params_; }
   // x in [-10, 10], x' in [-15, 15], phi in [0, 2 pi): the paper's grid box.

@@ -1,7 +1,9 @@
-// A periodically forced dynamical system with one scalar control input:
-//   dx/dt = f(x, u, phi),  phi = omega * t + phi0 (mod 2 pi),
+// A dynamical system with one scalar control input, forced or autonomous:
+//   forced:      dx/dt = f(x, u, phi),  phi = omega * t + phi0 (mod 2 pi),
+//   autonomous:  dx/dt = f(x, u)        (ForcingFrequency() == 0, no phase),
 // where x is the continuous state (dimension Dim()) and phi the forcing phase.
-// The observation an agent sees is [x..., phi]: Dim() + 1 values.
+// The observation an agent sees is [x..., phi] for a forced system and [x...]
+// for an autonomous one: ObsDim() values.
 //
 // A system is an immutable model: construct it with its parameters, then share
 // it (const) between any number of integrators and threads.
@@ -42,23 +44,50 @@ class DynamicalSystem {
   virtual std::string Name() const = 0;
   // Continuous state dimension (the phase is not counted).
   virtual int Dim() const = 0;
-  // Forcing angular frequency omega (rad per time unit); the forcing period is
-  // 2 pi / omega and the stroboscopic map samples the state at phi = 0.
+  // Names of the state variables, Dim() of them, in state order ("x", "v").
+  virtual std::vector<std::string> Variables() const = 0;
+  // Forcing angular frequency omega > 0 (rad per time unit) of a forced
+  // system, 0 for an autonomous one. A forced system's stroboscopic map
+  // samples the state at phi = 0 once per forcing period 2 pi / omega.
   virtual double ForcingFrequency() const = 0;
+  bool Forced() const { return ForcingFrequency() > 0.0; }
+  // Observation dimension: Dim() + 1 (the phase) if forced, else Dim().
+  int ObsDim() const { return Dim() + (Forced() ? 1 : 0); }
+  // The sampling period: one forcing period for a forced system, the
+  // system's sampling interval (default 1 time unit) for an autonomous one.
+  // Attractor discovery and ground-truth labeling look at the state once per
+  // period; Phase 1 lasts t1 + U(0, SamplingPeriod()).
+  virtual double SamplingPeriod() const;
   // Parameters with their current values, in a fixed order.
   virtual const std::vector<Param>& Params() const = 0;
-  // Default sampling domain of observations [x..., phi]; Dim() + 1 intervals.
+  // Default sampling domain of observations; ObsDim() intervals.
   virtual Domain DefaultDomain() const = 0;
+  // Canonical text of a file-defined system (variables, equations, forcing,
+  // sampling period; common/system_file.h), empty for a built-in one. It is
+  // carried in the SystemSpec and hashed, so peers and files of another
+  // system are refused.
+  virtual std::string Definition() const { return {}; }
 
   // Batched right-hand side. For i in [0, n):
   //   dxdt[i*Dim() .. ] = scale[i] * f(x[i*Dim() ..], u[i], phi_i)
   // with the forcing phase given as cos_phi[i] = cos(phi_i), sin_phi[i] =
-  // sin(phi_i) so that a batch shares its trigonometry. scale is the time
+  // sin(phi_i) so that a batch shares its trigonometry (autonomous systems
+  // ignore both). scale is the time
   // rescaling factor the integrator uses to give each state its own duration.
   virtual void Rhs(int n, const double* x, const double* u, const double* cos_phi,
                    const double* sin_phi, const double* scale, double* dxdt) const = 0;
 };
 
 using SystemPtr = std::shared_ptr<const DynamicalSystem>;
+
+inline double DynamicalSystem::SamplingPeriod() const {
+  return Forced() ? 2.0 * 3.14159265358979323846 / ForcingFrequency() : 1.0;
+}
+
+// The forcing phase of an observation: its last value for a forced system,
+// 0 for an autonomous one.
+inline double ObsPhase(const DynamicalSystem& system, const double* obs) {
+  return system.Forced() ? obs[system.Dim()] : 0.0;
+}
 
 }  // namespace attractor
