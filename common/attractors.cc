@@ -39,7 +39,7 @@ std::vector<Settled> RunUntilSettled(BatchIntegrator& integ, std::vector<double>
                                      double tol, double horizon) {
   const auto& sys = integ.system();
   const int dim = sys.Dim();
-  const double period = 2.0 * M_PI / sys.ForcingFrequency();
+  const double period = sys.SamplingPeriod();
   const int n = static_cast<int>(x.size()) / dim;
   std::vector<Settled> out(n);
   std::vector<Tracked> active(n);
@@ -101,6 +101,16 @@ void ReduceToMinimalPeriod(Settled& s, double tol) {
   }
 }
 
+// Whether the state p stays within tol of itself over a seventh of the
+// sampling period (a fixed point does; a cycle through p does not).
+bool MovesLessThan(BatchIntegrator& integ, const std::vector<double>& p, double tol) {
+  std::vector<double> x = p;
+  const double zero = 0.0;
+  integ.Advance(x, std::span<const double>(&zero, 1), std::span<const double>(&zero, 1),
+                integ.system().SamplingPeriod() / 7.0);
+  return StateDistance(x.data(), p.data(), static_cast<int>(p.size())) < tol;
+}
+
 }  // namespace
 
 double StateDistance(const double* a, const double* b, int dim) {
@@ -122,9 +132,10 @@ std::string AttractorSet::Names() const {
 }
 
 void ValidateDomain(const Domain& d, const DynamicalSystem& sys) {
-  if (static_cast<int>(d.size()) != sys.Dim() + 1)
+  if (static_cast<int>(d.size()) != sys.ObsDim())
     throw InputError("domain has " + std::to_string(d.size()) + " intervals; " + sys.Name() +
-                     " needs " + std::to_string(sys.Dim() + 1) + " (state and phase)");
+                     " needs " + std::to_string(sys.ObsDim()) +
+                     (sys.Forced() ? " (state and phase)" : " (one per variable)"));
   for (const auto& iv : d) {
     if (!std::isfinite(iv.lo) || !std::isfinite(iv.hi))
       throw InputError("domain interval '" + iv.name + "' must be finite");
@@ -147,6 +158,7 @@ void Validate(const DiscoveryOptions& o, const DynamicalSystem& sys) {
 
 void AdvanceToPhaseZero(BatchIntegrator& integ, std::vector<double>& x,
                         const std::vector<double>& phase) {
+  if (!integ.system().Forced()) return;
   const double omega = integ.system().ForcingFrequency();
   std::vector<double> d(phase.size()), u(phase.size(), 0.0);
   for (size_t i = 0; i < phase.size(); ++i) {
@@ -156,19 +168,55 @@ void AdvanceToPhaseZero(BatchIntegrator& integ, std::vector<double>& x,
   integ.Advance(x, phase, u, d);
 }
 
-double OrbitMaxAbs(BatchIntegrator& integ, const std::vector<double>& p, int period,
-                   int samples_per_period) {
+std::vector<double> OrbitMaxAbs(BatchIntegrator& integ, const std::vector<double>& p, int period,
+                                int samples_per_period) {
   const double omega = integ.system().ForcingFrequency();
-  const double dt = 2.0 * M_PI / omega / samples_per_period;
-  std::vector<double> x = p;
-  double phase = 0.0, m = std::abs(x[0]);
+  const double dt = integ.system().SamplingPeriod() / samples_per_period;
+  std::vector<double> x = p, m(p.size());
+  for (size_t j = 0; j < p.size(); ++j) m[j] = std::abs(p[j]);
+  double phase = 0.0;
   const double u = 0.0;
   for (int s = 0; s < period * samples_per_period; ++s) {
     integ.Advance(x, std::span<const double>(&phase, 1), std::span<const double>(&u, 1), dt);
     phase = AdvancePhase(phase, omega, dt);
-    m = std::max(m, std::abs(x[0]));
+    for (size_t j = 0; j < p.size(); ++j) m[j] = std::max(m[j], std::abs(x[j]));
   }
   return m;
+}
+
+namespace {
+
+// a < b beyond 0.1% (of the larger magnitude, at least 1e-3 absolute): -1,
+// b < a: 1, else 0.
+int CompareRelative(double a, double b) {
+  const double tol = 1e-3 * std::max({1.0, std::abs(a), std::abs(b)});
+  return a < b - tol ? -1 : (b < a - tol ? 1 : 0);
+}
+
+std::vector<double> Centroid(const Attractor& a) {
+  std::vector<double> c(a.points.empty() ? 0 : a.points[0].size(), 0.0);
+  for (const auto& p : a.points)
+    for (size_t j = 0; j < c.size(); ++j) c[j] += p[j] / a.points.size();
+  return c;
+}
+
+}  // namespace
+
+void OrderAndName(AttractorSet& set, bool forced) {
+  auto before = [](const Attractor& a, const Attractor& b) {
+    for (size_t j = 0; j < a.max_abs.size() && j < b.max_abs.size(); ++j)
+      if (int c = CompareRelative(a.max_abs[j], b.max_abs[j])) return c < 0;
+    const auto ca = Centroid(a), cb = Centroid(b);
+    for (size_t j = 0; j < ca.size() && j < cb.size(); ++j)
+      if (int c = CompareRelative(ca[j], cb[j])) return c < 0;
+    return a.period < b.period;
+  };
+  auto& as = set.attractors;
+  std::stable_sort(as.begin(), as.end(), before);
+  const bool paper_names = forced && as.size() == 2 && !as[0].max_abs.empty() &&
+                           CompareRelative(as[0].max_abs[0], as[1].max_abs[0]) != 0;
+  for (size_t i = 0; i < as.size(); ++i)
+    as[i].name = paper_names ? (i == 0 ? "SA" : "LA") : "A" + std::to_string(i + 1);
 }
 
 AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
@@ -179,10 +227,10 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
 
   // Random states of the domain, brought to phase 0.
   Rng rng(o.seed);
-  std::vector<double> x(static_cast<size_t>(o.samples) * dim), phase(o.samples);
+  std::vector<double> x(static_cast<size_t>(o.samples) * dim), phase(o.samples, 0.0);
   for (int i = 0; i < o.samples; ++i) {
     for (int j = 0; j < dim; ++j) x[i * dim + j] = rng.Uniform(domain[j].lo, domain[j].hi);
-    phase[i] = rng.Uniform(domain[dim].lo, domain[dim].hi);
+    if (system->Forced()) phase[i] = rng.Uniform(domain[dim].lo, domain[dim].hi);
   }
   AdvanceToPhaseZero(integ, x, phase);
   const auto settled = RunUntilSettled(integ, x, o.max_period, o.settle_tol, o.horizon);
@@ -221,6 +269,11 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
   for (size_t g = 0; g < groups.size(); ++g) {
     Settled r = refined[g].period > 0 ? refined[g] : groups[g].rep;
     ReduceToMinimalPeriod(r, o.merge_tol);
+    // Autonomous: a point that the sampled map keeps is a fixed point if the
+    // state also stays there between samples (else an orbit whose period
+    // divides the sampling period, kept as a period-1 orbit).
+    const bool fixed_point = !system->Forced() && r.period == 1 &&
+                             MovesLessThan(integ, r.points[0], o.merge_tol);
     bool merged = false;
     for (auto& a : set.attractors)
       if (SameOrbit(a.points, r.points, o.merge_tol)) {
@@ -230,17 +283,14 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
       }
     if (merged) continue;
     Attractor a;
-    a.period = r.period;
+    a.period = fixed_point ? 0 : r.period;
     a.points = r.points;
     a.samples = groups[g].count;
-    a.max_abs_x = OrbitMaxAbs(integ, a.points[0], a.period, o.max_abs_samples);
+    a.max_abs = fixed_point ? OrbitMaxAbs(integ, a.points[0], 0, o.max_abs_samples)
+                            : OrbitMaxAbs(integ, a.points[0], a.period, o.max_abs_samples);
     set.attractors.push_back(std::move(a));
   }
-  std::sort(set.attractors.begin(), set.attractors.end(),
-            [](const Attractor& a, const Attractor& b) { return a.max_abs_x < b.max_abs_x; });
-  const size_t k = set.attractors.size();
-  for (size_t i = 0; i < k; ++i)
-    set.attractors[i].name = k == 2 ? (i == 0 ? "SA" : "LA") : "A" + std::to_string(i + 1);
+  OrderAndName(set, system->Forced());
   return set;
 }
 

@@ -1,7 +1,19 @@
 // Attractors of the uncontrolled system, found from the dynamics: random states
-// are simulated freely until their stroboscopic map (the state sampled at
-// forcing phase phi = 0, once per forcing period) converges, and the settled
-// points are grouped into orbits. Nothing here knows any attractor's location.
+// are simulated freely until their sampled map converges, and the settled
+// points are grouped into orbits. The sampled map of a forced system is the
+// stroboscopic map (the state at forcing phase phi = 0, once per forcing
+// period): a period-k orbit is k points. An autonomous system is sampled once
+// per SamplingPeriod(): a stable fixed point is one point that does not move.
+// Nothing here knows any attractor's location.
+//
+// Names, a stable rule: the attractors are ordered by their max |value| of
+// each variable in the variables' order (values within 0.1% of each other
+// count as equal and the next variable decides), then by their centroid (the
+// mean of their points, variable by variable, again within 0.1%), then by
+// period. Two attractors of a forced system whose max |first variable|
+// differs are named "SA" (small amplitude) and "LA" (large), the paper's
+// names; any other set is named "A1".."Ak" in that order (so the two wells of
+// a symmetric double well are A1, the left one, and A2).
 #pragma once
 
 #include <cstdint>
@@ -14,12 +26,16 @@
 namespace attractor {
 
 struct Attractor {
-  std::string name;  // by amplitude: "SA", "LA" for two; "A1".."Ak" otherwise
-  int period = 1;    // in forcing periods (a period-k orbit has k points)
-  // Stroboscopic points at phi = 0: period entries of Dim() values each.
+  std::string name;  // see the naming rule above
+  // Forced: the orbit's period in forcing periods (it has that many points).
+  // Autonomous: 0, a fixed point (one point).
+  int period = 1;
+  // Forced: the stroboscopic points at phi = 0; autonomous: the fixed point.
+  // Dim() values each.
   std::vector<std::vector<double>> points;
-  double max_abs_x = 0.0;  // max |x_0| over the orbit (first state coordinate)
-  int samples = 0;         // discovery samples that settled on it
+  // Max |value| of each state variable over the orbit (Dim() values).
+  std::vector<double> max_abs;
+  int samples = 0;  // discovery samples that settled on it
 };
 
 struct AttractorSet {
@@ -50,19 +66,25 @@ void Validate(const DiscoveryOptions& options, const DynamicalSystem& system);
 // Throws InputError on an empty or inverted domain or a wrong dimension.
 void ValidateDomain(const Domain& domain, const DynamicalSystem& system);
 
-// Finds the attractors; sorted by max_abs_x ascending and named.
+// Finds the attractors; ordered and named by the rule above.
 AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& options = {});
 
-// Max |x_0| along the orbit through stroboscopic point p (period k), sampled
-// samples_per_period times per forcing period.
-double OrbitMaxAbs(BatchIntegrator& integrator, const std::vector<double>& p, int period,
-                   int samples_per_period);
+// Orders and names the attractors of set by the rule above (forced: whether
+// the system is forced, for the SA/LA names).
+void OrderAndName(AttractorSet& set, bool forced);
+
+// Max |value| of each variable along the orbit through stroboscopic point p
+// (period k), sampled samples_per_period times per forcing period; for an
+// autonomous system (a fixed point), |p|.
+std::vector<double> OrbitMaxAbs(BatchIntegrator& integrator, const std::vector<double>& p,
+                                int period, int samples_per_period);
 
 // Euclidean distance between two states of dimension dim.
 double StateDistance(const double* a, const double* b, int dim);
 
 // Advances each state to its next phase phi = 0 (by (2 pi - phi) / omega, or
 // not at all when phi = 0). x: n * Dim() values; phase: n phases in [0, 2 pi).
+// No-op for an autonomous system.
 void AdvanceToPhaseZero(BatchIntegrator& integrator, std::vector<double>& x,
                         const std::vector<double>& phase);
 

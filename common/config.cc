@@ -135,6 +135,10 @@ SystemConfig LoadConfigFile(const std::string& path) {
                      std::to_string(e.source().begin.column) + ": " + what);
   }
   SystemConfig config;
+  if (const toml::table* system = Section(path, root, "system"); system && system->get("variables")) {
+    config.name = path;
+    return config;
+  }
   if (const toml::table* system = Section(path, root, "system")) {
     for (const auto& [key, node] : *system) {
       const std::string k(key.str());

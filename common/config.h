@@ -4,7 +4,8 @@
 //
 // Config file (TOML; every section and key is optional):
 //   [system]
-//   name = "duffing"        # a name known to MakeSystem
+//   name = "duffing"        # a name known to MakeSystem, or a system file
+//                           # (path ending in .toml or containing '/')
 //   gamma = 1.0             # parameters by name; integers are accepted
 //   [integrator]
 //   method = "dp5"          # see IntegratorOptions
@@ -14,6 +15,8 @@
 //   max_steps = 200000      # an integer
 //   [domain]                # sampling domain overrides, by coordinate name
 //   x = [-5.0, 5.0]         # [lo, hi]; Duffing's names: x, v, phi
+// A system file itself (common/system_file.h: its [system] has `variables`)
+// given as the config file means name = that file, nothing else.
 // Other top-level sections are ignored here (they belong to other components);
 // unknown keys inside [integrator] are errors. Unknown parameter names in
 // [system] are reported by MakeSystem (BuildSystem).

@@ -36,13 +36,14 @@ EnvBatch::EnvBatch(SystemPtr system, std::shared_ptr<BasinClassifier> basins,
       config_(std::move(config)),
       n_(n),
       dim_(system->Dim()),
+      od_(system->ObsDim()),
       max_steps_(MaxControlSteps(config_)),
       integrator_(system, integrator) {
   if (n_ < 1) throw InputError("environment batch size must be >= 1");
   if (!basins_) throw std::invalid_argument("EnvBatch: no basin classifier");
   Validate(config_, *system_, basins_->attractors());
   domain_ = config_.domain.empty() ? system_->DefaultDomain() : config_.domain;
-  obs_.assign(static_cast<size_t>(n_) * (dim_ + 1), 0.0);
+  obs_.assign(static_cast<size_t>(n_) * od_, 0.0);
   s0_ = obs_;
   t1_.assign(n_, 0.0);
   reward_.assign(n_, 0.0);
@@ -68,12 +69,12 @@ void EnvBatch::Reset(std::span<const int> envs, std::span<const uint64_t> seeds)
 }
 
 void EnvBatch::ResetFrom(int env, std::span<const double> s0, double phase1_duration) {
-  if (env < 0 || env >= n_ || static_cast<int>(s0.size()) != dim_ + 1 ||
+  if (env < 0 || env >= n_ || static_cast<int>(s0.size()) != od_ ||
       !(phase1_duration >= 0.0) || !std::isfinite(phase1_duration))
     throw std::invalid_argument("EnvBatch::ResetFrom: bad env, state or duration");
   for (double v : s0)
     if (!std::isfinite(v)) throw std::invalid_argument("EnvBatch::ResetFrom: non-finite state");
-  std::copy(s0.begin(), s0.end(), &s0_[env * (dim_ + 1)]);
+  std::copy(s0.begin(), s0.end(), &s0_[env * od_]);
   t1_[env] = phase1_duration;
   const int e[1] = {env};
   RunPhase1(e);
@@ -82,13 +83,13 @@ void EnvBatch::ResetFrom(int env, std::span<const double> s0, double phase1_dura
 // Rejection sampling, in rounds: each pending env proposes one state from its
 // own stream, and all proposals are classified together.
 void EnvBatch::SampleInitialStates(std::span<const int> envs, std::span<const uint64_t> seeds) {
-  const int od = dim_ + 1;
-  const double omega = system_->ForcingFrequency();
+  const int od = od_;
+  const double jitter = system_->SamplingPeriod();
   std::vector<Rng> rngs;
   rngs.reserve(envs.size());
   for (size_t k = 0; k < envs.size(); ++k) {
     rngs.emplace_back(seeds[k]);
-    t1_[envs[k]] = config_.t1 + rngs.back().Uniform(0.0, 2.0 * M_PI / omega);
+    t1_[envs[k]] = config_.t1 + rngs.back().Uniform(0.0, jitter);
   }
   std::vector<size_t> pending(envs.size());
   for (size_t k = 0; k < envs.size(); ++k) pending[k] = k;
@@ -114,13 +115,13 @@ void EnvBatch::SampleInitialStates(std::span<const int> envs, std::span<const ui
 }
 
 void EnvBatch::RunPhase1(std::span<const int> envs) {
-  const int od = dim_ + 1;
+  const int od = od_;
   const size_t m = envs.size();
   std::vector<double> x(m * dim_), phase(m), u(m, 0.0), d(m);
   for (size_t k = 0; k < m; ++k) {
     const int e = envs[k];
     std::copy_n(&s0_[e * od], dim_, &x[k * dim_]);
-    phase[k] = s0_[e * od + dim_];
+    phase[k] = ObsPhase(*system_, &s0_[e * od]);
     d[k] = t1_[e];
   }
   integrator_.Advance(x, phase, u, d);
@@ -128,7 +129,7 @@ void EnvBatch::RunPhase1(std::span<const int> envs) {
   for (size_t k = 0; k < m; ++k) {
     const int e = envs[k];
     std::copy_n(&x[k * dim_], dim_, &obs_[e * od]);
-    obs_[e * od + dim_] = AdvancePhase(phase[k], omega, d[k]);
+    if (od > dim_) obs_[e * od + dim_] = AdvancePhase(phase[k], omega, d[k]);
     reward_[e] = action_[e] = return_[e] = 0.0;
     done_[e] = reached_[e] = 0;
     steps_[e] = 0;
@@ -138,7 +139,7 @@ void EnvBatch::RunPhase1(std::span<const int> envs) {
 void EnvBatch::Step(std::span<const double> actions) {
   if (static_cast<int>(actions.size()) != n_)
     throw std::invalid_argument("EnvBatch::Step: one action per environment expected");
-  const int od = dim_ + 1;
+  const int od = od_;
   std::vector<int> active;
   for (int i = 0; i < n_; ++i)
     if (!done_[i]) {
@@ -153,7 +154,7 @@ void EnvBatch::Step(std::span<const double> actions) {
   for (size_t k = 0; k < m; ++k) {
     const int e = active[k];
     std::copy_n(&obs_[e * od], dim_, &x[k * dim_]);
-    phase[k] = obs_[e * od + dim_];
+    phase[k] = ObsPhase(*system_, &obs_[e * od]);
     u[k] = std::clamp(actions[e], -config_.bound, config_.bound);
   }
   integrator_.Advance(x, phase, u, config_.dt);
@@ -161,7 +162,7 @@ void EnvBatch::Step(std::span<const double> actions) {
   std::vector<double> next(m * od);
   for (size_t k = 0; k < m; ++k) {
     std::copy_n(&x[k * dim_], dim_, &next[k * od]);
-    next[k * od + dim_] = AdvancePhase(phase[k], omega, config_.dt);
+    if (od > dim_) next[k * od + dim_] = AdvancePhase(phase[k], omega, config_.dt);
   }
   std::vector<int> labels(m);
   basins_->Classify(next, labels);

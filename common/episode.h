@@ -1,8 +1,11 @@
 // The paper's episode, batched: Phase 1 runs the system without control for
-// T1' = t1 + U(0, 2 pi / omega) from an initial state s0 in the initial
+// T1' = t1 + U(0, T) from an initial state s0 in the initial
 // attractor's basin; Phase 2 applies a control a = clip(u, -F, F) held for dt
 // per step until the target basin is reached or t2 has passed. Reward per
 // step: r = -|a| dt + success_reward if s_{t+1} lies in the target basin.
+// T is the system's sampling period: the forcing period 2 pi / omega of a
+// forced system, its sampling interval (default 1) for an autonomous one.
+// Observations are [x..., phi] (forced) or [x...] (autonomous): ObsDim().
 //
 // EnvBatch holds n environments that are integrated together (one N_Vector);
 // Env is the single-environment view of the same code. Determinism: the same
@@ -50,7 +53,7 @@ class EnvBatch {
            IntegratorOptions integrator = {});
 
   int size() const { return n_; }
-  int obs_dim() const { return dim_ + 1; }
+  int obs_dim() const { return od_; }
   const EpisodeConfig& config() const { return config_; }
 
   // Starts an episode in every environment: env i samples s0 from Rng(seeds[i])
@@ -67,7 +70,7 @@ class EnvBatch {
   void Step(std::span<const double> actions);
 
   // Observation [x..., phi] of env i.
-  std::span<const double> obs(int i) const { return {&obs_[i * (dim_ + 1)], size_t(dim_ + 1)}; }
+  std::span<const double> obs(int i) const { return {&obs_[i * od_], size_t(od_)}; }
   std::span<const double> observations() const { return obs_; }
   double reward(int i) const { return reward_[i]; }          // of the last step
   double applied_action(int i) const { return action_[i]; }  // clipped, last step
@@ -76,7 +79,7 @@ class EnvBatch {
   int steps(int i) const { return steps_[i]; }            // control steps taken
   double episode_return(int i) const { return return_[i]; }
   std::span<const double> initial_state(int i) const {
-    return {&s0_[i * (dim_ + 1)], size_t(dim_ + 1)};
+    return {&s0_[i * od_], size_t(od_)};
   }
   double phase1_duration(int i) const { return t1_[i]; }
   const BatchIntegrator& integrator() const { return integrator_; }
@@ -88,7 +91,7 @@ class EnvBatch {
   SystemPtr system_;
   std::shared_ptr<BasinClassifier> basins_;
   EpisodeConfig config_;
-  int n_, dim_, max_steps_;
+  int n_, dim_, od_, max_steps_;
   Domain domain_;
   BatchIntegrator integrator_;
   std::vector<double> obs_, s0_, t1_, reward_, action_, return_;

@@ -3,6 +3,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <string>
 
@@ -12,6 +13,17 @@ namespace attractor {
 inline std::string Fmt(const char* format, double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
+// printf-style formatting of any arguments (checked by the compiler), e.g.
+// Printf("%-6s %6d", name, period).
+[[gnu::format(printf, 1, 2)]] inline std::string Printf(const char* format, ...) {
+  char buf[512];
+  va_list args;
+  va_start(args, format);
+  std::vsnprintf(buf, sizeof buf, format, args);
+  va_end(args);
   return buf;
 }
 

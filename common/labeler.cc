@@ -40,7 +40,7 @@ void GroundTruthLabeler::Classify(std::span<const double> obs, std::span<int> la
 }
 
 void GroundTruthLabeler::Label(std::span<const double> obs, std::span<attractor::Label> out) {
-  const size_t od = system_->Dim() + 1;
+  const size_t od = system_->ObsDim();
   if (obs.size() != out.size() * od)
     throw std::invalid_argument("GroundTruthLabeler::Label: obs and out sizes differ");
   for (size_t s = 0; s < out.size(); s += options_.batch) {
@@ -54,15 +54,17 @@ void GroundTruthLabeler::LabelChunk(std::span<const double> obs,
   const int dim = system_->Dim();
   const int n = static_cast<int>(out.size());
   const double omega = system_->ForcingFrequency();
-  const double period = 2.0 * M_PI / omega;
+  const double period = system_->SamplingPeriod();
+  const int od = system_->ObsDim();
 
-  // Bring every state to phase 0, remembering the time that took.
-  std::vector<double> x(static_cast<size_t>(n) * dim), phase(n), t0(n);
+  // Bring every state to phase 0 (forced systems), remembering the time that took.
+  std::vector<double> x(static_cast<size_t>(n) * dim), phase(n), t0(n, 0.0);
   for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < dim; ++j) x[i * dim + j] = obs[i * (dim + 1) + j];
-    phase[i] = obs[i * (dim + 1) + dim];
+    for (int j = 0; j < dim; ++j) x[i * dim + j] = obs[i * od + j];
+    phase[i] = ObsPhase(*system_, &obs[i * od]);
     if (!std::isfinite(phase[i]))
       throw std::invalid_argument("GroundTruthLabeler: non-finite observation");
+    if (!system_->Forced()) continue;
     double p = std::fmod(phase[i], 2.0 * M_PI);
     if (p < 0.0) p += 2.0 * M_PI;
     t0[i] = p == 0.0 ? 0.0 : (2.0 * M_PI - p) / omega;

@@ -2,7 +2,8 @@
 // period on the stroboscopic map until it is captured by a known attractor (its
 // stroboscopic point stays within capture_radius of the attractor's points and
 // moves closer, for capture_periods consecutive periods) or the horizon passes
-// (kUndecided). Captured states leave the batch at once (early exit).
+// (kUndecided). Captured states leave the batch at once (early exit). An
+// autonomous system is sampled once per SamplingPeriod() instead.
 #pragma once
 
 #include <span>

@@ -16,6 +16,7 @@
 #include "common/basins/basin_grid.h"
 #include "common/basins/basin_model.h"
 #include "common/errors.h"
+#include "common/format.h"
 #include "common/integrator.h"
 #include "common/proto_convert.h"
 #include "common/systems.h"
@@ -37,7 +38,9 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
   SystemPtr system = BuildSystem(command.system);
   const pb::SystemSpec expected = ToProto(*system, system->DefaultDomain());
   const pb::BasinModel model = LoadBasinModel(command.path, &expected);
-  if (system->Dim() != 2) throw InputError("basins plot needs a system with a 2-d state (x, v)");
+  if (system->Dim() != 2)
+    throw InputError("basins plot needs a system with a 2-d state; " + system->Name() + " has " +
+                     std::to_string(system->Dim()) + " variables");
   const std::string gnuplot = FindGnuplot(command.gnuplot);
   CheckWritableDirectory(command.out_path);
   std::filesystem::path csv_path = command.csv_path;
@@ -50,37 +53,41 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
   const GridSpec grid = GridFromProto(model.grid());
   const Interval& xi = grid.domain[0];
   const Interval& vi = grid.domain[1];
-  const Interval& pi = grid.domain[2];
+  // An autonomous system has no phase: one slice.
+  const bool forced = system->Forced();
+  const int od = system->ObsDim(), slices = forced ? command.slices : 1;
+  const Interval pi = forced ? grid.domain[2] : Interval{"phi", 0.0, 0.0, true};
+  const std::vector<std::string> vars = system->Variables();
   const int n = command.resolution, k = static_cast<int>(set.attractors.size());
   TempDir tmp;
 
   // Raster, one data file per slice ("x v label", blank line per x row).
-  std::string csv = "phi,x,v,label,name\n";
-  std::vector<double> obs(static_cast<size_t>(n) * n * 3);
+  std::string csv = (forced ? "phi," : "") + vars[0] + "," + vars[1] + ",label,name\n";
+  std::vector<double> obs(static_cast<size_t>(n) * n * od);
   std::vector<int> labels(static_cast<size_t>(n) * n);
   std::vector<double> phis;
-  for (int s = 0; s < command.slices; ++s) {
-    const double phi = pi.lo + (pi.hi - pi.lo) * s / command.slices;
+  for (int s = 0; s < slices; ++s) {
+    const double phi = pi.lo + (pi.hi - pi.lo) * s / slices;
     phis.push_back(phi);
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) {
-        double* o = &obs[(static_cast<size_t>(i) * n + j) * 3];
+        double* o = &obs[(static_cast<size_t>(i) * n + j) * od];
         o[0] = xi.lo + (xi.hi - xi.lo) * i / (n - 1);
         o[1] = vi.lo + (vi.hi - vi.lo) * j / (n - 1);
-        o[2] = phi;
+        if (forced) o[2] = phi;
       }
     classifier->Classify(obs, labels);
     std::ofstream data(tmp / ("slice" + std::to_string(s) + ".dat"));
     char line[160];
     for (int i = 0; i < n; ++i) {
       for (int j = 0; j < n; ++j) {
-        const double* o = &obs[(static_cast<size_t>(i) * n + j) * 3];
+        const double* o = &obs[(static_cast<size_t>(i) * n + j) * od];
         const int l = labels[static_cast<size_t>(i) * n + j];
         std::snprintf(line, sizeof line, "%.6g %.6g %d\n", o[0], o[1], l);
         data << line;
-        std::snprintf(line, sizeof line, "%.6g,%.6g,%.6g,%d,%s\n", phi, o[0], o[1], l,
+        if (forced) csv += Printf("%.6g,", phi);
+        csv += Printf("%.6g,%.6g,%d,%s\n", o[0], o[1], l,
                       l == kUndecided ? "undecided" : set.attractors[l].name.c_str());
-        csv += line;
       }
       data << "\n";
     }
@@ -90,14 +97,14 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
   // Orbits: each attractor from its stroboscopic points (phase 0) over its
   // period, sampled finely (line) and at every slice phase (dots).
   const double omega = system->ForcingFrequency();
-  const double period = 2.0 * M_PI / omega;
+  const double period = system->SamplingPeriod();
   BatchIntegrator integrator(system);
   const int samples = 200;
   for (int a = 0; a < k; ++a) {
     const Attractor& att = set.attractors[a];
     std::ofstream line_file(tmp / ("orbit" + std::to_string(a) + ".dat"));
     std::vector<std::ofstream> dots;
-    for (int s = 0; s < command.slices; ++s)
+    for (int s = 0; s < slices; ++s)
       dots.emplace_back(tmp / ("dots" + std::to_string(a) + "_" + std::to_string(s) + ".dat"));
     std::vector<double> x = att.points[0];
     const double zero = 0.0;
@@ -107,6 +114,11 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
     };
     // Per forcing period (each starting at phase 0): the samples, then the
     // points at the slice phases in order.
+    // A fixed point (period 0): the point itself, at every slice.
+    if (att.period == 0) {
+      line_file << x[0] << " " << x[1] << "\n";
+      for (auto& d : dots) d << x[0] << " " << x[1] << "\n";
+    }
     for (int p = 0; p < att.period; ++p) {
       const std::vector<double> start = x;
       for (int i = 0; i < samples; ++i) {
@@ -115,8 +127,8 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
       }
       std::vector<double> y = start;
       double t = 0.0;
-      for (int s = 0; s < command.slices; ++s) {
-        const double target = (phis[s] - pi.lo) / omega;
+      for (int s = 0; s < slices; ++s) {
+        const double target = forced ? (phis[s] - pi.lo) / omega : 0.0;
         if (target > t) advance(y, omega * t, target - t);
         t = target;
         dots[s] << y[0] << " " << y[1] << "\n";
@@ -126,8 +138,8 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
   }
 
   // Script: a grid of slices, one legend entry per attractor.
-  const int cols = static_cast<int>(std::ceil(std::sqrt(command.slices)));
-  const int rows = (command.slices + cols - 1) / cols;
+  const int cols = static_cast<int>(std::ceil(std::sqrt(slices)));
+  const int rows = (slices + cols - 1) / cols;
   const std::string png_tmp = command.out_path + ".tmp." + std::to_string(getpid()) + ".png";
   std::ostringstream gp;
   gp << "set terminal pngcairo size " << 520 * cols << "," << 480 * rows
@@ -136,12 +148,12 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
   for (int a = 0; a < k; ++a) gp << ", " << a << " '" << kColours[a % 6] << "'";
   gp << ")\nset cbrange [-1:" << std::max(k - 1, 0) << "]\nunset colorbox\n"
      << "set xrange [" << xi.lo << ":" << xi.hi << "]\nset yrange [" << vi.lo << ":" << vi.hi
-     << "]\nset xlabel 'x'\nset ylabel \"x'\"\nset key top right opaque\n"
+     << "]\nset xlabel " << GnuplotQuoted(vars[0]) << "\nset ylabel "
+     << GnuplotQuoted(vars[1] == "v" ? "x'" : vars[1]) << "\nset key top right opaque\n"
      << "set multiplot layout " << rows << "," << cols << " title "
      << GnuplotQuoted("basins of attraction (" + model.classifier_kind() + " classifier)") << "\n";
-  for (int s = 0; s < command.slices; ++s) {
-    char title[64];
-    std::snprintf(title, sizeof title, "phi = %.3f", phis[s]);
+  for (int s = 0; s < slices; ++s) {
+    const std::string title = forced ? Printf("phi = %.3f", phis[s]) : system->Name();
     gp << "set title " << GnuplotQuoted(title) << "\nplot "
        << GnuplotQuoted(tmp / ("slice" + std::to_string(s) + ".dat")) << " with image notitle";
     for (int a = 0; a < k; ++a) {
@@ -158,7 +170,7 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
   gp << "unset multiplot\nset output\n";
   RunGnuplot(gnuplot, gp.str(), tmp, png_tmp, command.out_path);
   WriteFileAtomically(csv_path.string(), csv);
-  out << "wrote '" << command.out_path << "' (" << command.slices << " slices, " << n << "x" << n
+  out << "wrote '" << command.out_path << "' (" << slices << " slices, " << n << "x" << n
       << " " << model.classifier_kind() << " raster) and '" << csv_path.string() << "'\n";
 }
 

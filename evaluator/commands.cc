@@ -119,17 +119,22 @@ void RunAttractors(const AttractorsCommand& command, std::ostream& out) {
   if (command.json) {
     Json params = Json::object();
     for (const Param& p : system->Params()) params[p.name] = p.value;
+    const std::vector<std::string> vars = system->Variables();
     Json attractors = Json::array();
     for (const Attractor& a : set.attractors) {
       const ProportionInterval ci = WilsonInterval(a.samples, n);
+      Json max_abs = Json::object();
+      for (size_t j = 0; j < vars.size() && j < a.max_abs.size(); ++j) max_abs[vars[j]] = a.max_abs[j];
       attractors.push_back({{"name", a.name},
                             {"period", a.period},
                             {"points", a.points},
-                            {"max_abs_x", a.max_abs_x},
+                            {"max_abs", max_abs},
                             {"basin_fraction", n > 0 ? double(a.samples) / n : 0.0},
                             {"basin_fraction_ci95", {ci.lo, ci.hi}}});
     }
     out << Dump({{"system", system->Name()},
+                 {"variables", vars},
+                 {"forced", system->Forced()},
                  {"params", params},
                  {"attractors", attractors},
                  {"undecided", set.undecided_samples},
@@ -143,23 +148,24 @@ void RunAttractors(const AttractorsCommand& command, std::ostream& out) {
   out << "\n"
       << set.attractors.size() << " attractor(s) from " << n << " samples (seed " << command.seed
       << "), " << set.undecided_samples << " undecided, wall time " << Fmt("%.2f", wall) << " s\n";
-  char line[256];
-  std::snprintf(line, sizeof line, "%-6s %6s %12s %12s %10s  %s\n", "name", "period", "x(phi=0)",
-                "v(phi=0)", "max|x|", "basin fraction [95% CI]");
-  out << line;
+  // One row per point: name, period, the point (at phi = 0 if forced), then
+  // on the first row max |value| per variable and the basin fraction.
+  const std::vector<std::string> vars = system->Variables();
+  const std::string at = system->Forced() ? "(phi=0)" : "";
+  out << Printf("%-6s %6s", "name", "period");
+  for (const auto& v : vars) out << Printf(" %12s", (v + at).c_str());
+  for (const auto& v : vars) out << Printf(" %10s", ("max|" + v + "|").c_str());
+  out << "  basin fraction [95% CI]\n";
   for (const Attractor& a : set.attractors) {
     const ProportionInterval ci = WilsonInterval(a.samples, n);
     for (size_t p = 0; p < a.points.size(); ++p) {
-      const double x = a.points[p].size() > 0 ? a.points[p][0] : NAN;
-      const double v = a.points[p].size() > 1 ? a.points[p][1] : NAN;
+      out << (p == 0 ? Printf("%-6s %6d", a.name.c_str(), a.period) : Printf("%-6s %6s", "", ""));
+      for (double x : a.points[p]) out << Printf(" %12.6f", x);
       if (p == 0) {
-        std::snprintf(line, sizeof line, "%-6s %6d %12.6f %12.6f %10.6f  %.3f [%.3f, %.3f]\n",
-                      a.name.c_str(), a.period, x, v, a.max_abs_x,
-                      n > 0 ? double(a.samples) / n : 0.0, ci.lo, ci.hi);
-      } else {
-        std::snprintf(line, sizeof line, "%-6s %6s %12.6f %12.6f\n", "", "", x, v);
+        for (double m : a.max_abs) out << Printf(" %10.6f", m);
+        out << Printf("  %.3f [%.3f, %.3f]", n > 0 ? double(a.samples) / n : 0.0, ci.lo, ci.hi);
       }
-      out << line;
+      out << "\n";
     }
   }
 }
@@ -175,7 +181,7 @@ void RunLabel(const LabelCommand& command, std::istream& in, std::ostream& out) 
   const AttractorSet set = Discover(system, command.system);
   GroundTruthLabeler labeler(system, set, options);
 
-  const int od = system->Dim() + 1;
+  const int od = system->ObsDim();
   std::string names;
   for (const Interval& c : system->DefaultDomain()) names += (names.empty() ? "" : " ") + c.name;
   Json json_labels = Json::array();
@@ -287,7 +293,7 @@ void RunBasinsClassify(const BasinsClassifyCommand& command, std::istream& in, s
   const AttractorSet& set = classifier->attractors();
   std::string names;
   for (const Interval& c : system->DefaultDomain()) names += (names.empty() ? "" : " ") + c.name;
-  ReadObservations(in, system->Dim() + 1, names,
+  ReadObservations(in, system->ObsDim(), names,
                    [&](std::vector<double>& obs, std::vector<int>& lines) {
                      std::vector<int> labels(lines.size());
                      classifier->Classify(obs, labels);

@@ -137,7 +137,9 @@ void AddBasinsBuildCommand(CLI::App& basins, Commands& c) {
       "unless --rtol, --atol or --method are given");
   AddSystemFlags(cmd, c.build.flags);
   cmd->add_option("--out", o.out_path, "model file to write")->type_name("FILE")->required();
-  cmd->add_option("--grid", o.grid, "points per axis: N, or N1,N2,N3 per axis")
+  cmd->add_option("--grid", o.grid,
+                  "points per axis: N, N1,N2,... per axis, or auto (50 up to 3 observation "
+                  "dimensions, beyond that the largest N with N^d <= 200000)")
       ->type_name("N")
       ->capture_default_str();
   cmd->add_option("--domain", o.domain,
@@ -157,7 +159,8 @@ void AddBasinsBuildCommand(CLI::App& basins, Commands& c) {
   cmd->add_option("--chunk", o.chunk, "grid points per labeling chunk")->capture_default_str();
   cmd->add_option("--refine", o.refine,
                   "fast: refine boundary cells (mixed corner labels) this many times per axis, "
-                  "labeling their new points with the ground truth; 1 = no refinement")
+                  "labeling their new points with the ground truth; 1 = no refinement, 0 = auto "
+                  "(2 up to 3 observation dimensions, else 1)")
       ->capture_default_str();
   cmd->add_flag("--no-progress", c.build_no_progress, "no progress line on stderr");
 }

@@ -563,10 +563,9 @@ std::pair<SwitchStart, bool> StartAfter(FigureContext& fc, const std::vector<Swi
                                         const EpisodeConfig& ep, BasinClassifier& reward) {
   if (!samples.empty()) {
     const SwitchSample& e = samples.back();
-    const double obs[3] = {e.x, e.v, e.phi};
     int label = kUndecided;
-    fc.basins.classifier->Classify(obs, std::span(&label, 1));
-    if (label == ep.from) return {SwitchStart{{e.x, e.v, e.phi}, 0.0}, true};
+    fc.basins.classifier->Classify(e.obs, std::span(&label, 1));
+    if (label == ep.from) return {SwitchStart{e.obs, 0.0}, true};
   }
   return {DrawSwitchStart(fc.system, reward, ep, 1, fc.command.system.integrator), false};
 }
@@ -622,7 +621,7 @@ std::string WritePanelData(FigureContext& fc, const PanelSwitches& p,
                            const std::string& algo, int panel, std::ostringstream& scsv) {
   const auto& samples = p.samples;
   std::vector<double> obs;
-  for (const auto& s : samples) obs.insert(obs.end(), {s.x, s.v, s.phi});
+  for (const auto& s : samples) obs.insert(obs.end(), s.obs.begin(), s.obs.end());
   std::vector<int> labels(samples.size(), kUndecided);
   fc.basins.classifier->Classify(obs, labels);
   const int k = fc.k;
@@ -636,18 +635,18 @@ std::string WritePanelData(FigureContext& fc, const PanelSwitches& p,
   for (size_t i = 0; i < samples.size(); ++i) {
     if (p.break_before[i]) d << '\n';
     std::vector<std::string> cols(k + 2, "NaN");
-    cols[category(i)] = Num(samples[i].x);
+    cols[category(i)] = Num(samples[i].x());
     // Join the segments: the previous category's line ends here too.
     if (i > 0 && !p.break_before[i] && category(i - 1) != category(i))
-      cols[category(i - 1)] = Num(samples[i].x);
+      cols[category(i - 1)] = Num(samples[i].x());
     d << samples[i].t;
     for (const auto& c : cols) d << ' ' << c;
     d << ' ' << samples[i].action << '\n';
     const std::string label = labels[i] >= 0 && labels[i] < k ? fc.set.attractors[labels[i]].name
                                                               : std::string("undecided");
-    scsv << Num(bound) << ',' << pair[p.segment_of[i]]->Direction() << ',' << samples[i].t << ','
-         << samples[i].x << ',' << samples[i].v << ',' << samples[i].phi << ',' << samples[i].action
-         << ',' << samples[i].phase << ',' << label << '\n';
+    scsv << Num(bound) << ',' << pair[p.segment_of[i]]->Direction() << ',' << samples[i].t;
+    for (double v : samples[i].obs) scsv << ',' << v;
+    scsv << ',' << samples[i].action << ',' << samples[i].phase << ',' << label << '\n';
   }
   const std::string file = fc.tmp / (algo + "_switch" + std::to_string(panel) + "_" +
                                      std::to_string(fc.n_data++) + ".dat");
@@ -694,7 +693,9 @@ std::string SwitchFigure(FigureContext& fc, const std::vector<const Group*>& lis
     for (double b : g->runs.front()->config.bounds) bounds.insert(b);
   const std::string algo = pair.front()->algo;
   std::ostringstream sgp, scsv;
-  scsv << "bound,segment,t,x,v,phi,action,phase,label\n";
+  scsv << "bound,segment,t";
+  for (const Interval& c : fc.domain) scsv << ',' << c.name;
+  scsv << ",action,phase,label\n";
   int panel = 0;
   for (double bound : bounds) {
     const PanelSwitches p = SimulatePanel(fc, pair, bound);

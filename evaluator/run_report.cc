@@ -164,14 +164,15 @@ MlpPolicy ReadPolicy(const fs::path& pf, const ObservationScaler& scaler) {
 
 // Panel i of switch.png, the switch at bound: writes its data file and
 // appends its samples to csv; returns its gnuplot commands.
-std::string SwitchPanel(const TempDir& tmp, size_t i, double bound,
+std::string SwitchPanel(const TempDir& tmp, size_t i, double bound, const std::string& variable,
                         const std::vector<SwitchSample>& trace, std::ostringstream& csv) {
   std::ostringstream d;
   double c0 = -1, c1 = -1;
   for (const auto& s : trace) {
-    d << s.t << ' ' << s.x << ' ' << s.action << '\n';
-    csv << i << ',' << bound << ',' << s.t << ',' << s.x << ',' << s.v << ',' << s.action << ','
-        << s.phase << '\n';
+    d << s.t << ' ' << s.x() << ' ' << s.action << '\n';
+    csv << i << ',' << bound << ',' << s.t;
+    for (double v : s.obs) csv << ',' << v;
+    csv << ',' << s.action << ',' << s.phase << '\n';
     if (s.phase == 2 && c0 < 0) c0 = s.t - 0.05;
     if (s.phase == 2) c1 = s.t;
   }
@@ -181,13 +182,14 @@ std::string SwitchPanel(const TempDir& tmp, size_t i, double bound,
   sgp << "set title "
       << GnuplotQuoted("F = " + Fmt(bound, 0) + ": control " + Fmt(std::max(0.0, c1 - c0)) +
                        " time units")
-      << "\nset xlabel 't'\nset ylabel 'x'\nset y2label 'action'\nset y2tics\nset ytics "
+      << "\nset xlabel 't'\nset ylabel " << GnuplotQuoted(variable) << "\nset y2label 'action'\nset y2tics\nset ytics "
          "nomirror\n"
       << "set y2range [" << -1.2 * bound << ":" << 1.2 * bound << "]\n"
       << "set object 1 rect from " << c0 << ", graph 0 to " << c1
       << ", graph 1 fc rgb '#ffe0b0' fs solid 0.6 behind\n"
       << "plot " << GnuplotQuoted(file)
-      << " using 1:2 with lines lw 1.2 lc rgb '#4477aa' title 'x', " << GnuplotQuoted(file)
+      << " using 1:2 with lines lw 1.2 lc rgb '#4477aa' title " << GnuplotQuoted(variable) << ", "
+      << GnuplotQuoted(file)
       << " using 1:3 axes x1y2 with steps lw 1 lc rgb '#ee6677' "
       << "title 'action (shaded: control)'\nunset object 1\n";
   return sgp.str();
@@ -202,7 +204,10 @@ int SwitchFigure(const ReportCommand& command, const std::string& gnuplot, const
   EpisodeConfig ep = SwitchEpisode(basins.classifier->attractors(), id, *system, command.system);
   const ObservationScaler scaler(ep.domain);
   std::ostringstream csv, sgp;
-  csv << "stage,bound,t,x,v,action,phase\n";
+  // Header: the observation's coordinates by name (x,v,phi for Duffing).
+  csv << "stage,bound,t";
+  for (const Interval& c : ep.domain) csv << ',' << c.name;
+  csv << ",action,phase\n";
   const std::string switch_png = (dir / "switch.png").string();
   const std::string switch_tmp = switch_png + ".tmp." + std::to_string(getpid()) + ".png";
   sgp << "set terminal pngcairo size 1100," << 330 * stages.size() << " font 'sans,10'\nset output "
@@ -218,7 +223,7 @@ int SwitchFigure(const ReportCommand& command, const std::string& gnuplot, const
     ep.bound = stages[i].bound;
     const auto trace = SimulateSwitch(system, *basins.For(id.reward), policy, ep, command.seed,
                                       command.system.integrator);
-    sgp << SwitchPanel(tmp, i, ep.bound, trace, csv);
+    sgp << SwitchPanel(tmp, i, ep.bound, system->Variables()[0], trace, csv);
     ++drawn;
   }
   sgp << "unset multiplot\nset output\n";
@@ -263,17 +268,24 @@ SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins, const MlpP
                            const EpisodeConfig& ep, const SwitchStart& start,
                            const IntegratorOptions& integ, double t0, double free_time) {
   const double omega = system->ForcingFrequency();
+  const int dim = system->Dim();
   BatchIntegrator integrator(system, integ);
-  std::vector<double> x = {start.s0[0], start.s0[1]};
-  double phase = start.s0[2], t = t0;
+  std::vector<double> x(start.s0.begin(), start.s0.begin() + dim);
+  double phase = ObsPhase(*system, start.s0.data()), t = t0;
+  // The observation now: the state, and the phase if forced.
+  auto obs = [&] {
+    std::vector<double> o = x;
+    if (system->Forced()) o.push_back(phase);
+    return o;
+  };
   SwitchTrace trace;
   auto& out = trace.samples;
-  out.push_back({t, x[0], x[1], phase, 0.0, 1});
+  out.push_back({t, obs(), 0.0, 1});
   auto advance = [&](double u, double d, int part) {
     integrator.Advance(x, std::span<const double>(&phase, 1), std::span<const double>(&u, 1), d);
     phase = AdvancePhase(phase, omega, d);
     t += d;
-    out.push_back({t, x[0], x[1], phase, u, part});
+    out.push_back({t, obs(), u, part});
   };
   const double fine = 0.05, t1 = start.phase1;
   // Phase 1: free motion.
@@ -282,12 +294,12 @@ SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins, const MlpP
   // Phase 2: the policy until the classifier says the target basin.
   trace.control_start = t;
   for (int step = 0; step < MaxControlSteps(ep); ++step) {
-    const double obs[3] = {x[0], x[1], phase};
+    const std::vector<double> now = obs();
     double a = 0.0;
-    policy.Act(obs, 3, std::span(&a, 1));
+    policy.Act(now, static_cast<int>(now.size()), std::span(&a, 1));
     const double u = std::clamp(ep.bound * a, -ep.bound, ep.bound);
     for (int k = 0; k < 5; ++k) advance(u, ep.dt / 5, 2);
-    const double next[3] = {x[0], x[1], phase};
+    const std::vector<double> next = obs();
     int label = kUndecided;
     basins.Classify(next, std::span(&label, 1));
     if (label == ep.to) {

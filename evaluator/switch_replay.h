@@ -18,8 +18,11 @@ namespace attractor {
 // A controlled switch, finely sampled (every 0.05 time units outside control,
 // 5 samples per control step).
 struct SwitchSample {
-  double t, x, v, phi, action;
+  double t;
+  std::vector<double> obs;  // the observation: [x..., phi] (forced) or [x...]
+  double action;
   int phase;  // 1 = uncontrolled Phase 1, 2 = control, 3 = free afterwards
+  double x() const { return obs[0]; }  // the first state variable
 };
 struct SwitchTrace {
   std::vector<SwitchSample> samples;
@@ -28,7 +31,7 @@ struct SwitchTrace {
 };
 // s0 and Phase-1 duration exactly as an episode with this seed draws them.
 struct SwitchStart {
-  std::vector<double> s0;  // x, v, phi
+  std::vector<double> s0;  // the observation [x..., phi] or [x...]
   double phase1 = 0.0;
 };
 SwitchStart DrawSwitchStart(SystemPtr system, BasinClassifier& basins, const EpisodeConfig& ep,

@@ -48,7 +48,7 @@ double CemTarget(const pb::Step& step, double bound, const std::string& target) 
 CemLearner::CemLearner(const CemOptions& options, ObservationScaler scaler)
     : options_(options),
       scaler_(std::move(scaler)),
-      policy_(CemPolicySizes(), Activation::kTanh),
+      policy_(CemPolicySizes(scaler_.dim()), Activation::kTanh),
       adam_(0, AdamOptions{.lr = options.lr}),
       rng_(options.seed ^ 0x63656dULL) {
   Validate(options_);

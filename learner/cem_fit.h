@@ -35,8 +35,9 @@ struct CemFitResult {
   int64_t refused = 0;           // steps skipped for non-finite loss/gradient
 };
 
-// The paper's CEM policy network: 3-64-64-1, tanh output.
-inline std::vector<int> CemPolicySizes() { return {3, 64, 64, 1}; }
+// The paper's CEM policy network: obs_dim-64-64-1 (3-64-64-1 for Duffing),
+// tanh output.
+inline std::vector<int> CemPolicySizes(int obs_dim = 3) { return {obs_dim, 64, 64, 1}; }
 
 // states: input_size x n, targets: 1 x n (a / F in [-1, 1]); n >= 1. Fits
 // *policy in place with *adam (which keeps its state across calls). Throws

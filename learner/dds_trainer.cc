@@ -437,7 +437,7 @@ DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> r
   DdsOutbox<pb::EvalReport> reports(participant, pb::PAYLOAD_KIND_EVAL_REPORT);
   DdsInbox<pb::Trajectory> trajectories(
       participant, pb::PAYLOAD_KIND_TRAJECTORY,
-      ChannelSource::ReaderOptionsFor(ToProto(*system, domain), system->Dim() + 1));
+      ChannelSource::ReaderOptionsFor(ToProto(*system, domain), system->ObsDim()));
   DdsInbox<pb::PolicySnapshot> other_learners(participant, pb::PAYLOAD_KIND_POLICY);
   const SteadyClock clock;
   const LearnerChannels channels{

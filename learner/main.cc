@@ -58,6 +58,8 @@ struct LearnerCommand {
   attractor::learner::DdsRunOptions dds;
   bool in_process = false, json = false, resume = false, prepare_basins = false;
   std::string bounds = "4,2,1", run_dir, basin_model, check_run_dir;
+  // The system as given (a built-in name or a system file's path), for config.toml.
+  std::string system_source;
 };
 
 void AddFlags(CLI::App& app, LearnerCommand& command) {
@@ -173,14 +175,14 @@ void Resolve(LearnerCommand& c, const attractor::DynamicalSystem& system,
 int RunInProcess(LearnerCommand& c, attractor::SystemPtr system, attractor::RewardBasins& basins) {
   using namespace attractor;
   if (c.resume) throw InputError("--resume is for the distributed learner (--run-id)");
-  const RunConfig run = learner::RunConfigOf(c.config, system->Name());
+  const RunConfig run = learner::RunConfigOf(c.config, c.system_source);
   CreateRunDirectory(c.run_dir, RunWriter::kInProcessLearner);
   const std::shared_ptr<BasinClassifier> reward = basins.For(c.config.episode.reward);
   cli::InstallStopHandlers();
   std::cerr << "reward basins: " << basins.path << "\n";
   const learner::TrainResult result =
       learner::Train(system, reward, *basins.truth, c.config, &std::cerr, &cli::StopFlag());
-  learner::WriteRun(c.run_dir, c.config, system->Name(), result);
+  learner::WriteRun(c.run_dir, c.config, c.system_source, result);
   if (c.json)
     std::cout << ReadWholeFile(RunFile(c.run_dir, "summary.json"));
   else
@@ -199,7 +201,7 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
   using namespace attractor;
   learner::TrainerConfig& config = c.config;
   const std::shared_ptr<BasinClassifier> reward = basins.For(config.episode.reward);
-  PrepareDistributedRunDir(c.run_dir, ConfigTomlText(learner::RunConfigOf(config, system->Name())),
+  PrepareDistributedRunDir(c.run_dir, ConfigTomlText(learner::RunConfigOf(config, c.system_source)),
                            c.resume);
   config.evaluate = false;  // attractor-evaluator evaluates
   config.checkpoint_path = RunFile(c.run_dir, "checkpoint.pb");
@@ -246,6 +248,7 @@ int main(int argc, char** argv) {
     if (command.in_process == !command.dds.participant.run_id.empty())
       throw InputError("give either --in-process or --run-id ID (distributed learner over DDS)");
     SystemPtr system = BuildSystem(system_config);
+    command.system_source = system_config.name;
     Resolve(command, *system, system_config);
     RewardBasins basins = PrepareRewardBasins(system_config, command.basin_model);
     learner::Validate(command.config, basins.classifier->attractors());

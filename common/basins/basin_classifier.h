@@ -1,5 +1,5 @@
 // The target-basin test behind the reward: which attractor's basin an
-// observation [x..., phi] lies in. Implementations: the ground-truth labeler
+// observation (ObsDim() values: [x..., phi], or [x...] if autonomous) lies in. Implementations: the ground-truth labeler
 // (common/labeler.h) and, later, trained classifiers.
 #pragma once
 
@@ -15,7 +15,7 @@ class BasinClassifier {
  public:
   virtual ~BasinClassifier() = default;
   // labels[i] = index into attractors() of the basin holding observation i
-  // (obs holds labels.size() * (Dim() + 1) values), or kUndecided.
+  // (obs holds labels.size() * ObsDim() values), or kUndecided.
   // Not thread-safe unless an implementation says so.
   virtual void Classify(std::span<const double> obs, std::span<int> labels) = 0;
   virtual const AttractorSet& attractors() const = 0;

@@ -77,7 +77,8 @@ std::vector<pb::Attractor> ToProto(const AttractorSet& set) {
     p.set_period(static_cast<uint32_t>(a.period));
     for (const auto& point : a.points)
       for (double v : point) p.add_points(v);
-    p.set_max_abs_x(a.max_abs_x);
+    p.set_max_abs_x(a.max_abs.empty() ? 0.0 : a.max_abs[0]);
+    for (double v : a.max_abs) p.add_max_abs(v);
     p.set_samples(static_cast<uint32_t>(a.samples));
     out.push_back(std::move(p));
   }
@@ -88,15 +89,22 @@ AttractorSet AttractorsFromProto(const google::protobuf::RepeatedPtrField<pb::At
                                  int dim) {
   AttractorSet set;
   for (const pb::Attractor& p : list) {
-    if (p.period() < 1 || p.points_size() != static_cast<int>(p.period()) * dim)
+    // A period-k orbit has k points, a fixed point (period 0) one.
+    const int count = std::max<int>(1, static_cast<int>(p.period()));
+    if (p.period() > 1000 || p.points_size() != count * dim ||
+        (p.max_abs_size() != 0 && p.max_abs_size() != dim))
       throw InputError("attractor '" + p.name() + "' has " + std::to_string(p.points_size()) +
                        " point values for period " + std::to_string(p.period()));
     Attractor a;
     a.name = p.name();
     a.period = static_cast<int>(p.period());
-    for (int k = 0; k < a.period; ++k)
+    for (int k = 0; k < count; ++k)
       a.points.emplace_back(p.points().begin() + k * dim, p.points().begin() + (k + 1) * dim);
-    a.max_abs_x = p.max_abs_x();
+    // Files from before max_abs: the first variable's only.
+    if (p.max_abs_size() == dim)
+      a.max_abs.assign(p.max_abs().begin(), p.max_abs().end());
+    else
+      a.max_abs = {p.max_abs_x()};
     a.samples = static_cast<int>(p.samples());
     set.discovery_samples += a.samples;
     set.attractors.push_back(std::move(a));

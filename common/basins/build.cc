@@ -82,6 +82,21 @@ namespace {
 
 // The grid of the options (sizes, domain overrides), validated with the rest
 // of the options before anything is simulated.
+constexpr double kMaxGridPoints = 20e6;
+
+// The "auto" grid of axes observation dimensions (build.h).
+std::string AutoGridText(size_t axes) {
+  if (axes <= 3) return "50";
+  int n = 2;
+  while (std::pow(n + 1, static_cast<double>(axes)) <= 200000.0) ++n;
+  return std::to_string(n);
+}
+
+// The refinement of o (build.h: 0 is auto) for a grid of axes axes.
+int RefineOf(const BasinBuildOptions& o, size_t axes) {
+  return o.refine != 0 ? o.refine : (axes <= 3 ? 2 : 1);
+}
+
 GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
                      ClassifierKind kind) {
   if (o.threads < 1 || o.threads > 256)
@@ -89,13 +104,20 @@ GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
   if (o.check_samples < 1)
     throw InputError("check samples must be >= 1, got " + std::to_string(o.check_samples));
   if (o.chunk < 1) throw InputError("chunk must be >= 1");
-  if (o.refine < 1 || o.refine > kMaxRefine)
+  if (o.refine < 0 || o.refine > kMaxRefine)
     throw InputError("refine must be in [1, " + std::to_string(kMaxRefine) + "], got " +
                      std::to_string(o.refine));
   if (o.out_path.empty()) throw InputError("--out FILE is required");
   GridSpec grid;
   grid.domain = system.DefaultDomain();
-  grid.sizes = ParseGridSizes(o.grid, grid.domain.size());
+  grid.sizes = ParseGridSizes(o.grid == "auto" ? AutoGridText(grid.domain.size()) : o.grid,
+                              grid.domain.size());
+  double points = 1.0;
+  for (int n : grid.sizes) points *= n;
+  if (points > kMaxGridPoints)
+    throw InputError("a grid of " + Fmt("%.3g", points) + " points (" + SizesText(grid) +
+                     ") is too large (limit " + Fmt("%.0f", kMaxGridPoints) +
+                     "): a full grid grows as N^d; pass a coarser --grid");
   SystemConfig with_domain = o.system;
   for (const std::string& d : o.domain) {
     const auto [name, iv] = ParseDomainAssignment(d);
@@ -103,7 +125,8 @@ GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
   }
   grid.domain = ResolveDomain(system, with_domain);
   Validate(grid, system);
-  if (kind == ClassifierKind::kFast && o.refine > 1) Validate(RefineGrid(grid, o.refine), system);
+  const int refine = RefineOf(o, grid.sizes.size());
+  if (kind == ClassifierKind::kFast && refine > 1) Validate(RefineGrid(grid, refine), system);
   CheckWritableDirectory(o.out_path);
   if (std::filesystem::is_directory(o.out_path))
     throw InputError("cannot write '" + o.out_path + "': is a directory");
@@ -188,7 +211,7 @@ bool LabelTheGrid(Build& b, const AttractorSet& set, std::ostream& err) {
 // stopped. *said gets the figures.
 bool Refine(Build& b, const AttractorSet& set, pb::BasinModel* model, std::string* said,
             std::ostream& err) {
-  const int refine = b.o.refine;
+  const int refine = RefineOf(b.o, b.grid.sizes.size());
   const auto start = std::chrono::steady_clock::now();
   const std::vector<uint64_t> points = RefinementPoints(b.grid, b.labels, refine);
   std::vector<int8_t> point_labels;
@@ -253,7 +276,8 @@ int BuildBasinModel(const BasinBuildOptions& o, std::ostream& out, std::ostream&
   for (int8_t l : b.labels) undecided += l == kUndecided;
 
   std::string said;  // the refinement's or the SVM's figures
-  if (kind == ClassifierKind::kFast && o.refine > 1 && !Refine(b, set, &model, &said, err)) {
+  if (kind == ClassifierKind::kFast && RefineOf(o, b.grid.sizes.size()) > 1 &&
+      !Refine(b, set, &model, &said, err)) {
     b.Save(b.labels);
     err << "interrupted while refining: the labeled grid is saved to '" << b.partial_path
         << "'; rerun the same command to finish\n";

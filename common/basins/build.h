@@ -23,7 +23,12 @@ namespace attractor {
 struct BasinBuildOptions {
   SystemConfig system;
   std::string out_path;
-  std::string grid = "50";          // "N" (every axis) or "N1,N2,..."
+  // "N" (every axis), "N1,N2,...", or "auto": 50 per axis up to 3
+  // observation dimensions; beyond, a full 50^d grid is out of reach (50^5 =
+  // 312 million labels) and auto is the largest N with N^d <= 200,000 (its
+  // accuracy, measured and printed, says what that costs). A grid of more
+  // than 20 million points is refused.
+  std::string grid = "auto";
   std::vector<std::string> domain;  // "NAME=LO:HI" overrides
   std::string classifier = "fast";  // fast, svm or truth
   int threads = 2;
@@ -32,7 +37,8 @@ struct BasinBuildOptions {
   int chunk = 4096;
   // fast: boundary cells refined this many times per axis (1: none), their
   // new points labeled by the ground truth (grid_refinement.h).
-  int refine = 2;
+  // 0: auto, 2 up to 3 observation dimensions, 1 (none) beyond.
+  int refine = 0;
   // svm: training subsample and hyperparameter search (svm_classifier.h).
   SvmFitOptions svm;
   bool progress = true;

@@ -30,7 +30,7 @@ namespace attractor {
 
 class FastClassifier final : public BasinClassifier {
  public:
-  static constexpr int kMaxAxes = 6;
+  static constexpr int kMaxAxes = 8;
   static constexpr int kMaxAttractors = 64;
   static constexpr double kDefaultSigma = 1.0;
 

@@ -18,8 +18,9 @@ namespace attractor::cli {
 inline const CLI::Validator kNonNegative(
     [](std::string& s) { return s.find('-') == std::string::npos ? "" : "must be >= 0"; }, "");
 
-// Flags for the system (--config, --param, --domain) and the integrator.
+// Flags for the system (--system, --config, --param, --domain) and the integrator.
 struct SystemFlags {
+  std::string system;
   std::string config;
   std::vector<std::string> params;
   std::vector<std::string> domain;
@@ -39,18 +40,24 @@ inline std::string Str(double v) {
 // with_domain: also add --domain NAME=LO:HI (sampling domain overrides).
 inline void AddSystemFlags(CLI::App* app, SystemFlags& f, bool with_domain = false) {
   const IntegratorOptions d;
+  app->add_option("--system", f.system,
+                  "the dynamical system: a built-in name (duffing, the default) or a system "
+                  "file (TOML: variables, equations, parameters, domain; README 'Bring your own "
+                  "system'); overrides the config file")
+      ->type_name("NAME|FILE");
   app->add_option("--config", f.config,
                   "TOML config file ([system] name and parameters, [integrator], [domain]); "
                   "command-line flags override it")
       ->type_name("FILE");
   app->add_option("--param", f.params,
-                  "system parameter, repeatable (duffing: delta alpha beta gamma omega); "
-                  "overrides the config file")
+                  "system parameter, repeatable (duffing: delta alpha beta gamma omega; a "
+                  "system file: its [system] parameters); overrides the config file")
       ->type_name("NAME=VALUE")
       ->allow_extra_args(false);
   if (with_domain)
     app->add_option("--domain", f.domain,
-                    "sampling domain interval, repeatable (duffing: x v phi); overrides the config")
+                    "sampling domain interval, repeatable (duffing: x v phi; a system file: its "
+                    "variables, and phi if forced); overrides the config")
         ->type_name("NAME=LO:HI")
         ->allow_extra_args(false);
   f.rtol_opt = app->add_option(
@@ -66,6 +73,7 @@ inline void AddSystemFlags(CLI::App* app, SystemFlags& f, bool with_domain = fal
 // Defaults, then the config file, then the command line.
 inline SystemConfig Resolve(const SystemFlags& f) {
   SystemConfig c = f.config.empty() ? SystemConfig{} : LoadConfigFile(f.config);
+  if (!f.system.empty()) c.name = f.system;
   for (const std::string& text : f.params) {
     const auto [name, value] = ParseParamAssignment(text);
     c.params[name] = value;
