@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <limits>
 
 #include "common/errors.h"
 #include "common/rng.h"
@@ -34,6 +35,7 @@ int SettledPeriod(const std::deque<std::vector<double>>& h, int max_period, doub
 struct Settled {
   int period = 0;
   std::vector<std::vector<double>> points;
+  std::vector<double> last;  // the state when it settled or the horizon passed
 };
 std::vector<Settled> RunUntilSettled(BatchIntegrator& integ, std::vector<double> x, int max_period,
                                      double tol, double horizon) {
@@ -61,6 +63,7 @@ std::vector<Settled> RunUntilSettled(BatchIntegrator& integ, std::vector<double>
       t.history.emplace_back(xs.begin() + i * dim, xs.begin() + (i + 1) * dim);
       if (static_cast<int>(t.history.size()) > 2 * max_period + 2) t.history.pop_front();
       const int k = SettledPeriod(t.history, max_period, tol);
+      out[t.sample].last = t.history.back();
       if (k > 0) {
         out[t.sample].period = k;
         out[t.sample].points.assign(t.history.end() - k, t.history.end());
@@ -70,7 +73,109 @@ std::vector<Settled> RunUntilSettled(BatchIntegrator& integ, std::vector<double>
     }
     active = std::move(still);
   }
+  for (const auto& t : active) out[t.sample].last = t.history.back();
   return out;
+}
+
+// ---- limit cycles of autonomous systems ------------------------------------
+
+// Distance from p to the closed polyline through points (a sampled cycle).
+double DistanceToCycle(const double* p, const std::vector<std::vector<double>>& points) {
+  const int dim = static_cast<int>(points[0].size());
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < points.size(); ++k) {
+    const auto& a = points[k];
+    const auto& b = points[(k + 1) % points.size()];
+    double ab2 = 0.0, apab = 0.0;
+    for (int j = 0; j < dim; ++j) {
+      ab2 += (b[j] - a[j]) * (b[j] - a[j]);
+      apab += (p[j] - a[j]) * (b[j] - a[j]);
+    }
+    const double s = ab2 > 0.0 ? std::clamp(apab / ab2, 0.0, 1.0) : 0.0;
+    double d2 = 0.0;
+    for (int j = 0; j < dim; ++j) {
+      const double q = a[j] + s * (b[j] - a[j]);
+      d2 += (p[j] - q) * (p[j] - q);
+    }
+    best = std::min(best, d2);
+  }
+  return std::sqrt(best);
+}
+
+// The uncontrolled flow f(p).
+std::vector<double> Flow(const DynamicalSystem& sys, const std::vector<double>& p) {
+  std::vector<double> f(p.size());
+  const double zero = 0.0, one = 1.0;
+  sys.Rhs(1, p.data(), &zero, &one, &zero, &one, f.data());
+  return f;
+}
+
+void FreeAdvance(BatchIntegrator& integ, std::vector<double>& x, double duration) {
+  const double zero = 0.0;
+  integ.Advance(x, std::span<const double>(&zero, 1), std::span<const double>(&zero, 1), duration);
+}
+
+// The first return of the flow from p to the hyperplane through p normal to
+// f(p), crossing it the way the flow leaves p: {time, point}, or time 0 when
+// there is none within max_time. h: the step between crossing checks.
+std::pair<double, std::vector<double>> FirstReturn(BatchIntegrator& integ,
+                                                   const std::vector<double>& p, double h,
+                                                   double max_time) {
+  const std::vector<double> n = Flow(integ.system(), p);
+  auto side = [&](const std::vector<double>& y) {
+    double s = 0.0;
+    for (size_t j = 0; j < p.size(); ++j) s += (y[j] - p[j]) * n[j];
+    return s;
+  };
+  std::vector<double> y = p, prev = p;
+  double t = 0.0;
+  for (; t < max_time; t += h) {
+    prev = y;
+    FreeAdvance(integ, y, h);
+    // A crossing from below, once away from p.
+    if (t > 0.0 && side(prev) < 0.0 && side(y) >= 0.0) {
+      double lo = 0.0, hi = h;
+      for (int it = 0; it < 40; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        std::vector<double> z = prev;
+        FreeAdvance(integ, z, mid);
+        (side(z) < 0.0 ? lo : hi) = mid;
+      }
+      std::vector<double> z = prev;
+      FreeAdvance(integ, z, hi);
+      return {t + hi, z};
+    }
+  }
+  return {0.0, {}};
+}
+
+// The limit cycle through (or approached from) p: period and samples points
+// along it, or period 0 when the returns do not converge.
+struct Cycle {
+  double time = 0.0;
+  std::vector<std::vector<double>> points;
+};
+Cycle FindCycle(BatchIntegrator& integ, std::vector<double> p, double max_time, double tol,
+                int samples) {
+  const int dim = static_cast<int>(p.size());
+  const double h = integ.system().SamplingPeriod() / 50.0;
+  for (int r = 0; r < 20; ++r) {
+    auto [time, q] = FirstReturn(integ, p, h, max_time);
+    if (time <= 0.0) return {};
+    const double moved = StateDistance(q.data(), p.data(), dim);
+    p = q;
+    if (moved < tol) {
+      Cycle c;
+      c.time = time;
+      std::vector<double> y = p;
+      for (int k = 0; k < samples; ++k) {
+        c.points.push_back(y);
+        FreeAdvance(integ, y, time / samples);
+      }
+      return c;
+    }
+  }
+  return {};
 }
 
 // Whether two orbits of equal period are the same (some point of b near a's first).
@@ -117,6 +222,14 @@ double StateDistance(const double* a, const double* b, int dim) {
   double s = 0.0;
   for (int j = 0; j < dim; ++j) s += (a[j] - b[j]) * (a[j] - b[j]);
   return std::sqrt(s);
+}
+
+double DistanceTo(const double* p, const Attractor& a) {
+  if (a.cycle_time > 0.0) return DistanceToCycle(p, a.points);
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& q : a.points)
+    best = std::min(best, StateDistance(p, q.data(), static_cast<int>(q.size())));
+  return best;
 }
 
 int AttractorSet::Find(const std::string& name) const {
@@ -235,14 +348,21 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
   AdvanceToPhaseZero(integ, x, phase);
   const auto settled = RunUntilSettled(integ, x, o.max_period, o.settle_tol, o.horizon);
 
-  // Group coarse orbits; one representative per group.
+  // Group coarse orbits; one representative per group. An autonomous
+  // system's samples that the sampled map does not settle on one point are
+  // limit-cycle candidates (their last states, with their counts).
   struct Group {
     Settled rep;
     int count = 0;
   };
   std::vector<Group> groups;
+  std::vector<std::pair<std::vector<double>, int>> cycle_candidates;
   int undecided = 0;
   for (const auto& s : settled) {
+    if (!system->Forced() && s.period != 1) {
+      cycle_candidates.push_back({s.last, 1});
+      continue;
+    }
     if (s.period == 0) {
       ++undecided;
       continue;
@@ -274,6 +394,10 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
     // divides the sampling period, kept as a period-1 orbit).
     const bool fixed_point = !system->Forced() && r.period == 1 &&
                              MovesLessThan(integ, r.points[0], o.merge_tol);
+    if (!system->Forced() && !fixed_point) {
+      cycle_candidates.push_back({r.points[0], groups[g].count});
+      continue;
+    }
     bool merged = false;
     for (auto& a : set.attractors)
       if (SameOrbit(a.points, r.points, o.merge_tol)) {
@@ -290,6 +414,35 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
                             : OrbitMaxAbs(integ, a.points[0], a.period, o.max_abs_samples);
     set.attractors.push_back(std::move(a));
   }
+  // Limit cycles: each candidate joins a cycle it lies near, or its own
+  // cycle is found by first returns to a section.
+  const double max_cycle_time = 100.0 * system->SamplingPeriod();
+  for (const auto& [state, count] : cycle_candidates) {
+    bool merged = false;
+    for (auto& a : set.attractors)
+      if (a.cycle_time > 0.0 &&
+          DistanceToCycle(state.data(), a.points) < 100.0 * o.settle_tol) {
+        a.samples += count;
+        merged = true;
+        break;
+      }
+    if (merged) continue;
+    Cycle c = FindCycle(integ, state, max_cycle_time, o.refine_tol * 1e3, kCycleSamples);
+    if (c.time <= 0.0) {
+      undecided += count;
+      continue;
+    }
+    Attractor a;
+    a.period = 1;
+    a.cycle_time = c.time;
+    a.points = std::move(c.points);
+    a.samples = count;
+    a.max_abs = OrbitMaxAbs(integ, a.points[0], 0, o.max_abs_samples);
+    for (const auto& q : a.points)
+      for (int j = 0; j < dim; ++j) a.max_abs[j] = std::max(a.max_abs[j], std::abs(q[j]));
+    set.attractors.push_back(std::move(a));
+  }
+  set.undecided_samples = undecided;
   OrderAndName(set, system->Forced());
   return set;
 }

@@ -6,6 +6,11 @@
 // per SamplingPeriod(): a stable fixed point is one point that does not move.
 // Nothing here knows any attractor's location.
 //
+// An autonomous system's samples that the sampled map does not settle on a
+// point are followed to a limit cycle: the first returns of the flow to the
+// section through the state normal to the flow converge (within 1e-7) to a
+// point of the cycle, whose return time is the cycle's period.
+//
 // Names, a stable rule: the attractors are ordered by their max |value| of
 // each variable in the variables' order (values within 0.1% of each other
 // count as equal and the next variable decides), then by their centroid (the
@@ -28,15 +33,25 @@ namespace attractor {
 struct Attractor {
   std::string name;  // see the naming rule above
   // Forced: the orbit's period in forcing periods (it has that many points).
-  // Autonomous: 0, a fixed point (one point).
+  // Autonomous: 0, a fixed point (one point), or 1, a limit cycle.
   int period = 1;
-  // Forced: the stroboscopic points at phi = 0; autonomous: the fixed point.
+  // Forced: the stroboscopic points at phi = 0; autonomous: the fixed point,
+  // or kCycleSamples points along the limit cycle, equally spaced in time.
   // Dim() values each.
   std::vector<std::vector<double>> points;
   // Max |value| of each state variable over the orbit (Dim() values).
   std::vector<double> max_abs;
   int samples = 0;  // discovery samples that settled on it
+  // An autonomous limit cycle's period in time units; 0 otherwise.
+  double cycle_time = 0.0;
 };
+
+inline constexpr int kCycleSamples = 64;
+
+// Distance from state p (Dim() values) to the attractor: to its nearest point
+// (fixed points, forced orbits) or to the closed polyline through its points
+// (limit cycles).
+double DistanceTo(const double* p, const Attractor& attractor);
 
 struct AttractorSet {
   std::vector<Attractor> attractors;

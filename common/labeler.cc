@@ -114,17 +114,26 @@ void GroundTruthLabeler::LabelChunk(std::span<const double> obs,
       const double* p = &x[a.index * dim];
       int near = kUndecided;
       double dist = 0.0;
-      for (size_t k = 0; k < as.size() && near == kUndecided; ++k)
+      for (size_t k = 0; k < as.size() && near == kUndecided; ++k) {
+        if (as[k].cycle_time > 0.0) {
+          if ((dist = DistanceTo(p, as[k])) < radius_) near = static_cast<int>(k);
+          continue;
+        }
         for (const auto& q : as[k].points)
           if ((dist = StateDistance(p, q.data(), dim)) < radius_) {
             near = static_cast<int>(k);
             break;
           }
+      }
       // Captured: near the same attractor again and closer than last period
       // (for a period-k orbit the nearest point changes; the distance to the
       // orbit still shrinks on a stable attractor).
       // (A state already on the attractor, within integration noise, counts.)
-      if (near != kUndecided && near == a.candidate && (dist < a.distance || dist < 1e-6)) {
+      // The distance to a sampled limit cycle's polyline does not shrink
+      // monotonically along the cycle: there, staying near counts.
+      const bool cycle = near != kUndecided && as[near].cycle_time > 0.0;
+      if (near != kUndecided && near == a.candidate &&
+          (cycle || dist < a.distance || dist < 1e-6)) {
         ++a.captured;
       } else {
         a.candidate = near;

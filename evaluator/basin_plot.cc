@@ -114,6 +114,13 @@ void RunBasinsPlot(const BasinsPlotCommand& command, std::ostream& out) {
     };
     // Per forcing period (each starting at phase 0): the samples, then the
     // points at the slice phases in order.
+    // A limit cycle (autonomous): its sampled loop; its first point as the dot.
+    if (att.cycle_time > 0.0) {
+      for (const auto& q : att.points) line_file << q[0] << " " << q[1] << "\n";
+      line_file << x[0] << " " << x[1] << "\n";
+      for (auto& d : dots) d << x[0] << " " << x[1] << "\n";
+      continue;
+    }
     // A fixed point (period 0): the point itself, at every slice.
     if (att.period == 0) {
       line_file << x[0] << " " << x[1] << "\n";

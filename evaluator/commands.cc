@@ -125,8 +125,10 @@ void RunAttractors(const AttractorsCommand& command, std::ostream& out) {
       const ProportionInterval ci = WilsonInterval(a.samples, n);
       Json max_abs = Json::object();
       for (size_t j = 0; j < vars.size() && j < a.max_abs.size(); ++j) max_abs[vars[j]] = a.max_abs[j];
+      // period: forcing periods (forced), the cycle's time (autonomous
+      // cycle), 0 (fixed point).
       attractors.push_back({{"name", a.name},
-                            {"period", a.period},
+                            {"period", a.cycle_time > 0.0 ? Json(a.cycle_time) : Json(a.period)},
                             {"points", a.points},
                             {"max_abs", max_abs},
                             {"basin_fraction", n > 0 ? double(a.samples) / n : 0.0},

@@ -1,6 +1,7 @@
 #include "common/basins/basin_model.h"
 
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 #include "common/atomic_file.h"
@@ -79,6 +80,7 @@ std::vector<pb::Attractor> ToProto(const AttractorSet& set) {
       for (double v : point) p.add_points(v);
     p.set_max_abs_x(a.max_abs.empty() ? 0.0 : a.max_abs[0]);
     for (double v : a.max_abs) p.add_max_abs(v);
+    p.set_cycle_time(a.cycle_time);
     p.set_samples(static_cast<uint32_t>(a.samples));
     out.push_back(std::move(p));
   }
@@ -89,15 +91,21 @@ AttractorSet AttractorsFromProto(const google::protobuf::RepeatedPtrField<pb::At
                                  int dim) {
   AttractorSet set;
   for (const pb::Attractor& p : list) {
-    // A period-k orbit has k points, a fixed point (period 0) one.
-    const int count = std::max<int>(1, static_cast<int>(p.period()));
-    if (p.period() > 1000 || p.points_size() != count * dim ||
-        (p.max_abs_size() != 0 && p.max_abs_size() != dim))
+    // A period-k orbit has k points, a fixed point (period 0) one, a limit
+    // cycle (cycle_time > 0) its samples.
+    const bool cycle = p.cycle_time() > 0.0;
+    const int count = cycle ? p.points_size() / std::max(1, dim)
+                            : std::max<int>(1, static_cast<int>(p.period()));
+    if (p.period() > 1000 || count < 1 || p.points_size() != count * dim ||
+        (p.max_abs_size() != 0 && p.max_abs_size() != dim) || !std::isfinite(p.cycle_time()))
       throw InputError("attractor '" + p.name() + "' has " + std::to_string(p.points_size()) +
-                       " point values for period " + std::to_string(p.period()));
+                       " point values for period " + std::to_string(p.period()) + " and " +
+                       std::to_string(p.max_abs_size()) + " max |value|s (state dimension " +
+                       std::to_string(dim) + ")");
     Attractor a;
     a.name = p.name();
     a.period = static_cast<int>(p.period());
+    a.cycle_time = p.cycle_time();
     for (int k = 0; k < count; ++k)
       a.points.emplace_back(p.points().begin() + k * dim, p.points().begin() + (k + 1) * dim);
     // Files from before max_abs: the first variable's only.

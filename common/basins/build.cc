@@ -112,12 +112,7 @@ GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
   grid.domain = system.DefaultDomain();
   grid.sizes = ParseGridSizes(o.grid == "auto" ? AutoGridText(grid.domain.size()) : o.grid,
                               grid.domain.size());
-  double points = 1.0;
-  for (int n : grid.sizes) points *= n;
-  if (points > kMaxGridPoints)
-    throw InputError("a grid of " + Fmt("%.3g", points) + " points (" + SizesText(grid) +
-                     ") is too large (limit " + Fmt("%.0f", kMaxGridPoints) +
-                     "): a full grid grows as N^d; pass a coarser --grid");
+
   SystemConfig with_domain = o.system;
   for (const std::string& d : o.domain) {
     const auto [name, iv] = ParseDomainAssignment(d);
@@ -125,6 +120,11 @@ GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
   }
   grid.domain = ResolveDomain(system, with_domain);
   Validate(grid, system);
+  // Memory allows more labels than time does: each is a free simulation.
+  if (const double points = static_cast<double>(GridPoints(grid)); points > kMaxGridPoints)
+    throw InputError("a grid of " + Fmt("%.3g", points) + " labels (" + SizesText(grid) +
+                     ") is too many to simulate (limit " + Fmt("%.0f", kMaxGridPoints) +
+                     "): a full grid grows as N^d; pass a coarser --grid");
   const int refine = RefineOf(o, grid.sizes.size());
   if (kind == ClassifierKind::kFast && refine > 1) Validate(RefineGrid(grid, refine), system);
   CheckWritableDirectory(o.out_path);

@@ -162,8 +162,8 @@ void BM_FastClassify(benchmark::State& state) {
     labels[i] = std::sin(0.3 * std::hypot(p[0], p[1]) + std::atan2(p[1], p[0]) + p[2]) > 0;
   }
   AttractorSet set;
-  set.attractors.push_back({"SA", 1, {{-1.06, 0.23}}, {1.07}, 1});
-  set.attractors.push_back({"LA", 1, {{3.18, 6.90}}, {6.0}, 1});
+  set.attractors.push_back({"SA", 1, {{-1.06, 0.23}}, {1.07, 1.49}, 1});
+  set.attractors.push_back({"LA", 1, {{3.18, 6.90}}, {6.0, 7.65}, 1});
   FastClassifier classifier(grid, labels, set);
   const int n = 4096;
   Rng rng(5);

@@ -23,8 +23,8 @@ std::vector<int8_t> LabelsOf(const GridSpec& grid, F f) {
 
 inline AttractorSet TwoAttractors() {
   AttractorSet set;
-  set.attractors.push_back({"SA", 1, {{-1.0, 0.2}}, {1.0}, 1});
-  set.attractors.push_back({"LA", 1, {{3.0, 6.9}}, {6.0}, 1});
+  set.attractors.push_back({"SA", 1, {{-1.0, 0.2}}, {1.0, 1.5}, 1});
+  set.attractors.push_back({"LA", 1, {{3.0, 6.9}}, {6.0, 7.6}, 1});
   return set;
 }
 
