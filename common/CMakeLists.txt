@@ -6,9 +6,11 @@ add_library(attractor_common STATIC
   config.cc
   duffing.cc
   episode.cc
+  expression.cc
   integrator.cc
   labeler.cc
   proto_convert.cc
+  system_file.cc
   systems.cc
 )
 target_include_directories(attractor_common PUBLIC ${PROJECT_SOURCE_DIR})

@@ -76,6 +76,13 @@ class DynamicalSystem {
   // rescaling factor the integrator uses to give each state its own duration.
   virtual void Rhs(int n, const double* x, const double* u, const double* cos_phi,
                    const double* sin_phi, const double* scale, double* dxdt) const = 0;
+
+  // One line on why f is not finite at state x (Dim() values), control u and
+  // phase phi (0 if autonomous), for error messages: BatchIntegrator calls it
+  // for the first offending state when Rhs gave a non-finite derivative, and
+  // throws it if the step then fails. Default: "right-hand side of 'NAME' is
+  // not finite at x=..., v=..., phi=..., a=..."; file systems name the equation.
+  virtual std::string ExplainNonFinite(const double* x, double u, double phi) const;
 };
 
 using SystemPtr = std::shared_ptr<const DynamicalSystem>;
@@ -83,6 +90,10 @@ using SystemPtr = std::shared_ptr<const DynamicalSystem>;
 inline double DynamicalSystem::SamplingPeriod() const {
   return Forced() ? 2.0 * 3.14159265358979323846 / ForcingFrequency() : 1.0;
 }
+
+// "x=1.5, v=-2, phi=0.3, a=0" (phi only if forced; %g). Defined in integrator.cc,
+// with DynamicalSystem::ExplainNonFinite.
+std::string DescribeState(const DynamicalSystem& system, const double* x, double u, double phi);
 
 // The forcing phase of an observation: its last value for a forced system,
 // 0 for an autonomous one.

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <vector>
 
@@ -35,6 +36,27 @@ void Check(int flag, const char* what) {
 enum class Method { kErk, kCvodeAdams };
 
 }  // namespace
+
+std::string DescribeState(const DynamicalSystem& system, const double* x, double u, double phi) {
+  const std::vector<std::string> names = system.Variables();
+  std::string s;
+  char buf[64];
+  for (int j = 0; j < system.Dim(); ++j) {
+    std::snprintf(buf, sizeof buf, "%s=%g, ", j < static_cast<int>(names.size()) ? names[j].c_str()
+                                                                                 : "?", x[j]);
+    s += buf;
+  }
+  if (system.Forced()) {
+    std::snprintf(buf, sizeof buf, "phi=%g, ", phi);
+    s += buf;
+  }
+  std::snprintf(buf, sizeof buf, "a=%g", u);
+  return s + buf;
+}
+
+std::string DynamicalSystem::ExplainNonFinite(const double* x, double u, double phi) const {
+  return "right-hand side of '" + Name() + "' is not finite at " + DescribeState(*this, x, u, phi);
+}
 
 void Validate(const IntegratorOptions& o) {
   if (o.method != "dp5" && o.method != "fehlberg8" && o.method != "cvode-adams")
@@ -72,6 +94,9 @@ struct BatchIntegrator::Impl {
   double omega = 0.0;
   bool uniform_scale = true;
   std::vector<double> cos0, sin0, u, scale, cos_phi, sin_phi;
+  // Why the last non-finite derivative of this Evolve call was not finite
+  // (DynamicalSystem::ExplainNonFinite), or empty.
+  std::string nonfinite;
 
   ~Impl() { FreeSolver(); if (ctx) SUNContext_Free(&ctx); }
 
@@ -94,6 +119,7 @@ struct BatchIntegrator::Impl {
     sunrealtype tret = 0.0;
     int flag;
     long s0 = 0, e0 = 0, s1 = 0, e1 = 0;
+    nonfinite.clear();
     if (method == Method::kErk) {
       ERKStepGetNumSteps(mem, &s0);
       ERKStepGetNumRhsEvals(mem, &e0);
@@ -115,6 +141,9 @@ struct BatchIntegrator::Impl {
     if (flag < 0) {
       // Rebuilt on the next Advance: the solver may be in an unusable state.
       FreeSolver();
+      if (!nonfinite.empty())
+        throw std::runtime_error(nonfinite + " (integration failed, SUNDIALS flag " +
+                                 std::to_string(flag) + ")");
       throw std::runtime_error("integration failed (SUNDIALS flag " + std::to_string(flag) +
                                "): state diverged or too many steps");
     }
@@ -143,9 +172,23 @@ struct BatchIntegrator::Impl {
     }
     self->system->Rhs(n, NV_DATA_S(y), self->u.data(), self->cos_phi.data(),
                       self->sin_phi.data(), self->scale.data(), NV_DATA_S(ydot));
+    const double* yd = NV_DATA_S(ydot);
     for (sunindextype i = 0, m = NV_LENGTH_S(y); i < m; ++i)
-      if (!std::isfinite(NV_DATA_S(ydot)[i])) return 1;  // recoverable: step is retried smaller
+      if (!std::isfinite(yd[i])) {
+        self->Explain(static_cast<int>(i / self->system->Dim()), NV_DATA_S(y));
+        return 1;  // recoverable: step is retried smaller
+      }
     return 0;
+  }
+
+  // Records why state k's derivative (at the phases just computed) is not finite.
+  void Explain(int k, const double* y) {
+    double phi = 0.0;
+    if (system->Forced()) {
+      phi = std::atan2(sin_phi[k], cos_phi[k]);
+      if (phi < 0.0) phi += 2.0 * M_PI;
+    }
+    nonfinite = system->ExplainNonFinite(y + static_cast<size_t>(k) * system->Dim(), u[k], phi);
   }
 
   void BuildSolver(int batch, int dim, const IntegratorOptions& o) {

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/errors.h"
+#include "common/system_file.h"
 #include "common/systems.h"
 
 namespace attractor {
@@ -11,6 +12,7 @@ pb::SystemSpec ToProto(const DynamicalSystem& system, const Domain& domain) {
   pb::SystemSpec s;
   s.set_name(system.Name());
   s.set_schema_version(kSystemSpecSchema);
+  s.set_definition(system.Definition());
   for (const auto& p : system.Params()) {
     auto* q = s.add_params();
     q->set_name(p.name);
@@ -32,7 +34,15 @@ SystemPtr SystemFromProto(const pb::SystemSpec& spec, Domain* domain) {
                      ", this build reads " + std::to_string(kSystemSpecSchema));
   std::map<std::string, double> params;
   for (const auto& p : spec.params()) params[p.name()] = p.value();
-  SystemPtr sys = MakeSystem(spec.name(), params);
+  SystemPtr sys;
+  if (spec.definition().empty()) {
+    sys = MakeSystem(spec.name(), params);
+  } else {
+    sys = SystemFromDefinition(spec.definition(), params);
+    if (sys->Name() != spec.name())
+      throw InputError("system spec '" + spec.name() + "' carries the definition of '" +
+                       sys->Name() + "'");
+  }
   Domain d;
   for (const auto& iv : spec.domain()) d.push_back({iv.name(), iv.lo(), iv.hi(), iv.periodic()});
   if (!d.empty()) ValidateDomain(d, *sys);
@@ -52,6 +62,9 @@ void CheckSameSystem(const pb::SystemSpec& expected, const pb::SystemSpec& got) 
       throw InputError("made for " + g.name() + "=" + std::to_string(g.value()) + ", expected " +
                        e.name() + "=" + std::to_string(e.value()));
   }
+  if (expected.definition() != got.definition())
+    throw InputError("made for another system definition (equations differ) of '" + got.name() +
+                     "'");
 }
 
 pb::EpisodeConfig ToProto(const EpisodeConfig& c, const AttractorSet& attractors) {

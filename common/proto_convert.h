@@ -17,11 +17,14 @@ namespace attractor {
 inline constexpr uint32_t kSystemSpecSchema = 1;
 
 pb::SystemSpec ToProto(const DynamicalSystem& system, const Domain& domain);
-// Rebuilds the system a spec describes. Throws InputError naming what is wrong:
-// another schema version, an unknown system or parameter, a bad domain.
+// Rebuilds the system a spec describes: from its definition (a file-defined
+// system, SystemFromDefinition with the spec's parameters) or by name (a
+// built-in). Throws InputError naming what is wrong: another schema version,
+// an unknown system or parameter, a bad definition, a bad domain.
 SystemPtr SystemFromProto(const pb::SystemSpec& spec, Domain* domain = nullptr);
-// Throws InputError naming the first parameter that differs (for files and
-// samples made for another system or other parameters).
+// Throws InputError naming the first parameter that differs, or "another
+// system definition (equations differ)" (for files and samples made for
+// another system, other parameters or other equations).
 void CheckSameSystem(const pb::SystemSpec& expected, const pb::SystemSpec& got);
 
 pb::EpisodeConfig ToProto(const EpisodeConfig& config, const AttractorSet& attractors);
