@@ -646,11 +646,12 @@ class Compiler {
   void Emit(Op op, int dst, int a, int b, double c) { body_.push_back({op, dst, a, b, c}); }
   static Val Const(double c) { return {true, c, -1, false}; }
 
-  // dst = op(operands): reuses an operand's scratch register if it has one.
+  // dst = op(operands) into a register that is neither operand (so that the
+  // evaluator's loops may declare dst __restrict and vectorize).
   Val EmitOp(Op op, const Val& a, const Val* b, double c) {
+    const int r = Alloc();
     Release(a);
     if (b) Release(*b);
-    const int r = Alloc();
     Emit(op, r, a.slot, b ? b->slot : 0, c);
     return {false, 0.0, r, true};
   }
@@ -815,21 +816,175 @@ ExprProgram::ExprProgram(const std::vector<Expression>& equations, std::span<con
 namespace {
 
 // Loops of one instruction over a chunk of m states.
-#define ATTRACTOR_LOOP(expr) \
-  for (int i = 0; i < m; ++i) d[i] = (expr)
+// d[i] = f(a[i], b[i]) over a chunk. The parameters are __restrict (GCC
+// honours it on parameters, also once inlined): the compiler never writes an
+// operand's register (Compiler::EmitOp); a and b are only read.
+template <int kFixed, typename F>
+inline void Map(int m_runtime, double* __restrict d, const double* __restrict a,
+                const double* __restrict b, F f) {
+  const int m = kFixed > 0 ? kFixed : m_runtime;
+  for (int i = 0; i < m; ++i) d[i] = f(a[i], b[i]);
+}
+
+// d[i] = x[i*dim + j]: one variable of a chunk of states.
+template <int kFixed>
+inline void GatherLoop(int m_runtime, double* __restrict d, const double* __restrict x, int dim,
+                       int j) {
+  const int m = kFixed > 0 ? kFixed : m_runtime;
+  for (int i = 0; i < m; ++i) d[i] = x[i * dim + j];
+}
+
+// y[i*dim + j] = s[i] * a[i] (s == nullptr: 1).
+template <int kFixed>
+inline void StoreLoop(int m_runtime, double* __restrict y, const double* __restrict a,
+                      const double* __restrict s, int dim, int j) {
+  const int m = kFixed > 0 ? kFixed : m_runtime;
+  if (s)
+    for (int i = 0; i < m; ++i) y[i * dim + j] = s[i] * a[i];
+  else
+    for (int i = 0; i < m; ++i) y[i * dim + j] = a[i];
+}
+
+// The phase in [0, 2 pi) from its cosine and sine.
+inline double Phase(double c, double s) {
+  const double p = std::atan2(s, c);
+  return p < 0.0 ? p + 2.0 * std::numbers::pi : p;
+}
+
+#define ATTRACTOR_LOOP(expr)                        \
+  Map<kFixed>(m, d, a, b, [=](double p, double q) { \
+    (void)p, (void)q;                               \
+    return (expr);                                  \
+  })
+
+// One chunk of m states (m == kFixed if kFixed > 0: loops of a constant trip
+// count for full chunks, which the compiler vectorizes without remainders).
+template <int kFixed>
+void RunChunk(const std::vector<Instr>& code, double* const* table, int m_runtime, int dim,
+              const double* xb, const double* scale, double* yb) {
+  const int m = kFixed > 0 ? kFixed : m_runtime;
+  for (const Instr& in : code) {
+    if (in.op == Op::kGather) {
+      GatherLoop<kFixed>(m, table[in.dst], xb, dim, in.a);
+      continue;
+    }
+    if (in.op == Op::kStore) {
+      StoreLoop<kFixed>(m, yb, table[in.a], scale, dim, in.dst);
+      continue;
+    }
+    double* d = table[in.dst];
+    const double* a = table[in.a];
+    const double* b = in.op >= Op::kAdd && in.op <= Op::kMax ? table[in.b] : a;
+    const double c = in.c;
+    switch (in.op) {
+      case Op::kGather:
+      case Op::kStore:
+        break;
+      case Op::kPhi:
+        b = table[in.b];
+        ATTRACTOR_LOOP(Phase(p, q));
+        break;
+      case Op::kConst:
+        ATTRACTOR_LOOP(c);
+        break;
+      case Op::kNeg:
+        ATTRACTOR_LOOP(-p);
+        break;
+      case Op::kAdd:
+        ATTRACTOR_LOOP(p + q);
+        break;
+      case Op::kSub:
+        ATTRACTOR_LOOP(p - q);
+        break;
+      case Op::kMul:
+        ATTRACTOR_LOOP(p * q);
+        break;
+      case Op::kDiv:
+        ATTRACTOR_LOOP(p / q);
+        break;
+      case Op::kPow:
+        ATTRACTOR_LOOP(std::pow(p, q));
+        break;
+      case Op::kMin:
+        ATTRACTOR_LOOP(Min(p, q));
+        break;
+      case Op::kMax:
+        ATTRACTOR_LOOP(Max(p, q));
+        break;
+      case Op::kAddC:
+        ATTRACTOR_LOOP(p + c);
+        break;
+      case Op::kMulC:
+        ATTRACTOR_LOOP(p * c);
+        break;
+      case Op::kDivRC:
+        ATTRACTOR_LOOP(p / c);
+        break;
+      case Op::kPowRC:
+        ATTRACTOR_LOOP(std::pow(p, c));
+        break;
+      case Op::kMinC:
+        ATTRACTOR_LOOP(Min(p, c));
+        break;
+      case Op::kMaxC:
+        ATTRACTOR_LOOP(Max(p, c));
+        break;
+      case Op::kSubCR:
+        ATTRACTOR_LOOP(c - p);
+        break;
+      case Op::kDivCR:
+        ATTRACTOR_LOOP(c / p);
+        break;
+      case Op::kPowCR:
+        ATTRACTOR_LOOP(std::pow(c, p));
+        break;
+      case Op::kSin:
+        ATTRACTOR_LOOP(std::sin(p));
+        break;
+      case Op::kCos:
+        ATTRACTOR_LOOP(std::cos(p));
+        break;
+      case Op::kTan:
+        ATTRACTOR_LOOP(std::tan(p));
+        break;
+      case Op::kExp:
+        ATTRACTOR_LOOP(std::exp(p));
+        break;
+      case Op::kLog:
+        ATTRACTOR_LOOP(std::log(p));
+        break;
+      case Op::kSqrt:
+        ATTRACTOR_LOOP(std::sqrt(p));
+        break;
+      case Op::kAbs:
+        ATTRACTOR_LOOP(std::abs(p));
+        break;
+      case Op::kTanh:
+        ATTRACTOR_LOOP(std::tanh(p));
+        break;
+    }
+  }
+}
 
 }  // namespace
 
 void ExprProgram::Run(int n, const double* x, const double* u, const double* cos_phi,
                       const double* sin_phi, const double* scale, double* dxdt) const {
-  // Registers, then the three inputs: one pointer per slot.
-  thread_local std::vector<double> scratch;
-  const size_t need = static_cast<size_t>(registers_) * kChunk;
-  if (scratch.size() < need) scratch.resize(need);
-  thread_local std::vector<double*> slots;
-  slots.resize(registers_ + 3);
-  for (int r = 0; r < registers_; ++r) slots[r] = scratch.data() + static_cast<size_t>(r) * kChunk;
-  double** const table = slots.data();
+  // Registers (on the stack when few), then the three inputs: a pointer per slot.
+  constexpr int kStackRegisters = 32;
+  alignas(64) double stack[kStackRegisters * kChunk];
+  double* stack_table[kStackRegisters + 3];
+  thread_local std::vector<double> heap;
+  thread_local std::vector<double*> heap_table;
+  double* regs = stack;
+  double** table = stack_table;
+  if (registers_ > kStackRegisters) {
+    heap.resize(static_cast<size_t>(registers_) * kChunk);
+    heap_table.resize(registers_ + 3);
+    regs = heap.data();
+    table = heap_table.data();
+  }
+  for (int r = 0; r < registers_; ++r) table[r] = regs + static_cast<size_t>(r) * kChunk;
   const int dim = dim_;
   for (int base = 0; base < n; base += kChunk) {
     const int m = std::min(kChunk, n - base);
@@ -838,118 +993,11 @@ void ExprProgram::Run(int n, const double* x, const double* u, const double* cos
     table[registers_ + 2] = sin_phi ? const_cast<double*>(sin_phi + base) : nullptr;
     const double* xb = x + static_cast<size_t>(base) * dim;
     double* yb = dxdt + static_cast<size_t>(base) * dim;
-    for (const Instr& in : code_) {
-      if (in.op == Op::kGather) {
-        double* d = table[in.dst];
-        const int j = in.a;
-        for (int i = 0; i < m; ++i) d[i] = xb[i * dim + j];
-        continue;
-      }
-      if (in.op == Op::kStore) {
-        const double* a = table[in.a];
-        const int j = in.dst;
-        if (scale) {
-          const double* s = scale + base;
-          for (int i = 0; i < m; ++i) yb[i * dim + j] = s[i] * a[i];
-        } else {
-          for (int i = 0; i < m; ++i) yb[i * dim + j] = a[i];
-        }
-        continue;
-      }
-      double* d = table[in.dst];
-      const double* a = table[in.a];
-      const double* b = table[in.b];
-      const double c = in.c;
-      switch (in.op) {
-        case Op::kGather:
-        case Op::kStore:
-          break;
-        case Op::kPhi:
-          for (int i = 0; i < m; ++i) {
-            const double p = std::atan2(b[i], a[i]);
-            d[i] = p < 0.0 ? p + 2.0 * std::numbers::pi : p;
-          }
-          break;
-        case Op::kConst:
-          ATTRACTOR_LOOP(c);
-          break;
-        case Op::kNeg:
-          ATTRACTOR_LOOP(-a[i]);
-          break;
-        case Op::kAdd:
-          ATTRACTOR_LOOP(a[i] + b[i]);
-          break;
-        case Op::kSub:
-          ATTRACTOR_LOOP(a[i] - b[i]);
-          break;
-        case Op::kMul:
-          ATTRACTOR_LOOP(a[i] * b[i]);
-          break;
-        case Op::kDiv:
-          ATTRACTOR_LOOP(a[i] / b[i]);
-          break;
-        case Op::kPow:
-          ATTRACTOR_LOOP(std::pow(a[i], b[i]));
-          break;
-        case Op::kMin:
-          ATTRACTOR_LOOP(Min(a[i], b[i]));
-          break;
-        case Op::kMax:
-          ATTRACTOR_LOOP(Max(a[i], b[i]));
-          break;
-        case Op::kAddC:
-          ATTRACTOR_LOOP(a[i] + c);
-          break;
-        case Op::kMulC:
-          ATTRACTOR_LOOP(a[i] * c);
-          break;
-        case Op::kDivRC:
-          ATTRACTOR_LOOP(a[i] / c);
-          break;
-        case Op::kPowRC:
-          ATTRACTOR_LOOP(std::pow(a[i], c));
-          break;
-        case Op::kMinC:
-          ATTRACTOR_LOOP(Min(a[i], c));
-          break;
-        case Op::kMaxC:
-          ATTRACTOR_LOOP(Max(a[i], c));
-          break;
-        case Op::kSubCR:
-          ATTRACTOR_LOOP(c - a[i]);
-          break;
-        case Op::kDivCR:
-          ATTRACTOR_LOOP(c / a[i]);
-          break;
-        case Op::kPowCR:
-          ATTRACTOR_LOOP(std::pow(c, a[i]));
-          break;
-        case Op::kSin:
-          ATTRACTOR_LOOP(std::sin(a[i]));
-          break;
-        case Op::kCos:
-          ATTRACTOR_LOOP(std::cos(a[i]));
-          break;
-        case Op::kTan:
-          ATTRACTOR_LOOP(std::tan(a[i]));
-          break;
-        case Op::kExp:
-          ATTRACTOR_LOOP(std::exp(a[i]));
-          break;
-        case Op::kLog:
-          ATTRACTOR_LOOP(std::log(a[i]));
-          break;
-        case Op::kSqrt:
-          ATTRACTOR_LOOP(std::sqrt(a[i]));
-          break;
-        case Op::kAbs:
-          ATTRACTOR_LOOP(std::abs(a[i]));
-          break;
-        case Op::kTanh:
-          ATTRACTOR_LOOP(std::tanh(a[i]));
-          break;
-      }
-    }
+    const double* sb = scale ? scale + base : nullptr;
+    if (m == kChunk)
+      RunChunk<kChunk>(code_, table, m, dim, xb, sb, yb);
+    else
+      RunChunk<0>(code_, table, m, dim, xb, sb, yb);
   }
 }
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "common/attractors.h"
@@ -30,10 +31,18 @@ std::shared_ptr<testing::FunctionClassifier> NeverTarget() {
 // The action of env i at step k: varied, often at the bound.
 double Action(int i, long k) { return 5.0 * std::sin(0.37 * k + i); }
 
+// The built-in Duffing written as a system file (deploy/systems/duffing.toml).
+SystemPtr FileDuffing() {
+  static const SystemPtr sys =
+      MakeSystem(std::string(ATTRACTOR_SOURCE_DIR) + "/deploy/systems/duffing.toml");
+  return sys;
+}
+
 // Final observations of one full episode (Phase 1, then 80 control steps) of
 // n environments with seeds 0..n-1.
-std::vector<double> Episode(const IntegratorOptions& opts, int n) {
-  EnvBatch envs(MakeSystem("duffing"), NeverTarget(), EpisodeConfig{}, n, opts);
+std::vector<double> Episode(const IntegratorOptions& opts, int n,
+                            SystemPtr sys = MakeSystem("duffing")) {
+  EnvBatch envs(sys, NeverTarget(), EpisodeConfig{}, n, opts);
   std::vector<uint64_t> seeds(n);
   for (int i = 0; i < n; ++i) seeds[i] = i;
   envs.Reset(seeds);
@@ -47,10 +56,10 @@ std::vector<double> Episode(const IntegratorOptions& opts, int n) {
 }
 
 // Max state error of an episode against an rtol = atol = 1e-12 reference.
-double EpisodeError(const IntegratorOptions& opts, int n) {
+double EpisodeError(const IntegratorOptions& opts, int n, SystemPtr sys) {
   IntegratorOptions ref;
   ref.rtol = ref.atol = 1e-12;
-  const auto a = Episode(opts, n), b = Episode(ref, n);
+  const auto a = Episode(opts, n, sys), b = Episode(ref, n, sys);
   double m = 0.0;
   for (size_t i = 0; i < a.size(); ++i)
     if (i % 3 != 2) m = std::max(m, std::abs(a[i] - b[i]));  // x and v, not phase
@@ -62,8 +71,9 @@ double EpisodeError(const IntegratorOptions& opts, int n) {
 // action. The reward classifier is a constant fake (never the target, so every
 // episode runs all its steps): this measures integration and episode logic;
 // classifiers have benchmarks of their own.
-void RunEnvSteps(benchmark::State& state, int n, const IntegratorOptions& opts) {
-  EnvBatch envs(MakeSystem("duffing"), NeverTarget(), EpisodeConfig{}, n, opts);
+void RunEnvSteps(benchmark::State& state, int n, const IntegratorOptions& opts,
+                 SystemPtr sys = MakeSystem("duffing")) {
+  EnvBatch envs(sys, NeverTarget(), EpisodeConfig{}, n, opts);
   std::vector<uint64_t> seeds(n);
   uint64_t episode = 0;
   auto reset = [&] {
@@ -90,7 +100,7 @@ void RunEnvSteps(benchmark::State& state, int n, const IntegratorOptions& opts) 
   state.SetItemsProcessed(steps);
   state.counters["rhs_evals_per_call"] =
       static_cast<double>(s1.rhs_evals - s0.rhs_evals) / std::max<long>(1, s1.calls - s0.calls);
-  state.counters["max_err_episode"] = EpisodeError(opts, std::min(n, 200));
+  state.counters["max_err_episode"] = EpisodeError(opts, std::min(n, 200), sys);
   char label[64];
   std::snprintf(label, sizeof label, "%s rtol=%g atol=%g", opts.method.c_str(), opts.rtol,
                 opts.atol);
@@ -100,6 +110,45 @@ void RunEnvSteps(benchmark::State& state, int n, const IntegratorOptions& opts) 
 // The default options. Arg: batch size.
 void BM_EnvStep(benchmark::State& state) { RunEnvSteps(state, state.range(0), {}); }
 BENCHMARK(BM_EnvStep)->Arg(1)->Arg(1000)->Unit(benchmark::kMicrosecond);
+
+// The same with the built-in Duffing as a system file (the batched expression
+// bytecode, common/expression.h). Counter max_diff_builtin: the largest state
+// difference after a whole episode (200 envs at most) against the built-in;
+// the summary after the table prints the speed ratio file/built-in.
+void BM_EnvStepFile(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  RunEnvSteps(state, n, {}, FileDuffing());
+  const auto a = Episode({}, std::min(n, 200), FileDuffing()), b = Episode({}, std::min(n, 200));
+  double m = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) m = std::max(m, std::abs(a[i] - b[i]));
+  state.counters["max_diff_builtin"] = m;
+}
+BENCHMARK(BM_EnvStepFile)->Arg(1)->Arg(1000)->Unit(benchmark::kMicrosecond);
+
+// The right-hand side alone: time per state of one batched Rhs call over n
+// random states. Args: 0 built-in Duffing, 1 the same as a system file; n.
+void BM_Rhs(benchmark::State& state) {
+  const SystemPtr sys = state.range(0) ? FileDuffing() : MakeSystem("duffing");
+  const int n = static_cast<int>(state.range(1));
+  Rng rng(3);
+  std::vector<double> x(2 * n), u(n), c(n), s(n), scale(n, 1.0), f(2 * n);
+  for (int i = 0; i < n; ++i) {
+    x[2 * i] = rng.Uniform(-10, 10);
+    x[2 * i + 1] = rng.Uniform(-15, 15);
+    u[i] = rng.Uniform(-4, 4);
+    const double phi = rng.Uniform(0, 2 * M_PI);
+    c[i] = std::cos(phi);
+    s[i] = std::sin(phi);
+  }
+  for (auto _ : state) {
+    sys->Rhs(n, x.data(), u.data(), c.data(), s.data(), scale.data(), f.data());
+    benchmark::DoNotOptimize(f.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+  state.SetLabel(state.range(0) ? "file" : "built-in");
+}
+BENCHMARK(BM_Rhs)->ArgsProduct({{0, 1}, {1, 64, 1000}});
 
 // The measurement behind the default method and tolerance, batch 1000.
 // Args: method index (dp5, fehlberg8, cvode-adams), tolerance in
@@ -339,4 +388,63 @@ BENCHMARK(BM_PolicyBroadcastLatency)->Unit(benchmark::kMicrosecond)->UseRealTime
 }  // namespace attractor::dds
 // ---- end of DDS block.
 
-BENCHMARK_MAIN();
+// ---- main: the default console table, then the file/built-in summary (for a
+// fair ratio on a busy machine: --benchmark_repetitions=5
+// --benchmark_enable_random_interleaving=true; the medians are compared).
+#include <unistd.h>
+
+#include <map>
+#include <set>
+#include <string>
+
+namespace {
+
+// The console reporter that also keeps each run's items/s and counters.
+class SummaryReporter : public benchmark::ConsoleReporter {
+ public:
+  using benchmark::ConsoleReporter::ConsoleReporter;
+  // With --benchmark_repetitions, the median aggregate is kept.
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& r : runs) {
+      const std::string name = r.run_name.str();
+      if (r.run_type == Run::RT_Aggregate && r.aggregate_name == "median") {
+        counters_[name] = r.counters;
+        medians_.insert(name);
+      } else if (r.run_type == Run::RT_Iteration && !medians_.count(name)) {
+        counters_[name] = r.counters;
+      }
+    }
+    benchmark::ConsoleReporter::ReportRuns(runs);
+  }
+  // "file/built-in control steps/s" for each batch size both ran with.
+  void PrintFileSummary() const {
+    for (const auto& [name, c] : counters_) {
+      if (name.rfind("BM_EnvStepFile/", 0) != 0) continue;
+      const std::string arg = name.substr(std::string("BM_EnvStepFile/").size());
+      const auto builtin = counters_.find("BM_EnvStep/" + arg);
+      if (builtin == counters_.end()) continue;
+      const double f = c.at("items_per_second"), b = builtin->second.at("items_per_second");
+      const double diff = c.at("max_diff_builtin");
+      std::printf("file/built-in, %s env(s): %.0f / %.0f control steps/s = %.3f (target >= 0.667); "
+                  "episode state difference %.3g (target <= 1e-9)\n",
+                  arg.c_str(), f, b, f / b, diff);
+    }
+  }
+
+ private:
+  std::map<std::string, benchmark::UserCounters> counters_;
+  std::set<std::string> medians_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  SummaryReporter reporter(isatty(STDOUT_FILENO) ? benchmark::ConsoleReporter::OO_ColorTabular
+                                                 : benchmark::ConsoleReporter::OO_Tabular);
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  reporter.PrintFileSummary();
+  benchmark::Shutdown();
+  return 0;
+}

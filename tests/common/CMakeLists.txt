@@ -6,6 +6,8 @@ foreach(name rng duffing integrator attractors labeler episode proto_convert con
   target_link_libraries(${name}_test PRIVATE attractor_common GTest::gtest_main attractor_warnings)
   gtest_discover_tests(${name}_test TEST_PREFIX "common." PROPERTIES TIMEOUT 300)
 endforeach()
+# system_file_test loads the shipped examples in deploy/systems/.
+target_compile_definitions(system_file_test PRIVATE ATTRACTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # One folder per common/ library: its unit tests, a file per source file.
 # attractor_unit_tests(LIBRARY PREFIX NAMES...)

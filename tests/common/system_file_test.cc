@@ -178,6 +178,15 @@ TEST_F(SystemFileTest, DuffingFileAgreesWithTheBuiltIn) {
   EXPECT_LE(diff, 1e-9);
 }
 
+// The shipped examples are the texts above (comments aside).
+TEST_F(SystemFileTest, ShippedExamples) {
+  const std::string dir = std::string(ATTRACTOR_SOURCE_DIR) + "/deploy/systems/";
+  EXPECT_EQ(LoadSystemFile(dir + "double-well.toml")->Definition(),
+            SystemFromDefinition(kDoubleWell)->Definition());
+  EXPECT_EQ(LoadSystemFile(dir + "duffing.toml")->Definition(),
+            SystemFromDefinition(kDuffing)->Definition());
+}
+
 TEST_F(SystemFileTest, DefinitionRoundTrips) {
   SystemPtr sys = LoadSystemFile(Write("dw.toml", kDoubleWell), {{"gamma", 0.25}});
   const std::string def = sys->Definition();
