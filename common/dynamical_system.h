@@ -62,8 +62,9 @@ class DynamicalSystem {
   virtual const std::vector<Param>& Params() const = 0;
   // Default sampling domain of observations; ObsDim() intervals.
   virtual Domain DefaultDomain() const = 0;
-  // Canonical text of a file-defined system (variables, equations, forcing,
-  // sampling period; common/system_file.h), empty for a built-in one. It is
+  // Canonical text of a file-defined system (variables, parameters,
+  // equations, forcing or sampling period, domain; common/system_file.h),
+  // empty for a built-in one. It is
   // carried in the SystemSpec and hashed, so peers and files of another
   // system are refused.
   virtual std::string Definition() const { return {}; }

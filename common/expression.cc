@@ -164,6 +164,15 @@ size_t EditDistance(std::string_view a, std::string_view b) {
   return row[b.size()];
 }
 
+// 'c', or (byte 0xNN) when c is not printable.
+std::string Quoted(char c) {
+  const auto b = static_cast<unsigned char>(c);
+  if (b >= 0x20 && b < 0x7f) return "'" + std::string(1, c) + "'";
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "(byte 0x%02x)", b);
+  return buf;
+}
+
 class Parser {
  public:
   Parser(std::string_view text, const ExprSymbols& symbols) : s_(text), sym_(symbols) {}
@@ -176,8 +185,7 @@ class Parser {
     if (pos_ < s_.size()) {
       const char c = s_[pos_];
       if (c == ')') Fail(pos_, "unmatched ')'");
-      if (!IsNameChar(c) && c != '.' && c != '(')
-        Fail(pos_, "unexpected character '" + std::string(1, c) + "'");
+      if (!IsNameChar(c) && c != '.' && c != '(') Fail(pos_, "unexpected character " + Quoted(c));
       Fail(pos_, "expected an operator before '" + Token(pos_) + "'");
     }
     return e;
@@ -188,7 +196,9 @@ class Parser {
     throw ExpressionError(static_cast<int>(at) + 1, message);
   }
   void Skip() {
-    while (pos_ < s_.size() && (s_[pos_] == ' ' || s_[pos_] == '\t')) ++pos_;
+    while (pos_ < s_.size() &&
+           (s_[pos_] == ' ' || s_[pos_] == '\t' || s_[pos_] == '\n' || s_[pos_] == '\r'))
+      ++pos_;
   }
   bool Eat(char c) {
     Skip();
@@ -289,7 +299,7 @@ class Parser {
     if (c == ',') Fail(pos_, "expected an operand before ','");
     if (c == '*' || c == '/' || c == '^')
       Fail(pos_, "expected an operand before '" + std::string(1, c) + "'");
-    Fail(pos_, "unexpected character '" + std::string(1, c) + "'");
+    Fail(pos_, "unexpected character " + Quoted(c));
   }
   ExprNode Number() {
     const size_t at = pos_;

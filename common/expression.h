@@ -2,7 +2,7 @@
 // a parser, a canonical printer, a reference tree-walking evaluator and a
 // compiler to a batched bytecode that runs at close to compiled speed.
 //
-// Grammar (whitespace is free between tokens):
+// Grammar (whitespace, newlines included, is free between tokens):
 //   expr    := term (('+' | '-') term)*
 //   term    := unary (('*' | '/') unary)*
 //   unary   := ('-' | '+') unary | power

@@ -425,9 +425,10 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       if (builtin == counters_.end()) continue;
       const double f = c.at("items_per_second"), b = builtin->second.at("items_per_second");
       const double diff = c.at("max_diff_builtin");
-      std::printf("file/built-in, %s env(s): %.0f / %.0f control steps/s = %.3f (target >= 0.667); "
-                  "episode state difference %.3g (target <= 1e-9)\n",
-                  arg.c_str(), f, b, f / b, diff);
+      std::printf(
+          "file/built-in, %s env(s): %.0f / %.0f control steps/s = %.3f (target >= 0.667); "
+          "episode state difference %.3g (target <= 1e-9)\n",
+          arg.c_str(), f, b, f / b, diff);
     }
   }
 

@@ -132,6 +132,8 @@ TEST(Expression, ErrorsNameTheColumn) {
   EXPECT_EQ(Error("x + 1e999"), "column 5: number '1e999' is not finite");
   EXPECT_EQ(Error("x # comment"), "column 3: unexpected character '#'");
   EXPECT_EQ(Error("   "), "column 4: empty expression");
+  EXPECT_EQ(Error("x + \x01"), "column 5: unexpected character (byte 0x01)");
+  EXPECT_DOUBLE_EQ(At("x +\n  v"), 1.0);  // a TOML multi-line string
   EXPECT_EQ(Error("min(x v)"), "column 7: expected ',' or ')' in the arguments of min()");
   const ExprSymbols autonomous{{"x"}, {}, false};
   EXPECT_NE(Error("cos(phi)", autonomous)
