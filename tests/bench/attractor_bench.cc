@@ -15,6 +15,7 @@
 #include "common/integrator.h"
 #include "common/labeler.h"
 #include "common/rng.h"
+#include "common/system_file.h"
 #include "common/systems.h"
 #include "fakes/fake_classifiers.h"
 
@@ -149,6 +150,41 @@ void BM_Rhs(benchmark::State& state) {
   state.SetLabel(state.range(0) ? "file" : "built-in");
 }
 BENCHMARK(BM_Rhs)->ArgsProduct({{0, 1}, {1, 64, 1000}});
+
+// The engine not chosen, for comparison: the file's equations evaluated per
+// state by walking the expression tree (Expression::Evaluate, no folding).
+// Arg: n.
+void BM_RhsTreeWalk(benchmark::State& state) {
+  const auto& sys = dynamic_cast<const FileSystem&>(*FileDuffing());
+  ExprSymbols sym{sys.Variables(), {}, true};
+  std::vector<double> params;
+  for (const auto& p : sys.Params()) {
+    sym.parameters.push_back(p.name);
+    params.push_back(p.value);
+  }
+  const Expression e0 = Expression::Parse(sys.Equation(0), sym);
+  const Expression e1 = Expression::Parse(sys.Equation(1), sym);
+  const int n = static_cast<int>(state.range(0));
+  Rng rng(3);
+  std::vector<double> x(2 * n), u(n), phi(n), f(2 * n);
+  for (int i = 0; i < n; ++i) {
+    x[2 * i] = rng.Uniform(-10, 10);
+    x[2 * i + 1] = rng.Uniform(-15, 15);
+    u[i] = rng.Uniform(-4, 4);
+    phi[i] = rng.Uniform(0, 2 * M_PI);
+  }
+  for (auto _ : state) {
+    for (int i = 0; i < n; ++i) {
+      const std::span<const double> xi(&x[2 * i], 2);
+      f[2 * i] = e0.Evaluate(xi, u[i], phi[i], params);
+      f[2 * i + 1] = e1.Evaluate(xi, u[i], phi[i], params);
+    }
+    benchmark::DoNotOptimize(f.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+}
+BENCHMARK(BM_RhsTreeWalk)->Arg(1000);
 
 // The measurement behind the default method and tolerance, batch 1000.
 // Args: method index (dp5, fehlberg8, cvode-adams), tolerance in
