@@ -836,23 +836,58 @@ inline void Map(int m_runtime, double* __restrict d, const double* __restrict a,
   for (int i = 0; i < m; ++i) d[i] = f(a[i], b[i]);
 }
 
-// d[i] = x[i*dim + j]: one variable of a chunk of states.
-template <int kFixed>
-inline void GatherLoop(int m_runtime, double* __restrict d, const double* __restrict x, int dim,
-                       int j) {
+// d[i] = x[i*dim + j]: one variable of a chunk of states (kDim > 0: dim ==
+// kDim, a constant stride the compiler vectorizes with shuffles).
+template <int kFixed, int kDim>
+inline void GatherLoop(int m_runtime, double* __restrict d, const double* __restrict x,
+                       int dim_runtime, int j) {
   const int m = kFixed > 0 ? kFixed : m_runtime;
+  const int dim = kDim > 0 ? kDim : dim_runtime;
   for (int i = 0; i < m; ++i) d[i] = x[i * dim + j];
 }
 
 // y[i*dim + j] = s[i] * a[i] (s == nullptr: 1).
-template <int kFixed>
+template <int kFixed, int kDim>
 inline void StoreLoop(int m_runtime, double* __restrict y, const double* __restrict a,
-                      const double* __restrict s, int dim, int j) {
+                      const double* __restrict s, int dim_runtime, int j) {
   const int m = kFixed > 0 ? kFixed : m_runtime;
+  const int dim = kDim > 0 ? kDim : dim_runtime;
   if (s)
     for (int i = 0; i < m; ++i) y[i * dim + j] = s[i] * a[i];
   else
     for (int i = 0; i < m; ++i) y[i * dim + j] = a[i];
+}
+
+// The strided loops with the common dimensions as constants.
+template <int kFixed>
+void Gather(int m, double* d, const double* x, int dim, int j) {
+  switch (dim) {
+    case 1:
+      return GatherLoop<kFixed, 1>(m, d, x, dim, j);
+    case 2:
+      return GatherLoop<kFixed, 2>(m, d, x, dim, j);
+    case 3:
+      return GatherLoop<kFixed, 3>(m, d, x, dim, j);
+    case 4:
+      return GatherLoop<kFixed, 4>(m, d, x, dim, j);
+    default:
+      return GatherLoop<kFixed, 0>(m, d, x, dim, j);
+  }
+}
+template <int kFixed>
+void Store(int m, double* y, const double* a, const double* s, int dim, int j) {
+  switch (dim) {
+    case 1:
+      return StoreLoop<kFixed, 1>(m, y, a, s, dim, j);
+    case 2:
+      return StoreLoop<kFixed, 2>(m, y, a, s, dim, j);
+    case 3:
+      return StoreLoop<kFixed, 3>(m, y, a, s, dim, j);
+    case 4:
+      return StoreLoop<kFixed, 4>(m, y, a, s, dim, j);
+    default:
+      return StoreLoop<kFixed, 0>(m, y, a, s, dim, j);
+  }
 }
 
 // The phase in [0, 2 pi) from its cosine and sine.
@@ -875,11 +910,11 @@ void RunChunk(const std::vector<Instr>& code, double* const* table, int m_runtim
   const int m = kFixed > 0 ? kFixed : m_runtime;
   for (const Instr& in : code) {
     if (in.op == Op::kGather) {
-      GatherLoop<kFixed>(m, table[in.dst], xb, dim, in.a);
+      Gather<kFixed>(m, table[in.dst], xb, dim, in.a);
       continue;
     }
     if (in.op == Op::kStore) {
-      StoreLoop<kFixed>(m, yb, table[in.a], scale, dim, in.dst);
+      Store<kFixed>(m, yb, table[in.a], scale, dim, in.dst);
       continue;
     }
     double* d = table[in.dst];
@@ -1004,8 +1039,11 @@ void ExprProgram::Run(int n, const double* x, const double* u, const double* cos
     const double* xb = x + static_cast<size_t>(base) * dim;
     double* yb = dxdt + static_cast<size_t>(base) * dim;
     const double* sb = scale ? scale + base : nullptr;
+    // Full chunks, one state (a single environment), the rest.
     if (m == kChunk)
       RunChunk<kChunk>(code_, table, m, dim, xb, sb, yb);
+    else if (m == 1)
+      RunChunk<1>(code_, table, m, dim, xb, sb, yb);
     else
       RunChunk<0>(code_, table, m, dim, xb, sb, yb);
   }
