@@ -149,6 +149,15 @@ std::pair<double, std::vector<double>> FirstReturn(BatchIntegrator& integ,
   return {0.0, {}};
 }
 
+// Largest distance between two points of a sampled cycle.
+double CycleDiameter(const std::vector<std::vector<double>>& points) {
+  double d = 0.0;
+  for (const auto& p : points)
+    for (const auto& q : points)
+      d = std::max(d, StateDistance(p.data(), q.data(), static_cast<int>(p.size())));
+  return d;
+}
+
 // The limit cycle through (or approached from) p: period and samples points
 // along it, or period 0 when the returns do not converge.
 struct Cycle {
@@ -430,6 +439,29 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
     Cycle c = FindCycle(integ, state, max_cycle_time, o.refine_tol * 1e3, kCycleSamples);
     if (c.time <= 0.0) {
       undecided += count;
+      continue;
+    }
+    // A "cycle" narrower than merge_tol is a focus approached on a spiral
+    // (its sampled map turned by about 2 pi / k per period): a fixed point.
+    if (CycleDiameter(c.points) < o.merge_tol) {
+      std::vector<double> centre(dim, 0.0);
+      for (const auto& q : c.points)
+        for (int j = 0; j < dim; ++j) centre[j] += q[j] / c.points.size();
+      bool known = false;
+      for (auto& a : set.attractors)
+        if (a.period == 0 && StateDistance(a.points[0].data(), centre.data(), dim) < o.merge_tol) {
+          a.samples += count;
+          known = true;
+          break;
+        }
+      if (!known) {
+        Attractor a;
+        a.period = 0;
+        a.points = {centre};
+        a.samples = count;
+        a.max_abs = OrbitMaxAbs(integ, centre, 0, o.max_abs_samples);
+        set.attractors.push_back(std::move(a));
+      }
       continue;
     }
     Attractor a;

@@ -158,10 +158,15 @@ void RunAttractors(const AttractorsCommand& command, std::ostream& out) {
   for (const auto& v : vars) out << Printf(" %12s", (v + at).c_str());
   for (const auto& v : vars) out << Printf(" %10s", ("max|" + v + "|").c_str());
   out << "  basin fraction [95% CI]\n";
+  // A limit cycle: its first point, its period in time units.
   for (const Attractor& a : set.attractors) {
     const ProportionInterval ci = WilsonInterval(a.samples, n);
-    for (size_t p = 0; p < a.points.size(); ++p) {
-      out << (p == 0 ? Printf("%-6s %6d", a.name.c_str(), a.period) : Printf("%-6s %6s", "", ""));
+    const size_t rows = a.cycle_time > 0.0 ? 1 : a.points.size();
+    for (size_t p = 0; p < rows; ++p) {
+      const std::string period =
+          a.cycle_time > 0.0 ? Printf("%.4g", a.cycle_time) : std::to_string(a.period);
+      out << (p == 0 ? Printf("%-6s %6s", a.name.c_str(), period.c_str())
+                     : Printf("%-6s %6s", "", ""));
       for (double x : a.points[p]) out << Printf(" %12.6f", x);
       if (p == 0) {
         for (double m : a.max_abs) out << Printf(" %10.6f", m);

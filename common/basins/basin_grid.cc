@@ -36,7 +36,7 @@ uint64_t GridMemoryBytes(const GridSpec& grid) {
 }
 
 void Validate(const GridSpec& grid, const DynamicalSystem& system) {
-  const size_t axes = static_cast<size_t>(system.Dim()) + 1;
+  const size_t axes = static_cast<size_t>(system.ObsDim());
   if (grid.sizes.size() != axes || grid.domain.size() != axes)
     throw InputError("grid needs " + std::to_string(axes) + " axes, got " +
                      std::to_string(grid.sizes.size()));
