@@ -151,6 +151,10 @@ struct BatchIntegrator::Impl {
     std::copy(NV_DATA_S(y), NV_DATA_S(y) + NV_LENGTH_S(y), x.begin());
   }
 
+  // SUNDIALS' own messages are multi-line blocks on stderr; a failure reaches
+  // the caller as one exception (the flag, and the state it failed at).
+  static void QuietErrors(int, const char*, const char*, char*, void*) {}
+
   static int RhsCallback(sunrealtype t, N_Vector y, N_Vector ydot, void* user_data) {
     auto* self = static_cast<Impl*>(user_data);
     const int n = static_cast<int>(self->cos0.size());
@@ -201,6 +205,7 @@ struct BatchIntegrator::Impl {
       mem = ERKStepCreate(RhsCallback, 0.0, y, ctx);
       if (!mem) throw std::runtime_error("SUNDIALS: ERKStepCreate failed");
       Check(ERKStepSetUserData(mem, this), "ERKStepSetUserData");
+      Check(ERKStepSetErrHandlerFn(mem, QuietErrors, nullptr), "ERKStepSetErrHandlerFn");
       Check(ERKStepSStolerances(mem, o.rtol, o.atol), "ERKStepSStolerances");
       Check(ERKStepSetTableNum(mem, static_cast<ARKODE_ERKTableID>(erk_table)),
             "ERKStepSetTableNum");
@@ -210,6 +215,7 @@ struct BatchIntegrator::Impl {
       if (!mem) throw std::runtime_error("SUNDIALS: CVodeCreate failed");
       Check(CVodeInit(mem, RhsCallback, 0.0, y), "CVodeInit");
       Check(CVodeSetUserData(mem, this), "CVodeSetUserData");
+      Check(CVodeSetErrHandlerFn(mem, QuietErrors, nullptr), "CVodeSetErrHandlerFn");
       Check(CVodeSStolerances(mem, o.rtol, o.atol), "CVodeSStolerances");
       Check(CVodeSetMaxNumSteps(mem, o.max_steps), "CVodeSetMaxNumSteps");
       nls = SUNNonlinSol_FixedPoint(y, 0, ctx);

@@ -6,7 +6,7 @@ add_test(NAME examples.double_well_model
                  ${CMAKE_BINARY_DIR} model)
 set_tests_properties(examples.double_well_model PROPERTIES FIXTURES_SETUP double_well_model
                      TIMEOUT 600)
-foreach(case double_well toggle_switch double_well_end_to_end)
+foreach(case double_well toggle_switch double_well_end_to_end bad_input)
   add_test(NAME examples.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/examples_test.sh ${PROJECT_SOURCE_DIR}
                    ${CMAKE_BINARY_DIR} ${case})

@@ -13,6 +13,10 @@
 #                           (its own cache: it builds the model), over local DDS with the
 #                           real processes; then the run's report and figures, and >= 90%
 #                           verified at F = 0.3
+#   bad_input               a system file with a misspelt name: one line naming file, line,
+#                           equation and column, exit 2; a right-hand side that turns NaN
+#                           at run time: one line naming the equation and the state, exit
+#                           1, and the file `basins build --out` would have replaced is intact
 # Outcomes come from summary.json (jq) and the run's files.
 set -euo pipefail
 repo=$1 build=$2 case=$3
@@ -97,6 +101,26 @@ case $case in
     grep -q "A1 -> A2" "$tmp/run/report.md" || fail "report.md does not name the attractors"
     ls "$ATTRACTOR_CACHE_DIR"/basins-double-well-*.pb >/dev/null || fail "no cached model built"
     check_verified "$tmp/run/summary.json" 0.3
+    ;;
+  bad_input)
+    sed 's/gamma\*cos/gama*cos/' "$dw" >"$tmp/typo.toml"
+    rc=0
+    "$bin/attractor-learner" --in-process --system "$tmp/typo.toml" --run-dir "$tmp/r" \
+      2>"$tmp/err" || rc=$?
+    cat "$tmp/err"
+    [[ $rc == 2 && $(wc -l <"$tmp/err") == 1 ]] || fail "typo: exit $rc, $(wc -l <"$tmp/err") lines"
+    grep -q "typo.toml':10: equation v, column 22: unknown name 'gama'" "$tmp/err" || fail "message"
+    [[ ! -e $tmp/r ]] || fail "a run directory was created"
+    printf '[system]\nname = "nan"\nvariables = ["x"]\n[equations]\nx = "log(x) + a"\n[domain]\nx = [-1, 1]\n' \
+      >"$tmp/nan.toml"
+    echo keep >"$tmp/m.pb"
+    rc=0
+    "$bin/attractor-evaluator" basins build --system "$tmp/nan.toml" --out "$tmp/m.pb" \
+      --no-progress 2>"$tmp/err" || rc=$?
+    cat "$tmp/err"
+    [[ $rc == 1 && $(wc -l <"$tmp/err") == 1 ]] || fail "nan: exit $rc, $(wc -l <"$tmp/err") lines"
+    grep -q "equation x = 'log(x) + a' is nan at x=-" "$tmp/err" || fail "message"
+    [[ $(cat "$tmp/m.pb") == keep ]] || fail "the existing file was changed"
     ;;
   *) echo "unknown case $case" >&2; exit 2 ;;
 esac
