@@ -4,7 +4,14 @@
 
 #include <cmath>
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "common/episode.h"
 #include "common/errors.h"
+#include "common/labeler.h"
 #include "common/systems.h"
 
 namespace attractor {
@@ -74,6 +81,106 @@ TEST(Naming, MoreThanTwoOrAutonomousAreNumbered) {
   fixed.attractors = {Made({2.6, 0.4}, {2.6, 0.4}, 0), Made({0.4, 2.6}, {0.4, 2.6}, 0)};
   OrderAndName(fixed, false);
   EXPECT_EQ(NamesInOrder(fixed), (std::vector<std::string>{"A1@0.400000", "A2@2.600000"}));
+}
+
+// A system file written to a temporary path; MakeSystem loads it.
+SystemPtr FileSystemOf(const std::string& name, const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() /
+                    (name + "_" + std::to_string(::getpid()) + ".toml");
+  std::ofstream(path) << text;
+  SystemPtr sys = MakeSystem(path.string());
+  std::filesystem::remove(path);
+  return sys;
+}
+
+TEST(Discovery, SixVariablesEightFixedPointsAndAnEpisodeBetweenThem) {
+  // Three uncoupled damped double wells (autonomous): 2^3 stable fixed points.
+  SystemPtr sys = FileSystemOf("three_wells", R"toml([system]
+name = "three-wells"
+variables = ["x1", "v1", "x2", "v2", "x3", "v3"]
+parameters = { d = 0.5 }
+[equations]
+x1 = "v1"
+v1 = "-d*v1 + x1 - x1^3 + a"
+x2 = "v2"
+v2 = "-d*v2 + x2 - x2^3"
+x3 = "v3"
+v3 = "-d*v3 + x3 - x3^3"
+[domain]
+x1 = [-2, 2]
+v1 = [-1, 1]
+x2 = [-2, 2]
+v2 = [-1, 1]
+x3 = [-2, 2]
+v3 = [-1, 1]
+)toml");
+  ASSERT_EQ(sys->ObsDim(), 6);
+  DiscoveryOptions o;
+  o.samples = 400;
+  const AttractorSet set = DiscoverAttractors(sys, o);
+  ASSERT_EQ(set.attractors.size(), 8u) << set.Names();
+  for (size_t i = 0; i < 8; ++i) {
+    const Attractor& a = set.attractors[i];
+    EXPECT_EQ(a.name, "A" + std::to_string(i + 1));
+    EXPECT_EQ(a.period, 0);
+    ASSERT_EQ(a.points.size(), 1u);
+    // The wells at +-1 in x1, x2, x3, in the order of the rule: equal
+    // amplitudes, so the centroid decides, x1 first (binary, - before +).
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(a.points[0][2 * k], (i >> (2 - k)) & 1 ? 1.0 : -1.0, 1e-6) << a.name;
+  }
+  // An episode from A1 (all left) towards A8 (all right), the ground truth
+  // as the basin test: six-value observations, k-class labels.
+  EpisodeConfig ep;
+  ep.from = 0;
+  ep.to = 7;
+  ep.t2 = 2.0;
+  auto truth = std::make_shared<GroundTruthLabeler>(sys, set);
+  EnvBatch envs(sys, truth, ep, 2);
+  const uint64_t seeds[2] = {1, 2};
+  envs.Reset(seeds);
+  EXPECT_EQ(envs.obs_dim(), 6);
+  std::vector<int> labels(2);
+  truth->Classify(envs.observations(), labels);
+  EXPECT_EQ(labels, (std::vector<int>{0, 0}));
+  const double a[2] = {1.0, -1.0};
+  while (!envs.done(0) || !envs.done(1)) envs.Step(a);
+  EXPECT_FALSE(envs.reached(0));  // only x1 is actuated: A8 is out of reach
+}
+
+TEST(Discovery, AutonomousLimitCycleAndFixedPoint) {
+  // Bautin normal form, mu < 0: a stable focus at 0 and a stable cycle of
+  // radius sqrt((1 + sqrt(1 + 4 mu)) / 2), period 2 pi.
+  SystemPtr sys = FileSystemOf("bautin", R"toml([system]
+name = "bautin"
+variables = ["x", "y"]
+parameters = { mu = -0.1 }
+[equations]
+x = "-y + x*(mu + (x^2 + y^2) - (x^2 + y^2)^2) + a"
+y = "x + y*(mu + (x^2 + y^2) - (x^2 + y^2)^2)"
+[domain]
+x = [-1.5, 1.5]
+y = [-1.5, 1.5]
+)toml");
+  const AttractorSet set = DiscoverAttractors(sys);
+  ASSERT_EQ(set.attractors.size(), 2u) << set.Names();
+  const Attractor& focus = set.attractors[0];
+  const Attractor& cycle = set.attractors[1];
+  EXPECT_EQ(focus.period, 0);
+  EXPECT_NEAR(focus.points[0][0], 0.0, 1e-6);
+  EXPECT_EQ(cycle.period, 1);
+  EXPECT_NEAR(cycle.cycle_time, 2 * M_PI, 1e-4);
+  ASSERT_EQ(cycle.points.size(), static_cast<size_t>(kCycleSamples));
+  const double r = std::sqrt((1 + std::sqrt(1 - 0.4)) / 2);
+  for (const auto& p : cycle.points) EXPECT_NEAR(std::hypot(p[0], p[1]), r, 1e-5);
+  EXPECT_NEAR(cycle.max_abs[0], r, 1e-3);
+  // The unstable cycle at radius sqrt((1 - sqrt(0.6)) / 2) = 0.336 bounds the
+  // focus's basin: labels on either side.
+  GroundTruthLabeler truth(sys, set);
+  const std::vector<double> obs = {0.2, 0.0, 0.5, 0.0, 0.0, 1.2};
+  std::vector<int> labels(3);
+  truth.Classify(obs, labels);
+  EXPECT_EQ(labels, (std::vector<int>{0, 1, 1}));
 }
 
 TEST(Discovery, StroboscopicPointsAreFixedPointsOfTheMap) {
