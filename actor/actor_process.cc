@@ -19,7 +19,8 @@ namespace {
 bool SameEpisode(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b) {
   return a.bound() == b.bound() && a.dt() == b.dt() && a.t1() == b.t1() && a.t2() == b.t2() &&
          a.success_reward() == b.success_reward() && a.from_attractor() == b.from_attractor() &&
-         a.to_attractor() == b.to_attractor() && a.reward() == b.reward();
+         a.to_attractor() == b.to_attractor() && a.reward() == b.reward() &&
+         SameConstraints(a, b);
 }
 
 class Actor {

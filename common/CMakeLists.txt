@@ -4,6 +4,7 @@ add_library(attractor_common STATIC
   atomic_file.cc
   attractors.cc
   config.cc
+  constraints.cc
   duffing.cc
   episode.cc
   integrator.cc

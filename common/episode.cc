@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "common/errors.h"
@@ -23,6 +24,7 @@ void Validate(const EpisodeConfig& c, const DynamicalSystem& system,
   if (c.from == c.to) throw InputError("episode initial and target attractor are the same");
   if (c.max_sample_tries < 1) throw InputError("episode max_sample_tries must be >= 1");
   if (!c.domain.empty()) ValidateDomain(c.domain, system);
+  Validate(c.constraints, system);
 }
 
 int MaxControlSteps(const EpisodeConfig& c) {
@@ -42,14 +44,20 @@ EnvBatch::EnvBatch(SystemPtr system, std::shared_ptr<BasinClassifier> basins,
   if (!basins_) throw std::invalid_argument("EnvBatch: no basin classifier");
   Validate(config_, *system_, basins_->attractors());
   domain_ = config_.domain.empty() ? system_->DefaultDomain() : config_.domain;
+  const std::vector<std::string> vars = system_->Variables();
+  for (const StateLimit& l : config_.constraints.state_limits)
+    limit_index_.push_back(
+        static_cast<int>(std::find(vars.begin(), vars.end(), l.name) - vars.begin()));
   obs_.assign(static_cast<size_t>(n_) * (dim_ + 1), 0.0);
   s0_ = obs_;
   t1_.assign(n_, 0.0);
   reward_.assign(n_, 0.0);
   action_.assign(n_, 0.0);
   return_.assign(n_, 0.0);
+  impulse_.assign(n_, 0.0);
   done_.assign(n_, 1);
   reached_.assign(n_, 0);
+  violated_.assign(n_, 0);
   steps_.assign(n_, 0);
 }
 
@@ -129,8 +137,8 @@ void EnvBatch::RunPhase1(std::span<const int> envs) {
     const int e = envs[k];
     std::copy_n(&x[k * dim_], dim_, &obs_[e * od]);
     obs_[e * od + dim_] = AdvancePhase(phase[k], omega, d[k]);
-    reward_[e] = action_[e] = return_[e] = 0.0;
-    done_[e] = reached_[e] = 0;
+    reward_[e] = action_[e] = return_[e] = impulse_[e] = 0.0;
+    done_[e] = reached_[e] = violated_[e] = 0;
     steps_[e] = 0;
   }
 }
@@ -154,7 +162,7 @@ void EnvBatch::Step(std::span<const double> actions) {
     const int e = active[k];
     std::copy_n(&obs_[e * od], dim_, &x[k * dim_]);
     phase[k] = obs_[e * od + dim_];
-    u[k] = std::clamp(actions[e], -config_.bound, config_.bound);
+    u[k] = ProjectedAction(e, actions[e]);
   }
   integrator_.Advance(x, phase, u, config_.dt);
   const double omega = system_->ForcingFrequency();
@@ -168,14 +176,37 @@ void EnvBatch::Step(std::span<const double> actions) {
   for (size_t k = 0; k < m; ++k) {
     const int e = active[k];
     std::copy_n(&next[k * od], od, &obs_[e * od]);
-    const bool in_target = labels[k] == config_.to;
+    // Leaving a state limit's box fails the episode, even in the target basin.
+    const bool outside = OutsideLimits(&next[k * od]);
+    const bool in_target = labels[k] == config_.to && !outside;
     action_[e] = u[k];
-    reward_[e] = -std::abs(u[k]) * config_.dt + (in_target ? config_.success_reward : 0.0);
+    impulse_[e] += std::abs(u[k]) * config_.dt;
+    reward_[e] = -std::abs(u[k]) * config_.dt + (in_target ? config_.success_reward : 0.0) -
+                 (outside ? config_.constraints.limit_penalty : 0.0);
     return_[e] += reward_[e];
     ++steps_[e];
     reached_[e] = in_target;
-    done_[e] = in_target || steps_[e] >= max_steps_;
+    violated_[e] = outside;
+    done_[e] = in_target || outside || steps_[e] >= max_steps_;
   }
+}
+
+double EnvBatch::ProjectedAction(int i, double u) const {
+  const Constraints& c = config_.constraints;
+  const double fe = EffectiveBound(c, config_.bound, steps_[i], config_.dt);
+  const double m = c.impulse_budget ? BudgetMagnitude(*c.impulse_budget - impulse_[i],
+                                                      *c.impulse_budget, config_.dt, c.slew_limit)
+                                    : std::numeric_limits<double>::infinity();
+  return ProjectAction(u, FeasibleInterval(fe, action_[i], c.slew_limit, m));
+}
+
+bool EnvBatch::OutsideLimits(const double* x) const {
+  const auto& limits = config_.constraints.state_limits;
+  for (size_t j = 0; j < limits.size(); ++j) {
+    const double v = x[limit_index_[j]];
+    if (!(v >= limits[j].lo && v <= limits[j].hi)) return true;
+  }
+  return false;
 }
 
 std::vector<double> Env::Reset(uint64_t seed) {

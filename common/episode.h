@@ -3,6 +3,10 @@
 // attractor's basin; Phase 2 applies a control a = clip(u, -F, F) held for dt
 // per step until the target basin is reached or t2 has passed. Reward per
 // step: r = -|a| dt + success_reward if s_{t+1} lies in the target basin.
+// Constraints (common/constraints.h): the applied action a is the policy's
+// output projected onto what every active constraint allows (the clip above
+// when there are none); a state leaving a state limit's box after a step ends
+// the episode as a failure (not reached) with r = -|a| dt - limit_penalty.
 //
 // EnvBatch holds n environments that are integrated together (one N_Vector);
 // Env is the single-environment view of the same code. Determinism: the same
@@ -19,6 +23,7 @@
 #include <vector>
 
 #include "common/basins/basin_classifier.h"
+#include "common/constraints.h"
 #include "common/integrator.h"
 
 namespace attractor {
@@ -36,9 +41,11 @@ struct EpisodeConfig {
   // The reward classifier setting (common/basins/reward_basins.h): "" = the basin
   // model's; carried to actors and the evaluator with the policy.
   std::string reward;
+  // Impulse budget, state limits, slew limit, bound schedule; none by default.
+  Constraints constraints;
 };
 
-// Throws InputError naming the offending field.
+// Throws InputError naming the offending field (constraints: the flag).
 void Validate(const EpisodeConfig& config, const DynamicalSystem& system,
               const AttractorSet& attractors);
 // Steps in Phase 2 at most: ceil(t2 / dt), robust to rounding.
@@ -70,11 +77,17 @@ class EnvBatch {
   std::span<const double> obs(int i) const { return {&obs_[i * (dim_ + 1)], size_t(dim_ + 1)}; }
   std::span<const double> observations() const { return obs_; }
   double reward(int i) const { return reward_[i]; }          // of the last step
-  double applied_action(int i) const { return action_[i]; }  // clipped, last step
+  double applied_action(int i) const { return action_[i]; }  // projected, last step
   bool done(int i) const { return done_[i] != 0; }
   bool reached(int i) const { return reached_[i] != 0; }  // target basin reached
   int steps(int i) const { return steps_[i]; }            // control steps taken
   double episode_return(int i) const { return return_[i]; }
+  double impulse(int i) const { return impulse_[i]; }  // sum |a| dt so far in Phase 2
+  // The episode ended by leaving a state limit's box (a failure).
+  bool limit_violated(int i) const { return violated_[i] != 0; }
+  // The action step k of env i would apply for policy output u (the
+  // projection; k = steps(i), the env's next step).
+  double ProjectedAction(int i, double u) const;
   std::span<const double> initial_state(int i) const {
     return {&s0_[i * (dim_ + 1)], size_t(dim_ + 1)};
   }
@@ -84,6 +97,8 @@ class EnvBatch {
  private:
   void RunPhase1(std::span<const int> envs);
   void SampleInitialStates(std::span<const int> envs, std::span<const uint64_t> seeds);
+  // Whether the state x (Dim() values) is outside a state limit's box.
+  bool OutsideLimits(const double* x) const;
 
   SystemPtr system_;
   std::shared_ptr<BasinClassifier> basins_;
@@ -91,8 +106,9 @@ class EnvBatch {
   int n_, dim_, max_steps_;
   Domain domain_;
   BatchIntegrator integrator_;
-  std::vector<double> obs_, s0_, t1_, reward_, action_, return_;
-  std::vector<uint8_t> done_, reached_;
+  std::vector<double> obs_, s0_, t1_, reward_, action_, return_, impulse_;
+  std::vector<uint8_t> done_, reached_, violated_;
+  std::vector<int> limit_index_;  // state index of each state limit
   std::vector<int> steps_;
 };
 

@@ -1,5 +1,6 @@
 #include "common/proto_convert.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/errors.h"
@@ -64,6 +65,21 @@ pb::EpisodeConfig ToProto(const EpisodeConfig& c, const AttractorSet& attractors
   e.set_from_attractor(attractors.attractors.at(c.from).name);
   e.set_to_attractor(attractors.attractors.at(c.to).name);
   e.set_reward(c.reward);
+  const Constraints& k = c.constraints;
+  if (k.impulse_budget) e.set_impulse_budget(*k.impulse_budget);
+  if (k.slew_limit) e.set_slew_limit(*k.slew_limit);
+  for (const StateLimit& l : k.state_limits) {
+    auto* q = e.add_state_limits();
+    q->set_name(l.name);
+    q->set_lo(l.lo);
+    q->set_hi(l.hi);
+  }
+  if (!k.state_limits.empty()) e.set_limit_penalty(k.limit_penalty);
+  for (const BoundStep& b : k.bound_schedule) {
+    auto* q = e.add_bound_schedule();
+    q->set_time(b.time);
+    q->set_bound(b.bound);
+  }
   return e;
 }
 
@@ -79,10 +95,38 @@ EpisodeConfig FromProto(const pb::EpisodeConfig& e, const AttractorSet& attracto
   c.to = attractors.Find(e.to_attractor());
   c.reward = e.reward();
   c.domain = domain;
+  c.constraints = ConstraintsFromProto(e);
   if (c.from < 0 || c.to < 0)
     throw InputError("episode for attractors " + e.from_attractor() + "->" + e.to_attractor() +
                      " unknown to this basin model (known: " + attractors.Names() + ")");
   return c;
+}
+
+Constraints ConstraintsFromProto(const pb::EpisodeConfig& e) {
+  Constraints k;
+  if (e.has_impulse_budget()) k.impulse_budget = e.impulse_budget();
+  if (e.has_slew_limit()) k.slew_limit = e.slew_limit();
+  for (const auto& l : e.state_limits()) k.state_limits.push_back({l.name(), l.lo(), l.hi()});
+  if (e.has_limit_penalty()) k.limit_penalty = e.limit_penalty();
+  for (const auto& b : e.bound_schedule()) k.bound_schedule.push_back({b.time(), b.bound()});
+  return k;
+}
+
+bool SameConstraints(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b) {
+  auto limits_equal = [](const pb::StateLimit& x, const pb::StateLimit& y) {
+    return x.name() == y.name() && x.lo() == y.lo() && x.hi() == y.hi();
+  };
+  auto steps_equal = [](const pb::BoundStep& x, const pb::BoundStep& y) {
+    return x.time() == y.time() && x.bound() == y.bound();
+  };
+  return a.has_impulse_budget() == b.has_impulse_budget() &&
+         a.impulse_budget() == b.impulse_budget() && a.has_slew_limit() == b.has_slew_limit() &&
+         a.slew_limit() == b.slew_limit() && a.has_limit_penalty() == b.has_limit_penalty() &&
+         a.limit_penalty() == b.limit_penalty() &&
+         std::equal(a.state_limits().begin(), a.state_limits().end(), b.state_limits().begin(),
+                    b.state_limits().end(), limits_equal) &&
+         std::equal(a.bound_schedule().begin(), a.bound_schedule().end(),
+                    b.bound_schedule().begin(), b.bound_schedule().end(), steps_equal);
 }
 
 TrajectoryRecorder::TrajectoryRecorder(const pb::SystemSpec& system,
@@ -111,6 +155,8 @@ pb::Trajectory TrajectoryRecorder::End(const EnvBatch& envs, int i) {
   for (double v : envs.obs(i)) t_.add_final_observation(v);
   t_.set_reached_target(envs.reached(i));
   t_.set_total_reward(envs.episode_return(i));
+  t_.set_impulse(envs.impulse(i));
+  t_.set_limit_violated(envs.limit_violated(i));
   pb::Trajectory out = std::move(t_);
   t_.Clear();
   return out;

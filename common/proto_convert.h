@@ -30,6 +30,12 @@ pb::EpisodeConfig ToProto(const EpisodeConfig& config, const AttractorSet& attra
 EpisodeConfig FromProto(const pb::EpisodeConfig& episode, const AttractorSet& attractors,
                         const Domain& domain);
 
+// The constraints of an episode config (unchecked: Validate(Constraints)).
+Constraints ConstraintsFromProto(const pb::EpisodeConfig& episode);
+// Whether two episode configs carry the same constraints (the actor's and
+// the learner's test for "same stage" beyond bound, direction and reward).
+bool SameConstraints(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b);
+
 // Records env i of an EnvBatch as a Trajectory: Begin after Reset, Add once per
 // Step (before the env moves on to the next step), End when done.
 class TrajectoryRecorder {
@@ -37,7 +43,7 @@ class TrajectoryRecorder {
   TrajectoryRecorder(const pb::SystemSpec& system, const pb::EpisodeConfig& episode);
   void Begin(const EnvBatch& envs, int i, uint64_t seed);
   // observation: the one the action was chosen from; unclipped: the action
-  // before clipping to [-F, F] (recorded if finite).
+  // before clipping and projection (recorded if finite).
   void Add(std::span<const double> observation, const EnvBatch& envs, int i,
            double unclipped = std::numeric_limits<double>::quiet_NaN());
   // Returns the finished trajectory and starts afresh.

@@ -25,10 +25,12 @@ namespace fs = std::filesystem;
 namespace {
 
 // Snapshots of another system, with an unknown algorithm, a network that does
-// not load or an episode this basin model cannot run are rejected (counted).
-dds::ReaderOptions SnapshotChecks(const pb::SystemSpec& system, const AttractorSet& attractors) {
+// not load or an episode this basin model cannot run (or whose constraints
+// this system refuses) are rejected (counted).
+dds::ReaderOptions SnapshotChecks(SystemPtr dynamics, const pb::SystemSpec& system,
+                                  const AttractorSet& attractors) {
   dds::ReaderOptions o;
-  o.validate = [system, &attractors](const dds::Envelope&, const google::protobuf::Message& body,
+  o.validate = [dynamics, system, &attractors](const dds::Envelope&, const google::protobuf::Message& body,
                                      std::string* why) {
     const auto& s = static_cast<const pb::PolicySnapshot&>(body);
     try {
@@ -40,6 +42,7 @@ dds::ReaderOptions SnapshotChecks(const pb::SystemSpec& system, const AttractorS
       if (attractors.Find(s.episode().from_attractor()) < 0 ||
           attractors.Find(s.episode().to_attractor()) < 0)
         throw InputError("unknown attractor");
+      Validate(ConstraintsFromProto(s.episode()), *dynamics);
       MlpFromProto(s.actor());
       return true;
     } catch (const std::exception& e) {
@@ -225,7 +228,9 @@ void Evaluator::RewindTo(const pb::PolicySnapshot& s) {
   std::string moved;
   const fs::path rewound = dir_ / "eval-rewound.csv";
   if (fs::exists(rewound)) moved = ReadWholeFile(rewound.string());
-  if (moved.empty()) moved = EvalCsvHeader();
+  if (moved.empty())
+    moved = EvalCsvHeader(lost.empty() ? std::vector<std::string>{}
+                                       : lost.front().eval.limited_variables);
   for (const auto& row : lost) moved += EvalCsvLine(row);
   WriteFileAtomically(rewound.string(), moved);
   out_.rewound_rows += static_cast<int64_t>(lost.size());
@@ -259,6 +264,13 @@ void Evaluator::Evaluate(const pb::PolicySnapshot& s) {
                                  o_.eval, o_.system.integrator);
   row.evaluated = true;
   row.wall_seconds = Since(t0_);
+  // The header names the state-limited variables of the episode: written
+  // again before the first row.
+  if (out_.result.curve.empty() && !row.eval.limited_variables.empty()) {
+    csv_.close();
+    WriteFileAtomically(csv_path_, EvalCsvHeader(row.eval.limited_variables));
+    csv_.open(csv_path_, std::ios::app);
+  }
   csv_ << EvalCsvLine(row) << std::flush;
   out_.result.curve.push_back(row);
   ++out_.evaluated;
@@ -385,7 +397,7 @@ EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const Evalu
   const Domain domain = ResolveDomain(*system, o.system);
   dds::DdsInbox<pb::PolicySnapshot> snapshots(
       participant, pb::PAYLOAD_KIND_EPISODE_POLICY,
-      SnapshotChecks(ToProto(*system, domain), basins.classifier->attractors()));
+      SnapshotChecks(system, ToProto(*system, domain), basins.classifier->attractors()));
   dds::DdsOutbox<pb::EvalReport> reports(participant, pb::PAYLOAD_KIND_EVAL_REPORT);
   const SteadyClock clock;
   return RunEvaluatorLoop(std::move(system), basins, o, snapshots, reports, clock, progress, stop);

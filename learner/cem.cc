@@ -33,6 +33,18 @@ std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim) {
     if (s.has_unclipped_action() && !std::isfinite(s.unclipped_action()))
       return "non-finite unclipped action";
   }
+  // The constraints the episode carries (common/constraints.h), with room
+  // for rounding.
+  const auto& e = t.episode();
+  double impulse = 0.0, previous = 0.0;
+  for (const auto& s : t.steps()) {
+    impulse += std::abs(s.action()) * e.dt();
+    if (e.has_impulse_budget() && impulse > e.impulse_budget() * (1 + 1e-9))
+      return "impulse beyond the budget";
+    if (e.has_slew_limit() && std::abs(s.action() - previous) > e.slew_limit() * (1 + 1e-9))
+      return "action change beyond the slew limit";
+    previous = s.action();
+  }
   if (!std::isfinite(t.total_reward())) return "non-finite return";
   if (t.final_observation_size() != obs_dim) return "final observation size";
   for (double v : t.final_observation())

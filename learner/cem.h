@@ -55,7 +55,8 @@ struct CemEpisodeResult {
 // Throws InputError naming the field.
 void Validate(const CemOptions& options);
 // Why a trajectory is unusable ("" if it is fine): sizes, non-finite values,
-// |action| beyond the bound.
+// |action| beyond the bound, impulse beyond the episode's budget or action
+// changes beyond its slew limit.
 std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim);
 // The fit target of a step under a bound: a / F, or for target "unclipped"
 // the step's unclipped_action / F if it has one.

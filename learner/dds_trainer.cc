@@ -27,8 +27,9 @@ class ChannelSource final : public ExperienceSource {
  public:
   ChannelSource(const LearnerChannels& channels, const TrainerConfig& config,
                 const DdsRunOptions& options, pb::SystemSpec system, const AttractorSet& attractors,
-                std::ostream* progress, const std::atomic<bool>* stop)
-      : config_(config),
+                std::ostream* progress, const std::atomic<bool>* stop, TrajectoryLog* log)
+      : log_(log),
+        config_(config),
         options_(options),
         system_(std::move(system)),
         attractors_(attractors),
@@ -70,6 +71,7 @@ class ChannelSource final : public ExperienceSource {
     pb::PolicySnapshot s = Snapshot(l, /*final=*/false);
     episode_writer_.Publish(s.version(), s);
     last_episode_snapshot_ = std::move(s);
+    if (log_) log_->Flush();
     if (row.evaluated) {
       pb::EvalReport r;
       r.set_policy_version(Wire(row.policy_version));
@@ -238,7 +240,7 @@ class ChannelSource final : public ExperienceSource {
     return t.episode().bound() == episode_.bound() &&
            t.episode().from_attractor() == episode_.from_attractor() &&
            t.episode().to_attractor() == episode_.to_attractor() &&
-           t.episode().reward() == episode_.reward();
+           t.episode().reward() == episode_.reward() && SameConstraints(t.episode(), episode_);
   }
 
   long CemEpisode(CemLearner& cem) {
@@ -334,9 +336,10 @@ class ChannelSource final : public ExperienceSource {
     }
   }
 
-  // Counts a used trajectory for its actor; logs the actor's first one and
+  // Records a used trajectory and counts it for its actor; logs the actor's first one and
   // the first one after a gap (the actor was gone or cut off).
   void Used(const pb::Trajectory& t) {
+    if (log_) log_->Write(t);
     static constexpr double kGapSeconds = 3.0;
     auto it = stats_.used_per_actor.find(t.actor_id());
     if (it == stats_.used_per_actor.end()) {
@@ -356,6 +359,7 @@ class ChannelSource final : public ExperienceSource {
     last_used_[t.actor_id()] = clock_.Now();
   }
 
+  TrajectoryLog* log_;  // the used trajectories (--record-trajectories), or null
   const TrainerConfig& config_;
   DdsRunOptions options_;
   pb::SystemSpec system_;
@@ -401,8 +405,9 @@ DdsTrainResult TrainOverChannels(SystemPtr system, std::shared_ptr<BasinClassifi
   Validate(config, reward_basins->attractors());
   const Domain domain =
       config.episode.domain.empty() ? system->DefaultDomain() : config.episode.domain;
+  const std::unique_ptr<TrajectoryLog> log = OpenTrajectoryLog(config);
   ChannelSource source(channels, config, options, ToProto(*system, domain),
-                       reward_basins->attractors(), progress, stop);
+                       reward_basins->attractors(), progress, stop, log.get());
   DdsTrainResult out;
   auto finish = [&](const TrainResult* result) {
     source.PublishFinal(result);

@@ -56,9 +56,43 @@ struct LearnerCommand {
   attractor::cli::SystemFlags flags;
   attractor::learner::TrainerConfig config;
   attractor::learner::DdsRunOptions dds;
-  bool in_process = false, json = false, resume = false, prepare_basins = false;
+  bool in_process = false, json = false, resume = false, prepare_basins = false,
+       record_trajectories = false;
   std::string bounds = "4,2,1", run_dir, basin_model, check_run_dir;
+  // The constraints' text flags (common/constraints.h), parsed in Resolve.
+  std::vector<std::string> state_limits;
+  std::string bound_schedule;
 };
+
+// The episode constraints (common/constraints.h): the actors and the
+// evaluator get them with the episode config of every snapshot.
+void AddConstraintFlags(CLI::App& app, LearnerCommand& command) {
+  attractor::Constraints& c = command.config.episode.constraints;
+  app.add_option_function<double>(
+         "--impulse-budget", [&c](const double& v) { c.impulse_budget = v; },
+         "I > 0: sum |a| dt over the control phase at most I; once spent the actuator gives 0 "
+         "for the rest of the episode")
+      ->type_name("I");
+  app.add_option("--state-limit", command.state_limits,
+                 "NAME=LO:HI (repeatable): leaving the box (checked after each control step) "
+                 "ends the episode as a failure with reward -|a| dt - P")
+      ->type_name("NAME=LO:HI")
+      ->allow_extra_args(false);
+  app.add_option("--limit-penalty", c.limit_penalty,
+                 "P >= 0: the penalty of leaving a --state-limit box")
+      ->capture_default_str();
+  app.add_option_function<double>(
+         "--slew-limit", [&c](const double& v) { c.slew_limit = v; },
+         "R > 0: |a_t - a_{t-1}| <= R per control step, the first from 0")
+      ->type_name("R");
+  app.add_option("--bound-schedule", command.bound_schedule,
+                 "T1:F1,T2:F2,...: the bound F1 from control time T1 = 0, F2 from T2, ...; the "
+                 "effective bound is min(stage bound, schedule bound)")
+      ->type_name("T:F,...");
+  app.add_flag("--record-trajectories", command.record_trajectories,
+               "write every training trajectory (the ones learned from) to "
+               "<run dir>/trajectories.pb (length-delimited Trajectory records)");
+}
 
 void AddFlags(CLI::App& app, LearnerCommand& command) {
   using namespace attractor;
@@ -142,6 +176,7 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                  "basin model for the reward (default: the cached model of this system, built "
                  "on first use)")
       ->type_name("FILE");
+  AddConstraintFlags(app, command);
   app.add_flag("--json", json,
                "in-process: print summary.json instead of the success table (distributed: the "
                "evaluator writes summary.json)");
@@ -164,9 +199,15 @@ void Resolve(LearnerCommand& c, const attractor::DynamicalSystem& system,
   c.config.bounds = ParseBounds(c.bounds);
   c.config.integrator = system_config.integrator;
   c.config.episode.domain = ResolveDomain(system, system_config);
+  Constraints& constraints = c.config.episode.constraints;
+  for (const std::string& text : c.state_limits)
+    constraints.state_limits.push_back(ParseStateLimit(text));
+  if (!c.bound_schedule.empty()) constraints.bound_schedule = ParseBoundSchedule(c.bound_schedule);
+  Validate(constraints, system);
   if (c.run_dir.empty())
     c.run_dir = "runs/" + c.config.algo + "-" + c.config.from + "-" + c.config.to + "-seed" +
                 std::to_string(c.config.seed);
+  if (c.record_trajectories) c.config.trajectories_path = RunFile(c.run_dir, "trajectories.pb");
 }
 
 // --in-process: rollouts, learner and evaluation here; the run directory at the end.

@@ -61,11 +61,12 @@ namespace {
 class InProcessSource final : public ExperienceSource {
  public:
   InProcessSource(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
-                  const TrainerConfig& config, ObservationScaler scaler)
+                  const TrainerConfig& config, ObservationScaler scaler, TrajectoryLog* log)
       : system_(std::move(system)),
         basins_(std::move(reward_basins)),
         config_(config),
-        scaler_(scaler) {}
+        scaler_(scaler),
+        log_(log) {}
 
   void BeginStage(int stage, const EpisodeConfig& ep, Learners l) override {
     RolloutConfig rc;
@@ -82,12 +83,15 @@ class InProcessSource final : public ExperienceSource {
     if (l.cem) {
       const auto trajectories = worker_->RunEpisodes(*policy_, l.cem->version());
       for (const auto& t : trajectories) steps += t.steps_size();
+      Record(trajectories);
       l.cem->Learn(trajectories);
     } else {
       std::vector<Transition> transitions;
       for (bool done = false; !done;) {
         transitions.clear();
-        done = !worker_->Step(*policy_, l.ddpg->version(), &transitions).empty();
+        const auto finished = worker_->Step(*policy_, l.ddpg->version(), &transitions);
+        Record(finished);
+        done = !finished.empty();
         for (const auto& t : transitions) {
           l.ddpg->Observe(t);
           ++steps;
@@ -97,14 +101,21 @@ class InProcessSource final : public ExperienceSource {
       }
     }
     policy_->Assign(l.policy());
+    if (log_) log_->Flush();
     return steps;
   }
 
  private:
+  void Record(const std::vector<pb::Trajectory>& trajectories) {
+    if (log_)
+      for (const auto& t : trajectories) log_->Write(t);
+  }
+
   SystemPtr system_;
   std::shared_ptr<BasinClassifier> basins_;
   const TrainerConfig& config_;
   ObservationScaler scaler_;
+  TrajectoryLog* log_;
   std::unique_ptr<RolloutWorker> worker_;
   std::unique_ptr<MlpPolicy> policy_;
   double credit_ = 0.0;
@@ -116,11 +127,17 @@ Domain DomainOf(const DynamicalSystem& system, const TrainerConfig& config) {
 
 }  // namespace
 
+std::unique_ptr<TrajectoryLog> OpenTrajectoryLog(const TrainerConfig& config) {
+  if (config.trajectories_path.empty()) return nullptr;
+  return std::make_unique<TrajectoryLog>(config.trajectories_path, config.resume);
+}
+
 TrainResult Train(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
                   GroundTruthLabeler& truth, const TrainerConfig& config, std::ostream* progress,
                   const std::atomic<bool>* stop) {
+  const std::unique_ptr<TrajectoryLog> log = OpenTrajectoryLog(config);
   InProcessSource source(system, reward_basins, config,
-                         ObservationScaler(DomainOf(*system, config)));
+                         ObservationScaler(DomainOf(*system, config)), log.get());
   return Train(system, reward_basins, truth, config, source, progress, stop);
 }
 
@@ -340,6 +357,7 @@ RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {
        c.cem.elite_fraction != paper.elite_fraction || c.cem.target != paper.target))
     r.cem = RunConfig::Cem{c.cem.elite_fraction, c.cem.archive_episodes, c.cem.target};
   r.system_name = system_name;
+  r.constraints = c.episode.constraints;
   return r;
 }
 

@@ -61,6 +61,9 @@ struct TrainerConfig {
   int checkpoint_every = 10;    // episodes between checkpoints, >= 1
   bool resume = false;          // continue from checkpoint_path
   std::string variant;          // a label for reproductions ("" = the paper's settings)
+  // Where the training trajectories go (common/run TrajectoryLog); empty:
+  // nowhere. A fresh run refuses an existing file, a resumed one appends.
+  std::string trajectories_path;
 };
 
 // Throws InputError naming the offending field (empty curriculum, bound <= 0,
@@ -101,6 +104,10 @@ class ExperienceSource {
   // After each episode (and its evaluation, if the trainer evaluates).
   virtual void EpisodeDone(const EvalRow& row, Learners learners) { (void)row, (void)learners; }
 };
+
+// The log of config.trajectories_path (fresh, or appending when resuming),
+// or null when it is empty. Throws InputError for a fresh run over a log.
+std::unique_ptr<TrajectoryLog> OpenTrajectoryLog(const TrainerConfig& config);
 
 // progress (may be null) gets one line per episode. When *stop (may be null)
 // becomes true the run ends after the current episode (result.stopped).

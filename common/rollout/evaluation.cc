@@ -1,5 +1,6 @@
 #include "common/rollout/evaluation.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/errors.h"
@@ -33,12 +34,33 @@ EvalResult Evaluate(const Policy& policy, SystemPtr system,
 
   EvalResult r;
   r.rollouts = config.rollouts;
+  // The state index of each limited variable.
+  const std::vector<std::string> vars = system->Variables();
+  std::vector<int> limited;
+  for (const StateLimit& l : episode.constraints.state_limits) {
+    r.limited_variables.push_back(l.name);
+    limited.push_back(static_cast<int>(std::find(vars.begin(), vars.end(), l.name) - vars.begin()));
+  }
+  r.max_abs.assign(limited.size(), 0.0);
+  auto track = [&](const google::protobuf::RepeatedField<double>& obs) {
+    for (size_t j = 0; j < limited.size(); ++j)
+      r.max_abs[j] = std::max(r.max_abs[j], std::abs(obs.Get(limited[j])));
+  };
   double sum = 0.0, sum2 = 0.0;
+  int violated = 0;
   for (const auto& t : trajectories) {
     sum += t.total_reward();
     sum2 += t.total_reward() * t.total_reward();
     r.mean_control_time += t.steps_size() * episode.dt;
-    for (const auto& s : t.steps()) r.mean_impulse += std::abs(s.action()) * episode.dt;
+    double impulse = 0.0;
+    for (const auto& s : t.steps()) {
+      r.mean_impulse += std::abs(s.action()) * episode.dt;  // one running sum, as always
+      impulse += std::abs(s.action()) * episode.dt;
+      track(s.observation());
+    }
+    track(t.final_observation());
+    r.max_impulse = std::max(r.max_impulse, impulse);
+    violated += t.limit_violated();
     r.env_steps += t.steps_size();
   }
   int verified = 0;
@@ -50,6 +72,7 @@ EvalResult Evaluate(const Policy& policy, SystemPtr system,
   r.std_return = std::sqrt(std::max(0.0, sum2 / n - r.mean_return * r.mean_return));
   r.mean_control_time /= n;
   r.mean_impulse /= n;
+  r.limit_violation_fraction = violated / n;
   r.example = trajectories.front();
   return r;
 }

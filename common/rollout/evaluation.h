@@ -10,6 +10,8 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "attractor.pb.h"
 #include "common/basins/basin_classifier.h"
@@ -32,6 +34,12 @@ struct EvalResult {
   double std_return = 0.0;
   double mean_control_time = 0.0;  // Phase 2 time used, time units
   double mean_impulse = 0.0;       // integral of |a| dt over Phase 2
+  double max_impulse = 0.0;        // the largest of one rollout
+  double limit_violation_fraction = 0.0;  // rollouts ended by leaving a state limit
+  // The episode's state-limited variables, in its order, and for each the
+  // largest |value| over the rollouts' Phase 2 states (observations and final).
+  std::vector<std::string> limited_variables;
+  std::vector<double> max_abs;
   long env_steps = 0;              // control steps taken by the rollouts
   pb::Trajectory example;          // the first rollout (for time-series figures)
 };

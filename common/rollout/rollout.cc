@@ -64,7 +64,7 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
       t.action = envs_.applied_action(i) / bound;
       t.reward = envs_.reward(i);
       t.next_obs.assign(envs_.obs(i).begin(), envs_.obs(i).end());
-      t.terminal = envs_.reached(i);
+      t.terminal = envs_.reached(i) || envs_.limit_violated(i);
       transitions->push_back(std::move(t));
     }
     if (envs_.done(i)) {
@@ -117,7 +117,7 @@ std::vector<Transition> ToTransitions(const pb::Trajectory& t) {
     const auto& next =
         k + 1 < t.steps_size() ? t.steps(k + 1).observation() : t.final_observation();
     tr.next_obs.assign(next.begin(), next.end());
-    tr.terminal = k + 1 == t.steps_size() && t.reached_target();
+    tr.terminal = k + 1 == t.steps_size() && (t.reached_target() || t.limit_violated());
   }
   return out;
 }

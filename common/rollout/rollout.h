@@ -26,7 +26,7 @@ namespace attractor {
 
 // One control step for replay: s, the applied action normalized by the bound
 // (a / F, in [-1, 1]), r, s' and whether s' ended the episode in the target
-// basin (terminal; running out of time is not terminal).
+// basin or outside a state limit (terminal; running out of time is not).
 struct Transition {
   std::vector<double> obs;
   double action = 0.0;
@@ -37,7 +37,7 @@ struct Transition {
 
 // The transitions of a recorded trajectory, in step order (what Step() would
 // have appended): s' of the last step is the final observation, and it is
-// terminal iff the trajectory reached the target. Sizes are not checked here
+// terminal iff the trajectory reached the target or left a state limit. Sizes are not checked here
 // (learner/cem.h CheckTrajectory does).
 std::vector<Transition> ToTransitions(const pb::Trajectory& t);
 

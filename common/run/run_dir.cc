@@ -1,5 +1,6 @@
 #include "common/run/run_dir.h"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -7,6 +8,8 @@
 #include <iomanip>
 #include <sstream>
 
+#include <google/protobuf/io/zero_copy_stream_impl.h>
+#include <google/protobuf/util/delimited_message_util.h>
 #include <toml++/toml.h>
 #include <nlohmann/json.hpp>
 
@@ -43,6 +46,67 @@ std::string Dump(const Json& j) {
   return j.dump(-1, ' ', false, Json::error_handler_t::replace) + "\n";
 }
 
+// The [constraints] table, numbers as their shortest round-trip text,
+// limits and schedule in their flag syntax (common/constraints.h).
+std::string ConstraintsToml(const Constraints& c) {
+  auto num = [](double v) {
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
+  };
+  std::string t = "[constraints]\n";
+  if (c.impulse_budget) t += "impulse_budget = " + num(*c.impulse_budget) + "\n";
+  if (c.slew_limit) t += "slew_limit = " + num(*c.slew_limit) + "\n";
+  if (!c.state_limits.empty()) {
+    t += "state_limits = [";
+    for (size_t i = 0; i < c.state_limits.size(); ++i)
+      t += (i ? ", " : "") + TomlString(FormatStateLimit(c.state_limits[i]));
+    t += "]\nlimit_penalty = " + num(c.limit_penalty) + "\n";
+  }
+  if (!c.bound_schedule.empty())
+    t += "bound_schedule = " + TomlString(FormatBoundSchedule(c.bound_schedule)) + "\n";
+  return t;
+}
+
+// config.toml's [constraints] (absent: none); InputError naming the file.
+Constraints ReadConstraints(const toml::table& file, const std::string& path) {
+  Constraints c;
+  const auto t = file["constraints"];
+  if (!t) return c;
+  auto bad = [&](const std::string& key, const std::string& what) {
+    return InputError("'" + path + "': [constraints] " + key + " " + what);
+  };
+  auto number = [&](const char* key) {
+    const auto v = t[key].value<double>();
+    if (!v) throw bad(key, "is not a number");
+    return *v;
+  };
+  try {
+    if (t["impulse_budget"]) c.impulse_budget = number("impulse_budget");
+    if (t["slew_limit"]) c.slew_limit = number("slew_limit");
+    if (t["limit_penalty"]) c.limit_penalty = number("limit_penalty");
+    if (t["state_limits"]) {
+      const toml::array* a = t["state_limits"].as_array();
+      if (!a) throw bad("state_limits", "is not an array of \"NAME=LO:HI\" strings");
+      for (const auto& e : *a) {
+        const auto v = e.value<std::string>();
+        if (!v) throw bad("state_limits", "holds a value that is not a string");
+        c.state_limits.push_back(ParseStateLimit(*v));
+      }
+    }
+    if (t["bound_schedule"]) {
+      const auto v = t["bound_schedule"].value<std::string>();
+      if (!v) throw bad("bound_schedule", "is not a \"T1:F1,T2:F2,...\" string");
+      c.bound_schedule = ParseBoundSchedule(*v);
+    }
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    if (what.rfind("'" + path + "'", 0) == 0) throw;
+    throw InputError("'" + path + "': [constraints] " + what);
+  }
+  return c;
+}
+
 }  // namespace
 
 // ---- config.toml ----------------------------------------------------------
@@ -67,6 +131,7 @@ std::string ConfigTomlText(const RunConfig& c) {
     cfg << "[cem]\nelite_fraction = " << c.cem->elite_fraction
         << "\narchive_episodes = " << c.cem->archive_episodes
         << "\ntarget = " << TomlString(c.cem->target) << "\n";
+  if (c.constraints.Any()) cfg << ConstraintsToml(c.constraints);
   cfg << "[system]\nname = " << TomlString(c.system_name) << "\n";
   return cfg.str();
 }
@@ -118,14 +183,28 @@ RunConfig ReadRunConfig(const std::string& path) {
   if (c.bounds.empty()) throw bad("bounds", "is empty");
   if (run["eval_rollouts"]) c.eval_rollouts = static_cast<int>(integer("eval_rollouts"));
   if (auto name = file["system"]["name"].value<std::string>()) c.system_name = *name;
+  c.constraints = ReadConstraints(file, path);
   return c;
 }
 
 // ---- eval.csv, summary.json, policy files ---------------------------------
 
-std::string EvalCsvHeader() {
-  return "stage,bound,episode,global_episode,env_steps,policy_version,success,verified_success,"
-         "mean_return,std_return,mean_control_time,mean_impulse,wall_seconds\n";
+namespace {
+
+// The first 13 columns, in the order of the first eval.csv.
+constexpr const char* kCurveColumns[] = {
+    "stage",      "bound",      "episode",           "global_episode", "env_steps",
+    "policy_version", "success", "verified_success", "mean_return",    "std_return",
+    "mean_control_time", "mean_impulse", "wall_seconds"};
+
+}  // namespace
+
+std::string EvalCsvHeader(const std::vector<std::string>& limited_variables) {
+  std::string h;
+  for (const char* c : kCurveColumns) h += std::string(h.empty() ? "" : ",") + c;
+  h += ",max_impulse,limit_violation_fraction";
+  for (const auto& v : limited_variables) h += ",max_abs_" + v;
+  return h + "\n";
 }
 
 std::string EvalCsvLine(const EvalRow& row) {
@@ -135,12 +214,21 @@ std::string EvalCsvLine(const EvalRow& row) {
       << row.env_steps << ',' << row.policy_version << ',' << row.eval.success << ','
       << row.eval.verified_success << ',' << row.eval.mean_return << ',' << row.eval.std_return
       << ',' << row.eval.mean_control_time << ',' << row.eval.mean_impulse << ','
-      << row.wall_seconds << '\n';
+      << row.wall_seconds << ',' << row.eval.max_impulse << ','
+      << row.eval.limit_violation_fraction;
+  for (double m : row.eval.max_abs) csv << ',' << m;
+  csv << '\n';
   return csv.str();
 }
 
 std::string EvalCsvText(const std::vector<EvalRow>& rows) {
-  std::string csv = EvalCsvHeader();
+  std::vector<std::string> limited;
+  for (const auto& row : rows)
+    if (row.evaluated) {
+      limited = row.eval.limited_variables;
+      break;
+    }
+  std::string csv = EvalCsvHeader(limited);
   for (const auto& row : rows)
     if (row.evaluated) csv += EvalCsvLine(row);
   return csv;
@@ -152,11 +240,19 @@ std::vector<CurveRow> ReadCurve(const std::string& path) {
   std::stringstream whole;
   whole << in.rdbuf();
   const std::string text = whole.str();
-  const std::string header = EvalCsvHeader();
-  if (text.compare(0, header.size(), header) != 0)
-    throw InputError("'" + path + "' is not an eval.csv (header)");
+  // The header: column names, the first 13 required.
+  const size_t header_end = text.find('\n');
+  if (header_end == std::string::npos) throw InputError("'" + path + "' is not an eval.csv (header)");
+  std::vector<std::string> names;
+  std::stringstream hs(text.substr(0, header_end));
+  for (std::string name; std::getline(hs, name, ',');) names.push_back(name);
+  std::map<std::string, size_t> column;
+  for (size_t i = 0; i < names.size(); ++i) column.emplace(names[i], i);
+  for (const char* required : kCurveColumns)
+    if (!column.count(required))
+      throw InputError("'" + path + "' is not an eval.csv (header: no column " + required + ")");
   std::vector<CurveRow> rows;
-  size_t pos = header.size();
+  size_t pos = header_end + 1;
   for (int n = 2; pos < text.size(); ++n) {
     const size_t eol = text.find('\n', pos);
     const std::string where = "'" + path + "' line " + std::to_string(n);
@@ -171,21 +267,31 @@ std::vector<CurveRow> ReadCurve(const std::string& path) {
       if (cell.empty() || *end != '\0' || !std::isfinite(v.back()))
         throw InputError(where + ": '" + cell + "' is not a number");
     }
-    if (v.size() != 13)
-      throw InputError(where + ": expected 13 columns, got " + std::to_string(v.size()));
+    if (v.size() != names.size())
+      throw InputError(where + ": expected " + std::to_string(names.size()) + " columns, got " +
+                       std::to_string(v.size()));
+    auto at = [&](const char* name) { return v[column.at(name)]; };
+    auto optional = [&](const char* name) {
+      const auto it = column.find(name);
+      return it == column.end() ? 0.0 : v[it->second];
+    };
     CurveRow r;
-    r.stage = static_cast<int>(v[0]);
-    r.bound = v[1];
-    r.episode = static_cast<int>(v[2]);
-    r.global_episode = static_cast<int>(v[3]);
-    r.env_steps = v[4];
-    r.success = v[6];
-    r.verified = v[7];
-    r.ret = v[8];
-    r.ret_std = v[9];
-    r.time = v[10];
-    r.impulse = v[11];
-    r.wall = v[12];
+    r.stage = static_cast<int>(at("stage"));
+    r.bound = at("bound");
+    r.episode = static_cast<int>(at("episode"));
+    r.global_episode = static_cast<int>(at("global_episode"));
+    r.env_steps = at("env_steps");
+    r.success = at("success");
+    r.verified = at("verified_success");
+    r.ret = at("mean_return");
+    r.ret_std = at("std_return");
+    r.time = at("mean_control_time");
+    r.impulse = at("mean_impulse");
+    r.wall = at("wall_seconds");
+    r.max_impulse = optional("max_impulse");
+    r.limit_violation_fraction = optional("limit_violation_fraction");
+    for (size_t i = 0; i < names.size(); ++i)
+      if (names[i].rfind("max_abs_", 0) == 0) r.max_abs.emplace_back(names[i].substr(8), v[i]);
     r.line = n;
     if (r.stage < 0 || r.episode < 1 || r.global_episode < 1 || r.bound <= 0)
       throw InputError(where + ": stage, episode or bound out of range");
@@ -194,6 +300,18 @@ std::vector<CurveRow> ReadCurve(const std::string& path) {
   if (rows.empty()) throw InputError("'" + path + "' has no episodes");
   return rows;
 }
+
+namespace {
+
+// {"x": max |x|, ...} over the evaluation's state-limited variables.
+Json MaxAbsJson(const EvalResult& e) {
+  Json j = Json::object();
+  for (size_t i = 0; i < e.limited_variables.size() && i < e.max_abs.size(); ++i)
+    j[e.limited_variables[i]] = e.max_abs[i];
+  return j;
+}
+
+}  // namespace
 
 std::string SummaryJson(const RunConfig& c, const RunResult& r) {
   Json stages = Json::array();
@@ -207,7 +325,10 @@ std::string SummaryJson(const RunConfig& c, const RunResult& r) {
                       {"env_steps_to_90", s.env_steps_to_90},
                       {"mean_return", s.final_eval.mean_return},
                       {"mean_control_time", s.final_eval.mean_control_time},
-                      {"mean_impulse", s.final_eval.mean_impulse}});
+                      {"mean_impulse", s.final_eval.mean_impulse},
+                      {"max_impulse", s.final_eval.max_impulse},
+                      {"limit_violation_fraction", s.final_eval.limit_violation_fraction},
+                      {"max_abs", MaxAbsJson(s.final_eval)}});
   const Json js = {{"algo", c.algo},
                    {"from", c.from},
                    {"to", c.to},
@@ -275,6 +396,45 @@ std::string SuccessTable(const RunConfig& c, const RunResult& r) {
     out << line;
   }
   return out.str();
+}
+
+// ---- trajectories.pb -------------------------------------------------------
+
+TrajectoryLog::TrajectoryLog(const std::string& path, bool append) : path_(path) {
+  if (!append && fs::exists(path))
+    throw InputError("run directory of '" + path + "' already holds a run (" +
+                     fs::path(path).filename().string() + "); choose another --run-dir");
+  out_.open(path, std::ios::binary | (append ? std::ios::app : std::ios::trunc));
+  if (!out_) throw InputError("cannot write '" + path + "'");
+}
+
+void TrajectoryLog::Write(const pb::Trajectory& t) {
+  if (!google::protobuf::util::SerializeDelimitedToOstream(t, &out_))
+    throw std::runtime_error("cannot write a trajectory to '" + path_ + "'");
+  ++written_;
+}
+
+void TrajectoryLog::Flush() {
+  out_.flush();
+  if (!out_) throw std::runtime_error("cannot write '" + path_ + "'");
+}
+
+std::vector<pb::Trajectory> ReadTrajectories(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot read '" + path + "'");
+  google::protobuf::io::IstreamInputStream stream(&in);
+  std::vector<pb::Trajectory> out;
+  for (;;) {
+    pb::Trajectory t;
+    bool clean_eof = false;
+    if (!google::protobuf::util::ParseDelimitedFromZeroCopyStream(&t, &stream, &clean_eof)) {
+      if (clean_eof) break;
+      throw InputError("'" + path + "': record " + std::to_string(out.size() + 1) +
+                       " does not parse (truncated or not a trajectories.pb)");
+    }
+    out.push_back(std::move(t));
+  }
+  return out;
 }
 
 // ---- dds.json, evaluator.json ---------------------------------------------

@@ -8,6 +8,7 @@
 //   evaluator.json     the evaluator process's counters (EvaluatorCounts)
 //   eval-rewound.csv   evaluations of episodes a resumed learner redid
 //   checkpoint.pb      the learner's checkpoint (learner/checkpoint.h owns its format)
+//   trajectories.pb    the training trajectories (--record-trajectories; TrajectoryLog)
 //
 // Who writes what: the in-process learner all of the run files; the
 // distributed learner config.toml, checkpoint.pb and dds.json; the evaluator
@@ -21,6 +22,7 @@
 #pragma once
 
 #include <cstdint>
+#include <fstream>
 #include <map>
 #include <optional>
 #include <string>
@@ -59,6 +61,9 @@ struct RunConfig {
   };
   std::optional<Cem> cem;  // the [cem] table
   std::string system_name = "duffing";
+  // The episode constraints (common/constraints.h): a [constraints] table,
+  // written only when one is set (a run without keeps its config.toml).
+  Constraints constraints;
 
   // variant, or "paper" when empty.
   std::string VariantName() const { return variant.empty() ? "paper" : variant; }
@@ -67,7 +72,8 @@ struct RunConfig {
 // config.toml's text (exact: --resume compares it).
 std::string ConfigTomlText(const RunConfig& config);
 // Reads a config.toml's [run] table (algo, from, to, seed, episodes, bounds
-// required; variant and reward optional) and its [system] name. Throws
+// required; variant and reward optional), its [system] name and its
+// [constraints] (syntax only; Validate(Constraints) needs the system). Throws
 // InputError naming the file (and the line of a syntax error, or the missing
 // or mistyped key).
 RunConfig ReadRunConfig(const std::string& path);
@@ -107,10 +113,16 @@ struct RunResult {
   int64_t refused_updates = 0;
 };
 
-std::string EvalCsvHeader();
+// The columns: stage, bound, episode, global_episode, env_steps,
+// policy_version, success, verified_success, mean_return, std_return,
+// mean_control_time, mean_impulse, wall_seconds (the first 13, in this order
+// since the first version), then max_impulse, limit_violation_fraction and
+// max_abs_<var> for each state-limited variable (EvalResult::limited_variables).
+std::string EvalCsvHeader(const std::vector<std::string>& limited_variables = {});
 // One line of an evaluated row (10 significant digits).
 std::string EvalCsvLine(const EvalRow& row);
-// The header and a line per evaluated row.
+// The header (of the first evaluated row's limited variables) and a line per
+// evaluated row.
 std::string EvalCsvText(const std::vector<EvalRow>& rows);
 
 // One row of eval.csv as read back.
@@ -118,11 +130,15 @@ struct CurveRow {
   int stage = 0, episode = 0, global_episode = 0;
   double bound = 0, env_steps = 0, success = 0, verified = 0, ret = 0, ret_std = 0, time = 0,
          impulse = 0, wall = 0;
+  double max_impulse = 0, limit_violation_fraction = 0;  // 0 in files without the columns
+  std::vector<std::pair<std::string, double>> max_abs;   // (variable, max |value|)
   int line = 0;  // line number in the file (header = 1)
 };
-// Reads an eval.csv: exactly EvalCsvHeader() and 13 finite numbers per line,
-// every line ending in a newline (a cut last line is truncation). Throws
-// InputError naming the file and line; an empty curve is refused.
+// Reads an eval.csv, columns by name: the header must hold the first 13
+// columns of EvalCsvHeader() (the later ones are optional, so files of older
+// runs read), each line as many finite numbers as the header has names and
+// a newline (a cut last line is truncation). Throws InputError naming the
+// file and line; an empty curve is refused.
 std::vector<CurveRow> ReadCurve(const std::string& path);
 
 // summary.json's text.
@@ -141,6 +157,30 @@ void WriteResults(const std::string& dir, const RunConfig& config, const RunResu
 std::string ProgressLine(const EvalRow& row, long steps_per_second);
 // The success table printed at the end of a run.
 std::string SuccessTable(const RunConfig& config, const RunResult& result);
+
+// ---- trajectories.pb -------------------------------------------------------
+
+// The run's trajectories as length-delimited pb::Trajectory records
+// (varint size, then the message), appended as they come. Not thread-safe.
+class TrajectoryLog {
+ public:
+  // Opens path: a fresh log refuses an existing file (InputError "already
+  // holds a run"); append (a resumed run) continues it.
+  TrajectoryLog(const std::string& path, bool append);
+  // Appends one record; throws std::runtime_error if the write fails.
+  void Write(const pb::Trajectory& trajectory);
+  // Flushes to the file (after each episode).
+  void Flush();
+  int64_t written() const { return written_; }
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+  int64_t written_ = 0;
+};
+// Reads every record of a trajectories.pb. Throws InputError naming the file
+// and the record that does not parse (a cut last record too).
+std::vector<pb::Trajectory> ReadTrajectories(const std::string& path);
 
 // ---- dds.json, evaluator.json ---------------------------------------------
 
