@@ -28,12 +28,14 @@ struct StateLimit {
   std::string name;
   double lo = 0.0;
   double hi = 0.0;
+  bool operator==(const StateLimit&) const = default;
 };
 
 // The schedule bound from control time `time` on (until the next entry's).
 struct BoundStep {
   double time = 0.0;
   double bound = 0.0;
+  bool operator==(const BoundStep&) const = default;
 };
 
 struct Constraints {

@@ -216,6 +216,7 @@ int RunInProcess(LearnerCommand& c, attractor::SystemPtr system, attractor::Rewa
   if (c.resume) throw InputError("--resume is for the distributed learner (--run-id)");
   const RunConfig run = learner::RunConfigOf(c.config, system->Name());
   CreateRunDirectory(c.run_dir, RunWriter::kInProcessLearner);
+  if (!c.config.trajectories_path.empty()) CheckNoTrajectoryLog(c.config.trajectories_path);
   const std::shared_ptr<BasinClassifier> reward = basins.For(c.config.episode.reward);
   cli::InstallStopHandlers();
   std::cerr << "reward basins: " << basins.path << "\n";
@@ -240,6 +241,8 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
   using namespace attractor;
   learner::TrainerConfig& config = c.config;
   const std::shared_ptr<BasinClassifier> reward = basins.For(config.episode.reward);
+  if (!config.trajectories_path.empty() && !c.resume)
+    CheckNoTrajectoryLog(config.trajectories_path);
   PrepareDistributedRunDir(c.run_dir, ConfigTomlText(learner::RunConfigOf(config, system->Name())),
                            c.resume);
   config.evaluate = false;  // attractor-evaluator evaluates

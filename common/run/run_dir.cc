@@ -400,10 +400,15 @@ std::string SuccessTable(const RunConfig& c, const RunResult& r) {
 
 // ---- trajectories.pb -------------------------------------------------------
 
+void CheckNoTrajectoryLog(const std::string& path) {
+  if (fs::exists(path))
+    throw InputError("run directory '" + fs::path(path).parent_path().string() +
+                     "' already holds a run (" + fs::path(path).filename().string() +
+                     "); choose another --run-dir");
+}
+
 TrajectoryLog::TrajectoryLog(const std::string& path, bool append) : path_(path) {
-  if (!append && fs::exists(path))
-    throw InputError("run directory of '" + path + "' already holds a run (" +
-                     fs::path(path).filename().string() + "); choose another --run-dir");
+  if (!append) CheckNoTrajectoryLog(path);
   out_.open(path, std::ios::binary | (append ? std::ios::app : std::ios::trunc));
   if (!out_) throw InputError("cannot write '" + path + "'");
 }

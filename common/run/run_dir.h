@@ -178,6 +178,9 @@ class TrajectoryLog {
   std::ofstream out_;
   int64_t written_ = 0;
 };
+// Throws TrajectoryLog's InputError if path exists (a fresh run checks
+// before it starts).
+void CheckNoTrajectoryLog(const std::string& path);
 // Reads every record of a trajectories.pb. Throws InputError naming the file
 // and the record that does not parse (a cut last record too).
 std::vector<pb::Trajectory> ReadTrajectories(const std::string& path);

@@ -199,5 +199,71 @@ TEST(Episode, BadConfigAndActionsAreRefused) {
   EXPECT_THROW(env.Step(INFINITY), std::invalid_argument);
 }
 
+// Budget 1 with dt 0.25 and slew limit 1, the policy asking for 10: the
+// slew limit holds the first step to 1, the budget (with the ramp it forces)
+// allows 2 then 1, then it is spent and the actuator gives 0.
+TEST(Episode, BudgetAndSlewLimitShapeTheAppliedAction) {
+  Switchable basins;
+  EpisodeConfig cfg;
+  cfg.constraints.impulse_budget = 1.0;
+  cfg.constraints.slew_limit = 1.0;
+  Env env(MakeSystem("duffing"), basins.classifier, cfg);
+  env.Reset(3);
+  std::vector<double> applied;
+  for (int k = 0; k < 5; ++k) {
+    const auto r = env.Step(10.0);
+    applied.push_back(env.batch().applied_action(0));
+    EXPECT_EQ(r.reward, -applied.back() * 0.25);
+  }
+  EXPECT_EQ(applied, (std::vector<double>{1.0, 2.0, 1.0, 0.0, 0.0}));
+  EXPECT_DOUBLE_EQ(env.batch().impulse(0), 1.0);
+  EXPECT_FALSE(env.batch().limit_violated(0));
+}
+
+// A bound schedule lowers the bound from its time on; the stage bound still caps.
+TEST(Episode, BoundScheduleCapsTheAction) {
+  Switchable basins;
+  EpisodeConfig cfg;
+  cfg.bound = 2.0;
+  cfg.constraints.bound_schedule = {{0.0, 3.0}, {0.5, 0.5}};
+  Env env(MakeSystem("duffing"), basins.classifier, cfg);
+  env.Reset(3);
+  std::vector<double> applied;
+  for (int k = 0; k < 4; ++k) {
+    env.Step(-9.0);
+    applied.push_back(env.batch().applied_action(0));
+  }
+  EXPECT_EQ(applied, (std::vector<double>{-2.0, -2.0, -0.5, -0.5}));
+}
+
+// Leaving a state limit's box fails the episode with the penalty, even in
+// the target basin.
+TEST(Episode, LeavingAStateLimitFailsTheEpisode) {
+  Switchable basins;
+  EpisodeConfig cfg;
+  cfg.constraints.state_limits = {{"v", 1000.0, 1001.0}};
+  cfg.constraints.limit_penalty = 7.0;
+  Env env(MakeSystem("duffing"), basins.classifier, cfg);
+  env.Reset(3);
+  basins.target = true;
+  const auto r = env.Step(1.0);
+  EXPECT_TRUE(r.done);
+  EXPECT_FALSE(r.reached);
+  EXPECT_TRUE(env.batch().limit_violated(0));
+  EXPECT_EQ(r.reward, -1.0 * 0.25 - 7.0);
+  // A new episode starts without the violation.
+  basins.target = false;
+  env.Reset(4);
+  EXPECT_FALSE(env.batch().limit_violated(0));
+  EXPECT_EQ(env.batch().impulse(0), 0.0);
+}
+
+TEST(Episode, ConstraintsOnUnknownVariablesAreRefused) {
+  Switchable basins;
+  EpisodeConfig cfg;
+  cfg.constraints.state_limits = {{"theta", 0.0, 1.0}};
+  EXPECT_THROW(Env(MakeSystem("duffing"), basins.classifier, cfg), InputError);
+}
+
 }  // namespace
 }  // namespace attractor

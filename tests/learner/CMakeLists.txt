@@ -30,7 +30,7 @@ set(learner_cli_cases
   not_in_process bound_zero bound_negative bound_not_number empty_curriculum unknown_algo
   unknown_attractor episodes_zero unknown_noise unknown_cem_target model_other_parameters
   model_corrupted run_dir_taken check_run_dir preact_negative preact_config json_summary report resume_in_process
-  dds_run_dir evaluator_bad_input help)
+  dds_run_dir evaluator_bad_input constraint_flags record_trajectories help)
 foreach(case IN LISTS learner_cli_cases)
   add_test(NAME learner.cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/learner_cli_test.sh
@@ -45,3 +45,17 @@ target_include_directories(learner_dds_trainer_test PRIVATE ${PROJECT_SOURCE_DIR
 target_link_libraries(learner_dds_trainer_test PRIVATE attractor_learner_dds GTest::gtest_main
                                                        attractor_warnings)
 gtest_discover_tests(learner_dds_trainer_test TEST_PREFIX "learner." PROPERTIES TIMEOUT 120)
+
+# Constraints (issue #13): a trained policy never exceeds them in any recorded
+# trajectory. constraint_check reads a run's trajectories.pb and checks every
+# step; constraints_test.sh trains with them (in-process) and runs it.
+add_executable(constraint_check constraint_check.cc)
+target_link_libraries(constraint_check PRIVATE attractor_run attractor_warnings)
+foreach(algo cem ddpg)
+  add_test(NAME learner.constraints.${algo}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/constraints_test.sh
+                   $<TARGET_FILE:attractor-learner> ${CMAKE_CURRENT_BINARY_DIR}/basins.pb
+                   $<TARGET_FILE:constraint_check> ${algo})
+  set_tests_properties(learner.constraints.${algo}
+                       PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 300)
+endforeach()

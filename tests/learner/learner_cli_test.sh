@@ -112,6 +112,43 @@ case $case_name in
     [[ -s $tmp/ev2/evaluator.json ]] || fail "no evaluator.json"
     jq -e '.received == 0 and .evaluated == 0 and .finished == false' "$tmp/ev2/evaluator.json" \
       >/dev/null || fail "evaluator.json: $(cat "$tmp/ev2/evaluator.json")" ;;
+  constraint_flags)
+    # Each bad constraint: one line naming it, exit 2, before any training.
+    while IFS='|' read -r pattern args; do
+      read -ra a <<<"$args"
+      expect_error "$pattern" "${quick[@]}" "${a[@]}"
+      [[ ! -e $tmp/run/config.toml ]] || fail "a refused constraint left a run ($args)"
+    done <<'EOF'
+attractor-learner: --impulse-budget must be a finite number > 0 \(got 0\)|--impulse-budget 0
+attractor-learner: --impulse-budget must be a finite number > 0 \(got -2\)|--impulse-budget -2
+attractor-learner: --impulse-budget must be a finite number > 0 \(got inf\)|--impulse-budget inf
+attractor-learner: --slew-limit must be a finite number > 0 \(got 0\)|--slew-limit 0
+attractor-learner: --slew-limit must be a finite number > 0 \(got nan\)|--slew-limit nan
+attractor-learner: --limit-penalty must be a finite number >= 0 \(got -1\)|--limit-penalty -1 --state-limit x=-9:9
+attractor-learner: --state-limit: unknown variable 'y' \(known: x, v\)|--state-limit y=0:1
+attractor-learner: --state-limit x: LO must be < HI \(got 2:1\)|--state-limit x=2:1
+attractor-learner: --state-limit x: LO must be < HI \(got 1:1\)|--state-limit x=1:1
+attractor-learner: --state-limit 'x=1': expected NAME=LO:HI|--state-limit x=1
+attractor-learner: --state-limit 'x=a:1': 'a' is not a number|--state-limit x=a:1
+attractor-learner: --state-limit 'v=-inf:1': '-inf' is not a finite number|--state-limit v=-inf:1
+attractor-learner: --state-limit: variable 'x' limited twice|--state-limit x=-1:1 --state-limit x=-2:2
+attractor-learner: --bound-schedule must start at time 0 \(starts at 1\)|--bound-schedule 1:4
+attractor-learner: --bound-schedule times must be strictly increasing \(2 after 3\)|--bound-schedule 0:4,3:2,2:1
+attractor-learner: --bound-schedule bound at t=2 must be a finite number > 0 \(got 0\)|--bound-schedule 0:4,2:0
+attractor-learner: --bound-schedule '0:4,x': 'x' is not T:F|--bound-schedule 0:4,x
+attractor-learner: --bound-schedule '0:4,2:nan': 'nan' is not a finite number|--bound-schedule 0:4,2:nan
+attractor-learner: --bound-schedule drops from 4 to 1 at t=5, more than --slew-limit 1 allows|--bound-schedule 0:4,5:1 --slew-limit 1
+EOF
+    ;;
+  record_trajectories)
+    # trajectories.pb: one record per training trajectory; a second run never
+    # overwrites it.
+    run "${quick[@]}" --bounds 4 --algo cem --cem-trajectories 5 --record-trajectories
+    [[ $status -eq 0 ]] || fail "exit status $status"
+    [[ -s $tmp/run/trajectories.pb ]] || fail "no trajectories.pb"
+    rm "$tmp/run/config.toml" "$tmp/run/eval.csv" "$tmp/run/summary.json"
+    expect_error "already holds a run \(trajectories.pb\)" "${quick[@]}" --bounds 4 \
+      --record-trajectories ;;
   help) run --help; [[ $status -eq 0 ]] || fail "--help exit $status" ;;
   *) echo "unknown case $case_name" >&2; exit 1 ;;
 esac

@@ -168,5 +168,106 @@ TEST(RunDir, ResumeNeedsTheSameConfiguration) {
   EXPECT_THROW(CheckResumable(dir, "b"), InputError);
 }
 
+// A run with constraints writes a [constraints] table that reads back.
+TEST(RunDir, ConstraintsRoundTripThroughConfigToml) {
+  RunConfig c;
+  c.constraints.impulse_budget = 0.1 + 0.2;
+  c.constraints.slew_limit = 1.0;
+  c.constraints.state_limits = {{"v", -7.0, 7.5}, {"x", -3.0, 3.0}};
+  c.constraints.limit_penalty = 50.0;
+  c.constraints.bound_schedule = {{0.0, 4.0}, {4.0, 3.5}};
+  const std::string text = ConfigTomlText(c);
+  EXPECT_NE(text.find("[constraints]\nimpulse_budget = 0.30000000000000004\nslew_limit = 1\n"
+                      "state_limits = [\"v=-7:7.5\", \"x=-3:3\"]\nlimit_penalty = 50\n"
+                      "bound_schedule = \"0:4,4:3.5\"\n[system]"),
+            std::string::npos)
+      << text;
+  const std::string dir = TempDir("constraints");
+  fs::create_directories(dir);
+  WriteFileAtomically(RunFile(dir, "config.toml"), text);
+  EXPECT_EQ(ReadRunConfig(RunFile(dir, "config.toml")).constraints, c.constraints);
+  WriteFileAtomically(RunFile(dir, "config.toml"),
+                      text.substr(0, text.find("[constraints]")) +
+                          "[constraints]\nstate_limits = [\"v=7\"]\n");
+  try {
+    ReadRunConfig(RunFile(dir, "config.toml"));
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("[constraints] --state-limit 'v=7'"), std::string::npos)
+        << e.what();
+  }
+}
+
+// The constraint columns come after the first 13 and read back by name; an
+// eval.csv of an older run (13 columns) still reads.
+TEST(RunDir, EvalCsvConstraintColumnsAreAppended) {
+  EvalRow row;
+  row.bound = 4;
+  row.episode = row.global_episode = 1;
+  row.evaluated = true;
+  row.eval.max_impulse = 6;
+  row.eval.limit_violation_fraction = 0.25;
+  row.eval.limited_variables = {"v"};
+  row.eval.max_abs = {7.5};
+  const std::string text = EvalCsvText({row});
+  EXPECT_EQ(text.substr(0, text.find('\n')),
+            "stage,bound,episode,global_episode,env_steps,policy_version,success,verified_success,"
+            "mean_return,std_return,mean_control_time,mean_impulse,wall_seconds,max_impulse,"
+            "limit_violation_fraction,max_abs_v");
+  const std::string dir = TempDir("csv-constraints");
+  fs::create_directories(dir);
+  WriteFileAtomically(RunFile(dir, "eval.csv"), text);
+  const auto rows = ReadCurve(RunFile(dir, "eval.csv"));
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].max_impulse, 6);
+  EXPECT_EQ(rows[0].limit_violation_fraction, 0.25);
+  ASSERT_EQ(rows[0].max_abs.size(), 1u);
+  EXPECT_EQ(rows[0].max_abs[0].first, "v");
+  EXPECT_EQ(rows[0].max_abs[0].second, 7.5);
+  WriteFileAtomically(RunFile(dir, "eval.csv"),
+                      "stage,bound,episode,global_episode,env_steps,policy_version,success,"
+                      "verified_success,mean_return,std_return,mean_control_time,mean_impulse,"
+                      "wall_seconds\n0,4,1,1,10,1,0.5,0.5,1,2,3,4,5\n");
+  const auto old = ReadCurve(RunFile(dir, "eval.csv"));
+  ASSERT_EQ(old.size(), 1u);
+  EXPECT_EQ(old[0].impulse, 4);
+  EXPECT_EQ(old[0].wall, 5);
+  // A line with another number of columns than the header is refused.
+  WriteFileAtomically(RunFile(dir, "eval.csv"), text.substr(0, text.find('\n') + 1) +
+                                                    "0,4,1,1,10,1,0.5,0.5,1,2,3,4,5\n");
+  EXPECT_THROW(ReadCurve(RunFile(dir, "eval.csv")), InputError);
+}
+
+TEST(RunDir, TrajectoryLogReadsBackAndRefusesTruncation) {
+  const std::string dir = TempDir("trajectories");
+  fs::create_directories(dir);
+  const std::string path = RunFile(dir, "trajectories.pb");
+  {
+    TrajectoryLog log(path, /*append=*/false);
+    for (int i = 0; i < 3; ++i) {
+      pb::Trajectory t;
+      t.set_seed(static_cast<uint64_t>(i));
+      t.add_steps()->set_action(0.5 * i);
+      log.Write(t);
+    }
+    log.Flush();
+    EXPECT_EQ(log.written(), 3);
+  }
+  EXPECT_THROW(TrajectoryLog(path, /*append=*/false), InputError);  // never overwritten
+  {
+    TrajectoryLog log(path, /*append=*/true);
+    pb::Trajectory t;
+    t.set_seed(3);
+    log.Write(t);
+  }
+  const auto all = ReadTrajectories(path);
+  ASSERT_EQ(all.size(), 4u);
+  EXPECT_EQ(all[2].seed(), 2u);
+  EXPECT_EQ(all[2].steps(0).action(), 1.0);
+  const std::string bytes = ReadWholeFile(path);
+  WriteFileAtomically(path, bytes.substr(0, bytes.size() - 1));
+  EXPECT_THROW(ReadTrajectories(path), InputError);
+}
+
 }  // namespace
 }  // namespace attractor
