@@ -1,4 +1,4 @@
-// constraint_check RUN_DIR [--require-binding]: reads every trajectory of
+// constraint_check RUN_DIR [--require-binding] [--against-config]: reads every trajectory of
 // RUN_DIR/trajectories.pb (attractor-learner --record-trajectories) and checks
 // every step against the constraints of RUN_DIR/config.toml, which every
 // trajectory must carry (issue #13's acceptance):
@@ -15,11 +15,14 @@
 // least once (the budget ran out, a step was slew-limited, a box was left, a
 // step was held below the schedule's bound), so that the check proves
 // something. Exit 0: all held; 1: a violation (the first few printed) or a
-// constraint that never bound; 2: bad input.
+// constraint that never bound; 2: bad input. --against-config checks
+// trajectories that carry other constraints (or none) against config.toml's
+// anyway: the test's proof that the checker finds violations.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -44,8 +47,9 @@ struct Figures {
 
 class Checker {
  public:
-  Checker(const Constraints& expected, const std::vector<std::string>& variables)
-      : c_(expected) {
+  Checker(const Constraints& expected, const std::vector<std::string>& variables,
+          bool against_config)
+      : c_(expected), against_config_(against_config) {
     for (const StateLimit& l : c_.state_limits)
       index_.push_back(static_cast<int>(std::find(variables.begin(), variables.end(), l.name) -
                                         variables.begin()));
@@ -54,7 +58,7 @@ class Checker {
   void Check(const pb::Trajectory& t, long number) {
     ++f_.trajectories;
     where_ = "trajectory " + std::to_string(number);
-    if (!(ConstraintsFromProto(t.episode()) == c_))
+    if (!against_config_ && !(ConstraintsFromProto(t.episode()) == c_))
       return Fail("carries other constraints than config.toml");
     const double dt = t.episode().dt(), stage_bound = t.episode().bound();
     const double tol = 1e-12;
@@ -146,24 +150,40 @@ class Checker {
     }
     return false;
   }
+  // Counts a violation; prints the first 3 of each kind (the text before its numbers).
   void Fail(const std::string& what) {
-    if (++f_.violations_found <= 10)
+    ++f_.violations_found;
+    const std::string kind = what.substr(0, what.find_first_of("0123456789"));
+    if (++printed_[kind] <= 3)
       std::printf("VIOLATION %s%s: %s\n", where_.c_str(),
                   step_ >= 0 ? (" step " + std::to_string(step_)).c_str() : "", what.c_str());
   }
 
   Constraints c_;
+  bool against_config_;
   std::vector<int> index_;
   Figures f_;
   std::string where_;
   int step_ = -1;
+  std::map<std::string, int> printed_;
 };
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2 || argc > 3 || (argc == 3 && std::string(argv[2]) != "--require-binding")) {
-    std::fprintf(stderr, "usage: constraint_check RUN_DIR [--require-binding]\n");
+  bool require_binding = false, against_config = false;
+  for (int i = 2; i < argc; ++i) {
+    const std::string flag = argv[i];
+    if (flag == "--require-binding") {
+      require_binding = true;
+    } else if (flag == "--against-config") {
+      against_config = true;
+    } else {
+      argc = 0;
+    }
+  }
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: constraint_check RUN_DIR [--require-binding] [--against-config]\n");
     return 2;
   }
   const std::string dir = argv[1];
@@ -174,7 +194,7 @@ int main(int argc, char** argv) {
     if (all.empty()) throw InputError("no trajectories in '" + dir + "'");
     const SystemPtr system = SystemFromProto(all.front().system());
     Validate(run.constraints, *system);
-    Checker checker(run.constraints, system->Variables());
+    Checker checker(run.constraints, system->Variables(), against_config);
     for (size_t i = 0; i < all.size(); ++i) checker.Check(all[i], static_cast<long>(i));
     const Figures& f = checker.figures();
     std::printf(
@@ -184,7 +204,7 @@ int main(int argc, char** argv) {
         f.trajectories, f.steps, f.violations_found, f.budget_spent, f.budget_zeroed_steps,
         f.slew_limited_steps, f.schedule_limited_steps, f.left_box, f.max_impulse, f.max_slew);
     if (f.violations_found > 0) return 1;
-    if (argc == 3 && !checker.AllBound()) return 1;
+    if (require_binding && !checker.AllBound()) return 1;
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "constraint_check: %s\n", e.what());

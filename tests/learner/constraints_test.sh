@@ -9,7 +9,8 @@
 # velocity box the controlled motion reaches, a schedule 4 -> 3.5 at t = 4),
 # with --record-trajectories; constraint_check then reads every trajectory and
 # checks every step, and requires each constraint to have bound at least once.
-# Also: the evaluation columns in eval.csv and summary.json.
+# Also: the evaluation columns in eval.csv and summary.json, and that the
+# checker finds the violations of a run trained without the constraints.
 set -euo pipefail
 # shellcheck source=tests/run_files.sh
 source "$(dirname "${BASH_SOURCE[0]}")/../run_files.sh"
@@ -37,3 +38,14 @@ grep -qx 'impulse_budget = 6' "$tmp/run/config.toml" &&
   grep -qx 'state_limits = \["v=-7:7"\]' "$tmp/run/config.toml" &&
   grep -qx 'bound_schedule = "0:4,4:3.5"' "$tmp/run/config.toml" ||
   { echo "config.toml lacks the constraints" >&2; cat "$tmp/run/config.toml" >&2; exit 1; }
+# The same check on trajectories trained without the constraints finds them exceeded.
+"$learner" --in-process --algo cem --bounds 4 --episodes 1 --eval-rollouts 2 --seed 1 \
+  --basin-model "$model" --run-dir "$tmp/free" --record-trajectories >/dev/null 2>&1
+# (with a box the free motion leaves)
+sed 's/v=-7:7/v=-1:1/' "$tmp/run/config.toml" >"$tmp/free/config.toml"
+if "$check" "$tmp/free" --against-config >"$tmp/free.out"; then
+  echo "the checker passed an unconstrained run" >&2; exit 1
+fi
+for what in "above the budget" "above the slew limit" "above the effective bound" "outside a state limit"; do
+  grep -q "$what" "$tmp/free.out" || { echo "the checker did not report '$what'" >&2; cat "$tmp/free.out" >&2; exit 1; }
+done
