@@ -587,6 +587,7 @@ void AppendSwitch(FigureContext& fc, const std::vector<const Group*>& pair, size
   ep.to = fc.set.Find(pair[d]->to);
   ep.domain = fc.domain;
   ep.reward = run.config.reward;
+  ep.constraints = run.config.constraints;
   BasinClassifier& reward = *fc.basins.For(run.config.reward);
   const double t0 = p.samples.empty() ? 0.0 : p.samples.back().t;
   const auto [start, continued] = StartAfter(fc, p.samples, ep, reward);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <ostream>
 #include <sstream>
@@ -37,14 +38,18 @@ std::string Fmt(double v, int digits = 2) {
   return s.str();
 }
 
-// The run's algorithm, direction and reward setting.
+// The run's algorithm, direction, reward setting and constraints.
 struct RunIdentity {
   std::string algo, from, to, reward;
+  Constraints constraints;
 };
 
-// The command's identity of the run, else (no algo given) config.toml's.
+// The command's identity of the run, else (no algo given) config.toml's; the
+// constraints are config.toml's whenever it exists.
 RunIdentity IdentityOf(const ReportCommand& command, const fs::path& dir) {
-  RunIdentity id{command.algo, command.from, command.to, command.reward};
+  RunIdentity id{command.algo, command.from, command.to, command.reward, {}};
+  if (fs::exists(dir / "config.toml"))
+    id.constraints = ReadRunConfig((dir / "config.toml").string()).constraints;
   if (id.algo.empty()) {
     const RunConfig run = ReadRunConfig((dir / "config.toml").string());
     id.algo = run.algo;
@@ -149,6 +154,7 @@ EpisodeConfig SwitchEpisode(const AttractorSet& set, const RunIdentity& id,
     throw InputError("config.toml names attractors " + id.from + ", " + id.to + " (model has " +
                      set.Names() + ")");
   ep.domain = ResolveDomain(system, config);
+  ep.constraints = id.constraints;
   return ep;
 }
 
@@ -293,13 +299,32 @@ SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins, const MlpP
     advance(0.0, std::min(fine, t1 - k * fine), 1);
   // Phase 2: the policy until the classifier says the target basin.
   trace.control_start = t;
+  // The action the episode applies: projected onto the constraints (the clip
+  // without them); leaving a state limit ends the control (a failure).
+  const Constraints& c = ep.constraints;
+  Validate(c, *system);  // InputError for a variable the system does not have
+  const std::vector<std::string> vars = system->Variables();
+  double previous = 0.0, used = 0.0;
   for (int step = 0; step < MaxControlSteps(ep); ++step) {
     const std::vector<double> now = obs();
     double a = 0.0;
     policy.Act(now, static_cast<int>(now.size()), std::span(&a, 1));
-    const double u = std::clamp(ep.bound * a, -ep.bound, ep.bound);
+    const double m = c.impulse_budget ? BudgetMagnitude(*c.impulse_budget - used,
+                                                        *c.impulse_budget, ep.dt, c.slew_limit)
+                                      : std::numeric_limits<double>::infinity();
+    const double u = ProjectAction(
+        ep.bound * a,
+        FeasibleInterval(EffectiveBound(c, ep.bound, step, ep.dt), previous, c.slew_limit, m));
+    previous = u;
+    used += std::abs(u) * ep.dt;
     for (int k = 0; k < 5; ++k) advance(u, ep.dt / 5, 2);
     const std::vector<double> next = obs();
+    bool outside = false;
+    for (const StateLimit& l : c.state_limits) {
+      const double v = next[std::find(vars.begin(), vars.end(), l.name) - vars.begin()];
+      outside = outside || !(v >= l.lo && v <= l.hi);
+    }
+    if (outside) break;
     int label = kUndecided;
     basins.Classify(next, std::span(&label, 1));
     if (label == ep.to) {

@@ -37,8 +37,9 @@ struct SwitchStart {
 SwitchStart DrawSwitchStart(SystemPtr system, BasinClassifier& basins, const EpisodeConfig& ep,
                             uint64_t seed, const IntegratorOptions& integ);
 // From start (at time t0): Phase 1 (free, start.phase1 long), control by
-// policy (action clipped to [-F, F]) until the classifier says ep.to or T2
-// has passed, then free_time of free motion.
+// policy (action projected onto ep's constraints as an episode does, the clip
+// to [-F, F] without them) until the classifier says ep.to, a state limit is
+// left or T2 has passed, then free_time of free motion.
 SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins, const MlpPolicy& policy,
                            const EpisodeConfig& ep, const SwitchStart& start,
                            const IntegratorOptions& integ, double t0 = 0.0,
