@@ -7,9 +7,11 @@ add_library(attractor_common STATIC
   constraints.cc
   duffing.cc
   episode.cc
+  expression.cc
   integrator.cc
   labeler.cc
   proto_convert.cc
+  system_file.cc
   systems.cc
 )
 target_include_directories(attractor_common PUBLIC ${PROJECT_SOURCE_DIR})
