@@ -40,6 +40,7 @@ std::string Fmt(double v, int digits = 2) {
 // The run's algorithm, direction and reward setting.
 struct RunIdentity {
   std::string algo, from, to, reward;
+  double t1 = EpisodeConfig{}.t1, t2 = EpisodeConfig{}.t2;  // episode lengths
 };
 
 // The command's identity of the run, else (no algo given) config.toml's.
@@ -51,6 +52,8 @@ RunIdentity IdentityOf(const ReportCommand& command, const fs::path& dir) {
     id.from = run.from;
     id.to = run.to;
     id.reward = run.reward;
+    id.t1 = run.t1;
+    id.t2 = run.t2;
   }
   return id;
 }
@@ -149,6 +152,8 @@ EpisodeConfig SwitchEpisode(const AttractorSet& set, const RunIdentity& id,
     throw InputError("config.toml names attractors " + id.from + ", " + id.to + " (model has " +
                      set.Names() + ")");
   ep.domain = ResolveDomain(system, config);
+  ep.t1 = id.t1;
+  ep.t2 = id.t2;
   return ep;
 }
 

@@ -3,6 +3,7 @@
 // evaluation in this process; otherwise (--run-id) the distributed learner:
 // attractor-actor processes roll out over DDS (learner/dds_trainer.h) and
 // evaluation runs here.
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -108,6 +109,12 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
   app.add_option("--bounds", bounds, "the curriculum of action bounds F, comma separated")
       ->capture_default_str();
   app.add_option("--episodes", config.episodes, "episodes per bound")->capture_default_str();
+  app.add_option("--t1", config.episode.t1,
+                 "episode Phase 1 base duration (uncontrolled settling; finite >= 0)")
+      ->capture_default_str();
+  app.add_option("--t2", config.episode.t2,
+                 "episode Phase 2 (control) time limit (finite > 0)")
+      ->capture_default_str();
   app.add_option("--seed", config.seed, "random seed (networks, episodes, noise)")
       ->check(cli::kNonNegative)
       ->capture_default_str();
@@ -164,6 +171,10 @@ void Resolve(LearnerCommand& c, const attractor::DynamicalSystem& system,
   using namespace attractor;
   learner::Validate(c.dds);
   c.config.bounds = ParseBounds(c.bounds);
+  if (!(std::isfinite(c.config.episode.t2) && c.config.episode.t2 > 0))
+    throw InputError("--t2 must be a finite number > 0");
+  if (!(std::isfinite(c.config.episode.t1) && c.config.episode.t1 >= 0))
+    throw InputError("--t1 must be a finite number >= 0");
   c.config.integrator = system_config.integrator;
   c.config.episode.domain = ResolveDomain(system, system_config);
   if (c.run_dir.empty())

@@ -334,6 +334,8 @@ RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {
   r.variant = c.variant;
   r.noise = c.noise;
   r.ddpg_preact_penalty = c.ddpg.ddpg.preact_penalty;
+  r.t1 = c.episode.t1;
+  r.t2 = c.episode.t2;
   const CemOptions paper;
   if (c.algo == "cem" &&
       (c.cem.archive_episodes != paper.archive_episodes ||

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iomanip>
 #include <sstream>
+#include <tuple>
 
 #include <toml++/toml.h>
 #include <nlohmann/json.hpp>
@@ -61,6 +62,13 @@ std::string ConfigTomlText(const RunConfig& c) {
     v << std::setprecision(12) << c.ddpg_preact_penalty;
     cfg << "\nddpg_preact_penalty = " << v.str();
   }
+  for (const auto& [key, value, paper] :
+       {std::tuple{"t1", c.t1, EpisodeConfig{}.t1}, std::tuple{"t2", c.t2, EpisodeConfig{}.t2}})
+    if (value != paper) {
+      std::ostringstream v;
+      v << std::setprecision(12) << value;
+      cfg << "\n" << key << " = " << v.str();
+    }
   cfg << "\n[noise]\nkind = " << TomlString(c.noise.kind) << "\ntheta = " << c.noise.theta
       << "\nsigma = " << c.noise.sigma << "\n";
   if (c.cem)
@@ -116,6 +124,15 @@ RunConfig ReadRunConfig(const std::string& path) {
     c.bounds.push_back(*v);
   }
   if (c.bounds.empty()) throw bad("bounds", "is empty");
+  auto duration = [&](const char* key, double* out, bool zero_ok) {
+    if (!run[key]) return;
+    const auto v = run[key].value<double>();
+    if (!v || !std::isfinite(*v) || *v < 0 || (*v == 0 && !zero_ok))
+      throw bad(key, zero_ok ? "is not a finite number >= 0" : "is not a finite number > 0");
+    *out = *v;
+  };
+  duration("t1", &c.t1, true);
+  duration("t2", &c.t2, false);
   if (run["eval_rollouts"]) c.eval_rollouts = static_cast<int>(integer("eval_rollouts"));
   if (auto name = file["system"]["name"].value<std::string>()) c.system_name = *name;
   return c;

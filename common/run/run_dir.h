@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "attractor.pb.h"
+#include "common/episode.h"
 #include "common/policy/mlp_policy.h"
 #include "common/rollout/evaluation.h"
 #include "common/rollout/noise.h"
@@ -52,6 +53,9 @@ struct RunConfig {
   // Variant settings, written only when set, so that a paper-settings run
   // keeps the config.toml (and the --resume check) it always had.
   double ddpg_preact_penalty = 0.0;
+  // Episode lengths, written only when not the defaults (common/episode.h).
+  double t1 = EpisodeConfig{}.t1;
+  double t2 = EpisodeConfig{}.t2;
   struct Cem {
     double elite_fraction = 0.0;
     int archive_episodes = 0;

@@ -29,7 +29,7 @@ endforeach()
 set(learner_cli_cases
   not_in_process bound_zero bound_negative bound_not_number empty_curriculum unknown_algo
   unknown_attractor episodes_zero unknown_noise unknown_cem_target model_other_parameters
-  model_corrupted run_dir_taken check_run_dir preact_negative preact_config json_summary report resume_in_process
+  model_corrupted run_dir_taken check_run_dir preact_negative preact_config episode_length json_summary report resume_in_process
   dds_run_dir evaluator_bad_input help)
 foreach(case IN LISTS learner_cli_cases)
   add_test(NAME learner.cli.${case}

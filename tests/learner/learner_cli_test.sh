@@ -52,6 +52,24 @@ case $case_name in
       --bounds 4
     [[ $status -eq 0 ]] || fail "exit status $status (paper's settings)"
     ! grep -q 'preact' "$tmp/run2/config.toml" || fail "the paper's config.toml names the penalty" ;;
+  episode_length)
+    # --t1/--t2: validated; in config.toml only when not the defaults, read back
+    # by the report (ReadRunConfig), which refuses a bad value in the file.
+    expect_error "t2" "${quick[@]}" --bounds 4 --t2 0
+    expect_error "t2" "${quick[@]}" --bounds 4 --t2 nan
+    expect_error "t1" "${quick[@]}" --bounds 4 --t1 -1
+    expect_ok "${quick[@]}" --bounds 4 --t2 30 --t1 5
+    grep -qx 't2 = 30' "$tmp/run/config.toml" || fail "no t2 in config.toml"
+    grep -qx 't1 = 5' "$tmp/run/config.toml" || fail "no t1 in config.toml"
+    "$evaluator" report "$tmp/run" --basin-model "$model" >"$tmp/out" 2>"$tmp/err" ||
+      fail "report exit status $?"
+    sed -i 's/^t2 = 30$/t2 = -1/' "$tmp/run/config.toml"
+    "$evaluator" report "$tmp/run" --basin-model "$model" >"$tmp/out" 2>"$tmp/err"
+    [[ $? -eq 2 ]] || fail "t2 = -1 in config.toml: exit status not 2"
+    grep -q "t2" "$tmp/err" || fail "the report's error does not name t2"
+    expect_ok --in-process --basin-model "$model" --episodes 1 --eval-rollouts 2 \
+      --run-dir "$tmp/run2" --bounds 4 --t2 20 --t1 15
+    ! grep -Eq '^t[12] =' "$tmp/run2/config.toml" || fail "the defaults' config.toml names t1/t2" ;;
   json_summary)
     run "${quick[@]}" --bounds 4,2 --json
     [[ $status -eq 0 ]] || fail "exit status $status"
