@@ -42,14 +42,19 @@ std::string Fmt(double v, int digits = 2) {
 struct RunIdentity {
   std::string algo, from, to, reward;
   Constraints constraints;
+  double t1 = EpisodeConfig{}.t1, t2 = EpisodeConfig{}.t2;  // episode lengths
 };
 
 // The command's identity of the run, else (no algo given) config.toml's; the
-// constraints are config.toml's whenever it exists.
+// constraints and episode lengths are config.toml's whenever it exists.
 RunIdentity IdentityOf(const ReportCommand& command, const fs::path& dir) {
   RunIdentity id{command.algo, command.from, command.to, command.reward, {}};
-  if (fs::exists(dir / "config.toml"))
-    id.constraints = ReadRunConfig((dir / "config.toml").string()).constraints;
+  if (fs::exists(dir / "config.toml")) {
+    const RunConfig run = ReadRunConfig((dir / "config.toml").string());
+    id.constraints = run.constraints;
+    id.t1 = run.t1;
+    id.t2 = run.t2;
+  }
   if (id.algo.empty()) {
     const RunConfig run = ReadRunConfig((dir / "config.toml").string());
     id.algo = run.algo;
@@ -155,6 +160,8 @@ EpisodeConfig SwitchEpisode(const AttractorSet& set, const RunIdentity& id,
                      set.Names() + ")");
   ep.domain = ResolveDomain(system, config);
   ep.constraints = id.constraints;
+  ep.t1 = id.t1;
+  ep.t2 = id.t2;
   return ep;
 }
 

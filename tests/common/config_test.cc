@@ -72,5 +72,23 @@ TEST(Config, FileSectionsAndErrors) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Config, ASystemFileAsTheConfigNamesItselfAndBuilds) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("config_test_sys_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto path = (dir / "decay.toml").string();
+  std::ofstream(path) << "[system]\nname = \"decay\"\nvariables = [\"x\"]\n"
+                         "parameters = { k = 2 }\n[equations]\nx = \"-k*x + a\"\n"
+                         "[domain]\nx = [-1, 1]\n";
+  const SystemConfig c = LoadConfigFile(path);
+  EXPECT_EQ(c.name, path);
+  const SystemPtr sys = BuildSystem(c);
+  EXPECT_EQ(sys->Name(), "decay");
+  EXPECT_FALSE(sys->Forced());
+  EXPECT_EQ(sys->ObsDim(), 1);
+  EXPECT_EQ(sys->Variables(), (std::vector<std::string>{"x"}));
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace attractor

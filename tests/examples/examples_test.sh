@@ -13,6 +13,12 @@
 #                           (its own cache: it builds the model), over local DDS with the
 #                           real processes; then the run's report and figures, and >= 90%
 #                           verified at F = 0.3
+#   coupled_duffing         two coupled forced Duffing oscillators (kappa = 0.05), the
+#                           actuator on oscillator 1: four attractors found; the auto grid
+#                           (11^5 labels) built here; CEM A2 -> A4 (x1 small -> large,
+#                           x2 large: both large) over F = 4, 2 with T2 = 40 and the
+#                           boundary-truth reward: >= 90% verified at F = 2. A1 -> A4 (both
+#                           small -> both large) is not trained: README says why
 #   bad_input               a system file with a misspelt name: one line naming file, line,
 #                           equation and column, exit 2; a right-hand side that turns NaN
 #                           at run time: one line naming the equation and the state, exit
@@ -101,6 +107,24 @@ case $case in
     grep -q "A1 -> A2" "$tmp/run/report.md" || fail "report.md does not name the attractors"
     ls "$ATTRACTOR_CACHE_DIR"/basins-double-well-*.pb >/dev/null || fail "no cached model built"
     check_verified "$tmp/run/summary.json" 0.3
+    ;;
+  coupled_duffing)
+    cd_system=$repo/deploy/systems/coupled-duffing.toml
+    "$bin/attractor-evaluator" attractors --system "$cd_system" --json >"$tmp/att.json"
+    [[ $(jq -r '[.attractors[].name] | join(",")' "$tmp/att.json") == "A1,A2,A3,A4" ]] ||
+      fail "not four attractors: $(cat "$tmp/att.json")"
+    # A1 both small, A4 both large (max |x| of each oscillator).
+    jq -e '.attractors[0].max_abs.x1 < 2 and .attractors[0].max_abs.x2 < 2 and
+           .attractors[3].max_abs.x1 > 5 and .attractors[3].max_abs.x2 > 5 and
+           .attractors[1].max_abs.x1 < 2 and .attractors[1].max_abs.x2 > 5' "$tmp/att.json" \
+      >/dev/null || fail "not small/large as documented: $(cat "$tmp/att.json")"
+    "$bin/attractor-evaluator" basins build --system "$cd_system" --no-progress \
+      --check-samples 500 --out "$tmp/cd.pb"
+    "$bin/attractor-learner" --in-process --system "$cd_system" --basin-model "$tmp/cd.pb" \
+      --algo cem --from A2 --to A4 --bounds 4,2 --t2 40 --episodes 10 --reward boundary-truth \
+      --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" || fail "learner failed"
+    cat "$tmp/learner.out"
+    check_verified "$tmp/run/summary.json" 2
     ;;
   bad_input)
     sed 's/gamma\*cos/gama*cos/' "$dw" >"$tmp/typo.toml"
