@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -77,12 +78,16 @@ void CheckWritableDirectory(const std::string& path) {
   unlink(temp.c_str());
 }
 
-std::string ReadWholeFile(const std::string& path) {
+std::string ReadWholeFile(const std::string& path, const std::string& kind) {
+  const std::string what = "cannot read " + (kind.empty() ? "" : kind + " ") + "'" + path + "': ";
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(what + "is a directory");
+  errno = 0;
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("cannot read '" + path + "': " + std::strerror(errno));
+  if (!in) throw InputError(what + (errno ? std::strerror(errno) : "cannot open"));
   std::ostringstream s;
   s << in.rdbuf();
-  if (in.bad()) throw InputError("cannot read '" + path + "': read error");
+  if (in.bad()) throw InputError(what + "read error");
   return s.str();
 }
 

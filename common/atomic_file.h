@@ -19,8 +19,9 @@ void WriteFileAtomically(const std::string& path, std::string_view data);
 // can be created in path's directory (checked by creating and removing one).
 void CheckWritableDirectory(const std::string& path);
 
-// The whole file. Throws InputError "cannot read 'PATH': reason".
-std::string ReadWholeFile(const std::string& path);
+// The whole file. Throws InputError "cannot read [KIND ]'PATH': reason"
+// (kind: e.g. "config file"; a directory's reason is "is a directory").
+std::string ReadWholeFile(const std::string& path, const std::string& kind = "");
 
 // FNV-1a, 64 bits (offset basis 14695981039346656037, prime 1099511628211).
 uint64_t Fnv1a64(std::string_view data);

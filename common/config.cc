@@ -11,6 +11,7 @@
 
 #include <toml++/toml.h>
 
+#include "common/atomic_file.h"
 #include "common/attractors.h"
 #include "common/errors.h"
 #include "common/systems.h"
@@ -49,17 +50,6 @@ const toml::table* Section(const std::string& path, const toml::table& root,
                    ")");
 }
 
-std::string ReadFile(const std::string& path) {
-  const std::string what = "cannot read config file '" + path + "': ";
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError(what + "is a directory");
-  errno = 0;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(what + (errno ? std::strerror(errno) : "cannot open"));
-  std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  if (in.bad()) throw InputError(what + "read error");
-  return text;
-}
 
 }  // namespace
 
@@ -123,7 +113,7 @@ Domain ResolveDomain(const DynamicalSystem& system, const SystemConfig& config) 
 }
 
 SystemConfig LoadConfigFile(const std::string& path) {
-  const std::string text = ReadFile(path);
+  const std::string text = ReadWholeFile(path, "config file");
   toml::table root;
   try {
     root = toml::parse(text, path);

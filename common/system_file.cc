@@ -13,6 +13,7 @@
 
 #include <toml++/toml.h>
 
+#include "common/atomic_file.h"
 #include "common/errors.h"
 
 namespace attractor {
@@ -98,17 +99,6 @@ std::string ReservedWhy(const std::string& name) {
   return "";
 }
 
-std::string ReadSystemFile(const std::string& path) {
-  const std::string what = "cannot read system file '" + path + "': ";
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError(what + "is a directory");
-  errno = 0;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(what + (errno ? std::strerror(errno) : "cannot open"));
-  std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  if (in.bad()) throw InputError(what + "read error");
-  return text;
-}
 
 }  // namespace
 
@@ -321,7 +311,7 @@ bool IsSystemFile(const std::string& name_or_path) {
 }
 
 SystemPtr LoadSystemFile(const std::string& path, const std::map<std::string, double>& overrides) {
-  return std::make_shared<FileSystem>(ReadSystemFile(path), "system file '" + path + "'",
+  return std::make_shared<FileSystem>(ReadWholeFile(path, "system file"), "system file '" + path + "'",
                                       overrides);
 }
 

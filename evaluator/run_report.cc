@@ -49,14 +49,13 @@ struct RunIdentity {
 // constraints and episode lengths are config.toml's whenever it exists.
 RunIdentity IdentityOf(const ReportCommand& command, const fs::path& dir) {
   RunIdentity id{command.algo, command.from, command.to, command.reward, {}};
-  if (fs::exists(dir / "config.toml")) {
-    const RunConfig run = ReadRunConfig((dir / "config.toml").string());
-    id.constraints = run.constraints;
-    id.t1 = run.t1;
-    id.t2 = run.t2;
-  }
+  // Without --algo config.toml is required (ReadRunConfig says so when missing).
+  if (!id.algo.empty() && !fs::exists(dir / "config.toml")) return id;
+  const RunConfig run = ReadRunConfig((dir / "config.toml").string());
+  id.constraints = run.constraints;
+  id.t1 = run.t1;
+  id.t2 = run.t2;
   if (id.algo.empty()) {
-    const RunConfig run = ReadRunConfig((dir / "config.toml").string());
     id.algo = run.algo;
     id.from = run.from;
     id.to = run.to;

@@ -82,7 +82,7 @@ namespace {
 
 // The grid of the options (sizes, domain overrides), validated with the rest
 // of the options before anything is simulated.
-constexpr double kMaxGridPoints = 20e6;
+constexpr uint64_t kMaxGridPoints = 20000000;
 
 // The "auto" grid of axes observation dimensions (build.h).
 std::string AutoGridText(size_t axes) {
@@ -121,9 +121,9 @@ GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
   grid.domain = ResolveDomain(system, with_domain);
   Validate(grid, system);
   // Memory allows more labels than time does: each is a free simulation.
-  if (const double points = static_cast<double>(GridPoints(grid)); points > kMaxGridPoints)
-    throw InputError("a grid of " + Fmt("%.3g", points) + " labels (" + SizesText(grid) +
-                     ") is too many to simulate (limit " + Fmt("%.0f", kMaxGridPoints) +
+  if (const uint64_t points = GridPoints(grid); points > kMaxGridPoints)
+    throw InputError("a grid of " + std::to_string(points) + " labels (" + SizesText(grid) +
+                     ") is too many to simulate (limit " + std::to_string(kMaxGridPoints) +
                      "): a full grid grows as N^d; pass a coarser --grid");
   const int refine = RefineOf(o, grid.sizes.size());
   if (kind == ClassifierKind::kFast && refine > 1) Validate(RefineGrid(grid, refine), system);

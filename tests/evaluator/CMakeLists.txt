@@ -7,7 +7,7 @@ target_link_libraries(eval_process_test PRIVATE attractor_evaluator_dds GTest::g
 gtest_discover_tests(eval_process_test TEST_PREFIX "evaluator." PROPERTIES TIMEOUT 60)
 
 set(basins_cli_cases
-  grid_one grid_zero grid_not_number grid_too_large grid_wrong_axes unknown_classifier
+  grid_one grid_zero grid_not_number grid_too_large grid_too_many_labels grid_wrong_axes unknown_classifier
   unwritable_dir out_is_directory domain_unknown build_check_classify interrupt_resume
   partial_mismatch check_other_param check_corrupted check_truncated check_missing
   classify_wrong_count help_basins refine_bad svm_bad_gamma

@@ -45,6 +45,9 @@ case $case_name in
   grid_not_number) expect_error "'abc'" basins build --grid abc --out "$tmp/m.pb"; no_model ;;
   grid_too_large)
     expect_error "too large.*[0-9.]+ GiB" basins build --grid 2000 --out "$tmp/m.pb"; no_model ;;
+  grid_too_many_labels)
+    expect_error "27000000 labels \\(300x300x300\\) is too many to simulate" basins build --grid 300 \
+      --out "$tmp/m.pb"; no_model ;;
   grid_wrong_axes) expect_error "2 sizes for 3 axes" basins build --grid 10,10 --out "$tmp/m.pb" ;;
   unknown_classifier)
     expect_error "'knn'.*fast, truth, svm" basins build --classifier knn --out "$tmp/m.pb"; no_model ;;
