@@ -292,6 +292,69 @@ void RunBasinsCheck(const BasinsCheckCommand& command, std::ostream& out) {
       << "latency " << Fmt("%.1f", r.latency_ns) << " ns per query\n";
 }
 
+void RunBasinsInfo(const BasinsInfoCommand& command, std::ostream& out) {
+  const pb::BasinModel model = LoadBasinModel(command.path, nullptr);
+  SystemPtr system = SystemFromProto(model.system());
+  const GridSpec grid = GridFromProto(model.grid());
+  const bool adaptive = ParseClassifierKind(model.classifier_kind()) == ClassifierKind::kAdaptive;
+  const pb::AdaptiveModel& a = model.adaptive();
+  uint64_t labels = a.labels_used();
+  int correct = static_cast<int>(a.held_out_correct()), n = static_cast<int>(a.held_out());
+  if (!adaptive) {
+    labels = GridPoints(grid) + static_cast<uint64_t>(model.refined_points_size());
+    n = static_cast<int>(model.samples_random());
+    correct = static_cast<int>(std::lround(model.accuracy_random() * n));
+  }
+  const ProportionInterval ci = WilsonInterval(correct, n);
+  const double estimate = n > 0 ? static_cast<double>(correct) / n : 0.0;
+  nlohmann::json names = nlohmann::json::array();
+  for (const pb::Attractor& at : model.attractors()) names.push_back(at.name());
+  std::string variables;
+  for (const Interval& d : grid.domain) variables += (variables.empty() ? "" : " ") + d.name;
+  if (command.json) {
+    nlohmann::json j = {{"file", command.path},
+                        {"system", model.system().name()},
+                        {"classifier", model.classifier_kind()},
+                        {"dimension", grid.domain.size()},
+                        {"attractors", names},
+                        {"labels_used", labels},
+                        {"estimated_accuracy", estimate},
+                        {"estimated_accuracy_ci95", {ci.lo, ci.hi}},
+                        {"estimate_from", adaptive ? "held-out states" : "build-time random states"},
+                        {"built",
+                         {{"accuracy_random", model.accuracy_random()},
+                          {"accuracy_boundary", model.accuracy_boundary()},
+                          {"latency_ns", model.latency_ns()}}}};
+    if (adaptive) {
+      j["path_points"] = a.path_points();
+      j["reached_target"] = a.reached_target();
+      j["target_accuracy"] = a.spec().target_accuracy();
+      j["max_labels"] = a.spec().max_labels();
+      j["build_seconds"] = a.build_seconds();
+      nlohmann::json rounds = nlohmann::json::array();
+      for (const pb::AdaptiveRound& r : a.rounds())
+        rounds.push_back({{"labels", r.labels()},
+                          {"held_out_accuracy",
+                           r.held_out() > 0 ? static_cast<double>(r.correct()) / r.held_out() : 0.0}});
+      j["rounds"] = rounds;
+    }
+    out << Dump(j);
+    return;
+  }
+  out << "model '" << command.path << "': system " << model.system().name() << ", classifier "
+      << model.classifier_kind() << ", dimension " << grid.domain.size() << " (" << variables
+      << "), attractors";
+  for (const auto& name : names) out << " " << name.get<std::string>();
+  out << "\nlabels used " << labels;
+  if (adaptive) out << " (and " << a.path_points() << " states on their trajectories)";
+  out << "\nestimated accuracy " << Fmt("%.4f", estimate) << " (" << correct << "/" << n
+      << ", 95% CI [" << Fmt("%.4f", ci.lo) << ", " << Fmt("%.4f", ci.hi) << "], "
+      << (adaptive ? "held-out states" : "build-time random states") << ")\n"
+      << "built: accuracy random " << Fmt("%.4f", model.accuracy_random()) << ", boundary "
+      << Fmt("%.4f", model.accuracy_boundary()) << ", latency " << Fmt("%.1f", model.latency_ns())
+      << " ns\n";
+}
+
 void RunBasinsClassify(const BasinsClassifyCommand& command, std::istream& in, std::ostream& out) {
   SystemPtr system = Build(command.system);
   const pb::SystemSpec expected = ToProto(*system, system->DefaultDomain());

@@ -73,6 +73,19 @@ struct BasinsCheckCommand {
 };
 void RunBasinsCheck(const BasinsCheckCommand& command, std::ostream& out);
 
+// `basins info`: what a model file holds, without simulating: classifier,
+// dimension, attractors, labels used (grid points plus refined points, or the
+// adaptive model's labeled simulations), the accuracy the model estimates
+// for itself (adaptive: on its held-out states; otherwise the random-state
+// accuracy measured when it was built) with its 95% interval, and the
+// build-time accuracy and latency figures. Any system's model (no system
+// check).
+struct BasinsInfoCommand {
+  std::string path;
+  bool json = false;
+};
+void RunBasinsInfo(const BasinsInfoCommand& command, std::ostream& out);
+
 // `basins classify`: loads a model, reads observations "x v phi" from in (as
 // `label` does) and prints the attractor name (or "undecided") per line.
 struct BasinsClassifyCommand {

@@ -49,6 +49,7 @@ struct Commands {
   Command<attractor::BasinBuildOptions> build;
   bool build_no_progress = false;
   Command<attractor::BasinsCheckCommand> check;
+  Command<attractor::BasinsInfoCommand> info;
   Command<attractor::BasinsClassifyCommand> classify;
   Command<attractor::BasinsPlotCommand> plot;
   Command<attractor::ReportCommand> report;
@@ -134,8 +135,8 @@ void AddBasinsBuildCommand(CLI::App& basins, Commands& c) {
       "Label a grid of observations with the ground truth (progress on stderr; Ctrl-C saves "
       "FILE.partial, rerunning continues it), measure the classifier's accuracy and write the "
       "model atomically. Labels use the labeler's integrator tolerances (rtol = atol = 1e-6) "
-      "unless --rtol, --atol or --method are given");
-  AddSystemFlags(cmd, c.build.flags);
+      "unless --rtol, --atol or --integrator are given");
+  AddSystemFlags(cmd, c.build.flags, /*with_domain=*/false, "--integrator");
   cmd->add_option("--out", o.out_path, "model file to write")->type_name("FILE")->required();
   cmd->add_option("--grid", o.grid,
                   "points per axis: N, N1,N2,... per axis, or auto (50 up to 3 observation "
@@ -146,7 +147,40 @@ void AddBasinsBuildCommand(CLI::App& basins, Commands& c) {
                   "grid range of a coordinate, repeatable (default: the system's domain)")
       ->type_name("NAME=LO:HI")
       ->allow_extra_args(false);
-  cmd->add_option("--classifier", o.classifier, "classifier kind: fast, truth or svm")
+  cmd->add_option("--classifier", o.classifier, "classifier kind: fast, truth or svm (--method grid)")
+      ->capture_default_str();
+  cmd->add_option("--method", o.method,
+                  "grid: label a full grid (then refine or fit); adaptive: label a space-filling "
+                  "sample, then batches where the nearest-neighbour classifier is least certain, "
+                  "until --target-accuracy on held-out states or --max-labels (README 'Adaptive "
+                  "basins')")
+      ->check(CLI::IsMember({"grid", "adaptive"}))
+      ->capture_default_str();
+  cmd->add_option("--max-labels", o.adaptive.max_labels,
+                  "adaptive: labeled simulations at most, held-out ones included (0: auto, 25000 "
+                  "up to 3 observation dimensions, else 100000)")
+      ->check(CLI::Range(0, attractor::kMaxAdaptiveLabels))
+      ->capture_default_str();
+  cmd->add_option("--target-accuracy", o.adaptive.target_accuracy,
+                  "adaptive: stop once the held-out accuracy reaches this, in (0, 1)")
+      ->capture_default_str();
+  cmd->add_option("--initial-labels", o.adaptive.initial, "adaptive: the space-filling sample")
+      ->check(CLI::Range(1, attractor::kMaxAdaptiveLabels))
+      ->capture_default_str();
+  cmd->add_option("--batch-labels", o.adaptive.batch, "adaptive: labels per batch")
+      ->check(CLI::Range(1, attractor::kMaxAdaptiveLabels))
+      ->capture_default_str();
+  cmd->add_option("--held-out", o.adaptive.held_out,
+                  "adaptive: uniform random labeled states kept back to estimate the accuracy")
+      ->check(CLI::Range(1, attractor::kMaxAdaptiveLabels))
+      ->capture_default_str();
+  cmd->add_option("--path-samples", o.path_samples_per_period,
+                  "adaptive: states kept per period from each labeled trajectory (0: none)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  cmd->add_option("--path-periods", o.path_periods,
+                  "adaptive: the periods of each labeled trajectory they are kept from")
+      ->check(CLI::Range(0, 100))
       ->capture_default_str();
   AddSvmFlags(cmd, o.svm);
   cmd->add_option("--threads", o.threads, "labeling threads")->capture_default_str();
@@ -177,6 +211,17 @@ void AddBasinsCheckCommand(CLI::App& basins, Commands& c) {
   cmd->add_option("--samples", o.samples, "states for each accuracy figure")->capture_default_str();
   cmd->add_option("--seed", o.seed, "random seed")->check(kNonNegative)->capture_default_str();
   cmd->add_option("--threads", o.threads, "ground-truth threads")->capture_default_str();
+  cmd->add_flag("--json", o.json, "print one JSON object");
+}
+
+// `basins info`: what a model file holds.
+void AddBasinsInfoCommand(CLI::App& basins, Commands& c) {
+  auto& o = c.info.options;
+  CLI::App* cmd = c.info.app = basins.add_subcommand(
+      "info",
+      "What a model file holds, without simulating: classifier, dimension, attractors, labels "
+      "used and the accuracy the model estimates for itself with its 95% interval");
+  cmd->add_option("FILE", o.path, "model file")->required();
   cmd->add_flag("--json", o.json, "print one JSON object");
 }
 
@@ -218,6 +263,7 @@ void AddBasinsCommand(CLI::App& app, Commands& c) {
   basins->require_subcommand(1);
   AddBasinsBuildCommand(*basins, c);
   AddBasinsCheckCommand(*basins, c);
+  AddBasinsInfoCommand(*basins, c);
   AddBasinsClassifyCommand(*basins, c);
   AddBasinsPlotCommand(*basins, c);
 }
@@ -336,6 +382,8 @@ int RunParsed(Commands& c) {
     attractor::RunEpisode(c.episode.options, std::cout);
   } else if (c.build.app->parsed()) {
     return RunBasinsBuild(c);
+  } else if (c.info.app->parsed()) {
+    attractor::RunBasinsInfo(c.info.options, std::cout);
   } else if (c.check.app->parsed()) {
     c.check.options.system = Resolve(c.check.flags);
     attractor::RunBasinsCheck(c.check.options, std::cout);

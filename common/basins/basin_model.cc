@@ -6,6 +6,7 @@
 
 #include "common/atomic_file.h"
 #include "common/basins/fast_classifier.h"
+#include "common/basins/knn_classifier.h"
 #include "common/basins/grid_refinement.h"
 #include "common/basins/svm_classifier.h"
 #include "common/errors.h"
@@ -55,7 +56,8 @@ ClassifierKind ParseClassifierKind(const std::string& name) {
   if (name == "fast") return ClassifierKind::kFast;
   if (name == "truth") return ClassifierKind::kTruth;
   if (name == "svm") return ClassifierKind::kSvm;
-  throw InputError("unknown classifier kind '" + name + "' (known: fast, truth, svm)");
+  if (name == "adaptive") return ClassifierKind::kAdaptive;
+  throw InputError("unknown classifier kind '" + name + "' (known: fast, truth, svm, adaptive)");
 }
 
 std::string ClassifierKindName(ClassifierKind kind) {
@@ -66,6 +68,8 @@ std::string ClassifierKindName(ClassifierKind kind) {
       return "truth";
     case ClassifierKind::kSvm:
       return "svm";
+    case ClassifierKind::kAdaptive:
+      return "adaptive";
   }
   return "?";
 }
@@ -164,6 +168,16 @@ pb::BasinModel LoadBasinModel(const std::string& path, const pb::SystemSpec* exp
     if (ParseClassifierKind(m.classifier_kind()) == ClassifierKind::kSvm &&
         m.svm().libsvm_model().empty())
       throw InputError("svm classifier without an SVM model");
+    if (ParseClassifierKind(m.classifier_kind()) == ClassifierKind::kAdaptive) {
+      const pb::AdaptiveModel& a = m.adaptive();
+      const size_t dim = static_cast<size_t>(system->ObsDim());
+      if (!m.has_adaptive()) throw InputError("adaptive classifier without its sample");
+      if (a.knn_points_size() % dim != 0 ||
+          a.knn_labels().size() != static_cast<size_t>(a.knn_points_size()) / dim)
+        throw InputError("adaptive classifier: nearest-neighbour states and labels differ");
+      if (a.knn_labels().empty() && !(a.raster_sigma() > 0.0 && a.raster_sigma() <= 3.0))
+        throw InputError("adaptive classifier: raster smoothing out of range");
+    }
     LabelerFromProto(m.labeler());
     if (m.labels().size() != GridPoints(GridFromProto(m.grid())))
       throw InputError(std::to_string(m.labels().size()) + " labels for " +
@@ -179,16 +193,17 @@ pb::BasinModel LoadBasinModel(const std::string& path, const pb::SystemSpec* exp
   return m;
 }
 
-std::string PartialSpecHash(const pb::SystemSpec& system, const pb::GridSpec& grid,
-                            const pb::LabelerSpec& labeler, uint32_t chunk) {
-  return Fnv1a64Bytes(system.SerializeAsString() + '\0' + grid.SerializeAsString() + '\0' +
-                      labeler.SerializeAsString() + '\0' + std::to_string(chunk));
+std::string PartialSpecHash(const pb::PartialGrid& p) {
+  std::string adaptive;
+  if (p.has_adaptive()) adaptive = '\0' + p.adaptive().SerializeAsString();
+  return Fnv1a64Bytes(p.system().SerializeAsString() + '\0' + p.grid().SerializeAsString() +
+                      '\0' + p.labeler().SerializeAsString() + '\0' + std::to_string(p.chunk()) +
+                      adaptive);
 }
 
 void SavePartialGrid(const std::string& path, pb::PartialGrid partial) {
   partial.set_schema_version(kPartialGridSchema);
-  partial.set_spec_hash(
-      PartialSpecHash(partial.system(), partial.grid(), partial.labeler(), partial.chunk()));
+  partial.set_spec_hash(PartialSpecHash(partial));
   partial.set_content_hash(HashOf(partial));
   WriteFileAtomically(path, partial.SerializeAsString());
 }
@@ -210,10 +225,13 @@ pb::PartialGrid LoadPartialGrid(const std::string& path, const pb::PartialGrid& 
     throw InputError("'" + path + "' is for other labeler settings (horizon, integrator)" + hint);
   if (p.chunk() != expected.chunk())
     throw InputError("'" + path + "' is for chunk size " + std::to_string(p.chunk()) + hint);
-  if (p.spec_hash() !=
-      PartialSpecHash(expected.system(), expected.grid(), expected.labeler(), expected.chunk()))
+  if (p.adaptive().SerializeAsString() != expected.adaptive().SerializeAsString())
+    throw InputError("'" + path + "' is for other adaptive settings (method, labels, seed)" + hint);
+  pb::PartialGrid spec = expected;
+  spec.clear_labels();
+  if (p.spec_hash() != PartialSpecHash(spec))
     throw InputError("'" + path + "' is for another spec (hash differs)" + hint);
-  if (p.labels().size() != GridPoints(GridFromProto(p.grid())))
+  if (!p.has_adaptive() && p.labels().size() != GridPoints(GridFromProto(p.grid())))
     throw InputError("'" + path + "' has the wrong number of labels" + hint);
   return p;
 }
@@ -228,6 +246,15 @@ std::unique_ptr<BasinClassifier> MakeClassifier(const pb::BasinModel& model) {
     return std::make_unique<SvmClassifier>(model.svm(), GridFromProto(model.grid()), set);
   std::vector<int8_t> labels(model.labels().begin(), model.labels().end());
   const GridSpec grid = GridFromProto(model.grid());
+  if (kind == ClassifierKind::kAdaptive) {
+    const pb::AdaptiveModel& a = model.adaptive();
+    if (a.knn_labels().empty())
+      return std::make_unique<FastClassifier>(grid, std::move(labels), set, a.raster_sigma());
+    const std::vector<float> unit(a.knn_points().begin(), a.knn_points().end());
+    const std::vector<int8_t> knn_labels(a.knn_labels().begin(), a.knn_labels().end());
+    return std::make_unique<KnnClassifier>(KnnClassifier::FromUnitBox(
+        grid.domain, unit, knn_labels, set, static_cast<int>(a.knn_k())));
+  }
   if (model.refine() <= 1) return std::make_unique<FastClassifier>(grid, std::move(labels), set);
   const int factor = static_cast<int>(model.refine());
   const std::vector<uint64_t> points = DeltaDecode(

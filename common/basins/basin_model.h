@@ -28,7 +28,7 @@ inline constexpr uint32_t kBasinModelSchema = 1;
 inline constexpr uint32_t kPartialGridSchema = 1;
 
 // Kinds of classifier a model makes.
-enum class ClassifierKind { kFast, kTruth, kSvm };
+enum class ClassifierKind { kFast, kTruth, kSvm, kAdaptive };
 // Throws InputError naming the known kinds.
 ClassifierKind ParseClassifierKind(const std::string& name);
 std::string ClassifierKindName(ClassifierKind kind);
@@ -46,9 +46,9 @@ void SaveBasinModel(const std::string& path, pb::BasinModel model);
 // works with; nullptr skips that check.
 pb::BasinModel LoadBasinModel(const std::string& path, const pb::SystemSpec* expected);
 
-// The hash identifying what a partial grid is for.
-std::string PartialSpecHash(const pb::SystemSpec& system, const pb::GridSpec& grid,
-                            const pb::LabelerSpec& labeler, uint32_t chunk);
+// The hash identifying what a partial grid is for (its system, grid, labeler,
+// chunk and adaptive settings; labels and done are not part of it).
+std::string PartialSpecHash(const pb::PartialGrid& partial);
 void SavePartialGrid(const std::string& path, pb::PartialGrid partial);
 // Reads a partial grid and checks its hash; throws InputError when it is
 // corrupted or made for another system (naming the parameter), grid, labeler

@@ -9,10 +9,12 @@
 #include <memory>
 #include <ostream>
 #include <span>
+#include <thread>
 
 #include "common/atomic_file.h"
 #include "common/attractors.h"
 #include "common/basins/grid_refinement.h"
+#include "common/basins/knn_classifier.h"
 #include "common/errors.h"
 #include "common/format.h"
 #include "common/labeler.h"
@@ -97,6 +99,16 @@ int RefineOf(const BasinBuildOptions& o, size_t axes) {
   return o.refine != 0 ? o.refine : (axes <= 3 ? 2 : 1);
 }
 
+// The options' domain: the system's, with the --domain overrides.
+Domain DomainOf(const BasinBuildOptions& o, const DynamicalSystem& system) {
+  SystemConfig with_domain = o.system;
+  for (const std::string& d : o.domain) {
+    const auto [name, iv] = ParseDomainAssignment(d);
+    with_domain.domain[name] = {iv.lo, iv.hi};
+  }
+  return ResolveDomain(system, with_domain);
+}
+
 GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
                      ClassifierKind kind) {
   if (o.threads < 1 || o.threads > 256)
@@ -109,16 +121,9 @@ GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
                      std::to_string(o.refine));
   if (o.out_path.empty()) throw InputError("--out FILE is required");
   GridSpec grid;
-  grid.domain = system.DefaultDomain();
+  grid.domain = DomainOf(o, system);
   grid.sizes = ParseGridSizes(o.grid == "auto" ? AutoGridText(grid.domain.size()) : o.grid,
                               grid.domain.size());
-
-  SystemConfig with_domain = o.system;
-  for (const std::string& d : o.domain) {
-    const auto [name, iv] = ParseDomainAssignment(d);
-    with_domain.domain[name] = {iv.lo, iv.hi};
-  }
-  grid.domain = ResolveDomain(system, with_domain);
   Validate(grid, system);
   // Memory allows more labels than time does: each is a free simulation.
   if (const uint64_t points = GridPoints(grid); points > kMaxGridPoints)
@@ -245,12 +250,301 @@ void FitTheSvm(const Build& b, pb::BasinModel* model, std::string* said, std::os
            ", fit " + Fmt("%.1f", s.fit_seconds()) + " s\n";
 }
 
+// The adaptive options with the automatic label budget resolved.
+AdaptiveOptions AdaptiveOf(const BasinBuildOptions& o, size_t axes) {
+  AdaptiveOptions a = o.adaptive;
+  if (a.max_labels == 0) a.max_labels = axes <= 3 ? 25000 : 100000;
+  a.seed = o.seed;
+  Validate(a);
+  return a;
+}
+
+pb::AdaptiveSpec ToProto(const AdaptiveOptions& a, const BasinBuildOptions& o) {
+  pb::AdaptiveSpec s;
+  s.set_initial(static_cast<uint32_t>(a.initial));
+  s.set_batch(static_cast<uint32_t>(a.batch));
+  s.set_max_labels(static_cast<uint32_t>(a.max_labels));
+  s.set_target_accuracy(a.target_accuracy);
+  s.set_held_out(static_cast<uint32_t>(a.held_out));
+  s.set_k(static_cast<uint32_t>(a.k));
+  s.set_explore(a.explore);
+  s.set_seed(a.seed);
+  s.set_path_samples_per_period(static_cast<uint32_t>(o.path_samples_per_period));
+  s.set_path_periods(static_cast<uint32_t>(o.path_periods));
+  return s;
+}
+
+// The raster of an adaptive model: up to 3 observation dimensions the fast
+// lookup's grid (about 3.4 million points: 150^3; at most 1000 per axis),
+// beyond a coarse one (N^d <= 200,000) that only locates the boundary.
+GridSpec AdaptiveRaster(const Domain& domain) {
+  const double d = static_cast<double>(domain.size());
+  const double budget = domain.size() <= 3 ? 3.4e6 : 2e5;
+  const int n = std::clamp(static_cast<int>(std::floor(std::pow(budget, 1.0 / d) + 1e-9)), 2, 1000);
+  GridSpec grid;
+  grid.domain = domain;
+  grid.sizes.assign(domain.size(), n);
+  return grid;
+}
+// Smoothing of the adaptive raster, grid steps (measured on Duffing, 25,000
+// labels, 150^3: 1.0 / 1.6 / 2.0 gave 99.50 / 99.70 / 99.74% random and
+// 97.2 / 97.5 / 97.6% near the boundary; README).
+constexpr double kAdaptiveRasterSigma = 1.6;
+
+// The states on the trajectories of labeled states (build.h path_*): every
+// 1 / per_period of a period over the first periods periods, inside domain,
+// with the start's label; in the order of the states.
+void AddPaths(SystemPtr system, const IntegratorOptions& integrator, const Domain& domain,
+              std::span<const double> states, LabeledStates& got, int per_period, int periods,
+              int threads) {
+  if (per_period <= 0 || periods <= 0) return;
+  const int dim = system->Dim(), od = system->ObsDim();
+  const size_t n = got.labels.size();
+  const double dt = system->SamplingPeriod() / per_period;
+  const int parts = std::max(1, std::min<int>(threads, static_cast<int>(n / 64) + 1));
+  std::vector<LabeledStates> part(parts);
+  std::vector<std::exception_ptr> errors(parts);
+  std::vector<std::thread> pool;
+  for (int t = 0; t < parts; ++t) {
+    pool.emplace_back([&, t] {
+      try {
+        const size_t begin = n * t / parts, end = n * (t + 1) / parts, m = end - begin;
+        BatchIntegrator integ(system, integrator);
+        std::vector<double> x(m * dim), phase(m), u(m, 0.0);
+        for (size_t i = 0; i < m; ++i) {
+          std::copy_n(&states[(begin + i) * od], dim, &x[i * dim]);
+          phase[i] = ObsPhase(*system, &states[(begin + i) * od]);
+        }
+        std::vector<std::vector<double>> path(m);
+        for (int step = 1; step <= per_period * periods; ++step) {
+          integ.Advance(x, phase, u, dt);
+          for (size_t i = 0; i < m; ++i) {
+            if (system->Forced()) phase[i] = AdvancePhase(phase[i], system->ForcingFrequency(), dt);
+            if (got.labels[begin + i] == kUndecided) continue;
+            bool inside = true;
+            for (int j = 0; j < dim && inside; ++j)
+              inside = x[i * dim + j] >= domain[j].lo && x[i * dim + j] <= domain[j].hi;
+            if (!inside) continue;
+            path[i].insert(path[i].end(), &x[i * dim], &x[i * dim] + dim);
+            if (system->Forced()) path[i].push_back(phase[i]);
+          }
+        }
+        for (size_t i = 0; i < m; ++i) {
+          part[t].path_states.insert(part[t].path_states.end(), path[i].begin(), path[i].end());
+          part[t].path_labels.insert(part[t].path_labels.end(), path[i].size() / od,
+                                     got.labels[begin + i]);
+        }
+      } catch (...) {
+        errors[t] = std::current_exception();
+      }
+    });
+  }
+  for (auto& t : pool) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  for (const LabeledStates& p : part) {
+    got.path_states.insert(got.path_states.end(), p.path_states.begin(), p.path_states.end());
+    got.path_labels.insert(got.path_labels.end(), p.path_labels.begin(), p.path_labels.end());
+  }
+}
+
+// `basins build --method adaptive` (build.h).
+int BuildAdaptiveModel(const BasinBuildOptions& o, std::ostream& out, std::ostream& err) {
+  SystemPtr system = BuildSystem(o.system);
+  Validate(o.system.integrator);
+  if (ParseClassifierKind(o.classifier) != ClassifierKind::kFast)
+    throw InputError("--method adaptive makes its own classifier: leave --classifier out");
+  if (o.threads < 1 || o.threads > 256)
+    throw InputError("threads must be in [1, 256], got " + std::to_string(o.threads));
+  if (o.check_samples < 1)
+    throw InputError("check samples must be >= 1, got " + std::to_string(o.check_samples));
+  if (o.chunk < 1) throw InputError("chunk must be >= 1");
+  if (o.path_samples_per_period < 0 || o.path_samples_per_period > 1000 || o.path_periods < 0 ||
+      o.path_periods > 100)
+    throw InputError("path samples per period must be in [0, 1000] and path periods in [0, 100]");
+  if (o.out_path.empty()) throw InputError("--out FILE is required");
+  const Domain domain = DomainOf(o, *system);
+  const GridSpec raster = AdaptiveRaster(domain);
+  Validate(raster, *system);
+  const AdaptiveOptions a = AdaptiveOf(o, domain.size());
+  CheckWritableDirectory(o.out_path);
+  if (std::filesystem::is_directory(o.out_path))
+    throw InputError("cannot write '" + o.out_path + "': is a directory");
+
+  DiscoveryOptions discovery;
+  discovery.integrator = o.system.integrator;
+  LabelingOptions labeling;
+  labeling.threads = o.threads;
+  labeling.chunk = o.chunk;
+  labeling.labeler.integrator = LabelerIntegrator(o.system.integrator);
+  labeling.stop = o.stop;
+  Validate(labeling);
+
+  // The partial file: the labels asked for so far, in order.
+  pb::PartialGrid partial;
+  *partial.mutable_system() = ToProto(*system, system->DefaultDomain());
+  *partial.mutable_grid() = ToProto(raster);
+  *partial.mutable_labeler() = ToProto(labeling.labeler, discovery);
+  partial.set_chunk(static_cast<uint32_t>(o.chunk));
+  *partial.mutable_adaptive() = ToProto(a, o);
+  const std::string partial_path = o.out_path + ".partial";
+  std::string cached;
+  if (std::filesystem::exists(partial_path)) {
+    cached = LoadPartialGrid(partial_path, partial).labels();
+    err << "resuming from '" << partial_path << "': " << cached.size() << " labels\n";
+  }
+  const uint64_t resumed = cached.size();
+  auto save = [&] {
+    partial.set_labels(cached);
+    partial.set_done(cached.size());
+    SavePartialGrid(partial_path, partial);
+  };
+
+  const AttractorSet set = DiscoverAttractors(system, discovery);
+  const auto start = std::chrono::steady_clock::now();
+  // The oracle: cached labels first (a rerun asks for the same states), then
+  // the ground truth; the trajectories' states in both cases.
+  size_t used = 0;
+  const StateLabeler label = [&](std::span<const double> states, LabeledStates& got) {
+    const size_t od = domain.size(), n = states.size() / od;
+    const size_t have = std::min(n, cached.size() - std::min(cached.size(), used));
+    got.labels.assign(cached.begin() + static_cast<std::ptrdiff_t>(used),
+                      cached.begin() + static_cast<std::ptrdiff_t>(used + have));
+    if (have < n) {
+      std::vector<int8_t> fresh;
+      const bool complete =
+          LabelStates(system, set, states.subspan(have * od), labeling, fresh);
+      // Keep the finished prefix for a rerun.
+      size_t finished = 0;
+      while (finished < fresh.size() && fresh[finished] != kNotLabeled) ++finished;
+      cached.append(fresh.begin(), fresh.begin() + static_cast<std::ptrdiff_t>(finished));
+      save();
+      if (!complete) return false;
+      got.labels.insert(got.labels.end(), fresh.begin(), fresh.end());
+    }
+    used += n;
+    AddPaths(system, labeling.labeler.integrator, domain, states, got, o.path_samples_per_period,
+             o.path_periods, o.threads);
+    return true;
+  };
+  const AdaptiveSample sample =
+      SampleAdaptively(domain, set, a, label, [&](const AdaptiveRound& r) {
+        if (!o.progress) return;
+        err << "adaptive: " << r.labels << "/" << a.max_labels << " labels, held-out accuracy "
+            << Fmt("%.4f", r.estimated_accuracy) << " (" << r.correct << "/" << r.held_out
+            << ")  " << Fmt("%.1f", SecondsSince(start)) << " s\n";
+      });
+  if (!sample.complete) {
+    err << "interrupted: " << cached.size() << " labels saved to '" << partial_path
+        << "'; rerun the same command to resume\n";
+    return 130;
+  }
+
+  // The classifier: the nearest neighbours, served from the raster up to 3
+  // observation dimensions.
+  const KnnClassifier knn = Classifier(domain, set, sample, a.k);
+  std::vector<int8_t> raster_labels(GridPoints(raster));
+  {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < o.threads; ++t)
+      pool.emplace_back([&, t] {
+        std::vector<double> obs(domain.size());
+        const uint64_t n = raster_labels.size();
+        for (uint64_t i = n * t / o.threads; i < n * (t + 1) / o.threads; ++i) {
+          GridPoint(raster, i, obs);
+          raster_labels[i] = static_cast<int8_t>(knn.VoteOf(obs.data()).label);
+        }
+      });
+    for (auto& t : pool) t.join();
+  }
+  pb::BasinModel model;
+  *model.mutable_system() = partial.system();
+  *model.mutable_grid() = partial.grid();
+  *model.mutable_labeler() = partial.labeler();
+  for (pb::Attractor& at : ToProto(set)) *model.add_attractors() = std::move(at);
+  model.set_classifier_kind(ClassifierKindName(ClassifierKind::kAdaptive));
+  model.set_labels(std::string(raster_labels.begin(), raster_labels.end()));
+  pb::AdaptiveModel& am = *model.mutable_adaptive();
+  *am.mutable_spec() = partial.adaptive();
+  am.set_labels_used(sample.labels.size() + sample.held_out_labels.size());
+  am.set_path_points(sample.path_labels.size());
+  am.set_reached_target(sample.reached_target);
+  for (const AdaptiveRound& r : sample.rounds) {
+    pb::AdaptiveRound& pr = *am.add_rounds();
+    pr.set_labels(r.labels);
+    pr.set_correct(static_cast<uint32_t>(r.correct));
+    pr.set_held_out(static_cast<uint32_t>(r.held_out));
+  }
+  if (domain.size() <= 3) {
+    am.set_raster_sigma(kAdaptiveRasterSigma);
+  } else {
+    am.set_knn_k(static_cast<uint32_t>(a.k));
+    for (size_t i = 0; i < knn.size(); ++i)
+      am.mutable_knn_points()->Add(knn.UnitPoint(i), knn.UnitPoint(i) + domain.size());
+    std::string labels(knn.size(), '\0');
+    for (size_t i = 0; i < knn.size(); ++i) labels[i] = static_cast<char>(knn.LabelOf(i));
+    am.set_knn_labels(labels);
+  }
+
+  // The model's own estimate: its classifier on the held-out states.
+  std::unique_ptr<BasinClassifier> classifier = MakeClassifier(model);
+  std::vector<int> got(sample.held_out_labels.size());
+  classifier->Classify(sample.held_out_states, got);
+  int correct = 0;
+  for (size_t i = 0; i < got.size(); ++i) correct += got[i] == sample.held_out_labels[i];
+  const int held = static_cast<int>(got.size());
+  const ProportionInterval ci = WilsonInterval(correct, held);
+  am.set_held_out(static_cast<uint32_t>(held));
+  am.set_held_out_correct(static_cast<uint32_t>(correct));
+  am.set_estimated_accuracy(held > 0 ? static_cast<double>(correct) / held : 0.0);
+  am.set_estimated_accuracy_lo(ci.lo);
+  am.set_estimated_accuracy_hi(ci.hi);
+  am.set_build_seconds(SecondsSince(start));
+
+  const AccuracyReport r = MeasureAccuracy(model, *classifier, o.check_samples, o.seed + 1, o.threads);
+  model.set_accuracy_random(r.random.accuracy());
+  model.set_samples_random(static_cast<uint32_t>(r.random.samples));
+  model.set_accuracy_boundary(r.boundary.accuracy());
+  model.set_samples_boundary(static_cast<uint32_t>(r.boundary.samples));
+  model.set_latency_ns(r.latency_ns);
+  if (o.stop && o.stop->load()) {
+    save();
+    err << "interrupted while measuring accuracy: the labels are saved to '" << partial_path
+        << "'; rerun the same command to finish\n";
+    return 130;
+  }
+  SaveBasinModel(o.out_path, model);
+  std::error_code ec;
+  std::filesystem::remove(partial_path, ec);
+
+  out << "adaptive: " << am.labels_used() << " labeled simulations (" << a.held_out
+      << " held out";
+  if (resumed > 0) out << ", " << resumed << " resumed";
+  out << ") and " << am.path_points() << " states on their trajectories in "
+      << Fmt("%.1f", am.build_seconds()) << " s with " << o.threads << " thread(s); target "
+      << ShortestNumber(a.target_accuracy) << (sample.reached_target ? " reached" : " not reached")
+      << "\n"
+      << "estimated accuracy (held-out) " << Fmt("%.4f", am.estimated_accuracy()) << " ("
+      << correct << "/" << held << ", 95% CI [" << Fmt("%.4f", ci.lo) << ", "
+      << Fmt("%.4f", ci.hi) << "])\n"
+      << "classifier adaptive (" << (domain.size() <= 3 ? "raster " + SizesText(raster) : "nearest neighbours")
+      << "): accuracy random " << AccuracyText(r.random) << ", boundary " << AccuracyText(r.boundary)
+      << ", latency " << Fmt("%.1f", r.latency_ns) << " ns\n"
+      << "wrote '" << o.out_path << "'\n";
+  return 0;
+}
+
 }  // namespace
 
 int BuildBasinModel(const BasinBuildOptions& o, std::ostream& out, std::ostream& err) {
+  if (o.method == "adaptive") return BuildAdaptiveModel(o, out, err);
+  if (o.method != "grid")
+    throw InputError("unknown basin method '" + o.method + "' (known: grid, adaptive)");
   SystemPtr system = BuildSystem(o.system);
   Validate(o.system.integrator);
   const ClassifierKind kind = ParseClassifierKind(o.classifier);
+  if (kind == ClassifierKind::kAdaptive)
+    throw InputError("--classifier adaptive: use --method adaptive");
   Build b{o, system, kind, CheckedGrid(o, *system, kind)};
   Prepare(b, err);
 

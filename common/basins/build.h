@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "common/basins/adaptive.h"
 #include "common/basins/basin_grid.h"
 #include "common/basins/basin_model.h"
 #include "common/basins/reward_basins.h"
@@ -30,7 +31,18 @@ struct BasinBuildOptions {
   // than 20 million points is refused.
   std::string grid = "auto";
   std::vector<std::string> domain;  // "NAME=LO:HI" overrides
-  std::string classifier = "fast";  // fast, svm or truth
+  std::string classifier = "fast";  // fast, svm or truth (method grid)
+  // "grid": label a full grid (then refine it or fit an SVM); "adaptive":
+  // adaptive sampling (adaptive.h) with the settings below; the grid option
+  // is then unused.
+  std::string method = "grid";
+  // max_labels 0: auto (25,000 up to 3 observation dimensions, 100,000 beyond).
+  AdaptiveOptions adaptive{.max_labels = 0};
+  // States kept from each labeled trajectory: path_samples_per_period per
+  // forcing (or sampling) period over its first path_periods periods, those
+  // inside the domain (0: none).
+  int path_samples_per_period = 32;
+  int path_periods = 2;
   int threads = 2;
   int check_samples = 2000;  // random and near-boundary states in the accuracy check
   uint64_t seed = 1;

@@ -126,11 +126,22 @@ std::vector<int8_t> RefinedLabels(const GridSpec& coarse, std::span<const int8_t
 bool LabelPoints(SystemPtr system, const AttractorSet& attractors, const GridSpec& grid,
                  std::span<const uint64_t> points, const LabelingOptions& options,
                  std::vector<int8_t>& out) {
+  const size_t axes = grid.sizes.size();
+  std::vector<double> obs(points.size() * axes);
+  for (size_t i = 0; i < points.size(); ++i)
+    GridPoint(grid, points[i], std::span<double>(obs).subspan(i * axes, axes));
+  return LabelStates(std::move(system), attractors, obs, options, out);
+}
+
+bool LabelStates(SystemPtr system, const AttractorSet& attractors, std::span<const double> obs,
+                 const LabelingOptions& options, std::vector<int8_t>& out) {
   Validate(options);
-  out.assign(points.size(), kNotLabeled);
+  const size_t axes = static_cast<size_t>(system->ObsDim());
+  if (obs.size() % axes != 0) throw std::invalid_argument("LabelStates: partial observation");
+  const size_t n = obs.size() / axes;
+  out.assign(n, kNotLabeled);
   const size_t chunk = static_cast<size_t>(options.chunk);
-  const size_t chunks = (points.size() + chunk - 1) / chunk;
-  const int axes = static_cast<int>(grid.sizes.size());
+  const size_t chunks = (n + chunk - 1) / chunk;
   std::atomic<size_t> next{0}, done{0};
   std::atomic<bool> failed{false};
   std::mutex mu;
@@ -138,17 +149,13 @@ bool LabelPoints(SystemPtr system, const AttractorSet& attractors, const GridSpe
   auto worker = [&] {
     try {
       GroundTruthLabeler labeler(system, attractors, options.labeler);
-      std::vector<double> obs;
       std::vector<int> got;
       while (!failed && !(options.stop && options.stop->load())) {
         const size_t c = next.fetch_add(1);
         if (c >= chunks) break;
-        const size_t begin = c * chunk, m = std::min(points.size(), begin + chunk) - begin;
-        obs.resize(m * axes);
+        const size_t begin = c * chunk, m = std::min(n, begin + chunk) - begin;
         got.resize(m);
-        for (size_t i = 0; i < m; ++i)
-          GridPoint(grid, points[begin + i], std::span<double>(obs).subspan(i * axes, axes));
-        labeler.Classify(obs, got);
+        labeler.Classify(obs.subspan(begin * axes, m * axes), got);
         for (size_t i = 0; i < m; ++i) out[begin + i] = static_cast<int8_t>(got[i]);
         done += m;
       }
@@ -164,7 +171,7 @@ bool LabelPoints(SystemPtr system, const AttractorSet& attractors, const GridSpe
   for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);
-  return done == points.size();
+  return done == n;
 }
 
 std::vector<uint64_t> DeltaEncode(std::span<const uint64_t> ascending) {

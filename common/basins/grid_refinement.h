@@ -46,6 +46,11 @@ bool LabelPoints(SystemPtr system, const AttractorSet& attractors, const GridSpe
                  std::span<const uint64_t> points, const LabelingOptions& options,
                  std::vector<int8_t>& out);
 
+// The same for any observations (obs: ObsDim() values each, in chunks of
+// options.chunk states): out gets one label per observation.
+bool LabelStates(SystemPtr system, const AttractorSet& attractors, std::span<const double> obs,
+                 const LabelingOptions& options, std::vector<int8_t>& out);
+
 // Delta coding of ascending indices (for the model file): each value minus
 // the previous one (the first as is). DeltaDecode throws InputError when the
 // result is not strictly ascending.

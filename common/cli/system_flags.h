@@ -38,7 +38,10 @@ inline std::string Str(double v) {
 }
 
 // with_domain: also add --domain NAME=LO:HI (sampling domain overrides).
-inline void AddSystemFlags(CLI::App* app, SystemFlags& f, bool with_domain = false) {
+// integrator_flags: the names of the integrator flag (`basins build` keeps
+// --method for its basin method and takes --integrator only).
+inline void AddSystemFlags(CLI::App* app, SystemFlags& f, bool with_domain = false,
+                           const std::string& integrator_flags = "--method,--integrator") {
   const IntegratorOptions d;
   app->add_option("--system", f.system,
                   "the dynamical system: a built-in name (duffing, the default) or a system "
@@ -67,7 +70,7 @@ inline void AddSystemFlags(CLI::App* app, SystemFlags& f, bool with_domain = fal
       "--atol", f.atol,
       "integrator absolute tolerance for every simulation (default " + Str(d.atol) + ")");
   f.method_opt = app->add_option(
-      "--method", f.method, "integrator: dp5, fehlberg8 or cvode-adams (default " + d.method + ")");
+      integrator_flags, f.method, "integrator: dp5, fehlberg8 or cvode-adams (default " + d.method + ")");
 }
 
 // Defaults, then the config file, then the command line.

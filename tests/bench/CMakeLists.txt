@@ -36,3 +36,6 @@ add_test(NAME bench.multihost_smoke
                  $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
 set_tests_properties(bench.multihost_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 180
                      SKIP_RETURN_CODE 77 LABELS multihost RUN_SERIAL TRUE)
+
+add_executable(attractor-basin-efficiency basin_efficiency.cc)
+target_link_libraries(attractor-basin-efficiency PRIVATE attractor_basin_build attractor_warnings)
