@@ -1,7 +1,7 @@
 # The evaluator's subcommands (attractors, label, episode, basins), plots and
 # run reports, the evaluator process and the attractor-evaluator executable.
 # Links common/ only.
-add_library(attractor_evaluator STATIC basin_plot.cc commands.cc gnuplot.cc)
+add_library(attractor_evaluator STATIC attractor_sweep.cc basin_plot.cc commands.cc gnuplot.cc)
 target_link_libraries(attractor_evaluator PUBLIC attractor_basin_build attractor_rollout
                       PRIVATE nlohmann_json::nlohmann_json attractor_warnings)
 

@@ -40,3 +40,10 @@ target_include_directories(evaluator_loop_test PRIVATE ${PROJECT_SOURCE_DIR}/tes
 target_link_libraries(evaluator_loop_test PRIVATE attractor_evaluator_dds GTest::gtest_main
                                                   nlohmann_json::nlohmann_json attractor_warnings)
 gtest_discover_tests(evaluator_loop_test TEST_PREFIX "evaluator." PROPERTIES TIMEOUT 120)
+
+# Matching attractors across the values of `attractors --sweep` and naming the
+# branches (pure logic).
+add_executable(attractor_sweep_test attractor_sweep_test.cc)
+target_link_libraries(attractor_sweep_test PRIVATE attractor_evaluator GTest::gtest_main
+                                                   attractor_warnings)
+gtest_discover_tests(attractor_sweep_test TEST_PREFIX "evaluator." PROPERTIES TIMEOUT 60)
