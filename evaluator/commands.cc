@@ -1,10 +1,13 @@
 #include "evaluator/commands.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <istream>
 #include <memory>
 #include <ostream>
@@ -27,6 +30,8 @@
 #include "common/format.h"
 #include "common/labeler.h"
 #include "common/proto_convert.h"
+#include "evaluator/attractor_sweep.h"
+#include "evaluator/gnuplot.h"
 
 namespace attractor {
 namespace {
@@ -101,15 +106,244 @@ Json AccuracyJson(const Accuracy& a) {
           {"ci95", {ci.lo, ci.hi}}};
 }
 
-}  // namespace
-
-void RunAttractors(const AttractorsCommand& command, std::ostream& out) {
-  SystemPtr system = Build(command.system);
+// The discovery of `attractors`, with or without a sweep. Throws InputError
+// on bad options.
+DiscoveryOptions AttractorsOptions(const AttractorsCommand& command,
+                                   const DynamicalSystem& system) {
   DiscoveryOptions options;
   options.samples = command.samples;
   options.seed = command.seed;
   options.integrator = command.system.integrator;
-  Validate(options, *system);
+  Validate(options, system);
+  return options;
+}
+
+// An attractor of `attractors --json`: name, period (forcing periods
+// (forced), the cycle's time (autonomous cycle), 0 (fixed point)), points,
+// max_abs per variable, basin fraction of n samples and its Wilson interval.
+Json AttractorJson(const Attractor& a, const std::vector<std::string>& vars, int n) {
+  const ProportionInterval ci = WilsonInterval(a.samples, n);
+  Json max_abs = Json::object();
+  for (size_t j = 0; j < vars.size() && j < a.max_abs.size(); ++j) max_abs[vars[j]] = a.max_abs[j];
+  return {{"name", a.name},
+          {"period", a.cycle_time > 0.0 ? Json(a.cycle_time) : Json(a.period)},
+          {"points", a.points},
+          {"max_abs", max_abs},
+          {"basin_fraction", n > 0 ? double(a.samples) / n : 0.0},
+          {"basin_fraction_ci95", {ci.lo, ci.hi}}};
+}
+
+// The period column: forcing periods, or a limit cycle's time.
+std::string PeriodText(const Attractor& a) {
+  return a.cycle_time > 0.0 ? Printf("%.4g", a.cycle_time) : std::to_string(a.period);
+}
+
+// "0.505 [0.436, 0.574]": the basin fraction of n samples and its interval.
+std::string FractionText(const Attractor& a, int n) {
+  const ProportionInterval ci = WilsonInterval(a.samples, n);
+  return Printf("%.3f [%.3f, %.3f]", n > 0 ? double(a.samples) / n : 0.0, ci.lo, ci.hi);
+}
+
+const char* kBranchColours[] = {"#4477aa", "#ee6677", "#228833", "#ccbb44", "#66ccee", "#aa3377"};
+
+// One value of a sweep: its attractors (named and ordered by branch) and the
+// branch of each.
+struct SweepPoint {
+  double value = 0.0;
+  AttractorSet set;
+  std::vector<int> branch;
+};
+
+// The sweep figure: max |first variable| of each branch against the
+// parameter (top), its basin fraction with the 95% interval (bottom).
+void DrawSweepFigure(const AttractorsCommand& command, const std::string& gnuplot,
+                     const std::string& parameter, const std::string& variable,
+                     const std::vector<SweepPoint>& points, const Continuation& c) {
+  TempDir tmp;
+  // One data file per branch: "value max_abs fraction lo hi".
+  for (size_t b = 0; b < c.branches.size(); ++b) {
+    std::ofstream data(tmp / ("branch" + std::to_string(b) + ".dat"));
+    for (const SweepPoint& p : points)
+      for (size_t i = 0; i < p.set.attractors.size(); ++i) {
+        if (p.branch[i] != static_cast<int>(b)) continue;
+        const Attractor& a = p.set.attractors[i];
+        const int n = p.set.discovery_samples;
+        const ProportionInterval ci = WilsonInterval(a.samples, n);
+        data << Printf("%.17g %.17g %.17g %.17g %.17g\n", p.value, a.max_abs[0],
+                       n > 0 ? double(a.samples) / n : 0.0, ci.lo, ci.hi);
+      }
+    if (!data) throw std::runtime_error("cannot write the plot data");
+  }
+  const double lo = points.front().value, hi = points.back().value;
+  const double pad = 0.02 * (hi - lo);
+  const std::string png_tmp = command.figure + ".tmp." + std::to_string(getpid()) + ".png";
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size 900,800 font 'sans,10'\nset output " << GnuplotQuoted(png_tmp)
+     << "\nset multiplot layout 2,1 title "
+     << GnuplotQuoted("attractors along " + parameter + " (" + std::to_string(points.size()) +
+                      " values, " + std::to_string(command.samples) + " samples each)")
+     << "\nset xrange [" << Printf("%.17g", lo - pad) << ":" << Printf("%.17g", hi + pad)
+     << "]\nset grid\nset key outside right top\nset xlabel " << GnuplotQuoted(parameter) << "\n";
+  auto plots = [&](const std::string& using_style) {
+    if (c.branches.empty()) return std::string("NaN notitle");
+    std::string line;
+    for (size_t b = 0; b < c.branches.size(); ++b)
+      line += (b ? ", " : "") + GnuplotQuoted(tmp / ("branch" + std::to_string(b) + ".dat")) +
+              " using " + using_style + " pt 7 ps 0.8 lw 1.5 lc rgb '" + kBranchColours[b % 6] +
+              "' title " + GnuplotQuoted(c.branches[b].name);
+    return line;
+  };
+  gp << "set ylabel " << GnuplotQuoted("max |" + variable + "|") << "\nset yrange [0:*]\n"
+     << "set title 'amplitude'\nplot " << plots("1:2 with linespoints") << "\n"
+     << "set ylabel 'basin fraction'\nset yrange [0:1.05]\n"
+     << "set title 'basin fraction (95% Wilson interval)'\nplot "
+     << plots("1:3:4:5 with yerrorlines") << "\nunset multiplot\nset output\n";
+  RunGnuplot(gnuplot, gp.str(), tmp, png_tmp, command.figure);
+}
+
+// `attractors --sweep`: see commands.h.
+void RunAttractorsSweep(const AttractorsCommand& command, std::ostream& out,
+                        std::ostream* progress) {
+  const SweepSpec spec = ParseSweepSpec(command.sweep);
+  SystemPtr base = Build(command.system);
+  std::string known;
+  bool found = false;
+  for (const Param& p : base->Params()) {
+    known += (known.empty() ? "" : ", ") + p.name;
+    found = found || p.name == spec.parameter;
+  }
+  if (!found)
+    throw InputError("unknown sweep parameter '" + spec.parameter + "' of " + base->Name() +
+                     " (known: " + (known.empty() ? "none" : known) + ")");
+  if (!std::isfinite(command.match_tol) || !(command.match_tol > 0.0))
+    throw InputError("match tolerance must be a finite number > 0, got " +
+                     ShortestNumber(command.match_tol));
+  const DiscoveryOptions options = AttractorsOptions(command, *base);
+  std::string gnuplot;
+  if (!command.figure.empty()) {
+    gnuplot = FindGnuplot(command.gnuplot);
+    CheckWritableDirectory(command.figure);
+  }
+  // Every value's system first, so that a value the system refuses stops
+  // the sweep before any simulation.
+  const std::vector<double> values = SweepValues(spec);
+  std::vector<SystemPtr> systems;
+  for (double v : values) {
+    SystemConfig config = command.system;
+    config.params[spec.parameter] = v;
+    try {
+      systems.push_back(BuildSystem(config));
+    } catch (const InputError& e) {
+      throw InputError("--sweep " + spec.parameter + "=" + ShortestNumber(v) + ": " + e.what());
+    }
+  }
+
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<SweepPoint> points(values.size());
+  std::vector<AttractorSet> sets;
+  for (size_t i = 0; i < values.size(); ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    points[i].value = values[i];
+    points[i].set = DiscoverAttractors(systems[i], options);
+    sets.push_back(points[i].set);
+    if (progress) {
+      const double dt =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      *progress << "sweep " << spec.parameter << " " << i + 1 << "/" << values.size() << ": "
+                << spec.parameter << "=" << ShortestNumber(values[i]) << ", "
+                << points[i].set.attractors.size() << " attractor(s), "
+                << points[i].set.undecided_samples << " undecided (" << Fmt("%.2f", dt) << " s)"
+                << std::endl;
+    }
+  }
+  const Continuation c = ContinueAttractors(sets, base->Forced(), command.match_tol);
+  // Names from the branches; each value's attractors in branch order.
+  for (size_t i = 0; i < points.size(); ++i) {
+    SweepPoint& p = points[i];
+    std::vector<size_t> order(p.set.attractors.size());
+    for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(),
+              [&](size_t a, size_t b) { return c.branch[i][a] < c.branch[i][b]; });
+    std::vector<Attractor> sorted;
+    for (size_t k : order) {
+      sorted.push_back(p.set.attractors[k]);
+      sorted.back().name = c.branches[c.branch[i][k]].name;
+      p.branch.push_back(c.branch[i][k]);
+    }
+    p.set.attractors = std::move(sorted);
+  }
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const std::vector<std::string> vars = base->Variables();
+  if (!command.figure.empty())
+    DrawSweepFigure(command, gnuplot, spec.parameter, vars[0], points, c);
+
+  if (command.json) {
+    Json params = Json::object();
+    for (const Param& p : base->Params())
+      if (p.name != spec.parameter) params[p.name] = p.value;
+    Json json_values = Json::array();
+    for (const SweepPoint& p : points) {
+      Json attractors = Json::array();
+      for (const Attractor& a : p.set.attractors)
+        attractors.push_back(AttractorJson(a, vars, p.set.discovery_samples));
+      json_values.push_back(
+          {{"value", p.value}, {"attractors", attractors}, {"undecided", p.set.undecided_samples}});
+    }
+    Json branches = Json::array();
+    for (const Branch& b : c.branches)
+      branches.push_back({{"name", b.name}, {"first", values[b.first]}, {"last", values[b.last]}});
+    Json j = {{"system", base->Name()},      {"variables", vars},
+              {"forced", base->Forced()},    {"params", params},
+              {"parameter", spec.parameter}, {"samples", command.samples},
+              {"seed", command.seed},        {"match_tol", command.match_tol},
+              {"values", json_values},       {"branches", branches},
+              {"wall_seconds", wall}};
+    if (!command.figure.empty()) j["figure"] = command.figure;
+    out << Dump(j);
+    return;
+  }
+
+  out << "system " << base->Name() << ":";
+  for (const Param& p : base->Params())
+    if (p.name != spec.parameter) out << " " << p.name << "=" << ShortestNumber(p.value);
+  out << "\nsweep " << spec.parameter << " from " << ShortestNumber(spec.lo) << " to "
+      << ShortestNumber(spec.hi) << ", " << values.size() << " values, " << command.samples
+      << " samples each (seed " << command.seed << "), wall time " << Fmt("%.2f", wall)
+      << " s\nbranches:";
+  for (size_t b = 0; b < c.branches.size(); ++b)
+    out << (b ? "," : "") << " " << c.branches[b].name << " " << spec.parameter << " "
+        << ShortestNumber(values[c.branches[b].first]) << ".."
+        << ShortestNumber(values[c.branches[b].last]);
+  out << (c.branches.empty() ? " none\n" : "\n");
+  for (size_t i = 0; i < points.size(); ++i) {
+    const SweepPoint& p = points[i];
+    const int n = p.set.discovery_samples;
+    out << "\n"
+        << spec.parameter << " = " << ShortestNumber(p.value) << " (" << i + 1 << "/"
+        << points.size() << "): " << p.set.attractors.size() << " attractor(s), "
+        << p.set.undecided_samples << " undecided\n";
+    if (p.set.attractors.empty()) continue;
+    out << Printf("%-6s %6s", "name", "period");
+    for (const auto& v : vars) out << Printf(" %10s", ("max|" + v + "|").c_str());
+    out << "  basin fraction [95% CI]\n";
+    for (const Attractor& a : p.set.attractors) {
+      out << Printf("%-6s %6s", a.name.c_str(), PeriodText(a).c_str());
+      for (double m : a.max_abs) out << Printf(" %10.6f", m);
+      out << "  " << FractionText(a, n) << "\n";
+    }
+  }
+  if (!command.figure.empty()) out << "\nwrote '" << command.figure << "'\n";
+}
+
+}  // namespace
+
+void RunAttractors(const AttractorsCommand& command, std::ostream& out, std::ostream* progress) {
+  if (!command.sweep.empty()) return RunAttractorsSweep(command, out, progress);
+  if (!command.figure.empty())
+    throw InputError("--figure draws a sweep: give --sweep NAME=LO:HI:N");
+  SystemPtr system = Build(command.system);
+  const DiscoveryOptions options = AttractorsOptions(command, *system);
   const auto start = std::chrono::steady_clock::now();
   const AttractorSet set = DiscoverAttractors(system, options);
   const double wall =
@@ -121,19 +355,7 @@ void RunAttractors(const AttractorsCommand& command, std::ostream& out) {
     for (const Param& p : system->Params()) params[p.name] = p.value;
     const std::vector<std::string> vars = system->Variables();
     Json attractors = Json::array();
-    for (const Attractor& a : set.attractors) {
-      const ProportionInterval ci = WilsonInterval(a.samples, n);
-      Json max_abs = Json::object();
-      for (size_t j = 0; j < vars.size() && j < a.max_abs.size(); ++j) max_abs[vars[j]] = a.max_abs[j];
-      // period: forcing periods (forced), the cycle's time (autonomous
-      // cycle), 0 (fixed point).
-      attractors.push_back({{"name", a.name},
-                            {"period", a.cycle_time > 0.0 ? Json(a.cycle_time) : Json(a.period)},
-                            {"points", a.points},
-                            {"max_abs", max_abs},
-                            {"basin_fraction", n > 0 ? double(a.samples) / n : 0.0},
-                            {"basin_fraction_ci95", {ci.lo, ci.hi}}});
-    }
+    for (const Attractor& a : set.attractors) attractors.push_back(AttractorJson(a, vars, n));
     out << Dump({{"system", system->Name()},
                  {"variables", vars},
                  {"forced", system->Forced()},
@@ -160,17 +382,14 @@ void RunAttractors(const AttractorsCommand& command, std::ostream& out) {
   out << "  basin fraction [95% CI]\n";
   // A limit cycle: its first point, its period in time units.
   for (const Attractor& a : set.attractors) {
-    const ProportionInterval ci = WilsonInterval(a.samples, n);
     const size_t rows = a.cycle_time > 0.0 ? 1 : a.points.size();
     for (size_t p = 0; p < rows; ++p) {
-      const std::string period =
-          a.cycle_time > 0.0 ? Printf("%.4g", a.cycle_time) : std::to_string(a.period);
-      out << (p == 0 ? Printf("%-6s %6s", a.name.c_str(), period.c_str())
+      out << (p == 0 ? Printf("%-6s %6s", a.name.c_str(), PeriodText(a).c_str())
                      : Printf("%-6s %6s", "", ""));
       for (double x : a.points[p]) out << Printf(" %12.6f", x);
       if (p == 0) {
         for (double m : a.max_abs) out << Printf(" %10.6f", m);
-        out << Printf("  %.3f [%.3f, %.3f]", n > 0 ? double(a.samples) / n : 0.0, ci.lo, ci.hi);
+        out << "  " << FractionText(a, n);
       }
       out << "\n";
     }

@@ -12,6 +12,7 @@
 #include "common/basins/build.h"
 #include "common/config.h"
 #include "common/episode.h"
+#include "evaluator/attractor_sweep.h"
 
 namespace attractor {
 
@@ -19,13 +20,35 @@ namespace attractor {
 // stroboscopic points, max|x| and basin fraction (with its 95% Wilson
 // interval), the undecided count and the wall time; as one JSON object when
 // json is set.
+//
+// With sweep ("NAME=LO:HI:N", evaluator/attractor_sweep.h): the same
+// discovery (samples, seed) at each of the N values of parameter NAME (the
+// other parameters as given; NAME's own value replaced), the attractors
+// matched across values and named by the rules of attractor_sweep.h (match
+// tolerance match_tol); prints per value each attractor's name, period,
+// max |value| per variable and basin fraction with its interval, and the
+// branches (one JSON object when json); with figure, also a PNG (gnuplot):
+// max |first variable| per branch against the parameter above, the basin
+// fractions with their intervals below. One progress line per value on
+// progress (if not null).
 struct AttractorsCommand {
   SystemConfig system;
   int samples = 200;
   uint64_t seed = 1;
   bool json = false;
+  std::string sweep;  // empty: no sweep
+  double match_tol = kDefaultMatchTol;
+  std::string figure;               // PNG path (a sweep only); empty: none
+  std::string gnuplot = "gnuplot";  // program, looked up on PATH
 };
-void RunAttractors(const AttractorsCommand& command, std::ostream& out);
+// Throws InputError (one line) on bad options: samples, a malformed sweep, an
+// unknown sweep parameter (naming the known ones), a parameter value the
+// system refuses, match_tol not finite and > 0, a figure without a sweep, a
+// missing gnuplot or an unwritable figure directory; std::runtime_error when
+// gnuplot fails. Nothing is written under the figure's name unless it is
+// complete.
+void RunAttractors(const AttractorsCommand& command, std::ostream& out,
+                   std::ostream* progress = nullptr);
 
 // `label`: discovers the attractors (default discovery options), reads
 // observations "x v phi" one per line from in (blank lines and lines starting

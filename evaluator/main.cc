@@ -66,6 +66,24 @@ void AddAttractorsCommand(CLI::App& app, Commands& c) {
   cmd->add_option("--samples", o.samples, "random initial states")->capture_default_str();
   cmd->add_option("--seed", o.seed, "random seed")->check(kNonNegative)->capture_default_str();
   cmd->add_flag("--json", o.json, "print one JSON object");
+  CLI::Option* sweep =
+      cmd->add_option("--sweep", o.sweep,
+                      "attractors and basin fractions at N values of parameter NAME evenly "
+                      "spaced from LO to HI (inclusive; N in [2, 1000]), matched across values "
+                      "so that each keeps its name while it exists (README 'Bring your own "
+                      "system'); progress on stderr")
+          ->type_name("NAME=LO:HI:N");
+  cmd->add_option("--match-tol", o.match_tol,
+                  "sweep: attractors of consecutive values match within this many times their "
+                  "scale max(1, |max_abs|)")
+      ->needs(sweep)
+      ->capture_default_str();
+  cmd->add_option("--figure", o.figure,
+                  "sweep: PNG to write (atomically): max|first variable| and basin fraction "
+                  "(95% CI) per attractor against the parameter")
+      ->type_name("PNG")
+      ->needs(sweep);
+  cmd->add_option("--gnuplot", o.gnuplot, "gnuplot program (--figure)")->capture_default_str();
 }
 
 // `label`: ground-truth labels of observations from stdin.
@@ -327,7 +345,7 @@ int RunEvaluatorProcess(Commands& c) {
 int RunParsed(Commands& c) {
   if (c.attractors.app->parsed()) {
     c.attractors.options.system = Resolve(c.attractors.flags);
-    attractor::RunAttractors(c.attractors.options, std::cout);
+    attractor::RunAttractors(c.attractors.options, std::cout, &std::cerr);
   } else if (c.label.app->parsed()) {
     c.label.options.system = Resolve(c.label.flags);
     attractor::RunLabel(c.label.options, std::cin, std::cout);
