@@ -47,3 +47,16 @@ add_executable(attractor_sweep_test attractor_sweep_test.cc)
 target_link_libraries(attractor_sweep_test PRIVATE attractor_evaluator GTest::gtest_main
                                                    attractor_warnings)
 gtest_discover_tests(attractor_sweep_test TEST_PREFIX "evaluator." PROPERTIES TIMEOUT 60)
+
+# Shell-level tests of `attractors --sweep` (sweep_cli_test.sh): a small Duffing
+# sweep along gamma (SA alone, then SA and LA), a system file, bad input.
+set(sweep_cli_cases
+  duffing_gamma system_file_text n_one n_too_many n_not_integer lo_not_below_hi lo_equals_hi
+  not_finite malformed unknown_param unknown_param_system_file value_refused match_tol_zero
+  figure_without_sweep figure_unwritable)
+foreach(case IN LISTS sweep_cli_cases)
+  add_test(NAME evaluator.sweep_cli.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_cli_test.sh
+                   $<TARGET_FILE:attractor-evaluator> ${PROJECT_SOURCE_DIR} ${case})
+  set_tests_properties(evaluator.sweep_cli.${case} PROPERTIES TIMEOUT 60)
+endforeach()
