@@ -106,14 +106,15 @@ Json AccuracyJson(const Accuracy& a) {
           {"ci95", {ci.lo, ci.hi}}};
 }
 
-// The discovery of `attractors`, with or without a sweep. Throws InputError
-// on bad options.
+// The discovery of `attractors`, with or without a sweep: its samples, seed,
+// integrator and --domain. Throws InputError on bad options.
 DiscoveryOptions AttractorsOptions(const AttractorsCommand& command,
                                    const DynamicalSystem& system) {
   DiscoveryOptions options;
   options.samples = command.samples;
   options.seed = command.seed;
   options.integrator = command.system.integrator;
+  if (!command.system.domain.empty()) options.domain = ResolveDomain(system, command.system);
   Validate(options, system);
   return options;
 }

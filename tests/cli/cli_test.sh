@@ -70,6 +70,13 @@ case $case_name in
     rows=$(csv_awk "$tmp/out" step -- '$step ~ /^[1-9][0-9]*$/ { n++ } END { print n + 0 }')
     [[ $rows -eq 80 ]] || fail "$rows control-step rows, expected 80"
     tail -n 1 "$tmp/out" | grep -Eq '^# reached=0 steps=80 return=' || fail "bad summary line" ;;
+  attractors_domain_unknown) expect_error "unknown domain coordinate 'q'.*x, v, phi" attractors --domain q=0:1 ;;
+  attractors_domain_used)
+    # Samples from a small box around SA (inside its basin): one attractor,
+    # the small orbit (named A1, being alone).
+    [[ $(attractor_count --domain x=-1.2:-0.9 --domain v=0.1:0.3 --domain phi=0:0.1) -eq 1 ]] ||
+      fail "expected one attractor from the box"
+    jq -e '.attractors[0].max_abs.x < 2' "$tmp/out" >/dev/null || fail "not the small orbit" ;;
   help_main) expect_ok --help ;;
   help_attractors) expect_ok attractors --help ;;
   help_label) expect_ok label --help ;;
