@@ -194,7 +194,9 @@ void DrawSweepFigure(const AttractorsCommand& command, const std::string& gnuplo
               "' title " + GnuplotQuoted(c.branches[b].name);
     return line;
   };
-  gp << "set ylabel " << GnuplotQuoted("max |" + variable + "|") << "\nset yrange [0:*]\n"
+  // (No branch at all: empty panels; gnuplot cannot autoscale nothing.)
+  gp << "set ylabel " << GnuplotQuoted("max |" + variable + "|")
+     << "\nset yrange [0:" << (c.branches.empty() ? "1" : "*") << "]\n"
      << "set title 'amplitude'\nplot " << plots("1:2 with linespoints") << "\n"
      << "set ylabel 'basin fraction'\nset yrange [0:1.05]\n"
      << "set title 'basin fraction (95% Wilson interval)'\nplot "

@@ -51,7 +51,7 @@ gtest_discover_tests(attractor_sweep_test TEST_PREFIX "evaluator." PROPERTIES TI
 # Shell-level tests of `attractors --sweep` (sweep_cli_test.sh): a small Duffing
 # sweep along gamma (SA alone, then SA and LA), a system file, bad input.
 set(sweep_cli_cases
-  duffing_gamma system_file_text n_one n_too_many n_not_integer lo_not_below_hi lo_equals_hi
+  duffing_gamma system_file_text no_attractors n_one n_too_many n_not_integer lo_not_below_hi lo_equals_hi
   not_finite malformed unknown_param unknown_param_system_file value_refused match_tol_zero
   figure_without_sweep figure_unwritable)
 foreach(case IN LISTS sweep_cli_cases)

@@ -55,6 +55,15 @@ case $case_name in
       fail "no table header"
     grep -Eq '^A2 +0 +3\.86[0-9]+ +0\.18[0-9]+ +1\.000 \[0\.929, 1\.000\]$' "$tmp/out" ||
       fail "no A2 row at alpha1 = 4" ;;
+  no_attractors)
+    # A system that only drifts: every sample undecided, no branch; the
+    # figure is drawn all the same (empty panels).
+    printf '[system]\nname = "drift"\nvariables = ["x"]\nparameters = { k = 1 }\n[equations]\nx = "k"\n[domain]\nx = [0, 1]\n' \
+      >"$tmp/drift.toml"
+    expect_ok attractors --system "$tmp/drift.toml" --sweep k=1:2:2 --samples 10 --json --figure "$tmp/s.png"
+    jq_ok '.branches == [] and [.values[] | (.attractors == [] and .undecided == 10)] == [true, true]' \
+      "not two values without attractors"
+    is_png "$tmp/s.png" || fail "the figure is not a PNG" ;;
   n_one) expect_error "bad sweep 'gamma=0.2:1.6:1': N must be in \[2, 1000\], got 1" \
     attractors --sweep gamma=0.2:1.6:1 ;;
   n_too_many) expect_error "N must be in \[2, 1000\], got 1001" attractors --sweep gamma=0:1:1001 ;;
