@@ -267,6 +267,28 @@ std::unique_ptr<BasinClassifier> MakeClassifier(const pb::BasinModel& model) {
       RefineGrid(grid, factor), RefinedLabels(grid, labels, factor, points, point_labels), set);
 }
 
+FastClassifier BoundaryCells(const pb::BasinModel& model, BasinClassifier& classifier) {
+  SystemPtr system = SystemFromProto(model.system());
+  const AttractorSet set = AttractorsFromProto(model.attractors(), system->Dim());
+  GridSpec grid = GridFromProto(model.grid());
+  std::vector<int8_t> labels(model.labels().begin(), model.labels().end());
+  if (ParseClassifierKind(model.classifier_kind()) == ClassifierKind::kAdaptive &&
+      grid.sizes.size() <= 3) {
+    // The raster's cells are 3x finer than a 50-per-axis grid's: label one of
+    // those with the model's classifier instead.
+    grid.sizes.assign(grid.sizes.size(), kBoundaryCellsPerAxis);
+    labels.resize(GridPoints(grid));
+    std::vector<double> obs(grid.sizes.size());
+    int got = 0;
+    for (uint64_t i = 0; i < labels.size(); ++i) {
+      GridPoint(grid, i, obs);
+      classifier.Classify(obs, std::span<int>(&got, 1));
+      labels[i] = static_cast<int8_t>(got);
+    }
+  }
+  return FastClassifier(grid, std::move(labels), set);
+}
+
 AccuracyReport MeasureAccuracy(const pb::BasinModel& model, BasinClassifier& classifier,
                                int samples, uint64_t seed, int threads) {
   if (samples < 1) throw InputError("accuracy samples must be >= 1");
@@ -275,8 +297,7 @@ AccuracyReport MeasureAccuracy(const pb::BasinModel& model, BasinClassifier& cla
   const AttractorSet set = AttractorsFromProto(model.attractors(), system->Dim());
   const GridSpec grid = GridFromProto(model.grid());
   const int axes = static_cast<int>(grid.sizes.size());
-  const FastClassifier cells(
-      grid, std::vector<int8_t>(model.labels().begin(), model.labels().end()), set);
+  const FastClassifier cells = BoundaryCells(model, classifier);
   Rng rng(seed);
   auto draw = [&](double* obs) {
     for (int a = 0; a < axes; ++a) obs[a] = rng.Uniform(grid.domain[a].lo, grid.domain[a].hi);

@@ -60,6 +60,15 @@ pb::PartialGrid LoadPartialGrid(const std::string& path, const pb::PartialGrid& 
 // labeler settings, kSvm an SvmClassifier of the model's svm field.
 std::unique_ptr<BasinClassifier> MakeClassifier(const pb::BasinModel& model);
 
+// The cells "near the boundary" of a model refers to: those with mixed
+// corner labels in its grid; for an adaptive model of up to 3 observation
+// dimensions, in a grid of kBoundaryCellsPerAxis points per axis labeled by
+// classifier (the same cells as a 50^d grid model's), since its raster is
+// finer.
+inline constexpr int kBoundaryCellsPerAxis = 50;
+class FastClassifier;
+FastClassifier BoundaryCells(const pb::BasinModel& model, BasinClassifier& classifier);
+
 struct Accuracy {
   int samples = 0;
   int correct = 0;
@@ -73,7 +82,7 @@ struct AccuracyReport {
 };
 // Compares classifier with the ground truth (labeler settings of the model,
 // threads workers) on samples fresh random states of each kind, drawn from
-// seed. Boundary states are found by rejection from the model's grid.
+// seed. Boundary states are found by rejection from BoundaryCells.
 AccuracyReport MeasureAccuracy(const pb::BasinModel& model, BasinClassifier& classifier,
                                int samples, uint64_t seed, int threads);
 

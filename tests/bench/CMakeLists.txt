@@ -37,5 +37,8 @@ add_test(NAME bench.multihost_smoke
 set_tests_properties(bench.multihost_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 180
                      SKIP_RETURN_CODE 77 LABELS multihost RUN_SERIAL TRUE)
 
+# attractor-basin-efficiency: basin-model accuracy against labeled
+# simulations, adaptive vs uniform vs grid (README "Adaptive basins").
 add_executable(attractor-basin-efficiency basin_efficiency.cc)
-target_link_libraries(attractor-basin-efficiency PRIVATE attractor_basin_build attractor_warnings)
+target_link_libraries(attractor-basin-efficiency PRIVATE attractor_basin_build attractor_evaluator
+                                                         CLI11::CLI11 attractor_warnings)
