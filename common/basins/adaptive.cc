@@ -7,6 +7,7 @@
 #include "common/basins/build.h"
 #include "common/basins/knn_classifier.h"
 #include "common/errors.h"
+#include "common/format.h"
 #include "common/rng.h"
 
 namespace attractor {
@@ -16,7 +17,7 @@ void Validate(const AdaptiveOptions& o) {
   if (o.batch < 1) throw InputError("adaptive: the batch must be >= 1");
   if (o.held_out < 1) throw InputError("adaptive: the held-out sample must be >= 1");
   if (!(o.target_accuracy > 0.0 && o.target_accuracy < 1.0))
-    throw InputError("--target-accuracy must be in (0, 1), got " + std::to_string(o.target_accuracy));
+    throw InputError("--target-accuracy must be in (0, 1), got " + ShortestNumber(o.target_accuracy));
   if (static_cast<int64_t>(o.max_labels) < static_cast<int64_t>(o.initial) + o.held_out)
     throw InputError("--max-labels " + std::to_string(o.max_labels) +
                      " is below the initial sample plus the held-out states (" +

@@ -11,7 +11,8 @@ set(basins_cli_cases
   unwritable_dir out_is_directory domain_unknown build_check_classify interrupt_resume
   partial_mismatch check_other_param check_corrupted check_truncated check_missing
   classify_wrong_count help_basins refine_bad svm_bad_gamma
-  svm_build_check_classify plot_png)
+  svm_build_check_classify plot_png adaptive_build_info_check adaptive_interrupt_resume
+  adaptive_bad_max_labels adaptive_bad_target adaptive_bad_method info_corrupted)
 foreach(case IN LISTS basins_cli_cases)
   add_test(NAME evaluator.basins_cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/basins_cli_test.sh

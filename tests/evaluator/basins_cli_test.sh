@@ -39,7 +39,78 @@ build_interrupted() {
   no_model
 }
 
+# A small adaptive build: 3000 labels in batches of 500.
+adaptive_args=(basins build --method adaptive --max-labels 3000 --initial-labels 500
+               --batch-labels 500 --held-out 300 --check-samples 100 --chunk 64)
+
 case $case_name in
+  adaptive_build_info_check)
+    expect_ok "${adaptive_args[@]}" --no-progress --out "$tmp/m.pb"
+    grep -Eq "^adaptive: 3000 labeled simulations \(300 held out\) and [0-9]+ states on their trajectories" \
+      "$tmp/out" || fail "no adaptive summary"
+    grep -Eq "^estimated accuracy \(held-out\) 0\.[0-9]+ \([0-9]+/300, 95% CI" "$tmp/out" ||
+      fail "no held-out estimate"
+    [[ ! -e "$tmp/m.pb.partial" ]] || fail "partial file left behind"
+    expect_ok basins info "$tmp/m.pb" --json
+    jq -e '.classifier == "adaptive" and .labels_used == 3000 and .dimension == 3 and
+           .attractors == ["SA", "LA"] and .estimated_accuracy > 0.9 and .estimated_accuracy <= 1 and
+           .estimated_accuracy_ci95[0] <= .estimated_accuracy and
+           .estimated_accuracy_ci95[1] >= .estimated_accuracy and (.rounds | length) >= 2' \
+      "$tmp/out" >/dev/null || fail "basins info --json: $(cat "$tmp/out")"
+    expect_ok basins info "$tmp/m.pb"
+    grep -q "labels used 3000" "$tmp/out" || fail "basins info text"
+    expect_ok basins check "$tmp/m.pb" --samples 200 --json
+    jq -e '.classifier == "adaptive" and .random.accuracy >= 0.9' "$tmp/out" >/dev/null ||
+      fail "adaptive model below 0.9 on random states: $(cat "$tmp/out")"
+    printf -- '-1.05 0.22 0\n3.18 6.9 0\n' >"$tmp/in"
+    expect_ok basins classify "$tmp/m.pb"
+    [[ $(cat "$tmp/out") == $'SA\nLA' ]] || fail "adaptive classify did not print SA, LA"
+    # A grid model's info: its labels and build-time accuracy.
+    build_small
+    expect_ok basins info "$tmp/m.pb" --json
+    jq -e '.classifier == "fast" and .labels_used >= 216 and .dimension == 3' "$tmp/out" \
+      >/dev/null || fail "grid model info: $(cat "$tmp/out")" ;;
+  adaptive_interrupt_resume)
+    # The same build uninterrupted, then interrupted and resumed: the same model.
+    expect_ok "${adaptive_args[@]}" --no-progress --out "$tmp/whole.pb"
+    expect_ok basins info "$tmp/whole.pb" --json
+    jq -c '.rounds' "$tmp/out" >"$tmp/whole.rounds"
+    "$bin" "${adaptive_args[@]}" --out "$tmp/m.pb" >"$tmp/out" 2>"$tmp/err" &
+    pid=$!
+    for _ in $(seq 1 300); do
+      grep -q "^adaptive: [0-9]" "$tmp/err" 2>/dev/null && break
+      kill -0 "$pid" 2>/dev/null || break
+      sleep 0.05
+    done
+    kill -INT "$pid"
+    wait "$pid"
+    status=$?
+    [[ $status -eq 130 ]] || fail "exit status $status after SIGINT, expected 130 (finished too soon?)"
+    grep -q "rerun the same command to resume" "$tmp/err" || fail "no resume hint"
+    [[ -f "$tmp/m.pb.partial" ]] || fail "no partial file saved"
+    no_model
+    expect_ok "${adaptive_args[@]}" --no-progress --out "$tmp/m.pb"
+    grep -Eq "resuming from .*: [0-9]+ labels" "$tmp/err" || fail "did not resume"
+    expect_ok basins info "$tmp/m.pb" --json
+    [[ $(jq -c '.rounds' "$tmp/out") == "$(cat "$tmp/whole.rounds")" ]] ||
+      fail "resumed build differs from the uninterrupted one"
+    [[ ! -e "$tmp/m.pb.partial" ]] || fail "partial file left behind" ;;
+  adaptive_bad_max_labels)
+    expect_error "max-labels 100 is below the initial sample plus the held-out states" \
+      basins build --method adaptive --max-labels 100 --out "$tmp/m.pb"; no_model ;;
+  adaptive_bad_target)
+    expect_error "target-accuracy must be in \(0, 1\)" basins build --method adaptive \
+      --target-accuracy 1.5 --out "$tmp/m.pb"; no_model
+    expect_error "target-accuracy must be in \(0, 1\)" basins build --method adaptive \
+      --target-accuracy 0 --out "$tmp/m.pb"; no_model ;;
+  adaptive_bad_method)
+    expect_error "method" basins build --method octree --out "$tmp/m.pb"; no_model
+    expect_error "leave --classifier out" basins build --method adaptive --classifier svm \
+      --out "$tmp/m.pb"; no_model ;;
+  info_corrupted)
+    build_small
+    printf '\xff' | dd of="$tmp/m.pb" bs=1 seek=150 conv=notrunc status=none
+    expect_error "m\.pb.*corrupted" basins info "$tmp/m.pb" ;;
   grid_one) expect_error "grid size must be >= 2" basins build --grid 1 --out "$tmp/m.pb"; no_model ;;
   grid_zero) expect_error "grid size must be >= 2" basins build --grid 0 --out "$tmp/m.pb"; no_model ;;
   grid_not_number) expect_error "'abc'" basins build --grid abc --out "$tmp/m.pb"; no_model ;;
