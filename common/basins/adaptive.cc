@@ -34,19 +34,16 @@ void Validate(const AdaptiveOptions& o) {
 
 namespace {
 
-// The i-th prime (i >= 0).
+// The i-th prime (i >= 0), by trial division (i is an axis index: small).
 uint64_t Prime(size_t i) {
-  static std::vector<uint64_t> primes;
-  for (uint64_t c = primes.empty() ? 2 : primes.back() + 1; primes.size() <= i; ++c) {
+  uint64_t c = 1;
+  for (size_t found = 0; found <= i;) {
+    ++c;
     bool prime = true;
-    for (uint64_t p : primes)
-      if (c % p == 0) {
-        prime = false;
-        break;
-      }
-    if (prime) primes.push_back(c);
+    for (uint64_t p = 2; p * p <= c && prime; ++p) prime = c % p != 0;
+    found += prime;
   }
-  return primes[i];
+  return c;
 }
 
 double RadicalInverse(uint64_t i, uint64_t base) {

@@ -317,7 +317,11 @@ void AddPaths(SystemPtr system, const IntegratorOptions& integrator, const Domai
         }
         std::vector<std::vector<double>> path(m);
         for (int step = 1; step <= per_period * periods; ++step) {
-          integ.Advance(x, phase, u, dt);
+          if (step == 1) {
+            integ.Advance(x, phase, u, dt);
+          } else {
+            integ.Continue(x, dt);  // no solver restart between samples
+          }
           for (size_t i = 0; i < m; ++i) {
             if (system->Forced()) phase[i] = AdvancePhase(phase[i], system->ForcingFrequency(), dt);
             if (got.labels[begin + i] == kUndecided) continue;
