@@ -6,11 +6,13 @@
 
 namespace attractor {
 
-BoundaryTruthClassifier::BoundaryTruthClassifier(std::shared_ptr<const FastClassifier> fast,
-                                                 std::unique_ptr<GroundTruthLabeler> truth)
-    : fast_(std::move(fast)), truth_(std::move(truth)) {
+BoundaryTruthClassifier::BoundaryTruthClassifier(std::shared_ptr<const FastClassifier> cells,
+                                                 std::unique_ptr<GroundTruthLabeler> truth,
+                                                 std::shared_ptr<BasinClassifier> base)
+    : fast_(std::move(cells)), truth_(std::move(truth)), base_(std::move(base)) {
   if (!fast_ || !truth_) throw InputError("boundary-truth classifier: missing part");
-  if (fast_->attractors().Names() != truth_->attractors().Names())
+  if (fast_->attractors().Names() != truth_->attractors().Names() ||
+      (base_ && base_->attractors().Names() != truth_->attractors().Names()))
     throw InputError("boundary-truth classifier: the grid and the labeler know other attractors");
 }
 
@@ -24,6 +26,8 @@ void BoundaryTruthClassifier::Classify(std::span<const double> obs, std::span<in
     if (fast_->OnBoundary(o)) {
       hard.insert(hard.end(), o, o + d);
       where.push_back(i);
+    } else if (base_) {
+      base_->Classify(std::span<const double>(o, d), labels.subspan(i, 1));
     } else {
       labels[i] = fast_->ClassifyOne(o);
     }

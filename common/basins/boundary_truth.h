@@ -1,7 +1,9 @@
-// The reward classifier of the "boundary-truth" variant: the fast grid
-// classifier (common/basins/fast_classifier.h) away from basin boundaries, and the
-// ground-truth labeler (common/labeler.h: free simulation until an attractor
-// captures the state) for states in grid cells whose corners disagree. All of
+// The reward classifier of the "boundary-truth" variant: the model's
+// classifier away from basin boundaries, and the ground-truth labeler
+// (common/labeler.h: free simulation until an attractor captures the state)
+// for states in grid cells whose corners disagree (the cells of a fast grid
+// classifier, common/basins/fast_classifier.h: the model's own, or for an
+// adaptive model of nearest neighbours its coarse raster). All of
 // the fast classifier's errors near the boundary go, at the cost of one
 // labeling (~0.2 ms) per query in a boundary cell.
 //
@@ -21,9 +23,12 @@ namespace attractor {
 
 class BoundaryTruthClassifier final : public BasinClassifier {
  public:
-  // The two must share their attractor set (same names, same order).
-  BoundaryTruthClassifier(std::shared_ptr<const FastClassifier> fast,
-                          std::unique_ptr<GroundTruthLabeler> truth);
+  // The parts must share their attractor set (same names, same order).
+  // base: the classifier away from the boundary cells of cells (null: cells
+  // itself).
+  BoundaryTruthClassifier(std::shared_ptr<const FastClassifier> cells,
+                          std::unique_ptr<GroundTruthLabeler> truth,
+                          std::shared_ptr<BasinClassifier> base = nullptr);
 
   void Classify(std::span<const double> obs, std::span<int> labels) override;
   const AttractorSet& attractors() const override { return fast_->attractors(); }
@@ -34,6 +39,7 @@ class BoundaryTruthClassifier final : public BasinClassifier {
  private:
   std::shared_ptr<const FastClassifier> fast_;
   std::unique_ptr<GroundTruthLabeler> truth_;
+  std::shared_ptr<BasinClassifier> base_;
   int64_t queries_ = 0;
   int64_t truth_queries_ = 0;
 };

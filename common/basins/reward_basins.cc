@@ -41,6 +41,11 @@ RewardBasins LoadRewardBasins(const SystemConfig& system, const std::string& mod
   const pb::SystemSpec expected = ToProto(*sys, ResolveDomain(*sys, system));
   const pb::BasinModel model = LoadBasinModel(r.path, &expected);
   r.classifier = MakeClassifier(model);
+  if (!std::dynamic_pointer_cast<const FastClassifier>(r.classifier) &&
+      ParseClassifierKind(model.classifier_kind()) == ClassifierKind::kAdaptive)
+    r.cells = std::make_shared<const FastClassifier>(
+        GridFromProto(model.grid()), std::vector<int8_t>(model.labels().begin(), model.labels().end()),
+        AttractorsFromProto(model.attractors(), sys->Dim()));
   r.system = sys;
   r.labeler = LabelerFromProto(model.labeler());
   r.truth = std::make_unique<GroundTruthLabeler>(
@@ -59,13 +64,14 @@ std::shared_ptr<BasinClassifier> RewardBasins::For(const std::string& reward) {
   if (reward != kRewardBoundaryTruth) return classifier;
   if (!boundary_truth_) {
     auto fast = std::dynamic_pointer_cast<const FastClassifier>(classifier);
-    if (!fast)
+    if (!fast && !cells)
       throw InputError("reward " + std::string(kRewardBoundaryTruth) +
-                       " needs a grid (fast) "
-                       "basin model; '" +
-                       path + "' is another kind");
-    boundary_truth_ = std::make_shared<BoundaryTruthClassifier>(
-        fast, std::make_unique<GroundTruthLabeler>(system, classifier->attractors(), labeler));
+                       " needs a grid (fast) or adaptive basin model; '" + path +
+                       "' is another kind");
+    auto truth = std::make_unique<GroundTruthLabeler>(system, classifier->attractors(), labeler);
+    boundary_truth_ = fast ? std::make_shared<BoundaryTruthClassifier>(fast, std::move(truth))
+                           : std::make_shared<BoundaryTruthClassifier>(cells, std::move(truth),
+                                                                       classifier);
   }
   return boundary_truth_;
 }

@@ -11,15 +11,16 @@
 #include <string>
 
 #include "common/basins/basin_classifier.h"
+#include "common/basins/fast_classifier.h"
 #include "common/config.h"
 #include "common/labeler.h"
 
 namespace attractor {
 
 // The reward settings of an episode (EpisodeConfig::reward): "" (or
-// "model"): the basin model's classifier; "boundary-truth": the model's grid
+// "model"): the basin model's classifier; "boundary-truth": the model's
 // classifier away from basin boundaries and the ground truth in boundary
-// cells (common/basins/boundary_truth.h; fast models only).
+// cells (common/basins/boundary_truth.h; fast and adaptive models).
 inline constexpr char kRewardBoundaryTruth[] = "boundary-truth";
 // Throws InputError for an unknown setting.
 void ValidateReward(const std::string& reward);
@@ -30,6 +31,10 @@ struct RewardBasins {
   std::unique_ptr<GroundTruthLabeler> truth;    // verification, with the model's attractors
   SystemPtr system;
   LabelerOptions labeler;  // the model's labeler settings
+  // The model's grid classifier when it is not the reward classifier itself
+  // (an adaptive model of nearest neighbours: its coarse raster); it only
+  // locates boundary cells for boundary-truth. Null otherwise.
+  std::shared_ptr<const FastClassifier> cells;
 
   // The reward classifier of a reward setting (built on first use, then
   // shared; like the labeler, not thread-safe). Throws InputError for an

@@ -55,5 +55,52 @@ TEST(BoundaryTruth, TruthInBoundaryCellsGridElsewhere) {
       << "the coarse grid should be wrong somewhere near the boundary";
 }
 
+// A classifier that says the same attractor everywhere.
+class Constant final : public BasinClassifier {
+ public:
+  Constant(AttractorSet set, int label) : set_(std::move(set)), label_(label) {}
+  void Classify(std::span<const double>, std::span<int> labels) override {
+    for (int& l : labels) l = label_;
+  }
+  const AttractorSet& attractors() const override { return set_; }
+
+ private:
+  AttractorSet set_;
+  int label_;
+};
+
+// With a base classifier (an adaptive model's nearest neighbours): the base
+// away from the cells' boundary, the truth in boundary cells.
+TEST(BoundaryTruth, BaseClassifierAwayFromBoundaryCells) {
+  SystemPtr system = MakeSystem("duffing");
+  const AttractorSet set = DiscoverAttractors(system);
+  GroundTruthLabeler labeler(system, set);
+  const GridSpec grid = MakeGrid(*system, 8);
+  std::vector<int8_t> labels(GridPoints(grid), kNotLabeled);
+  ASSERT_TRUE(LabelGrid(system, set, grid, LabelingOptions{}, labels));
+  auto cells = std::make_shared<const FastClassifier>(grid, labels, set);
+  BoundaryTruthClassifier hybrid(cells, std::make_unique<GroundTruthLabeler>(system, set),
+                                 std::make_shared<Constant>(set, 1));
+  Rng rng(8);
+  const int n = 200;
+  std::vector<double> obs;
+  for (int i = 0; i < n; ++i)
+    for (const Interval& axis : system->DefaultDomain()) obs.push_back(rng.Uniform(axis.lo, axis.hi));
+  std::vector<int> got(n), truth(n);
+  hybrid.Classify(obs, got);
+  labeler.Classify(obs, truth);
+  int away = 0;
+  for (int i = 0; i < n; ++i) {
+    const double* o = &obs[static_cast<size_t>(i) * 3];
+    if (cells->OnBoundary(o)) {
+      EXPECT_EQ(got[i], truth[i]) << "state " << i << " is in a boundary cell";
+    } else {
+      EXPECT_EQ(got[i], 1) << "state " << i << " is away from the boundary";
+      ++away;
+    }
+  }
+  EXPECT_GT(away, 0);
+}
+
 }  // namespace
 }  // namespace attractor
