@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/constraints.h"
 #include "common/errors.h"
 
 namespace attractor::learner {
@@ -49,6 +50,36 @@ std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim) {
   if (t.final_observation_size() != obs_dim) return "final observation size";
   for (double v : t.final_observation())
     if (!std::isfinite(v)) return "non-finite final observation";
+  return "";
+}
+
+std::string CheckRewards(const pb::Trajectory& t, BasinClassifier& reward_classifier, int target) {
+  const auto& e = t.episode();
+  const double penalty = e.has_limit_penalty() ? e.limit_penalty() : Constraints{}.limit_penalty;
+  auto same = [](double got, double want) {
+    return std::abs(got - want) <= 1e-9 * std::max(1.0, std::abs(want));
+  };
+  if (t.reached_target() && t.limit_violated()) return "reached the target and left a limit";
+  double total = 0.0;
+  const int n = t.steps_size();
+  for (int k = 0; k < n; ++k) {
+    const pb::Step& s = t.steps(k);
+    double want = -std::abs(s.action()) * e.dt();
+    if (k + 1 == n && t.reached_target()) want += e.success_reward();
+    if (k + 1 == n && t.limit_violated()) want -= penalty;
+    if (!same(s.reward(), want))
+      return "reward of step " + std::to_string(k) + " is not what the episode pays";
+    total += s.reward();
+  }
+  if (!same(t.total_reward(), total)) return "return is not the sum of the rewards";
+  if (t.reached_target()) {
+    if (target == kUndecided) return "unknown target attractor '" + e.to_attractor() + "'";
+    int label = kUndecided;
+    reward_classifier.Classify(
+        std::span<const double>(t.final_observation().data(), t.final_observation_size()),
+        std::span<int>(&label, 1));
+    if (label != target) return "claims the target basin, the learner's classifier disagrees";
+  }
   return "";
 }
 

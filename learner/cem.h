@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "attractor.pb.h"
+#include "common/basins/basin_classifier.h"
 #include "common/policy/mlp.h"
 #include "common/policy/mlp_policy.h"
 #include "common/rng.h"
@@ -58,6 +59,15 @@ void Validate(const CemOptions& options);
 // |action| beyond the bound, impulse beyond the episode's budget or action
 // changes beyond its slew limit.
 std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim);
+// Why a trajectory's rewards are not what its own episode pays ("" if they
+// are): every step -|a| dt, the last one plus success_reward if it reached
+// the target basin or minus the limit penalty if it left a state limit
+// (never both), the total their sum; and a trajectory that claims to have
+// reached the target must end in it by reward_classifier (the learner's
+// own), target the index of the episode's to_attractor in its attractors
+// (kUndecided: the name is unknown, rejected). Tolerance: 1e-9 relative.
+// REQUIRES: CheckTrajectory(t, ...) is "".
+std::string CheckRewards(const pb::Trajectory& t, BasinClassifier& reward_classifier, int target);
 // The fit target of a step under a bound: a / F, or for target "unclipped"
 // the step's unclipped_action / F if it has one.
 double CemTarget(const pb::Step& step, double bound, const std::string& target);

@@ -131,12 +131,16 @@ class ChannelSource final : public ExperienceSource {
     return s;
   }
 
-  // Trajectories of another system, or with sizes, values or actions that
-  // cannot be learned from, are rejected (and counted) by the reader.
-  static dds::ReaderOptions ReaderOptionsFor(const pb::SystemSpec& system, int obs_dim) {
+  // Trajectories of another system, with sizes, values or actions that
+  // cannot be learned from, or with rewards their own episode does not pay
+  // (by the learner's reward classifier: the hook runs on the thread that
+  // pops, the learner's), are rejected (and counted) by the reader.
+  static dds::ReaderOptions ReaderOptionsFor(const pb::SystemSpec& system, int obs_dim,
+                                             std::shared_ptr<BasinClassifier> reward) {
     dds::ReaderOptions o;
-    o.validate = [system, obs_dim](const dds::Envelope&, const google::protobuf::Message& body,
-                                   std::string* why) {
+    o.validate = [system, obs_dim, reward](const dds::Envelope&,
+                                           const google::protobuf::Message& body,
+                                           std::string* why) {
       const auto& t = static_cast<const pb::Trajectory&>(body);
       try {
         CheckSameSystem(system, t.system());
@@ -144,7 +148,9 @@ class ChannelSource final : public ExperienceSource {
         if (why) *why = std::string("trajectory ") + e.what();
         return false;
       }
-      const std::string bad = CheckTrajectory(t, obs_dim);
+      std::string bad = CheckTrajectory(t, obs_dim);
+      if (bad.empty())
+        bad = CheckRewards(t, *reward, reward->attractors().Find(t.episode().to_attractor()));
       if (!bad.empty() && why) *why = "trajectory: " + bad;
       return bad.empty();
     };
@@ -237,6 +243,14 @@ class ChannelSource final : public ExperienceSource {
   }
 
   bool SameStage(const pb::Trajectory& t) const {
+    // Every field the rewards depend on, too (CheckRewards checks them
+    // against the trajectory's own episode).
+    const pb::EpisodeConfig& e = t.episode();
+    if (e.dt() != episode_.dt() || e.t1() != episode_.t1() || e.t2() != episode_.t2() ||
+        e.success_reward() != episode_.success_reward() ||
+        e.has_limit_penalty() != episode_.has_limit_penalty() ||
+        e.limit_penalty() != episode_.limit_penalty())
+      return false;
     return t.episode().bound() == episode_.bound() &&
            t.episode().from_attractor() == episode_.from_attractor() &&
            t.episode().to_attractor() == episode_.to_attractor() &&
@@ -442,7 +456,7 @@ DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> r
   DdsOutbox<pb::EvalReport> reports(participant, pb::PAYLOAD_KIND_EVAL_REPORT);
   DdsInbox<pb::Trajectory> trajectories(
       participant, pb::PAYLOAD_KIND_TRAJECTORY,
-      ChannelSource::ReaderOptionsFor(ToProto(*system, domain), system->ObsDim()));
+      ChannelSource::ReaderOptionsFor(ToProto(*system, domain), system->ObsDim(), reward_basins));
   DdsInbox<pb::PolicySnapshot> other_learners(participant, pb::PAYLOAD_KIND_POLICY);
   const SteadyClock clock;
   const LearnerChannels channels{

@@ -54,6 +54,8 @@ int main(int argc, char** argv) {
   std::string reference, csv = "basin_efficiency.csv", png = "basin_efficiency.png";
   std::vector<int> budgets{5000, 10000, 25000, 50000};
   int test_states = 4000, threads = 2;
+  const BasinBuildOptions defaults;
+  int path_samples = defaults.path_samples_per_period, path_periods = defaults.path_periods;
   uint64_t seed = 1;
   app.add_option("--reference", reference,
                  "a grid basin model (e.g. the cached default): its system, attractors, labeler "
@@ -62,6 +64,10 @@ int main(int argc, char** argv) {
   app.add_option("--budgets", budgets, "labeled-simulation budgets")->delimiter(',');
   app.add_option("--test-states", test_states, "test states of each kind")->capture_default_str();
   app.add_option("--threads", threads)->capture_default_str();
+  app.add_option("--path-samples", path_samples, "adaptive and uniform: as basins build")
+      ->capture_default_str();
+  app.add_option("--path-periods", path_periods, "adaptive and uniform: as basins build")
+      ->capture_default_str();
   app.add_option("--seed", seed)->capture_default_str();
   app.add_option("--csv", csv)->capture_default_str();
   app.add_option("--figure", png)->capture_default_str();
@@ -130,6 +136,8 @@ int main(int argc, char** argv) {
         o.adaptive.held_out = std::min(o.adaptive.held_out, budget / 10);
         if (std::string(method) == "uniform") o.adaptive.explore = 1.0;
         o.check_samples = 10;
+        o.path_samples_per_period = path_samples;
+        o.path_periods = path_periods;
         o.threads = threads;
         o.seed = seed;
         o.progress = false;

@@ -49,8 +49,8 @@
 namespace {
 
 constexpr char kProgram[] = "attractor-rogue";
-const std::vector<std::string> kKinds = {"nan",    "sizes", "bound", "run",
-                                         "schema", "body",  "system"};
+const std::vector<std::string> kKinds = {"nan",    "sizes",  "bound",  "run",    "schema",
+                                         "body",   "system", "reward", "reached"};
 
 std::atomic<bool> g_stop{false};
 extern "C" void OnSignal(int) {
@@ -164,6 +164,20 @@ attractor::dds::Envelope Rogue(const std::string& kind, std::uint64_t n,
   } else if (kind == "system") {
     pb::Param* p = t.mutable_system()->mutable_params(0);
     p->set_value(p->value() * 1.5 + 1.0);
+  } else if (kind == "reward") {
+    // Poison: +1000 per step, the return consistent with it.
+    double total = 0.0;
+    for (auto& s : *t.mutable_steps()) total += (s.set_reward(1000.0), 1000.0);
+    t.set_total_reward(total);
+  } else if (kind == "reached") {
+    // A claimed success that ends on the small attractor's own orbit (phase
+    // 0): the episode's success reward, consistent, but not in LA's basin.
+    pb::Step* last = t.mutable_steps(t.steps_size() - 1);
+    last->set_reward(last->reward() + t.episode().success_reward());
+    t.set_total_reward(t.total_reward() + t.episode().success_reward());
+    t.set_reached_target(true);
+    t.clear_final_observation();
+    for (double v : {-1.0567, 0.2250, 0.0}) t.add_final_observation(v);
   }
   if (kind == "body") {
     if (n % 2 == 0) {
@@ -206,7 +220,8 @@ int main(int argc, char** argv) {
   app.add_option("--rate", f.rate, "samples per second")
       ->check(CLI::Range(0.001, 100000.0))
       ->capture_default_str();
-  app.add_option("--kinds", f.kinds, "defects, in turn: nan,sizes,bound,run,schema,body,system")
+  app.add_option("--kinds", f.kinds,
+                 "defects, in turn: nan,sizes,bound,run,schema,body,system,reward,reached")
       ->delimiter(',')
       ->check(CLI::IsMember(kKinds))
       ->default_str("all");

@@ -6,6 +6,7 @@
 
 #include "common/errors.h"
 #include "common/systems.h"
+#include "fakes/fake_classifiers.h"
 
 namespace attractor::learner {
 namespace {
@@ -137,6 +138,60 @@ TEST(Cem, StaleAndMalformedTrajectoriesAreCountedNotUsed) {
   auto nan_final = Make(5, 1.0, 1.0, true, 50.0, 0);
   nan_final.set_final_observation(1, NAN);
   EXPECT_EQ(CheckTrajectory(nan_final, 3), "non-finite final observation");
+}
+
+// A trajectory an actor would send: -|a| dt per step, the success reward on
+// the last step when it reached the target (x > 2 is LA's basin below).
+pb::Trajectory Paid(bool reached) {
+  pb::Trajectory t = Make(5, reached ? 3.0 : 0.0, 1.0, reached, 0.0, 0);
+  auto* e = t.mutable_episode();
+  e->set_dt(0.2);
+  e->set_success_reward(100.0);
+  e->set_to_attractor("LA");
+  double total = 0.0;
+  for (auto& s : *t.mutable_steps()) total += (s.set_reward(-0.2), -0.2);
+  if (reached) {
+    t.mutable_steps(4)->set_reward(-0.2 + 100.0);
+    total += 100.0;
+  }
+  t.set_total_reward(total);
+  return t;
+}
+
+TEST(Cem, RewardsMustBeWhatTheEpisodePays) {
+  testing::FunctionClassifier basins(
+      testing::TwoNamedAttractors(), [](std::span<const double> o) { return o[0] > 2 ? 1 : 0; }, 3);
+  EXPECT_EQ(CheckRewards(Paid(false), basins, 1), "");
+  EXPECT_EQ(CheckRewards(Paid(true), basins, 1), "");
+  // Poison: inflated rewards, the return kept consistent.
+  auto poison = Paid(false);
+  for (auto& s : *poison.mutable_steps()) s.set_reward(1000.0);
+  poison.set_total_reward(5000.0);
+  EXPECT_EQ(CheckRewards(poison, basins, 1), "reward of step 0 is not what the episode pays");
+  // A return that is not the sum.
+  auto sum = Paid(false);
+  sum.set_total_reward(50.0);
+  EXPECT_EQ(CheckRewards(sum, basins, 1), "return is not the sum of the rewards");
+  // The success reward on a step that is not the last.
+  auto early = Paid(true);
+  early.mutable_steps(2)->set_reward(-0.2 + 100.0);
+  early.mutable_steps(4)->set_reward(-0.2);
+  EXPECT_EQ(CheckRewards(early, basins, 1), "reward of step 2 is not what the episode pays");
+  // A claimed success that does not end in the target basin.
+  auto claimed = Paid(true);
+  claimed.set_final_observation(0, -1.0);
+  EXPECT_EQ(CheckRewards(claimed, basins, 1),
+            "claims the target basin, the learner's classifier disagrees");
+  EXPECT_EQ(CheckRewards(Paid(true), basins, kUndecided), "unknown target attractor 'LA'");
+  // Reached and left a limit at once; a limit penalty (default 100) paid.
+  auto both = Paid(true);
+  both.set_limit_violated(true);
+  EXPECT_EQ(CheckRewards(both, basins, 1), "reached the target and left a limit");
+  auto left = Paid(false);
+  left.set_limit_violated(true);
+  left.mutable_steps(4)->set_reward(-0.2 - 100.0);
+  left.set_total_reward(-1.0 - 100.0);
+  EXPECT_EQ(CheckRewards(left, basins, 1), "");
 }
 
 TEST(Cem, BadOptionsAreRefused) {

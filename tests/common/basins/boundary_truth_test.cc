@@ -10,6 +10,7 @@
 #include "common/basins/basin_grid.h"
 #include "common/rng.h"
 #include "common/systems.h"
+#include "fakes/fake_classifiers.h"
 
 namespace attractor {
 namespace {
@@ -55,20 +56,6 @@ TEST(BoundaryTruth, TruthInBoundaryCellsGridElsewhere) {
       << "the coarse grid should be wrong somewhere near the boundary";
 }
 
-// A classifier that says the same attractor everywhere.
-class Constant final : public BasinClassifier {
- public:
-  Constant(AttractorSet set, int label) : set_(std::move(set)), label_(label) {}
-  void Classify(std::span<const double>, std::span<int> labels) override {
-    for (int& l : labels) l = label_;
-  }
-  const AttractorSet& attractors() const override { return set_; }
-
- private:
-  AttractorSet set_;
-  int label_;
-};
-
 // With a base classifier (an adaptive model's nearest neighbours): the base
 // away from the cells' boundary, the truth in boundary cells.
 TEST(BoundaryTruth, BaseClassifierAwayFromBoundaryCells) {
@@ -80,7 +67,8 @@ TEST(BoundaryTruth, BaseClassifierAwayFromBoundaryCells) {
   ASSERT_TRUE(LabelGrid(system, set, grid, LabelingOptions{}, labels));
   auto cells = std::make_shared<const FastClassifier>(grid, labels, set);
   BoundaryTruthClassifier hybrid(cells, std::make_unique<GroundTruthLabeler>(system, set),
-                                 std::make_shared<Constant>(set, 1));
+                                 std::make_shared<testing::FunctionClassifier>(
+                                     set, [](std::span<const double>) { return 1; }, 3));
   Rng rng(8);
   const int n = 200;
   std::vector<double> obs;
