@@ -47,7 +47,9 @@ struct AdaptiveOptions {
   uint64_t seed = 1;
 };
 inline constexpr int kPairNeighbors = 8;
-inline constexpr int kMaxAdaptiveLabels = 20000000;
+// Each label brings up to ~60 trajectory states (build.h): 1 million labels
+// hold ~1.5 GB of states while the model is built.
+inline constexpr int kMaxAdaptiveLabels = 1000000;
 
 // Throws InputError (one line) on options out of range: initial or batch
 // < 1, held_out < 1, max_labels below held_out + initial or above

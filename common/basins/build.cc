@@ -138,6 +138,15 @@ GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
   return grid;
 }
 
+// The build-time accuracy figures of a model.
+void SetAccuracy(const AccuracyReport& r, pb::BasinModel* model) {
+  model->set_accuracy_random(r.random.accuracy());
+  model->set_samples_random(static_cast<uint32_t>(r.random.samples));
+  model->set_accuracy_boundary(r.boundary.accuracy());
+  model->set_samples_boundary(static_cast<uint32_t>(r.boundary.samples));
+  model->set_latency_ns(r.latency_ns);
+}
+
 double SecondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -505,12 +514,9 @@ int BuildAdaptiveModel(const BasinBuildOptions& o, std::ostream& out, std::ostre
   am.set_estimated_accuracy_hi(ci.hi);
   am.set_build_seconds(SecondsSince(start));
 
+  // Seed + 1: other random states than the held-out ones.
   const AccuracyReport r = MeasureAccuracy(model, *classifier, o.check_samples, o.seed + 1, o.threads);
-  model.set_accuracy_random(r.random.accuracy());
-  model.set_samples_random(static_cast<uint32_t>(r.random.samples));
-  model.set_accuracy_boundary(r.boundary.accuracy());
-  model.set_samples_boundary(static_cast<uint32_t>(r.boundary.samples));
-  model.set_latency_ns(r.latency_ns);
+  SetAccuracy(r, &model);
   if (o.stop && o.stop->load()) {
     save();
     err << "interrupted while measuring accuracy: the labels are saved to '" << partial_path
@@ -585,11 +591,7 @@ int BuildBasinModel(const BasinBuildOptions& o, std::ostream& out, std::ostream&
 
   std::unique_ptr<BasinClassifier> classifier = MakeClassifier(model);
   const AccuracyReport r = MeasureAccuracy(model, *classifier, o.check_samples, o.seed, o.threads);
-  model.set_accuracy_random(r.random.accuracy());
-  model.set_samples_random(static_cast<uint32_t>(r.random.samples));
-  model.set_accuracy_boundary(r.boundary.accuracy());
-  model.set_samples_boundary(static_cast<uint32_t>(r.boundary.samples));
-  model.set_latency_ns(r.latency_ns);
+  SetAccuracy(r, &model);
   if (o.stop && o.stop->load()) {
     b.Save(b.labels);
     err << "interrupted while measuring accuracy: the labeled grid is saved to '" << b.partial_path

@@ -451,22 +451,28 @@ TEST(Topics, UnnamedPeerShowsAsGuidPrefixAndOwnParticipantByName) {
 // apart by its parameters).
 std::string DefectOf(const pb::Trajectory& t) {
   const double bound = t.episode().bound();
-  bool nan = false, sizes = t.final_observation_size() != 3, outside = false;
-  for (const pb::Step& s : t.steps()) {
+  bool nan = false, sizes = t.final_observation_size() != 3, outside = false, paid = false;
+  const bool reached = t.reached_target();
+  for (int k = 0; k < t.steps_size(); ++k) {
+    const pb::Step& s = t.steps(k);
     for (double v : s.observation()) nan |= std::isnan(v);
     nan |= std::isnan(s.action()) || std::isnan(s.reward());
     sizes |= s.observation_size() != 3;  // Duffing: [x, v, phi]
     outside |= std::abs(s.action()) > bound;
+    // A reward other than -|a| dt (the last step of a claimed success aside).
+    const bool last_of_success = reached && k + 1 == t.steps_size();
+    paid |= !std::isnan(s.reward()) && !last_of_success &&
+            std::abs(s.reward() + std::abs(s.action()) * t.episode().dt()) > 1e-9;
   }
-  if (nan + sizes + outside > 1) return "several";
-  return nan ? "nan" : sizes ? "sizes" : outside ? "bound" : "";
+  if (nan + sizes + outside + paid + reached > 1) return "several";
+  return nan ? "nan" : sizes ? "sizes" : outside ? "bound" : paid ? "reward" : reached ? "reached" : "";
 }
 
 // The test tool attractor-rogue (tests/dds/rogue_publisher.cc), run as a
 // child process: the reader rejects its schema, run and body samples with
-// the right reasons under its participant name; its nan, sizes, bound and
-// system samples pass the envelope checks (they are for the learner's
-// validation hook) and each carries exactly its one defect.
+// the right reasons under its participant name; its nan, sizes, bound,
+// system, reward and reached samples pass the envelope checks (they are for
+// the learner's validation hook) and each carries exactly its one defect.
 TEST(RogueTool, ReaderRejectsSchemaRunAndBodyByPeerName) {
   auto rp = MakeParticipant(Options("learner"));
   std::vector<std::string> lines;
@@ -475,7 +481,7 @@ TEST(RogueTool, ReaderRejectsSchemaRunAndBodyByPeerName) {
   EnvelopeReader reader(rp, pb::PAYLOAD_KIND_TRAJECTORY, ro);
   const std::string command = std::string(ATTRACTOR_ROGUE) + " --run-id '" + TestRunId() +
                               "' --dds-domain " + std::to_string(TestDomain()) +
-                              " --seconds 20 --count 14 --rate 200 2>&1";
+                              " --seconds 20 --count 18 --rate 200 2>&1";
   FILE* pipe = popen(command.c_str(), "r");
   ASSERT_NE(pipe, nullptr) << command;
   std::string out;
@@ -484,11 +490,11 @@ TEST(RogueTool, ReaderRejectsSchemaRunAndBodyByPeerName) {
   const int status = pclose(pipe);
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << command << "\n" << out;
   EXPECT_NE(out.find("attractor-rogue: sent nan=2 sizes=2 bound=2 run=2 schema=2 body=2 "
-                     "system=2 total=14"),
+                     "system=2 reward=2 reached=2 total=18"),
             std::string::npos)
       << out;
 
-  const auto got = Drain(reader, 14);
+  const auto got = Drain(reader, 18);
   EXPECT_EQ(reader.Rejected(RejectReason::kWrongSchema), 2u);
   EXPECT_EQ(reader.Rejected(RejectReason::kWrongRun), 2u);
   EXPECT_EQ(reader.Rejected(RejectReason::kBadBody), 2u);
@@ -504,7 +510,7 @@ TEST(RogueTool, ReaderRejectsSchemaRunAndBodyByPeerName) {
               0u)
         << line;
 
-  ASSERT_EQ(got.size(), 8u);
+  ASSERT_EQ(got.size(), 12u);
   std::map<std::string, int> defects;
   std::map<double, int> first_param;  // the system kind changes params(0)
   for (const Received& r : got) {
@@ -514,7 +520,12 @@ TEST(RogueTool, ReaderRejectsSchemaRunAndBodyByPeerName) {
     ++defects[DefectOf(t)];
     ++first_param[t.system().params(0).value()];
   }
-  EXPECT_EQ(defects, (std::map<std::string, int>{{"", 2}, {"bound", 2}, {"nan", 2}, {"sizes", 2}}));
+  EXPECT_EQ(defects, (std::map<std::string, int>{{"", 2},
+                                                 {"bound", 2},
+                                                 {"nan", 2},
+                                                 {"sizes", 2},
+                                                 {"reward", 2},
+                                                 {"reached", 2}}));
   ASSERT_EQ(first_param.size(), 2u);
   EXPECT_EQ(std::min(first_param.begin()->second, first_param.rbegin()->second), 2);
 }

@@ -19,24 +19,32 @@ build_small() {
 
 # Starts a build of a 24^3 grid in chunks of 64 points (about 1.5 s on 2
 # cores) and interrupts it with SIGINT after 0.6 s.
-build_interrupted() {
-  "$bin" basins build --grid 24 --chunk 64 --check-samples 100 --out "$tmp/m.pb" "$@" \
-    >"$tmp/out" 2>"$tmp/err" &
+# Runs a build of "$@" (out: $tmp/m.pb), interrupts it with SIGINT once its
+# progress on stderr matches $progress (bounded at 30 s), and checks that it
+# exited 130 with a partial file and no model.
+interrupt_build() {
+  local progress=$1
+  shift
+  "$bin" "$@" --out "$tmp/m.pb" >"$tmp/out" 2>"$tmp/err" &
   local pid=$!
-  # Interrupt once labeling has visibly started (a progress line), however
-  # slow the machine; bounded at 30 s.
   for _ in $(seq 1 300); do
-    grep -q "labeling [0-9]" "$tmp/err" 2>/dev/null && break
+    grep -q "$progress" "$tmp/err" 2>/dev/null && break
     kill -0 "$pid" 2>/dev/null || break
     sleep 0.1
   done
   kill -INT "$pid"
   wait "$pid"
   status=$?
-  [[ $status -eq 130 ]] || fail "exit status $status after SIGINT, expected 130"
+  [[ $status -eq 130 ]] || fail "exit status $status after SIGINT, expected 130 (finished too soon?)"
   grep -q "rerun the same command to resume" "$tmp/err" || fail "no resume hint"
-  [[ -f "$tmp/m.pb.partial" ]] || fail "no partial grid saved"
+  [[ -f "$tmp/m.pb.partial" ]] || fail "no partial file saved"
   no_model
+}
+
+# A build of a 24^3 grid in chunks of 64 points (about 1.5 s on 2 cores),
+# interrupted once labeling has visibly started.
+build_interrupted() {
+  interrupt_build "labeling [0-9]" basins build --grid 24 --chunk 64 --check-samples 100 "$@"
 }
 
 # A small adaptive build: 3000 labels in batches of 500.
@@ -75,20 +83,7 @@ case $case_name in
     expect_ok "${adaptive_args[@]}" --no-progress --out "$tmp/whole.pb"
     expect_ok basins info "$tmp/whole.pb" --json
     jq -c '.rounds' "$tmp/out" >"$tmp/whole.rounds"
-    "$bin" "${adaptive_args[@]}" --out "$tmp/m.pb" >"$tmp/out" 2>"$tmp/err" &
-    pid=$!
-    for _ in $(seq 1 300); do
-      grep -q "^adaptive: [0-9]" "$tmp/err" 2>/dev/null && break
-      kill -0 "$pid" 2>/dev/null || break
-      sleep 0.05
-    done
-    kill -INT "$pid"
-    wait "$pid"
-    status=$?
-    [[ $status -eq 130 ]] || fail "exit status $status after SIGINT, expected 130 (finished too soon?)"
-    grep -q "rerun the same command to resume" "$tmp/err" || fail "no resume hint"
-    [[ -f "$tmp/m.pb.partial" ]] || fail "no partial file saved"
-    no_model
+    interrupt_build "^adaptive: [0-9]" "${adaptive_args[@]}"
     expect_ok "${adaptive_args[@]}" --no-progress --out "$tmp/m.pb"
     grep -Eq "resuming from .*: [0-9]+ labels" "$tmp/err" || fail "did not resume"
     expect_ok basins info "$tmp/m.pb" --json

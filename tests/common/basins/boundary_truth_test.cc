@@ -17,14 +17,19 @@ namespace {
 
 // A coarse grid labeled by the ground truth: its boundary cells are wide, so
 // the fast classifier alone is often wrong there.
+// The fast classifier of an 8^3 grid labeled by the ground truth.
+std::shared_ptr<const FastClassifier> CoarseGrid(SystemPtr system, const AttractorSet& set) {
+  const GridSpec grid = MakeGrid(*system, 8);
+  std::vector<int8_t> labels(GridPoints(grid), kNotLabeled);
+  EXPECT_TRUE(LabelGrid(system, set, grid, LabelingOptions{}, labels));
+  return std::make_shared<const FastClassifier>(grid, labels, set);
+}
+
 TEST(BoundaryTruth, TruthInBoundaryCellsGridElsewhere) {
   SystemPtr system = MakeSystem("duffing");
   const AttractorSet set = DiscoverAttractors(system);
   GroundTruthLabeler labeler(system, set);
-  const GridSpec grid = MakeGrid(*system, 8);
-  std::vector<int8_t> labels(GridPoints(grid), kNotLabeled);
-  ASSERT_TRUE(LabelGrid(system, set, grid, LabelingOptions{}, labels));
-  auto fast = std::make_shared<const FastClassifier>(grid, labels, set);
+  auto fast = CoarseGrid(system, set);
   BoundaryTruthClassifier hybrid(fast, std::make_unique<GroundTruthLabeler>(system, set));
 
   Rng rng(7);
@@ -62,10 +67,7 @@ TEST(BoundaryTruth, BaseClassifierAwayFromBoundaryCells) {
   SystemPtr system = MakeSystem("duffing");
   const AttractorSet set = DiscoverAttractors(system);
   GroundTruthLabeler labeler(system, set);
-  const GridSpec grid = MakeGrid(*system, 8);
-  std::vector<int8_t> labels(GridPoints(grid), kNotLabeled);
-  ASSERT_TRUE(LabelGrid(system, set, grid, LabelingOptions{}, labels));
-  auto cells = std::make_shared<const FastClassifier>(grid, labels, set);
+  auto cells = CoarseGrid(system, set);
   BoundaryTruthClassifier hybrid(cells, std::make_unique<GroundTruthLabeler>(system, set),
                                  std::make_shared<testing::FunctionClassifier>(
                                      set, [](std::span<const double>) { return 1; }, 3));
