@@ -24,6 +24,13 @@ void Validate(const EpisodeConfig& c, const DynamicalSystem& system,
   if (c.from == c.to) throw InputError("episode initial and target attractor are the same");
   if (c.max_sample_tries < 1) throw InputError("episode max_sample_tries must be >= 1");
   if (!c.domain.empty()) ValidateDomain(c.domain, system);
+  if (!c.fixed_start.empty()) {
+    if (static_cast<int>(c.fixed_start.size()) != system.ObsDim())
+      throw InputError("episode fixed_start must have " + std::to_string(system.ObsDim()) +
+                       " values");
+    for (double v : c.fixed_start)
+      if (!std::isfinite(v)) throw InputError("episode fixed_start must be finite");
+  }
   Validate(c.constraints, system);
 }
 
@@ -98,6 +105,10 @@ void EnvBatch::SampleInitialStates(std::span<const int> envs, std::span<const ui
   for (size_t k = 0; k < envs.size(); ++k) {
     rngs.emplace_back(seeds[k]);
     t1_[envs[k]] = config_.t1 + rngs.back().Uniform(0.0, jitter);
+  }
+  if (!config_.fixed_start.empty()) {
+    for (int e : envs) std::copy_n(config_.fixed_start.data(), od, &s0_[e * od]);
+    return;
   }
   std::vector<size_t> pending(envs.size());
   for (size_t k = 0; k < envs.size(); ++k) pending[k] = k;

@@ -41,6 +41,11 @@ struct EpisodeConfig {
   int to = 1;                     // target attractor
   Domain domain;                  // where s0 is sampled; empty: system default
   int max_sample_tries = 100000;  // rejection-sampling limit for s0
+  // Not empty: every episode starts from this s0 = [x..., phi] (ObsDim()
+  // values) instead of a sampled one; Phase 1 (with its random extra
+  // duration) as usual. In-process only (not carried to actors): the CEM
+  // ablation's start "attractor" (learner/cem.h).
+  std::vector<double> fixed_start;
   // The reward classifier setting (common/basins/reward_basins.h): "" = the basin
   // model's; carried to actors and the evaluator with the policy.
   std::string reward;

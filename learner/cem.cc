@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "common/errors.h"
 
@@ -15,6 +16,15 @@ void Validate(const CemOptions& o) {
   if (o.archive_episodes < 1) throw InputError("cem archive_episodes must be >= 1");
   if (o.target != "action" && o.target != "unclipped")
     throw InputError("cem target must be 'action' or 'unclipped', not '" + o.target + "'");
+  if (o.elite != "pairs" && o.elite != "trajectories")
+    throw InputError("cem elite must be 'pairs' or 'trajectories', not '" + o.elite + "'");
+  if (!std::isfinite(o.rho)) throw InputError("cem rho must be a finite number");
+  if (o.adam != "carry" && o.adam != "restart")
+    throw InputError("cem adam must be 'carry' or 'restart', not '" + o.adam + "'");
+  if (o.no_success != "skip" && o.no_success != "fit")
+    throw InputError("cem no_success must be 'skip' or 'fit', not '" + o.no_success + "'");
+  if (o.start != "basin" && o.start != "attractor")
+    throw InputError("cem start must be 'basin' or 'attractor', not '" + o.start + "'");
   if (o.fit.minibatch < 1) throw InputError("cem fit minibatch must be >= 1");
   if (!(o.lr > 0.0) || !std::isfinite(o.lr)) throw InputError("cem learning rate must be > 0");
 }
@@ -57,6 +67,37 @@ double CemTarget(const pb::Step& step, double bound, const std::string& target) 
   return step.action() / bound;
 }
 
+std::vector<size_t> SelectElite(const std::vector<EliteCandidate>& candidates,
+                                const std::string& elite, double fraction, double rho) {
+  auto keep = [fraction](size_t n) {
+    return std::min(n, std::max<size_t>(1, static_cast<size_t>(
+                                               std::ceil(fraction * static_cast<double>(n)))));
+  };
+  std::vector<size_t> order(candidates.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  // Stable: ties keep arrival order.
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return candidates[a].ret > candidates[b].ret;
+  });
+  if (elite == "pairs") {
+    order.resize(candidates.empty() ? 0 : keep(candidates.size()));
+    return order;
+  }
+  // Trajectories above rho, ranked by return (first arrival on ties).
+  std::vector<int64_t> ranked;
+  for (size_t i : order)
+    if (candidates[i].ret > rho &&
+        std::find(ranked.begin(), ranked.end(), candidates[i].trajectory) == ranked.end())
+      ranked.push_back(candidates[i].trajectory);
+  if (ranked.empty()) return {};
+  ranked.resize(keep(ranked.size()));
+  std::vector<size_t> out;
+  for (size_t i : order)
+    if (std::find(ranked.begin(), ranked.end(), candidates[i].trajectory) != ranked.end())
+      out.push_back(i);
+  return out;
+}
+
 CemLearner::CemLearner(const CemOptions& options, ObservationScaler scaler)
     : options_(options),
       scaler_(std::move(scaler)),
@@ -68,9 +109,23 @@ CemLearner::CemLearner(const CemOptions& options, ObservationScaler scaler)
   adam_ = Adam(policy_.num_params(), AdamOptions{.lr = options_.lr});
 }
 
+void CemLearner::RestartOptimizer() {
+  adam_ = Adam(policy_.num_params(), AdamOptions{.lr = options_.lr});
+}
+
 CemEpisodeResult CemLearner::Learn(const std::vector<pb::Trajectory>& trajectories) {
   CemEpisodeResult r;
-  std::vector<Pair> episode;
+  std::vector<Pair> episode, failed;  // failed: for no_success "fit"
+  auto pairs_of = [&](const pb::Trajectory& t, std::vector<Pair>* out) {
+    const int64_t id = next_trajectory_++;
+    for (const auto& s : t.steps()) {
+      Pair p{t.total_reward(), id, std::vector<Scalar>(static_cast<size_t>(scaler_.dim())),
+             static_cast<Scalar>(CemTarget(s, t.episode().bound(), options_.target))};
+      scaler_.Scale(std::span<const double>(s.observation().data(), s.observation().size()),
+                    p.state.data());
+      out->push_back(std::move(p));
+    }
+  };
   for (const auto& t : trajectories) {
     if (t.policy_version() != version_) {
       ++stale_;
@@ -81,33 +136,45 @@ CemEpisodeResult CemLearner::Learn(const std::vector<pb::Trajectory>& trajectori
       continue;
     }
     ++r.used;
-    if (!t.reached_target()) continue;
-    ++r.successful;
-    for (const auto& s : t.steps()) {
-      Pair p{t.total_reward(), std::vector<Scalar>(static_cast<size_t>(scaler_.dim())),
-             static_cast<Scalar>(CemTarget(s, t.episode().bound(), options_.target))};
-      scaler_.Scale(std::span<const double>(s.observation().data(), s.observation().size()),
-                    p.state.data());
-      episode.push_back(std::move(p));
+    if (!t.reached_target()) {
+      if (options_.no_success == "fit") pairs_of(t, &failed);
+      continue;
     }
+    ++r.successful;
+    pairs_of(t, &episode);
   }
-  if (episode.empty()) return r;
-  archive_.push_back(std::move(episode));
-  while (static_cast<int>(archive_.size()) > options_.archive_episodes) archive_.pop_front();
   std::vector<const Pair*> pairs;
-  for (auto it = archive_.rbegin(); it != archive_.rend(); ++it)  // newest first on ties
-    for (const Pair& p : *it) pairs.push_back(&p);
-  // Elite: the pairs with the largest returns (stable: ties keep arrival order).
-  std::stable_sort(pairs.begin(), pairs.end(),
-                   [](const Pair* a, const Pair* b) { return a->ret > b->ret; });
-  const size_t k = std::max<size_t>(
-      1,
-      static_cast<size_t>(std::ceil(options_.elite_fraction * static_cast<double>(pairs.size()))));
+  std::vector<size_t> chosen;
+  auto choose = [&](double rho) {
+    std::vector<EliteCandidate> candidates;
+    for (const Pair* p : pairs) candidates.push_back({p->ret, p->trajectory});
+    chosen = SelectElite(candidates, options_.elite, options_.elite_fraction, rho);
+  };
+  if (!episode.empty()) {
+    archive_.push_back(std::move(episode));
+    while (static_cast<int>(archive_.size()) > options_.archive_episodes) archive_.pop_front();
+    for (auto it = archive_.rbegin(); it != archive_.rend(); ++it)  // newest first on ties
+      for (const Pair& p : *it) pairs.push_back(&p);
+    choose(options_.rho);
+  }
+  if (chosen.empty() && options_.no_success == "fit") {
+    // Nothing qualified: the best of this episode's trajectories, successful
+    // ones (below rho) included.
+    if (!archive_.empty() && r.successful > 0)
+      for (const Pair& p : archive_.back()) failed.push_back(p);
+    pairs.clear();
+    for (const Pair& p : failed) pairs.push_back(&p);
+    choose(-std::numeric_limits<double>::infinity());
+    r.fallback = !chosen.empty();
+  }
+  if (chosen.empty()) return r;
+  const size_t k = chosen.size();
   Matrix<Scalar> states(scaler_.dim(), static_cast<Eigen::Index>(k)),
       targets(1, static_cast<Eigen::Index>(k));
   for (size_t i = 0; i < k; ++i) {
-    std::copy(pairs[i]->state.begin(), pairs[i]->state.end(), states.col(i).data());
-    targets(0, i) = pairs[i]->target;
+    const Pair* p = pairs[chosen[i]];
+    std::copy(p->state.begin(), p->state.end(), states.col(i).data());
+    targets(0, i) = p->target;
   }
   r.elite_pairs = static_cast<int>(k);
   r.fit = FitCemPolicy(states, targets, options_.fit, &policy_, &adam_, &rng_);

@@ -39,6 +39,27 @@ struct CemOptions {
   // shrinks |pi| and at F = 1 the policy pushes too weakly to switch within
   // T2 (README, "Reproduction of the paper").
   std::string target = "action";
+  // Ablation switches (README, "CEM ablation"); the defaults are this
+  // project's reading of the paper, which does not fix these choices.
+  // elite: "pairs": the ceil(p n) (s, a) pairs of the successful trajectories
+  // with the largest returns (each pair labelled with its trajectory's
+  // return); "trajectories": the successful trajectories with a return above
+  // rho, the best ceil(p m) of these m trajectories, all their pairs.
+  std::string elite = "pairs";
+  double rho = 0.0;  // elite "trajectories": the return threshold
+  // adam: "carry": the optimizer state (moments, step count) goes on from
+  // one bound to the next; "restart": a fresh Adam at every stage.
+  std::string adam = "carry";
+  // no_success: when no trajectory of an episode qualifies for the elite,
+  // "skip": no fit, the version stays (the actors roll out the same policy
+  // again); "fit": fit the elite of all this episode's trajectories, chosen
+  // by the same rule among all of them (rho ignored).
+  std::string no_success = "skip";
+  // start (the trainer's rollouts only; evaluation keeps the whole basin):
+  // "basin": s0 uniform in the domain, rejected until it lies in the initial
+  // attractor's basin; "attractor": s0 is the initial attractor's
+  // stroboscopic point at phase 0 (one fixed state), then Phase 1 as usual.
+  std::string start = "basin";
   CemFitOptions fit;
   double lr = 1e-3;
   uint64_t seed = 0;
@@ -48,7 +69,8 @@ struct CemEpisodeResult {
   int used = 0;        // trajectories of the current version
   int successful = 0;  // of which reached the target basin
   int elite_pairs = 0;
-  bool fitted = false;  // false when no trajectory succeeded
+  bool fitted = false;  // false when no trajectory qualified (no_success "skip")
+  bool fallback = false;  // no_success "fit": fitted to the best of the failed ones
   CemFitResult fit;
 };
 
@@ -61,6 +83,20 @@ std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim);
 // The fit target of a step under a bound: a / F, or for target "unclipped"
 // the step's unclipped_action / F if it has one.
 double CemTarget(const pb::Step& step, double bound, const std::string& target);
+
+// One (s, a) candidate of the elite: its trajectory's return and an id of
+// its trajectory (pairs of one trajectory share both).
+struct EliteCandidate {
+  double ret;
+  int64_t trajectory;
+};
+// The elite among candidates (in arrival order; ties keep it): indices into
+// candidates, best first. elite "pairs": the ceil(p n) candidates with the
+// largest returns; "trajectories": among the trajectories whose return is
+// above rho, the best ceil(p m), all their candidates. Empty if none
+// qualifies (never for "pairs" with candidates).
+std::vector<size_t> SelectElite(const std::vector<EliteCandidate>& candidates,
+                                const std::string& elite, double fraction, double rho);
 
 class CemLearner {
  public:
@@ -82,6 +118,8 @@ class CemLearner {
   const CemOptions& options() const { return options_; }
   // At a stage change: returns under another bound do not compare.
   void ClearArchive() { archive_.clear(); }
+  // adam "restart": a fresh optimizer (zero moments, step 0) for a new stage.
+  void RestartOptimizer();
 
  private:
   CemOptions options_;
@@ -94,9 +132,11 @@ class CemLearner {
   // A successful (s, a) pair: the scaled observation, a / F and its return.
   struct Pair {
     double ret;
+    int64_t trajectory;  // a running id of the trajectory it came from
     std::vector<Scalar> state;
     Scalar target;
   };
+  int64_t next_trajectory_ = 0;
   std::deque<std::vector<Pair>> archive_;  // per episode, newest last
 };
 

@@ -174,6 +174,30 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                  "cem variant: the fit's target for an elite (s, a) pair: action (a / F, "
                  "clipped; paper) or unclipped (the actor's F (pi(s) + noise) before clipping)")
       ->capture_default_str();
+  // The CEM ablation (README, "CEM ablation"): one switch per choice the
+  // paper does not fix; each default is today's behaviour.
+  app.add_option("--cem-elite", config.cem.elite,
+                 "cem ablation: pairs (the p of the successful trajectories' (s, a) pairs with "
+                 "the largest returns) or trajectories (the successful trajectories with return "
+                 "> --cem-rho, the best p of them, all their pairs)")
+      ->capture_default_str();
+  app.add_option("--cem-rho", config.cem.rho,
+                 "cem ablation: the return threshold of --cem-elite trajectories")
+      ->capture_default_str();
+  app.add_option("--cem-adam", config.cem.adam,
+                 "cem ablation: carry (the policy's Adam state goes on across bound stages) or "
+                 "restart (a fresh Adam at each stage)")
+      ->capture_default_str();
+  app.add_option("--cem-no-success", config.cem.no_success,
+                 "cem ablation: when no trajectory of an episode qualifies: skip (no update, "
+                 "the same policy again) or fit (fit the elite of all its trajectories by "
+                 "return)")
+      ->capture_default_str();
+  app.add_option("--cem-start", config.cem.start,
+                 "cem ablation, in-process only: basin (training episodes start uniform in the "
+                 "initial attractor's basin) or attractor (from its stroboscopic point at phi = "
+                 "0, one fixed state); evaluation always samples the basin")
+      ->capture_default_str();
   app.add_option("--updates-per-step", config.updates_per_step,
                  "ddpg: learner updates per environment step")
       ->capture_default_str();
@@ -253,6 +277,9 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
                    attractor::RewardBasins& basins) {
   using namespace attractor;
   learner::TrainerConfig& config = c.config;
+  if (config.algo == "cem" && config.cem.start != "basin")
+    throw InputError("--cem-start " + config.cem.start +
+                     " is in-process only (actors sample the basin)");
   const std::shared_ptr<BasinClassifier> reward = basins.For(config.episode.reward);
   if (!config.trajectories_path.empty() && !c.resume)
     CheckNoTrajectoryLog(config.trajectories_path);

@@ -29,6 +29,16 @@ void Progress(std::ostream* out, const EvalRow& row, long steps_per_second) {
 
 }  // namespace
 
+std::vector<double> AttractorStart(const DynamicalSystem& system, const AttractorSet& attractors,
+                                   int attractor) {
+  if (attractor < 0 || attractor >= static_cast<int>(attractors.attractors.size()) ||
+      attractors.attractors[attractor].points.empty())
+    throw InputError("no attractor " + std::to_string(attractor) + " to start from");
+  std::vector<double> s0 = attractors.attractors[attractor].points.front();
+  if (system.ObsDim() > static_cast<int>(s0.size())) s0.push_back(0.0);  // phi = 0
+  return s0;
+}
+
 void Validate(const TrainerConfig& c, const AttractorSet& attractors) {
   if (c.algo != "cem" && c.algo != "ddpg")
     throw InputError("unknown algorithm '" + c.algo + "' (known: cem, ddpg)");
@@ -73,7 +83,10 @@ class InProcessSource final : public ExperienceSource {
     rc.envs = l.cem ? config_.cem.trajectories : 1;
     rc.noise = config_.noise;
     rc.seed = config_.seed + 1000 * static_cast<uint64_t>(stage);
-    worker_ = std::make_unique<RolloutWorker>(system_, basins_, ep, rc, config_.integrator);
+    EpisodeConfig training = ep;
+    if (l.cem && config_.cem.start == "attractor")
+      training.fixed_start = AttractorStart(*system_, basins_->attractors(), ep.from);
+    worker_ = std::make_unique<RolloutWorker>(system_, basins_, training, rc, config_.integrator);
     policy_ = std::make_unique<MlpPolicy>(l.policy(), scaler_);
     credit_ = 0.0;
   }
@@ -230,6 +243,9 @@ class TrainingRun {
     const int first = stage == at_.stage ? static_cast<int>(at_.episode) + 1 : 1;
     if (ddpg_ && first == 1) ddpg_->replay().Clear();
     if (cem_) cem_->ClearArchive();
+    // Ablation (learner/cem.h): a fresh optimizer at the start of each stage
+    // (a resumed stage keeps its checkpoint's).
+    if (cem_ && first == 1 && config_.cem.adam == "restart") cem_->RestartOptimizer();
     if (first > config_.episodes) return true;  // the checkpoint ended this stage
     source_.BeginStage(static_cast<int>(stage), ep, learners_);
     MlpPolicy policy(learners_.policy(), scaler_);
@@ -356,8 +372,12 @@ RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {
   const CemOptions paper;
   if (c.algo == "cem" &&
       (c.cem.archive_episodes != paper.archive_episodes ||
-       c.cem.elite_fraction != paper.elite_fraction || c.cem.target != paper.target))
-    r.cem = RunConfig::Cem{c.cem.elite_fraction, c.cem.archive_episodes, c.cem.target};
+       c.cem.elite_fraction != paper.elite_fraction || c.cem.target != paper.target ||
+       c.cem.elite != paper.elite || c.cem.rho != paper.rho || c.cem.adam != paper.adam ||
+       c.cem.no_success != paper.no_success || c.cem.start != paper.start))
+    r.cem = RunConfig::Cem{c.cem.elite_fraction, c.cem.archive_episodes, c.cem.target,
+                           c.cem.elite,          c.cem.rho,              c.cem.adam,
+                           c.cem.no_success,     c.cem.start};
   r.system_name = system_name;
   r.constraints = c.episode.constraints;
   return r;

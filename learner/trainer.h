@@ -66,6 +66,11 @@ struct TrainerConfig {
   std::string trajectories_path;
 };
 
+// The initial state of CEM's start "attractor" (learner/cem.h): the
+// attractor's first stroboscopic point, with phi = 0 for a forced system.
+std::vector<double> AttractorStart(const DynamicalSystem& system, const AttractorSet& attractors,
+                                   int attractor);
+
 // Throws InputError naming the offending field (empty curriculum, bound <= 0,
 // unknown algorithm or attractor, ...).
 void Validate(const TrainerConfig& config, const AttractorSet& attractors);

@@ -139,6 +139,19 @@ std::string ConfigTomlText(const RunConfig& c) {
     cfg << "[cem]\nelite_fraction = " << c.cem->elite_fraction
         << "\narchive_episodes = " << c.cem->archive_episodes
         << "\ntarget = " << TomlString(c.cem->target) << "\n";
+  if (c.cem) {
+    const RunConfig::Cem d;
+    if (c.cem->elite != d.elite) cfg << "elite = " << TomlString(c.cem->elite) << "\n";
+    if (c.cem->rho != d.rho) {
+      std::ostringstream v;
+      v << std::setprecision(12) << c.cem->rho;
+      cfg << "rho = " << v.str() << "\n";
+    }
+    if (c.cem->adam != d.adam) cfg << "adam = " << TomlString(c.cem->adam) << "\n";
+    if (c.cem->no_success != d.no_success)
+      cfg << "no_success = " << TomlString(c.cem->no_success) << "\n";
+    if (c.cem->start != d.start) cfg << "start = " << TomlString(c.cem->start) << "\n";
+  }
   if (c.constraints.Any()) cfg << ConstraintsToml(c.constraints);
   cfg << "[system]\nname = " << TomlString(c.system_name) << "\n";
   return cfg.str();

@@ -62,6 +62,13 @@ struct RunConfig {
     double elite_fraction = 0.0;
     int archive_episodes = 0;
     std::string target;
+    // The ablation switches (learner/cem.h), each written only when not the
+    // default shown here.
+    std::string elite = "pairs";
+    double rho = 0.0;
+    std::string adam = "carry";
+    std::string no_success = "skip";
+    std::string start = "basin";
   };
   std::optional<Cem> cem;  // the [cem] table
   std::string system_name = "duffing";

@@ -172,6 +172,29 @@ TEST(Episode, ReachingTheTrueTargetBasinEndsTheEpisode) {
   EXPECT_EQ(label[0], cfg.to);
 }
 
+// fixed_start (the CEM ablation's start "attractor"): every episode begins at
+// the given s0, whatever the seed; Phase 1 keeps its random duration, so the
+// control phase starts at different phases.
+TEST(Episode, FixedStartReplacesTheSampledInitialState) {
+  Switchable basins;
+  EpisodeConfig c;
+  c.fixed_start = {1.5, -2.0, 0.0};
+  EnvBatch envs(MakeSystem("duffing"), basins.classifier, c, 8);
+  EnvBatch sampled(MakeSystem("duffing"), basins.classifier, EpisodeConfig{}, 8);
+  std::vector<uint64_t> seeds(8);
+  for (int i = 0; i < 8; ++i) seeds[i] = 100 + i;
+  envs.Reset(seeds);
+  sampled.Reset(seeds);
+  for (int i = 0; i < 8; ++i) {
+    EXPECT_EQ(std::vector<double>(envs.initial_state(i).begin(), envs.initial_state(i).end()),
+              c.fixed_start);
+    EXPECT_NE(sampled.initial_state(i)[0], 1.5);
+    // The same Phase 1 draw as the sampler's: the seed's first number.
+    EXPECT_EQ(envs.phase1_duration(i), sampled.phase1_duration(i));
+  }
+  EXPECT_NE(envs.obs(0)[2], envs.obs(1)[2]) << "different phases after Phase 1";
+}
+
 TEST(Episode, BadConfigAndActionsAreRefused) {
   Switchable basins;
   auto sys = MakeSystem("duffing");
@@ -193,6 +216,8 @@ TEST(Episode, BadConfigAndActionsAreRefused) {
   refused([](EpisodeConfig& c) { c.t1 = -1.0; }, "t1");
   refused([](EpisodeConfig& c) { c.from = 1; c.to = 1; }, "same");
   refused([](EpisodeConfig& c) { c.to = 5; }, "range");
+  refused([](EpisodeConfig& c) { c.fixed_start = {1.0, 2.0}; }, "fixed_start");
+  refused([](EpisodeConfig& c) { c.fixed_start = {1.0, NAN, 0.0}; }, "fixed_start");
   Env env(sys, basins.classifier, EpisodeConfig{});
   env.Reset(1);
   EXPECT_THROW(env.Step(NAN), std::invalid_argument);

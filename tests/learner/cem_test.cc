@@ -149,6 +149,141 @@ TEST(Cem, BadOptionsAreRefused) {
   o = {};
   o.target = "sign";
   EXPECT_THROW(CemLearner(o, Scaler()), InputError);
+  for (auto edit : std::vector<void (*)(CemOptions&)>{
+           [](CemOptions& c) { c.elite = "steps"; }, [](CemOptions& c) { c.rho = NAN; },
+           [](CemOptions& c) { c.adam = "reset"; }, [](CemOptions& c) { c.no_success = "any"; },
+           [](CemOptions& c) { c.start = "fixed"; }}) {
+    o = {};
+    edit(o);
+    EXPECT_THROW(CemLearner(o, Scaler()), InputError);
+  }
+}
+
+// ---- the ablation switches (README, "CEM ablation") ----
+
+// Elite "pairs": the ceil(p n) pairs with the largest returns, ties in
+// arrival order, whatever trajectory they belong to.
+TEST(CemElite, PairsAreRankedByTheirTrajectorysReturn) {
+  // Trajectory 0: 3 pairs at return 10; trajectory 1: 1 pair at 50;
+  // trajectory 2: 4 pairs at 10 (ties with trajectory 0).
+  const std::vector<EliteCandidate> c = {{10, 0}, {10, 0}, {10, 0}, {50, 1},
+                                         {10, 2}, {10, 2}, {10, 2}, {10, 2}};
+  EXPECT_EQ(SelectElite(c, "pairs", 0.5, 0.0), (std::vector<size_t>{3, 0, 1, 2}))
+      << "half of the 8 pairs: the best, then the first ties; trajectory 2 is cut";
+  EXPECT_EQ(SelectElite(c, "pairs", 0.01, 0.0), (std::vector<size_t>{3})) << "at least one";
+  EXPECT_EQ(SelectElite(c, "pairs", 1.0, 0.0).size(), 8u);
+  EXPECT_TRUE(SelectElite({}, "pairs", 0.8, 0.0).empty());
+}
+
+// Elite "trajectories": the trajectories above rho, the best ceil(p m) of
+// them, every pair of each.
+TEST(CemElite, TrajectoriesAboveRhoKeepAllTheirPairs) {
+  const std::vector<EliteCandidate> c = {{10, 0}, {10, 0}, {10, 0}, {50, 1},
+                                         {10, 2}, {10, 2}, {10, 2}, {10, 2}, {-5, 3}};
+  // m = 3 above rho = 0; ceil(0.5 * 3) = 2: trajectory 1 and the first of the ties.
+  EXPECT_EQ(SelectElite(c, "trajectories", 0.5, 0.0), (std::vector<size_t>{3, 0, 1, 2}));
+  // p = 1: trajectories 1, 0, 2 whole; trajectory 3 is below rho.
+  EXPECT_EQ(SelectElite(c, "trajectories", 1.0, 0.0).size(), 8u);
+  EXPECT_EQ(SelectElite(c, "trajectories", 1.0, 20.0), (std::vector<size_t>{3}));
+  EXPECT_TRUE(SelectElite(c, "trajectories", 1.0, 50.0).empty()) << "strictly above rho";
+  EXPECT_EQ(SelectElite(c, "trajectories", 1.0, -10.0).size(), 9u);
+  // Where the two differ: a long, expensive trajectory's pairs fill the
+  // bottom of the ranking, so "pairs" at p keeps more trajectories than p of them.
+  std::vector<EliteCandidate> d;
+  for (int t = 0; t < 4; ++t) d.push_back({90.0 - t, t});  // four short ones
+  for (int i = 0; i < 8; ++i) d.push_back({40.0, 4});      // one long one
+  std::vector<int64_t> by_pairs, by_trajectories;
+  for (size_t i : SelectElite(d, "pairs", 0.8, 0.0)) by_pairs.push_back(d[i].trajectory);
+  for (size_t i : SelectElite(d, "trajectories", 0.8, 0.0))
+    by_trajectories.push_back(d[i].trajectory);
+  EXPECT_EQ(by_pairs, (std::vector<int64_t>{0, 1, 2, 3, 4, 4, 4, 4, 4, 4}))
+      << "10 of 12 pairs: part of the long trajectory";
+  EXPECT_EQ(by_trajectories, (std::vector<int64_t>{0, 1, 2, 3})) << "4 of 5 trajectories";
+}
+
+TEST(Cem, TrajectoryEliteFitsWholeTrajectories) {
+  for (const char* elite : {"pairs", "trajectories"}) {
+    CemOptions o;
+    o.elite = elite;
+    CemLearner cem(o, Scaler());
+    // Four short good trajectories and one long worse one (8 + 40 pairs).
+    std::vector<pb::Trajectory> ts;
+    for (int i = 0; i < 4; ++i) ts.push_back(Make(2, 1.0, 1.0, true, 90.0 - i, 0));
+    ts.push_back(Make(40, 1.0, 1.0, true, 40.0, 0));
+    const auto r = cem.Learn(ts);
+    ASSERT_TRUE(r.fitted) << elite;
+    EXPECT_EQ(r.elite_pairs, std::string(elite) == "pairs" ? 39 : 8) << elite;
+  }
+}
+
+// No trajectory succeeded: "skip" keeps the policy and its version (today);
+// "fit" fits the elite of all the episode's trajectories by return.
+TEST(Cem, NoSuccessSkipsOrFitsTheBestFailures) {
+  for (const char* mode : {"skip", "fit"}) {
+    CemOptions o;
+    o.no_success = mode;
+    o.elite_fraction = 0.5;
+    o.fit.epochs = 200;
+    CemLearner cem(o, Scaler());
+    const Mlp before = cem.policy();
+    // The better failure (return -5) pushes +4 at x = 5, the worse (-60) -4.
+    const auto r = cem.Learn(
+        {Make(20, 5.0, 4.0, false, -5.0, 0), Make(20, 5.0, -4.0, false, -60.0, 0)});
+    EXPECT_EQ(r.successful, 0);
+    if (std::string(mode) == "skip") {
+      EXPECT_FALSE(r.fitted);
+      EXPECT_FALSE(r.fallback);
+      EXPECT_EQ(cem.version(), 0u);
+      EXPECT_EQ(cem.policy().params(), before.params());
+      continue;
+    }
+    ASSERT_TRUE(r.fitted);
+    EXPECT_TRUE(r.fallback);
+    EXPECT_EQ(r.elite_pairs, 20);
+    EXPECT_EQ(cem.version(), 1u);
+    MlpPolicy pi(cem.policy(), Scaler());
+    const std::vector<double> obs = {5.0, 0.0, 1.0};
+    double a = 0.0;
+    pi.Act(obs, 3, std::span(&a, 1));
+    EXPECT_GT(a, 0.5) << "fitted to the better failure";
+    // With a success the fallback is not used, and failures stay out.
+    const auto s = cem.Learn(
+        {Make(10, 5.0, 4.0, true, 60.0, 1), Make(20, 5.0, -4.0, false, -1.0, 1)});
+    EXPECT_FALSE(s.fallback);
+    EXPECT_EQ(s.elite_pairs, 5);
+  }
+}
+
+// Trajectory elite with a threshold no success passes: nothing qualifies,
+// so "skip" skips and "fit" ranks every trajectory, successes included.
+TEST(Cem, NoSuccessFallbackAppliesWhenNoneIsAboveRho) {
+  CemOptions o;
+  o.elite = "trajectories";
+  o.rho = 80.0;
+  o.elite_fraction = 1.0;
+  CemLearner skip(o, Scaler());
+  const std::vector<pb::Trajectory> ts = {Make(10, 5.0, 4.0, true, 60.0, 0),
+                                          Make(20, 5.0, -4.0, false, -1.0, 0)};
+  EXPECT_FALSE(skip.Learn(ts).fitted);
+  o.no_success = "fit";
+  CemLearner fit(o, Scaler());
+  const auto r = fit.Learn(ts);
+  EXPECT_TRUE(r.fallback);
+  EXPECT_EQ(r.elite_pairs, 30);
+}
+
+TEST(Cem, RestartOptimizerForgetsTheMoments) {
+  CemLearner cem(CemOptions{}, Scaler());
+  ASSERT_TRUE(cem.Learn({Make(20, 5.0, 4.0, true, 90.0, 0)}).fitted);
+  ASSERT_GT(cem.optimizer().step(), 0);
+  ASSERT_GT(cem.optimizer().m().squaredNorm(), 0.0f);
+  const auto params = cem.policy().params();
+  cem.RestartOptimizer();
+  EXPECT_EQ(cem.optimizer().step(), 0);
+  EXPECT_EQ(cem.optimizer().m().squaredNorm(), 0.0f);
+  EXPECT_EQ(cem.optimizer().v().squaredNorm(), 0.0f);
+  EXPECT_EQ(cem.optimizer().options().lr, 1e-3);
+  EXPECT_EQ(cem.policy().params(), params) << "the policy is kept";
 }
 
 }  // namespace

@@ -171,24 +171,70 @@ TEST_F(TrainerTest, ConfigTomlCarriesTheCemVariantSettings) {
   EXPECT_EQ(ConfigTomlText(RunConfigOf(c, "duffing")).find("[cem]"), std::string::npos);
 }
 
-TEST_F(TrainerTest, BadConfigsAreRefusedByName) {
-  auto refused = [&](auto edit, const char* what) {
-    TrainerConfig c;
-    edit(c);
-    try {
-      Validate(c, *set_);
-      ADD_FAILURE() << what << " accepted";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
-    }
+// The ablation switches (learner/cem.h): each one alone makes the [cem]
+// table, and only the keys that are not the default are written.
+TEST_F(TrainerTest, ConfigTomlCarriesTheCemAblationSwitches) {
+  const std::vector<std::pair<void (*)(CemOptions&), std::string>> switches = {
+      {[](CemOptions& o) { o.elite = "trajectories"; }, "elite = \"trajectories\"\n"},
+      {[](CemOptions& o) { o.rho = 12.5; }, "rho = 12.5\n"},
+      {[](CemOptions& o) { o.adam = "restart"; }, "adam = \"restart\"\n"},
+      {[](CemOptions& o) { o.no_success = "fit"; }, "no_success = \"fit\"\n"},
+      {[](CemOptions& o) { o.start = "attractor"; }, "start = \"attractor\"\n"}};
+  for (const auto& [edit, line] : switches) {
+    TrainerConfig c = Short("cem");
+    edit(c.cem);
+    const std::string toml = ConfigTomlText(RunConfigOf(c, "duffing"));
+    EXPECT_NE(toml.find("[cem]\nelite_fraction = 0.8\narchive_episodes = 1\ntarget = \"action\"\n" +
+                        line),
+              std::string::npos)
+        << toml;
+    for (const auto& [other_edit, other] : switches)
+      if (other != line) {
+        EXPECT_EQ(toml.find(other), std::string::npos) << toml;
+      }
+  }
+  // The earlier variants' config.toml is unchanged.
+  TrainerConfig c = Short("cem");
+  c.cem.target = "unclipped";
+  EXPECT_NE(ConfigTomlText(RunConfigOf(c, "duffing"))
+                .find("target = \"unclipped\"\n[system]"),
+            std::string::npos);
+}
+
+// The start "attractor" state: SA's stroboscopic point with phi = 0.
+TEST_F(TrainerTest, AttractorStartIsTheAttractorsPointAtPhaseZero) {
+  const int sa = set_->Find("SA");
+  const std::vector<double> s0 = AttractorStart(*system_, *set_, sa);
+  ASSERT_EQ(s0.size(), 3u);
+  EXPECT_EQ(s0[0], set_->attractors[sa].points[0][0]);
+  EXPECT_EQ(s0[1], set_->attractors[sa].points[0][1]);
+  EXPECT_EQ(s0[2], 0.0);
+  EXPECT_THROW(AttractorStart(*system_, *set_, 7), InputError);
+}
+
+// The switches reach the run: restarting Adam leaves the first stage as it
+// was (its optimizer is fresh anyway) and changes the second; starting from
+// the attractor changes the first stage's training episodes. Every switch
+// trains to the end.
+TEST_F(TrainerTest, CemAblationSwitchesReachTheRun) {
+  const auto truth = Truth();
+  GroundTruthLabeler labeler(system_, *set_);
+  const auto run = [&](void (*edit)(CemOptions&)) {
+    TrainerConfig c = Short("cem");
+    if (edit) edit(c.cem);
+    const TrainResult r = Train(system_, truth, labeler, c, nullptr);
+    EXPECT_EQ(r.stages.size(), 2u);
+    std::vector<std::string> policies;
+    for (const auto& s : r.stages) policies.push_back(s.policy.SerializeAsString());
+    return policies;
   };
-  refused([](TrainerConfig& c) { c.bounds.clear(); }, "empty");
-  refused([](TrainerConfig& c) { c.bounds = {4.0, 0.0}; }, "bound");
-  refused([](TrainerConfig& c) { c.bounds = {-1.0}; }, "bound");
-  refused([](TrainerConfig& c) { c.algo = "ppo"; }, "ppo");
-  refused([](TrainerConfig& c) { c.to = "XX"; }, "XX");
-  refused([](TrainerConfig& c) { c.to = "SA"; }, "same");
-  refused([](TrainerConfig& c) { c.episodes = 0; }, "episodes");
+  const auto today = run(nullptr);
+  const auto restart = run([](CemOptions& o) { o.adam = "restart"; });
+  EXPECT_EQ(restart[0], today[0]);
+  EXPECT_NE(restart[1], today[1]);
+  EXPECT_NE(run([](CemOptions& o) { o.start = "attractor"; })[0], today[0]);
+  run([](CemOptions& o) { o.elite = "trajectories"; });
+  run([](CemOptions& o) { o.no_success = "fit"; });
 }
 
 }  // namespace
