@@ -198,6 +198,11 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                  "initial attractor's basin) or attractor (from its stroboscopic point at phi = "
                  "0, one fixed state); evaluation always samples the basin")
       ->capture_default_str();
+  app.add_option("--eval-start", config.eval_start,
+                 "in-process evaluation episodes start in the initial attractor's basin (basin; "
+                 "the paper) or from its stroboscopic point at phi = 0 (attractor; a diagnostic "
+                 "of --cem-start attractor)")
+      ->capture_default_str();
   app.add_option("--updates-per-step", config.updates_per_step,
                  "ddpg: learner updates per environment step")
       ->capture_default_str();
@@ -280,6 +285,9 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
   if (config.algo == "cem" && config.cem.start != "basin")
     throw InputError("--cem-start " + config.cem.start +
                      " is in-process only (actors sample the basin)");
+  if (config.eval_start != "basin")
+    throw InputError("--eval-start " + config.eval_start +
+                     " is in-process only (the evaluator process samples the basin)");
   const std::shared_ptr<BasinClassifier> reward = basins.For(config.episode.reward);
   if (!config.trajectories_path.empty() && !c.resume)
     CheckNoTrajectoryLog(config.trajectories_path);

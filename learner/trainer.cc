@@ -56,6 +56,8 @@ void Validate(const TrainerConfig& c, const AttractorSet& attractors) {
   if (!(c.updates_per_step > 0.0) || !std::isfinite(c.updates_per_step))
     throw InputError("updates_per_step must be > 0");
   if (c.eval.rollouts < 1) throw InputError("evaluation rollouts must be >= 1");
+  if (c.eval_start != "basin" && c.eval_start != "attractor")
+    throw InputError("eval_start must be 'basin' or 'attractor', not '" + c.eval_start + "'");
   if (c.checkpoint_every < 1) throw InputError("checkpoint_every must be >= 1 episode");
   if (c.resume && c.checkpoint_path.empty()) throw InputError("resume needs a checkpoint path");
   Validate(c.noise);
@@ -286,8 +288,11 @@ class TrainingRun {
     row.policy_version = learners_.version();
     if (config_.evaluate) {
       policy.Assign(learners_.policy());
-      row.eval =
-          Evaluate(policy, system_, reward_basins_, truth_, ep, config_.eval, config_.integrator);
+      EpisodeConfig eval_ep = ep;
+      if (config_.eval_start == "attractor")
+        eval_ep.fixed_start = AttractorStart(*system_, attractors_, ep.from);
+      row.eval = Evaluate(policy, system_, reward_basins_, truth_, eval_ep, config_.eval,
+                          config_.integrator);
       row.evaluated = true;
     }
     row.wall_seconds = Since(t0_);
@@ -362,6 +367,7 @@ RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {
   r.episodes = c.episodes;
   r.bounds = c.bounds;
   r.eval_rollouts = c.eval.rollouts;
+  r.eval_start = c.eval_start;
   r.updates_per_step = c.updates_per_step;
   r.reward = c.episode.reward;
   r.variant = c.variant;

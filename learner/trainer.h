@@ -52,6 +52,11 @@ struct TrainerConfig {
   EpisodeConfig episode;  // bound, from and to are set per stage
   NoiseConfig noise;
   EvalConfig eval;
+  // Where the in-process evaluation's episodes start (a diagnostic of the CEM
+  // ablation, README): "basin" (the paper's: anywhere in the initial
+  // attractor's basin) or "attractor" (its stroboscopic point at phi = 0,
+  // as CemOptions::start "attractor" trains).
+  std::string eval_start = "basin";
   CemOptions cem;
   DdpgLearnerOptions ddpg;
   double updates_per_step = 1.0;  // ddpg: learner updates per environment step

@@ -121,6 +121,7 @@ std::string ConfigTomlText(const RunConfig& c) {
   cfg << "]\neval_rollouts = " << c.eval_rollouts << "\nupdates_per_step = " << c.updates_per_step
       << "\nreward = " << TomlString(c.reward);
   if (!c.variant.empty()) cfg << "\nvariant = " << TomlString(c.variant);
+  if (c.eval_start != "basin") cfg << "\neval_start = " << TomlString(c.eval_start);
   if (c.ddpg_preact_penalty != 0.0) {
     std::ostringstream v;
     v << std::setprecision(12) << c.ddpg_preact_penalty;

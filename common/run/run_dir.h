@@ -55,6 +55,9 @@ struct RunConfig {
   // Variant settings, written only when set, so that a paper-settings run
   // keeps the config.toml (and the --resume check) it always had.
   double ddpg_preact_penalty = 0.0;
+  // Where evaluation episodes start (learner TrainerConfig::eval_start);
+  // written only when not "basin".
+  std::string eval_start = "basin";
   // Episode lengths, written only when not the defaults (common/episode.h).
   double t1 = EpisodeConfig{}.t1;
   double t2 = EpisodeConfig{}.t2;

@@ -193,6 +193,11 @@ TEST_F(TrainerTest, ConfigTomlCarriesTheCemAblationSwitches) {
         EXPECT_EQ(toml.find(other), std::string::npos) << toml;
       }
   }
+  TrainerConfig e = Short("cem");
+  e.eval_start = "attractor";
+  const std::string toml = ConfigTomlText(RunConfigOf(e, "duffing"));
+  EXPECT_NE(toml.find("\neval_start = \"attractor\"\n"), std::string::npos) << toml;
+  EXPECT_EQ(toml.find("[cem]"), std::string::npos) << toml;
   // The earlier variants' config.toml is unchanged.
   TrainerConfig c = Short("cem");
   c.cem.target = "unclipped";
@@ -233,6 +238,14 @@ TEST_F(TrainerTest, CemAblationSwitchesReachTheRun) {
   EXPECT_EQ(restart[0], today[0]);
   EXPECT_NE(restart[1], today[1]);
   EXPECT_NE(run([](CemOptions& o) { o.start = "attractor"; })[0], today[0]);
+  {
+    // Evaluation from the attractor: the same training, other evaluation states.
+    TrainerConfig c = Short("cem");
+    c.eval_start = "attractor";
+    const TrainResult r = Train(system_, truth, labeler, c, nullptr);
+    ASSERT_EQ(r.stages.size(), 2u);
+    EXPECT_EQ(r.stages[0].policy.SerializeAsString(), today[0]);
+  }
   run([](CemOptions& o) { o.elite = "trajectories"; });
   run([](CemOptions& o) { o.no_success = "fit"; });
 }
