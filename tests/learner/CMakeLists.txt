@@ -28,7 +28,7 @@ endforeach()
 # attractor-learner's command line: bad input exits 2 with one line.
 set(learner_cli_cases
   not_in_process bound_zero bound_negative bound_not_number empty_curriculum unknown_algo
-  unknown_attractor episodes_zero unknown_noise unknown_cem_target model_other_parameters
+  unknown_attractor episodes_zero unknown_noise unknown_cem_target cem_ablation_flags model_other_parameters
   model_corrupted run_dir_taken check_run_dir preact_negative preact_config episode_length json_summary report resume_in_process
   dds_run_dir evaluator_bad_input constraint_flags record_trajectories help)
 foreach(case IN LISTS learner_cli_cases)

@@ -22,6 +22,27 @@ case $case_name in
   episodes_zero) expect_error "episodes" "${quick[@]}" --episodes 0 ;;
   unknown_noise) expect_error "pink" "${quick[@]}" --noise pink ;;
   unknown_cem_target) expect_error "cem target.*'sign'" "${quick[@]}" --algo cem --cem-target sign ;;
+  cem_ablation_flags)
+    # The CEM ablation switches: bad values refused by name; --cem-start and
+    # --eval-start attractor are in-process only; config.toml carries the
+    # switches that are not the default, and only those.
+    expect_error "cem elite.*'steps'" "${quick[@]}" --algo cem --cem-elite steps
+    expect_error "cem adam.*'reset'" "${quick[@]}" --algo cem --cem-adam reset
+    expect_error "cem no_success.*'any'" "${quick[@]}" --algo cem --cem-no-success any
+    expect_error "cem start.*'fixed'" "${quick[@]}" --algo cem --cem-start fixed
+    expect_error "eval_start.*'fixed'" "${quick[@]}" --algo cem --eval-start fixed
+    dds=(--run-id "cli-$$" --dds-domain $(($$ % 200 + 10)) --basin-model "$model" --bounds 4
+         --run-dir "$tmp/dds")
+    expect_error "cem-start attractor is in-process only" "${dds[@]}" --algo cem --cem-start attractor
+    expect_error "eval-start attractor is in-process only" "${dds[@]}" --eval-start attractor
+    run "${quick[@]}" --bounds 4 --algo cem --cem-trajectories 4 --cem-start attractor \
+      --cem-adam restart --eval-start attractor
+    [[ $status -eq 0 ]] || fail "exit status $status"
+    grep -qx 'start = "attractor"' "$tmp/run/config.toml" || fail "no start in config.toml"
+    grep -qx 'adam = "restart"' "$tmp/run/config.toml" || fail "no adam in config.toml"
+    grep -qx 'eval_start = "attractor"' "$tmp/run/config.toml" || fail "no eval_start in config.toml"
+    ! grep -qE '^(elite|rho|no_success) =' "$tmp/run/config.toml" || fail "a default switch in config.toml"
+    "$bin" --help | grep -q -- '--cem-no-success' || fail "--cem-no-success not in --help" ;;
   model_other_parameters) expect_error "gamma" "${quick[@]}" --param gamma=0.9 ;;
   model_corrupted)
     cp "$model" "$tmp/bad.pb"
