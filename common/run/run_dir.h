@@ -55,6 +55,9 @@ struct RunConfig {
   // Variant settings, written only when set, so that a paper-settings run
   // keeps the config.toml (and the --resume check) it always had.
   double ddpg_preact_penalty = 0.0;
+  // Where evaluation episodes start (learner TrainerConfig::eval_start);
+  // written only when not "basin".
+  std::string eval_start = "basin";
   // Episode lengths, written only when not the defaults (common/episode.h).
   double t1 = EpisodeConfig{}.t1;
   double t2 = EpisodeConfig{}.t2;
@@ -62,6 +65,13 @@ struct RunConfig {
     double elite_fraction = 0.0;
     int archive_episodes = 0;
     std::string target;
+    // The ablation switches (learner/cem.h), each written only when not the
+    // default shown here.
+    std::string elite = "pairs";
+    double rho = 0.0;
+    std::string adam = "carry";
+    std::string no_success = "skip";
+    std::string start = "basin";
   };
   std::optional<Cem> cem;  // the [cem] table
   std::string system_name = "duffing";
