@@ -4,7 +4,9 @@
 // its accuracy on held-back labeled states reaches a target or the label
 // budget is spent.
 //
-// The algorithm (deterministic for a seed; the thread count does not matter):
+// The algorithm (deterministic for a seed and labeler; `basins build`'s
+// trajectory states are integrated in one batch per thread, so there the
+// result also depends, at the integrator's tolerance, on --threads):
 // 1. held_out uniform random states are labeled and never learned from: they
 //    estimate the classifier's accuracy (95% Wilson interval) after each batch.
 // 2. initial states of a randomly shifted Halton sequence (space-filling) are
