@@ -3,6 +3,7 @@
 // evaluation in this process; otherwise (--run-id) the distributed learner:
 // attractor-actor processes roll out over DDS (learner/dds_trainer.h) and
 // evaluation runs here.
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/atomic_file.h"
+#include "common/format.h"
 #include "common/basins/build.h"
 #include "common/basins/reward_basins.h"
 #include "common/cli/noise_flags.h"
@@ -29,16 +31,28 @@ namespace {
 
 constexpr char kProgram[] = "attractor-learner";
 
+// "F1,F2,...": decimal numbers (no hex, no empty item, no trailing comma),
+// each in [kMinBound, kMaxBound].
+constexpr double kMinBound = 1e-6, kMaxBound = 1e6;
 std::vector<double> ParseBounds(const std::string& text) {
   std::vector<double> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    char* end = nullptr;
-    const double v = std::strtod(item.c_str(), &end);
-    if (item.empty() || *end != '\0')
-      throw attractor::InputError("--bounds: '" + item + "' is not a number");
+  if (text.empty()) return out;
+  size_t pos = 0;
+  while (true) {
+    const size_t comma = text.find(',', pos);
+    const std::string item = text.substr(pos, comma == std::string::npos ? comma : comma - pos);
+    double v = 0.0;
+    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), v);
+    if (item.empty() || ec != std::errc() || end != item.data() + item.size())
+      throw attractor::InputError("--bounds: '" + item + "' is not a decimal number" +
+                                  (item.empty() ? " (an empty item: a stray comma?)" : ""));
+    if (std::isfinite(v) && v > 0.0 && (v < kMinBound || v > kMaxBound))
+      throw attractor::InputError("--bounds: " + item + " is outside [" +
+                                  attractor::ShortestNumber(kMinBound) + ", " +
+                                  attractor::ShortestNumber(kMaxBound) + "]");
     out.push_back(v);
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
   }
   return out;
 }

@@ -3,6 +3,9 @@
 // error convention (program: message, exit 2).
 #pragma once
 
+#include <charconv>
+#include <cstdint>
+
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -14,9 +17,17 @@
 
 namespace attractor::cli {
 
-// Unsigned options: CLI11 would wrap "-1" around.
+// Unsigned 64-bit options (seeds): a decimal whole number that fits, written
+// exactly. CLI11 would wrap "-1" around and saturate a number beyond 2^64 - 1.
 inline const CLI::Validator kNonNegative(
-    [](std::string& s) { return s.find('-') == std::string::npos ? "" : "must be >= 0"; }, "");
+    [](std::string& s) -> std::string {
+      uint64_t v = 0;
+      const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+      if (s.empty() || ec != std::errc() || end != s.data() + s.size())
+        return "must be a whole number in [0, 18446744073709551615], got '" + s + "'";
+      return "";
+    },
+    "");
 
 // Flags for the system (--system, --config, --param, --domain) and the integrator.
 struct SystemFlags {

@@ -17,6 +17,14 @@ case $case_name in
   bound_negative) expect_error "bound" "${quick[@]}" --bounds -1 ;;
   bound_not_number) expect_error "'x'" "${quick[@]}" --bounds 4,x ;;
   empty_curriculum) expect_error "empty" "${quick[@]}" --bounds "" ;;
+  bound_trailing_comma) expect_error "'' is not a decimal number.*stray comma" "${quick[@]}" --bounds 4, ;;
+  bound_hex) expect_error "'0x4' is not a decimal number" "${quick[@]}" --bounds 0x4 ;;
+  bound_tiny) expect_error "1e-300 is outside \\[1e-06, 1e\\+06\\]" "${quick[@]}" --bounds 1e-300 ;;
+  bound_huge) expect_error "1e300 is outside" "${quick[@]}" --bounds 1e300 ;;
+  seed_too_large)
+    expect_error "seed.*whole number in \\[0, 18446744073709551615\\].*'99999999999999999999999'" \
+      "${quick[@]}" --seed 99999999999999999999999 ;;
+  seed_negative) expect_error "seed.*whole number" "${quick[@]}" --seed -1 ;;
   unknown_algo) expect_error "ppo" "${quick[@]}" --algo ppo ;;
   unknown_attractor) expect_error "'XX'.*SA, LA" "${quick[@]}" --to XX ;;
   episodes_zero) expect_error "episodes" "${quick[@]}" --episodes 0 ;;
