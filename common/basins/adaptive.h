@@ -7,8 +7,9 @@
 // The algorithm (deterministic for a seed and labeler; `basins build`'s
 // trajectory states are integrated in one batch per thread, so there the
 // result also depends, at the integrator's tolerance, on --threads):
-// 1. held_out uniform random states are labeled and never learned from: they
-//    estimate the classifier's accuracy (95% Wilson interval) after each batch.
+// 1. held_out uniform random states are labeled and never learned from (nor
+//    their trajectories' states): they estimate the classifier's accuracy
+//    (95% Wilson interval) after each batch.
 // 2. initial states of a randomly shifted Halton sequence (space-filling) are
 //    labeled.
 // 3. Each batch: every labeled state and each of its kPairNeighbors nearest
