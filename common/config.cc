@@ -1,5 +1,7 @@
 #include "common/config.h"
 
+#include <algorithm>
+
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -14,6 +16,7 @@
 #include "common/atomic_file.h"
 #include "common/attractors.h"
 #include "common/errors.h"
+#include "common/expression.h"
 #include "common/systems.h"
 
 namespace attractor {
@@ -128,6 +131,19 @@ SystemConfig LoadConfigFile(const std::string& path) {
   if (const toml::table* system = Section(path, root, "system"); system && system->get("variables")) {
     config.name = path;
     return config;
+  }
+  // Only the known sections: a misspelt one would otherwise be ignored.
+  const std::vector<std::string> known = {"system", "integrator", "domain"};
+  if (root.empty())
+    throw InputError("config file '" + path + "' is empty (expected [system], [integrator] or "
+                     "[domain])");
+  for (const auto& [key, node] : root) {
+    const std::string k(key.str());
+    if (std::find(known.begin(), known.end(), k) != known.end()) continue;
+    const std::string near = ClosestName(k, known);
+    throw InputError(Where(path, node) + "unknown section [" + k + "]" +
+                     (near.empty() ? " (known: [system], [integrator], [domain])"
+                                   : " (did you mean [" + near + "]?)"));
   }
   if (const toml::table* system = Section(path, root, "system")) {
     for (const auto& [key, node] : *system) {

@@ -58,8 +58,9 @@ Domain ResolveDomain(const DynamicalSystem& system, const SystemConfig& config);
 
 // Reads a config file (format above) over the defaults. Throws InputError:
 // "cannot read config file 'PATH': reason" when it cannot be read, the file,
-// line, column and parser message on a TOML syntax error, or the key on a
-// value of the wrong type. Does not validate values (see BuildSystem and
+// line, column and parser message on a TOML syntax error, an empty file, an
+// unknown section (with the nearest known name), or the key on a value of
+// the wrong type. Does not validate values (see BuildSystem and
 // Validate(IntegratorOptions)).
 SystemConfig LoadConfigFile(const std::string& path);
 

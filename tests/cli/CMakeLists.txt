@@ -4,7 +4,7 @@ set(cli_cases
   unknown_param non_numeric_param param_without_value omega_zero rtol_zero rtol_negative
   episode_bound_zero episode_bound_negative episode_dt_zero episode_same_attractors
   episode_unknown_attractor config_wrong_type config_syntax_error config_missing
-  config_unknown_integrator_key label_wrong_count label_nan attractors_json label_sa_la
+  config_unknown_section config_empty config_unknown_integrator_key label_wrong_count label_nan attractors_json label_sa_la
   weak_forcing_one_attractor config_one_attractor param_overrides_config episode_no_action
   attractors_domain_unknown attractors_domain_used
   help_main help_attractors help_label help_episode)

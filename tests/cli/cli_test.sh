@@ -35,6 +35,16 @@ case $case_name in
     printf '[system\ngamma = 0.1\n' >"$tmp/syntax.toml"
     expect_error "syntax\.toml':1:" attractors --config "$tmp/syntax.toml" ;;
   config_missing) expect_error "missing\.toml" attractors --config "$tmp/missing.toml" ;;
+  config_unknown_section)
+    printf '[sytem]\ngamma = 0.1\n' >"$tmp/typo.toml"
+    expect_error "typo\.toml':1:.*unknown section \\[sytem\\] \\(did you mean \\[system\\]\\?\\)" \
+      attractors --config "$tmp/typo.toml"
+    printf 'gamma = 0.1\n' >"$tmp/top.toml"
+    expect_error "unknown section \\[gamma\\] \\(known: \\[system\\], \\[integrator\\], \\[domain\\]\\)" \
+      attractors --config "$tmp/top.toml" ;;
+  config_empty)
+    : >"$tmp/empty.toml"
+    expect_error "empty\.toml' is empty" attractors --config "$tmp/empty.toml" ;;
   config_unknown_integrator_key)
     printf '[integrator]\nfoo = 1\n' >"$tmp/integ.toml"
     expect_error "foo" attractors --config "$tmp/integ.toml" ;;
