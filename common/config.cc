@@ -132,8 +132,11 @@ SystemConfig LoadConfigFile(const std::string& path) {
     config.name = path;
     return config;
   }
-  // Only the known sections: a misspelt one would otherwise be ignored.
-  const std::vector<std::string> known = {"system", "integrator", "domain"};
+  // Only the known sections: a misspelt one would otherwise be ignored. A
+  // run's config.toml (common/run/run_dir.h) also holds [run], [noise], [cem]
+  // and [constraints]: read elsewhere, ignored here.
+  const std::vector<std::string> known = {"system", "integrator", "domain", "run",
+                                          "noise",  "cem",        "constraints"};
   if (root.empty())
     throw InputError("config file '" + path + "' is empty (expected [system], [integrator] or "
                      "[domain])");
@@ -142,7 +145,8 @@ SystemConfig LoadConfigFile(const std::string& path) {
     if (std::find(known.begin(), known.end(), k) != known.end()) continue;
     const std::string near = ClosestName(k, known);
     throw InputError(Where(path, node) + "unknown section [" + k + "]" +
-                     (near.empty() ? " (known: [system], [integrator], [domain])"
+                     (near.empty() ? " (known: [system], [integrator], [domain], and a run's "
+                                     "[run], [noise], [cem], [constraints])"
                                    : " (did you mean [" + near + "]?)"));
   }
   if (const toml::table* system = Section(path, root, "system")) {

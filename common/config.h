@@ -17,8 +17,9 @@
 //   x = [-5.0, 5.0]         # [lo, hi]; Duffing's names: x, v, phi
 // A system file itself (common/system_file.h: its [system] has `variables`)
 // given as the config file means name = that file, nothing else.
-// Other top-level sections are ignored here (they belong to other components);
-// unknown keys inside [integrator] are errors. Unknown parameter names in
+// The sections of a run's config.toml ([run], [noise], [cem], [constraints])
+// are ignored here (they belong to other components); any other section is an
+// error naming the nearest known one, as are unknown keys inside [integrator]. Unknown parameter names in
 // [system] are reported by MakeSystem (BuildSystem).
 //
 // Precedence: command-line flags (--param NAME=VALUE, --rtol, ...) override the

@@ -40,7 +40,7 @@ case $case_name in
     expect_error "typo\.toml':1:.*unknown section \\[sytem\\] \\(did you mean \\[system\\]\\?\\)" \
       attractors --config "$tmp/typo.toml"
     printf 'gamma = 0.1\n' >"$tmp/top.toml"
-    expect_error "unknown section \\[gamma\\] \\(known: \\[system\\], \\[integrator\\], \\[domain\\]\\)" \
+    expect_error "unknown section \\[gamma\\] \\(known: \\[system\\], \\[integrator\\], \\[domain\\]" \
       attractors --config "$tmp/top.toml" ;;
   config_empty)
     : >"$tmp/empty.toml"

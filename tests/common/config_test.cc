@@ -57,7 +57,7 @@ TEST(Config, FileSectionsAndErrors) {
   std::filesystem::create_directories(dir);
   const auto path = (dir / "c.toml").string();
   std::ofstream(path) << "[system]\ngamma = 0.25\nalpha = 2\n[integrator]\nrtol = 1e-9\n"
-                         "[domain]\nv = [-3, 3.5]\n[learner]\nanything = true\n";
+                         "[domain]\nv = [-3, 3.5]\n[noise]\nanything = true\n";
   const SystemConfig c = LoadConfigFile(path);
   EXPECT_EQ(c.params.at("gamma"), 0.25);
   EXPECT_EQ(c.params.at("alpha"), 2.0);
@@ -65,6 +65,9 @@ TEST(Config, FileSectionsAndErrors) {
   EXPECT_EQ(c.domain.at("v"), (std::pair<double, double>{-3.0, 3.5}));
   std::ofstream(path) << "[domain]\nv = [1]\n";
   EXPECT_NE(Message([&] { LoadConfigFile(path); }).find("[domain] v"), std::string::npos);
+  std::ofstream(path) << "[learner]\nanything = true\n";
+  EXPECT_NE(Message([&] { LoadConfigFile(path); }).find("unknown section [learner]"),
+            std::string::npos);
   std::ofstream(path) << "[integrator]\nrtoll = 1\n";
   EXPECT_NE(Message([&] { LoadConfigFile(path); }).find("rtoll"), std::string::npos);
   EXPECT_NE(Message([&] { LoadConfigFile((dir / "missing.toml").string()); }).find("cannot read"),
