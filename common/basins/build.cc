@@ -109,17 +109,25 @@ Domain DomainOf(const BasinBuildOptions& o, const DynamicalSystem& system) {
   return ResolveDomain(system, with_domain);
 }
 
-GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
-                     ClassifierKind kind) {
+// The options both methods share: threads, accuracy samples, chunk and a
+// writable --out that is not a directory.
+void CheckSharedOptions(const BasinBuildOptions& o) {
   if (o.threads < 1 || o.threads > 256)
     throw InputError("threads must be in [1, 256], got " + std::to_string(o.threads));
   if (o.check_samples < 1)
     throw InputError("check samples must be >= 1, got " + std::to_string(o.check_samples));
   if (o.chunk < 1) throw InputError("chunk must be >= 1");
+  if (o.out_path.empty()) throw InputError("--out FILE is required");
+  CheckWritableDirectory(o.out_path);
+  if (std::filesystem::is_directory(o.out_path))
+    throw InputError("cannot write '" + o.out_path + "': is a directory");
+}
+
+GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
+                     ClassifierKind kind) {
   if (o.refine < 0 || o.refine > kMaxRefine)
     throw InputError("refine must be in [1, " + std::to_string(kMaxRefine) + "], got " +
                      std::to_string(o.refine));
-  if (o.out_path.empty()) throw InputError("--out FILE is required");
   GridSpec grid;
   grid.domain = DomainOf(o, system);
   grid.sizes = ParseGridSizes(o.grid == "auto" ? AutoGridText(grid.domain.size()) : o.grid,
@@ -132,9 +140,7 @@ GridSpec CheckedGrid(const BasinBuildOptions& o, const DynamicalSystem& system,
                      "): a full grid grows as N^d; pass a coarser --grid");
   const int refine = RefineOf(o, grid.sizes.size());
   if (kind == ClassifierKind::kFast && refine > 1) Validate(RefineGrid(grid, refine), system);
-  CheckWritableDirectory(o.out_path);
-  if (std::filesystem::is_directory(o.out_path))
-    throw InputError("cannot write '" + o.out_path + "': is a directory");
+  CheckSharedOptions(o);
   return grid;
 }
 
@@ -367,22 +373,14 @@ int BuildAdaptiveModel(const BasinBuildOptions& o, std::ostream& out, std::ostre
   Validate(o.system.integrator);
   if (ParseClassifierKind(o.classifier) != ClassifierKind::kFast)
     throw InputError("--method adaptive makes its own classifier: leave --classifier out");
-  if (o.threads < 1 || o.threads > 256)
-    throw InputError("threads must be in [1, 256], got " + std::to_string(o.threads));
-  if (o.check_samples < 1)
-    throw InputError("check samples must be >= 1, got " + std::to_string(o.check_samples));
-  if (o.chunk < 1) throw InputError("chunk must be >= 1");
   if (o.path_samples_per_period < 0 || o.path_samples_per_period > 1000 || o.path_periods < 0 ||
       o.path_periods > 100)
     throw InputError("path samples per period must be in [0, 1000] and path periods in [0, 100]");
-  if (o.out_path.empty()) throw InputError("--out FILE is required");
   const Domain domain = DomainOf(o, *system);
   const GridSpec raster = AdaptiveRaster(domain);
   Validate(raster, *system);
   const AdaptiveOptions a = AdaptiveOf(o, domain.size());
-  CheckWritableDirectory(o.out_path);
-  if (std::filesystem::is_directory(o.out_path))
-    throw InputError("cannot write '" + o.out_path + "': is a directory");
+  CheckSharedOptions(o);
 
   DiscoveryOptions discovery;
   discovery.integrator = o.system.integrator;

@@ -32,6 +32,15 @@ pb::Trajectory Make(int n, double x, double a, bool reached, double ret, uint64_
 
 ObservationScaler Scaler() { return ObservationScaler(MakeSystem("duffing")->DefaultDomain()); }
 
+// The policy's action a / F at the observation (5, 0, 1) the tests fit at.
+double ActionAtFive(const CemLearner& cem) {
+  MlpPolicy pi(cem.policy(), Scaler());
+  const std::vector<double> obs = {5.0, 0.0, 1.0};
+  double a = 0.0;
+  pi.Act(obs, 3, std::span(&a, 1));
+  return a;
+}
+
 TEST(Cem, FitsTheEliteOfTheSuccessfulTrajectories) {
   CemOptions o;
   o.elite_fraction = 0.5;
@@ -48,10 +57,7 @@ TEST(Cem, FitsTheEliteOfTheSuccessfulTrajectories) {
   EXPECT_EQ(r.successful, 2);
   EXPECT_EQ(r.elite_pairs, 20);
   EXPECT_EQ(cem.version(), 1u);
-  MlpPolicy pi(cem.policy(), Scaler());
-  const std::vector<double> obs = {5.0, 0.0, 1.0};
-  double a = 0.0;
-  pi.Act(obs, 3, std::span(&a, 1));
+  const double a = ActionAtFive(cem);
   EXPECT_GT(a, 0.9);  // fitted to a / F = 1
 }
 
@@ -68,10 +74,7 @@ TEST(Cem, ArchiveKeepsTheElitePairsOfEarlierEpisodes) {
     const auto r = cem.Learn({Make(20, 5.0, -4.0, true, 10.0, 1)});
     ASSERT_TRUE(r.fitted);
     EXPECT_EQ(r.elite_pairs, archive == 1 ? 10 : 20);
-    MlpPolicy pi(cem.policy(), Scaler());
-    const std::vector<double> obs = {5.0, 0.0, 1.0};
-    double a = 0.0;
-    pi.Act(obs, 3, std::span(&a, 1));
+    const double a = ActionAtFive(cem);
     if (archive == 1)
       EXPECT_LT(a, -0.5) << "the paper's CEM fits this episode's pairs only";
     else
@@ -97,10 +100,7 @@ TEST(Cem, UnclippedTargetFitsTheActionsBeforeTheClipping) {
     auto inside = Make(20, 5.0, -2.0, true, 80.0, 0);
     for (auto& s : *inside.mutable_steps()) s.set_unclipped_action(-2.0);
     ASSERT_TRUE(cem.Learn({clipped, inside}).fitted);
-    MlpPolicy pi(cem.policy(), Scaler());
-    const std::vector<double> obs = {5.0, 0.0, 1.0};
-    double a = 0.0;
-    pi.Act(obs, 3, std::span(&a, 1));
+    const double a = ActionAtFive(cem);
     EXPECT_NEAR(a, target == "action" ? 0.25 : 0.5, 0.05) << target;
   }
 }
@@ -296,10 +296,7 @@ TEST(Cem, NoSuccessSkipsOrFitsTheBestFailures) {
     EXPECT_TRUE(r.fallback);
     EXPECT_EQ(r.elite_pairs, 20);
     EXPECT_EQ(cem.version(), 1u);
-    MlpPolicy pi(cem.policy(), Scaler());
-    const std::vector<double> obs = {5.0, 0.0, 1.0};
-    double a = 0.0;
-    pi.Act(obs, 3, std::span(&a, 1));
+    const double a = ActionAtFive(cem);
     EXPECT_GT(a, 0.5) << "fitted to the better failure";
     // With a success the fallback is not used, and failures stay out.
     const auto s = cem.Learn(
