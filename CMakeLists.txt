@@ -33,6 +33,8 @@ if(ATTRACTOR_ARCH)
 endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+# Every library also links into the Python module (deploy/python), a shared object.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.4 REQUIRED)
@@ -53,4 +55,5 @@ add_subdirectory(common)
 add_subdirectory(actor)
 add_subdirectory(learner)
 add_subdirectory(evaluator)
+add_subdirectory(deploy/python)
 add_subdirectory(tests)

@@ -21,6 +21,10 @@ add_library(attractor_learner_dds STATIC dds_trainer.cc)
 target_link_libraries(attractor_learner_dds PUBLIC attractor_learner attractor_dds
                       PRIVATE attractor_warnings)
 
+# The command line (learner_cli.h): the executable and the Python module's train().
+add_library(attractor_learner_cli STATIC learner_cli.cc)
+target_link_libraries(attractor_learner_cli PUBLIC attractor_learner_dds attractor_basin_build attractor_cli
+                      PRIVATE attractor_warnings)
+
 add_executable(attractor-learner main.cc)
-target_link_libraries(attractor-learner PRIVATE attractor_learner_dds attractor_basin_build attractor_cli
-                      attractor_warnings)
+target_link_libraries(attractor-learner PRIVATE attractor_learner_cli attractor_warnings)

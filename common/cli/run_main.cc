@@ -21,6 +21,8 @@ extern "C" void OnStopSignal(int) {
 
 const std::atomic<bool>& StopFlag() { return g_stop; }
 
+void ClearStopFlag() { g_stop = false; }
+
 void InstallStopHandlers() {
   std::signal(SIGINT, OnStopSignal);
   std::signal(SIGTERM, OnStopSignal);

@@ -22,6 +22,9 @@ inline constexpr int kExitInterrupted = 130;
 
 // Set once a stop signal arrived (process-wide).
 const std::atomic<bool>& StopFlag();
+// Clears it: a process that runs several commands in turn (the Python
+// module) starts each one unstopped.
+void ClearStopFlag();
 // Installs the handlers of SIGINT and SIGTERM; call where stopping cleanly
 // begins to make sense (before it, a signal ends the process as usual).
 void InstallStopHandlers();

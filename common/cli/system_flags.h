@@ -117,7 +117,7 @@ inline int Fail(const char* program, const std::string& message) {
 
 // Parses the command line. Returns -1 to go on, else the exit status: 0 for
 // --help, 2 (after one line on stderr) for bad flags.
-inline int Parse(CLI::App& app, int argc, char** argv, const char* program) {
+inline int Parse(CLI::App& app, int argc, const char* const* argv, const char* program) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -14,7 +14,7 @@ RolloutWorker::RolloutWorker(SystemPtr system, std::shared_ptr<BasinClassifier> 
           ToProto(episode, reward_basins->attractors())) {
   Validate(config_.noise);
   for (int i = 0; i < config_.envs; ++i) {
-    seed_streams_.emplace_back(config_.seed * 1000003ULL + static_cast<uint64_t>(i));
+    seed_streams_.emplace_back(EpisodeSeedStream(config_.seed, i));
     noise_.emplace_back(config_.noise, 0);
   }
   recorders_.assign(config_.envs, recorder_template_);

@@ -41,6 +41,11 @@ struct Transition {
 // (learner/cem.h CheckTrajectory does).
 std::vector<Transition> ToTransitions(const pb::Trajectory& t);
 
+// The generator of env i's episode seeds under base seed b: Rng(b * 1000003 + i).
+inline uint64_t EpisodeSeedStream(uint64_t base, int env) {
+  return base * 1000003ULL + static_cast<uint64_t>(env);
+}
+
 struct RolloutConfig {
   int envs = 1;           // environments stepped together
   NoiseConfig noise;      // exploration (none for evaluation)
