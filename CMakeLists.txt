@@ -47,6 +47,14 @@ find_package(fastrtps 2.9 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
+# The Python module and its tests: Debian's Python (/usr/bin/python3, whose
+# numpy, pytest and pybind11 deploy/install-deps installs) unless
+# -DPython3_EXECUTABLE says otherwise.
+if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python of the module and its tests")
+endif()
+find_package(Python3 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(pybind11 2.10 REQUIRED CONFIG)
 
 enable_testing()
 

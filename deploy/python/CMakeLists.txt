@@ -1,13 +1,6 @@
 # The Python module attractor_selection: build/python/attractor_selection/
 # (__init__.py and the pybind11 extension _core), importable with
-# PYTHONPATH=build/python. Debian's Python (/usr/bin/python3) unless
-# Python3_EXECUTABLE says otherwise: its numpy and pybind11 are the packages
-# deploy/install-deps installs.
-if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
-  set(Python3_EXECUTABLE /usr/bin/python3)
-endif()
-find_package(Python3 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
-find_package(pybind11 2.10 REQUIRED CONFIG)
+# PYTHONPATH=build/python (Python and pybind11: the top-level CMakeLists.txt).
 
 set(ATTRACTOR_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/attractor_selection)
 pybind11_add_module(attractor_python_core bindings.cc)

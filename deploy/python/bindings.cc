@@ -6,6 +6,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
+#include <cmath>
 #include <csignal>
 #include <iostream>
 #include <mutex>
@@ -20,6 +22,7 @@
 #include "common/errors.h"
 #include "common/labeler.h"
 #include "common/rollout/vector_env.h"
+#include "common/run/run_dir.h"
 #include "common/systems.h"
 #include "evaluator/commands.h"
 #include "learner/learner_cli.h"
@@ -218,6 +221,44 @@ class PyBasinModel {
   std::mutex mutex_;
 };
 
+// A policy file acting under bound: actions = clip(bound * network(scaled obs)).
+class PyPolicy {
+ public:
+  PyPolicy(const std::string& path, const std::string& system,
+           const std::map<std::string, double>& params, double bound)
+      : bound_(bound) {
+    const SystemConfig sc = SystemOf(system, params);
+    SystemPtr sys = BuildSystem(sc);
+    const Domain domain = ResolveDomain(*sys, sc);
+    policy_ = std::make_unique<MlpPolicy>(LoadPolicyFor(path, *sys, domain));
+    obs_dim_ = sys->ObsDim();
+    if (!(std::isfinite(bound) && bound > 0))
+      throw InputError("bound must be a finite number > 0, got " + std::to_string(bound));
+  }
+  py::array_t<double> Act(const py::array& obs) {
+    const Array o = Checked(obs, "obs", -1, obs_dim_);
+    const py::ssize_t n = o.shape(0);
+    py::array_t<double> out(n);
+    {
+      py::gil_scoped_release release;
+      std::lock_guard lock(mutex_);  // Act reuses the network's workspace
+      std::span<double> a(out.mutable_data(), n);
+      policy_->Act(std::span<const double>(o.data(), n * obs_dim_), obs_dim_, a);
+      for (double& v : a) v = std::clamp(bound_ * v, -bound_, bound_);
+    }
+    return out;
+  }
+  double bound() const { return bound_; }
+  int obs_dim() const { return obs_dim_; }
+  std::vector<int> layer_sizes() const { return policy_->network().sizes(); }
+
+ private:
+  double bound_;
+  int obs_dim_ = 0;
+  std::unique_ptr<MlpPolicy> policy_;
+  std::mutex mutex_;
+};
+
 // Ground-truth labels of states (n x ObsDim) of a system.
 py::array_t<int> GroundTruthLabels(const std::string& system, const std::map<std::string, double>& params,
                        const py::array& states) {
@@ -358,6 +399,22 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("dimension", &PyBasinModel::dimension)
       .def_property_readonly("system", &PyBasinModel::system);
 
+  py::class_<PyPolicy>(m, "Policy")
+      .def(py::init<const std::string&, const std::string&, const std::map<std::string, double>&,
+                    double>(),
+           py::arg("path"), py::arg("system"), py::arg("params"), py::arg("bound"),
+           py::call_guard<py::gil_scoped_release>())
+      .def("__call__", &PyPolicy::Act, py::arg("obs"))
+      .def_property_readonly("bound", &PyPolicy::bound)
+      .def_property_readonly("obs_dim", &PyPolicy::obs_dim)
+      .def_property_readonly("layer_sizes", &PyPolicy::layer_sizes);
+
+  m.def("policy_file_bound", [](const std::string& path) {
+    const std::optional<double> bound = PolicyFileBound(path);
+    if (!bound)
+      throw InputError("'" + path + "': no bound in the file name (policy-F<bound>.pb); give bound=");
+    return *bound;
+  });
   m.def("label", &GroundTruthLabels, py::arg("system"), py::arg("params"), py::arg("states"));
   m.def("attractors_json", &AttractorsJson, py::arg("system"), py::arg("params"),
         py::arg("samples"), py::arg("seed"));

@@ -1,6 +1,6 @@
 add_executable(attractor-bench attractor_bench.cc)
 target_include_directories(attractor-bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(attractor-bench PRIVATE attractor_common attractor_basins attractor_learner attractor_dds benchmark::benchmark
+target_link_libraries(attractor-bench PRIVATE attractor_common attractor_basins attractor_rollout attractor_learner attractor_dds benchmark::benchmark
                                               attractor_warnings)
 # BM_EnvStepFile reads deploy/systems/duffing.toml from the source tree.
 target_compile_definitions(attractor-bench PRIVATE ATTRACTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -5,16 +5,19 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "common/attractors.h"
 #include "common/basins/fast_classifier.h"
+#include "common/basins/reward_basins.h"
 #include "common/episode.h"
 #include "common/integrator.h"
 #include "common/labeler.h"
 #include "common/rng.h"
+#include "common/rollout/vector_env.h"
 #include "common/system_file.h"
 #include "common/systems.h"
 #include "fakes/fake_classifiers.h"
@@ -111,6 +114,38 @@ void RunEnvSteps(benchmark::State& state, int n, const IntegratorOptions& opts,
 // The default options. Arg: batch size.
 void BM_EnvStep(benchmark::State& state) { RunEnvSteps(state, state.range(0), {}); }
 BENCHMARK(BM_EnvStep)->Arg(1)->Arg(1000)->Unit(benchmark::kMicrosecond);
+
+// The vector environment of the Python module (common/rollout/vector_env.h)
+// as the Python benchmark drives it (tests/bench/python_vector_env.py): n
+// environments, SA -> LA under F = 4 with the real reward classifier of the
+// Duffing basin model (ATTRACTOR_BENCH_BASINS, else the cached default),
+// next-step autoreset (resets inside the timed steps), actions Action(i, k).
+void BM_VectorEnvStep(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const char* path = std::getenv("ATTRACTOR_BENCH_BASINS");
+  RewardBasins basins;
+  try {
+    basins = LoadRewardBasins(SystemConfig{}, path ? path : "");
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  EpisodeConfig ep;
+  ep.from = basins.classifier->attractors().Find("SA");
+  ep.to = basins.classifier->attractors().Find("LA");
+  VectorEnv env(MakeSystem("duffing"), basins.classifier, ep, n, 1);
+  env.Reset();
+  std::vector<double> a(n);
+  long k = 0;
+  for (auto _ : state) {
+    for (int i = 0; i < n; ++i) a[i] = Action(i, k);
+    env.Step(a);
+    ++k;
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+  state.SetLabel(basins.path);
+}
+BENCHMARK(BM_VectorEnvStep)->Arg(1024)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 // The same with the built-in Duffing as a system file (the batched expression
 // bytecode, common/expression.h). Counter max_diff_builtin: the largest state

@@ -158,6 +158,32 @@ class BasinModel:
         return self._model.classify(np.asarray(states))
 
 
+class Policy:
+    """A trained policy (policy-F<bound>.pb of a run directory) as the
+    deployed map: action = clip(bound * network(scaled obs), -bound, bound),
+    the same forward pass as training and evaluation."""
+
+    def __init__(self, core):
+        self._policy = core
+        self.bound = core.bound
+        self.obs_dim = core.obs_dim
+        self.layer_sizes = list(core.layer_sizes)
+
+    @classmethod
+    def load(cls, path, system="duffing", params=None, bound=None):
+        """Reads a policy file for system (name or file) and params; bound
+        defaults to the one in the file name (policy-F4.pb: 4). ValueError if
+        the file is unreadable or made for another system."""
+        path = os.fspath(path)
+        if bound is None:
+            bound = _core.policy_file_bound(path)
+        return cls(_core.Policy(path, str(system), _params(params), float(bound)))
+
+    def __call__(self, obs):
+        """Actions (n,) for observations (n, obs_dim)."""
+        return self._policy(np.asarray(obs))
+
+
 def label(states, system="duffing", params=None):
     """Ground-truth attractor index (-1: undecided) of each state (n, obs_dim):
     free simulation until it settles on one of the discovered attractors."""
