@@ -1,9 +1,15 @@
-# The evaluator's subcommands (attractors, label, episode, basins), plots and
+# The evaluator's subcommands (attractors, label, episode, basins, export), plots and
 # run reports, the evaluator process and the attractor-evaluator executable.
 # Links common/ only.
+# Policy export (`export`): ONNX models and C headers of a policy.
+add_library(attractor_policy_export STATIC policy_export.cc)
+target_link_libraries(attractor_policy_export PUBLIC attractor_policy
+                      PRIVATE attractor_onnx_proto attractor_warnings)
+
 add_library(attractor_evaluator STATIC attractor_sweep.cc basin_plot.cc commands.cc gnuplot.cc)
 target_link_libraries(attractor_evaluator PUBLIC attractor_basin_build attractor_rollout
-                      PRIVATE nlohmann_json::nlohmann_json attractor_warnings)
+                      PRIVATE attractor_policy_export attractor_run nlohmann_json::nlohmann_json
+                              attractor_warnings)
 
 # Run reports: figures of a training run, and of a reproduction (many runs),
 # which replay their saved policies.

@@ -30,8 +30,10 @@
 #include "common/format.h"
 #include "common/labeler.h"
 #include "common/proto_convert.h"
+#include "common/run/run_dir.h"
 #include "evaluator/attractor_sweep.h"
 #include "evaluator/gnuplot.h"
+#include "evaluator/policy_export.h"
 
 namespace attractor {
 namespace {
@@ -593,6 +595,50 @@ void RunBasinsClassify(const BasinsClassifyCommand& command, std::istream& in, s
                        out << (l == kUndecided ? "undecided" : set.attractors[l].name) << "\n";
                      out.flush();
                    });
+}
+
+namespace {
+
+// "4,481"
+std::string GroupedCount(long long n) {
+  std::string digits = std::to_string(n), s;
+  for (size_t i = 0; i < digits.size(); ++i) {
+    if (i > 0 && (digits.size() - i) % 3 == 0) s += ',';
+    s += digits[i];
+  }
+  return s;
+}
+
+}  // namespace
+
+void RunExport(const ExportCommand& command, std::ostream& out) {
+  const auto start = std::chrono::steady_clock::now();
+  if (command.format != "onnx" && command.format != "c-header")
+    throw InputError("unknown export format '" + command.format + "' (known: onnx, c-header)");
+  const std::optional<double> bound =
+      command.bound ? command.bound : PolicyFileBound(command.path);
+  if (!bound)
+    throw InputError("no --bound given and policy file '" + command.path +
+                     "' is not named policy-F<bound>.pb");
+  if (!std::isfinite(*bound) || *bound <= 0)
+    throw InputError("export bound must be finite and > 0, got " + ShortestNumber(*bound));
+  std::error_code ec;
+  if (!command.force && std::filesystem::exists(command.out_path, ec))
+    throw InputError("'" + command.out_path + "' exists; pass --force to overwrite it");
+
+  const SystemPtr system = Build(command.system);
+  const Domain domain = ResolveDomain(*system, command.system);
+  const MlpPolicy policy = LoadPolicyFor(command.path, *system, domain);
+  const PolicyExport p{policy.network(), domain, *bound, system->Name(), command.path};
+  WriteFileAtomically(command.out_path, command.format == "onnx" ? OnnxModel(p) : CHeader(p));
+
+  std::string names;
+  for (const Interval& c : domain) names += (names.empty() ? "" : ",") + c.name;
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  out << "wrote " << command.out_path << ": " << command.format << ", "
+      << GroupedCount(policy.network().num_params()) << " parameters, obs [" << names << "], F="
+      << ShortestNumber(*bound) << ", " << Fmt("%.1f", ms) << " ms\n";
 }
 
 }  // namespace attractor

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cstdint>
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -116,5 +117,24 @@ struct BasinsClassifyCommand {
   std::string path;
 };
 void RunBasinsClassify(const BasinsClassifyCommand& command, std::istream& in, std::ostream& out);
+
+// `export`: writes policy file path (a policy-F<b>.pb of command.system,
+// loaded by LoadPolicyFor, common/run/run_dir.h) as format "onnx" or
+// "c-header" (evaluator/policy_export.h) to out_path, atomically, with the
+// bound given or, when not, the one in the file name. Prints one line "wrote
+// FILE: FORMAT, N parameters, obs [x,v,phi], F=B, T ms". Throws InputError
+// (nothing written): an unknown format, a missing or unparsable file, a
+// policy of another system or observation width, no bound (neither given nor
+// in the name) or one not finite and > 0, out_path existing without force,
+// an unwritable out_path.
+struct ExportCommand {
+  SystemConfig system;
+  std::string path;
+  std::string format;  // onnx or c-header
+  std::string out_path;
+  std::optional<double> bound;  // default: PolicyFileBound(path)
+  bool force = false;
+};
+void RunExport(const ExportCommand& command, std::ostream& out);
 
 }  // namespace attractor

@@ -56,6 +56,9 @@ struct Commands {
   Command<attractor::ReproductionCommand> reproduction;
   Command<attractor::EvaluatorOptions> run;
   bool run_no_report = false;
+  Command<attractor::ExportCommand> export_;
+  double export_bound = 0.0;
+  CLI::Option* export_bound_opt = nullptr;
 };
 
 // `attractors`: the attractors of the uncontrolled system.
@@ -354,6 +357,28 @@ void AddRunCommand(CLI::App& app, Commands& c) {
   cmd->add_option("--gnuplot", o.gnuplot, "gnuplot program")->capture_default_str();
 }
 
+// `export`: a policy file as an ONNX model or a C header.
+void AddExportCommand(CLI::App& app, Commands& c) {
+  auto& o = c.export_.options;
+  CLI::App* cmd = c.export_.app = app.add_subcommand(
+      "export",
+      "Write a policy file (policy-F<b>.pb) as an ONNX model or a C99 header computing the "
+      "deployed map: observation scaling by the system's domain, the network, tanh, times F, "
+      "clipped to [-F, F] (README 'Export a policy')");
+  AddSystemFlags(cmd, c.export_.flags, /*with_domain=*/true);
+  cmd->add_option("POLICY", o.path, "policy file (pb::NetworkParams)")->required();
+  cmd->add_option("--format", o.format,
+                  "onnx (input obs [N, obs_dim], output action [N, 1], opset 10) or c-header "
+                  "(void attractor_policy(const float obs[], float* action))")
+      ->check(CLI::IsMember({"onnx", "c-header"}))
+      ->required();
+  cmd->add_option("--out", o.out_path, "file to write (atomically)")->type_name("FILE")->required();
+  c.export_bound_opt =
+      cmd->add_option("--bound", c.export_bound,
+                      "action bound F (> 0; default: the one in the file name policy-F<b>.pb)");
+  cmd->add_flag("--force", o.force, "overwrite an existing --out file");
+}
+
 // Runs `basins build`; its exit status.
 int RunBasinsBuild(Commands& c) {
   auto& o = c.build.options;
@@ -416,6 +441,10 @@ int RunParsed(Commands& c) {
   } else if (c.plot.app->parsed()) {
     c.plot.options.system = Resolve(c.plot.flags);
     attractor::RunBasinsPlot(c.plot.options, std::cout);
+  } else if (c.export_.app->parsed()) {
+    c.export_.options.system = Resolve(c.export_.flags);
+    if (c.export_bound_opt->count()) c.export_.options.bound = c.export_bound;
+    attractor::RunExport(c.export_.options, std::cout);
   } else if (c.classify.app->parsed()) {
     c.classify.options.system = Resolve(c.classify.flags);
     attractor::RunBasinsClassify(c.classify.options, std::cin, std::cout);
@@ -439,6 +468,7 @@ int main(int argc, char** argv) {
   AddReportCommand(app, commands);
   AddReproductionCommand(app, commands);
   AddRunCommand(app, commands);
+  AddExportCommand(app, commands);
 
   if (const int status = attractor::cli::Parse(app, argc, argv, kProgram); status >= 0)
     return status;

@@ -17,6 +17,7 @@
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/policy/network_proto.h"
+#include "common/system_file.h"
 
 namespace attractor {
 namespace fs = std::filesystem;
@@ -388,6 +389,59 @@ MlpPolicy LoadPolicy(const std::string& path, const Domain& domain) {
   } catch (const InputError& e) {
     throw InputError("'" + path + "': " + e.what());
   }
+}
+
+std::optional<double> PolicyFileBound(const std::string& path) {
+  const std::string name = fs::path(path).filename().string();
+  const std::string prefix = "policy-F", suffix = ".pb";
+  if (name.size() <= prefix.size() + suffix.size() || !name.starts_with(prefix) ||
+      !name.ends_with(suffix))
+    return std::nullopt;
+  const char* begin = name.data() + prefix.size();
+  const char* end = name.data() + name.size() - suffix.size();
+  double bound = 0.0;
+  const auto [ptr, ec] = std::from_chars(begin, end, bound);
+  if (ec != std::errc() || ptr != end || !std::isfinite(bound)) return std::nullopt;
+  return bound;
+}
+
+namespace {
+
+// The name of the system a config.toml's [system] name designates: a
+// built-in name as it is; a system file's [system] name if it reads, else
+// its file name without .toml.
+std::string DesignatedSystemName(const std::string& name_or_path) {
+  if (!IsSystemFile(name_or_path)) return name_or_path;
+  try {
+    return LoadSystemFile(name_or_path, {})->Name();
+  } catch (const InputError&) {
+    return fs::path(name_or_path).stem().string();
+  }
+}
+
+}  // namespace
+
+MlpPolicy LoadPolicyFor(const std::string& path, const DynamicalSystem& system,
+                        const Domain& domain) {
+  // The run's config.toml, if the file sits in a run directory.
+  const fs::path config = fs::path(path).parent_path() / "config.toml";
+  std::error_code ec;
+  if (fs::is_regular_file(config, ec)) {
+    const std::string trained_on = ReadRunConfig(config.string()).system_name;
+    if (DesignatedSystemName(trained_on) != system.Name())
+      throw InputError("policy file '" + path + "' was trained on system '" + trained_on +
+                       "' (its run's config.toml), not '" + system.Name() + "'");
+  }
+  MlpPolicy policy = LoadPolicy(path, domain);
+  const int width = policy.network().input_size();
+  if (width != system.ObsDim()) {
+    std::string names;
+    for (const Interval& c : domain) names += (names.empty() ? "" : ",") + c.name;
+    throw InputError("policy file '" + path + "' takes " + std::to_string(width) +
+                     " observations, system '" + system.Name() + "' has " +
+                     std::to_string(system.ObsDim()) + " (" + names + ")");
+  }
+  return policy;
 }
 
 void WriteResults(const std::string& dir, const RunConfig& c, const RunResult& r) {

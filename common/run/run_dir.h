@@ -159,9 +159,23 @@ std::vector<CurveRow> ReadCurve(const std::string& path);
 std::string SummaryJson(const RunConfig& config, const RunResult& result);
 // File name of a stage's final policy: "policy-F<bound>.pb" (4, 2, 0.5).
 std::string PolicyFileName(double bound);
+// The bound b of a policy file named policy-F<b>.pb (any directory; the
+// inverse of PolicyFileName); nullopt for any other name or a b that is not
+// a finite number.
+std::optional<double> PolicyFileBound(const std::string& path);
 // Loads a policy-F<bound>.pb (pb::NetworkParams) as a policy acting on
 // domain. Throws InputError naming the file.
 MlpPolicy LoadPolicy(const std::string& path, const Domain& domain);
+// LoadPolicy for system, observations scaled by domain (the system's
+// DefaultDomain() unless the run used other intervals). Requires domain to
+// have system.ObsDim() intervals. Throws InputError, one line naming the file:
+// when a config.toml next to the file names another system ("policy file P
+// was trained on system X (its run's config.toml), not Y"; a system file
+// there counts as its [system] name if it can be read, else as its file
+// name without .toml), when that config.toml does not read, or when the
+// network's input width differs from system.ObsDim(); and as LoadPolicy.
+MlpPolicy LoadPolicyFor(const std::string& path, const DynamicalSystem& system,
+                        const Domain& domain);
 // eval.csv, summary.json and the stage policies of result into dir.
 void WriteResults(const std::string& dir, const RunConfig& config, const RunResult& result);
 

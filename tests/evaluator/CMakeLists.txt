@@ -61,3 +61,22 @@ foreach(case IN LISTS sweep_cli_cases)
                    $<TARGET_FILE:attractor-evaluator> ${PROJECT_SOURCE_DIR} ${case})
   set_tests_properties(evaluator.sweep_cli.${case} PROPERTIES TIMEOUT 60)
 endforeach()
+
+# `attractor-evaluator export` (policy_export_test.py): policies written by the
+# helper (and one trained by the learner) exported to ONNX (onnx.checker, OpenCV
+# DNN) and C (cc -std=c99), compared with the project's forward pass; bad input.
+# Debian's python3 (python3-onnx, python3-opencv, python3-numpy), not the first
+# python3 on PATH.
+add_executable(policy_export_helper policy_export_helper.cc)
+target_link_libraries(policy_export_helper PRIVATE attractor_run attractor_cli attractor_warnings)
+set(export_cases ddpg ddpg_400_300 cem toggle trained bad_format other_system config_mismatch
+                 exists missing unparsable bad_bound)
+foreach(case IN LISTS export_cases)
+  add_test(NAME evaluator.export.${case}
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/policy_export_test.py
+                   $<TARGET_FILE:attractor-evaluator> $<TARGET_FILE:policy_export_helper>
+                   $<TARGET_FILE:attractor-learner> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb
+                   ${PROJECT_SOURCE_DIR} ${case})
+  set_tests_properties(evaluator.export.${case} PROPERTIES TIMEOUT 60 LABELS export)
+endforeach()
+set_tests_properties(evaluator.export.trained PROPERTIES FIXTURES_REQUIRED basin_model)

@@ -10,6 +10,8 @@
 
 #include "common/atomic_file.h"
 #include "common/errors.h"
+#include "common/policy/network_proto.h"
+#include "common/systems.h"
 
 namespace attractor {
 namespace {
@@ -116,6 +118,63 @@ TEST(RunDir, ReadRunConfigNamesTheBadKey) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("[run] to missing"), std::string::npos) << e.what();
   }
+}
+
+TEST(RunDir, PolicyFileBoundIsTheInverseOfPolicyFileName) {
+  for (double b : {4.0, 2.0, 0.5, 0.3, 1e-3})
+    EXPECT_EQ(PolicyFileBound("run/" + PolicyFileName(b)), b) << b;
+  for (const char* name : {"policy.pb", "policy-F.pb", "policy-Fx.pb", "policy-F4.pb.bak",
+                           "policy-F4x.pb", "policy-Finf.pb", "xpolicy-F4.pb"})
+    EXPECT_FALSE(PolicyFileBound(name)) << name;
+}
+
+// A policy file of a random sizes-shaped network in dir.
+std::string WritePolicy(const std::string& dir, const std::vector<int>& sizes) {
+  Mlp net(sizes, Activation::kTanh);
+  net.Init(1);
+  fs::create_directories(dir);
+  const std::string path = RunFile(dir, PolicyFileName(4));
+  WriteFileAtomically(path, ToProto(net).SerializeAsString());
+  return path;
+}
+
+// The InputError message of f, or "" if it does not throw.
+template <class F>
+std::string ErrorOf(F f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(RunDir, LoadPolicyForChecksWidthAndTheRunsSystem) {
+  const SystemPtr duffing = MakeSystem("duffing");
+  const Domain domain = duffing->DefaultDomain();
+  const std::string dir = TempDir("policy-for");
+  const std::string path = WritePolicy(dir, {3, 8, 1});
+  EXPECT_EQ(LoadPolicyFor(path, *duffing, domain).network().input_size(), 3);
+
+  // A config.toml of the same system is fine, another system's is refused.
+  const std::string run = "[run]\nalgo = \"cem\"\nfrom = \"SA\"\nto = \"LA\"\nseed = 1\n"
+                          "episodes = 1\nbounds = [4.0]\n";
+  WriteFileAtomically(RunFile(dir, "config.toml"), run + "[system]\nname = \"duffing\"\n");
+  EXPECT_EQ(ErrorOf([&] { LoadPolicyFor(path, *duffing, domain); }), "");
+  WriteFileAtomically(RunFile(dir, "config.toml"),
+                      run + "[system]\nname = \"systems/double-well.toml\"\n");
+  EXPECT_EQ(ErrorOf([&] { LoadPolicyFor(path, *duffing, domain); }),
+            "policy file '" + path +
+                "' was trained on system 'systems/double-well.toml' (its run's config.toml), "
+                "not 'duffing'");
+
+  // A network of another input width.
+  const std::string narrow = WritePolicy(TempDir("policy-for-narrow"), {2, 8, 1});
+  EXPECT_EQ(ErrorOf([&] { LoadPolicyFor(narrow, *duffing, domain); }),
+            "policy file '" + narrow + "' takes 2 observations, system 'duffing' has 3 (x,v,phi)");
+  EXPECT_NE(ErrorOf([&] { LoadPolicyFor(RunFile(dir, "none.pb"), *duffing, domain); })
+                .find("cannot read"),
+            std::string::npos);
 }
 
 TEST(RunDir, EvalCsvReadsBackAndRefusesTruncation) {
