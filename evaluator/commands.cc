@@ -615,8 +615,7 @@ void RunExport(const ExportCommand& command, std::ostream& out) {
   const auto start = std::chrono::steady_clock::now();
   if (command.format != "onnx" && command.format != "c-header")
     throw InputError("unknown export format '" + command.format + "' (known: onnx, c-header)");
-  const std::optional<double> bound =
-      command.bound ? command.bound : PolicyFileBound(command.path);
+  const std::optional<double> bound = command.bound ? command.bound : PolicyFileBound(command.path);
   if (!bound)
     throw InputError("no --bound given and policy file '" + command.path +
                      "' is not named policy-F<bound>.pb");
@@ -637,8 +636,8 @@ void RunExport(const ExportCommand& command, std::ostream& out) {
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   out << "wrote " << command.out_path << ": " << command.format << ", "
-      << GroupedCount(policy.network().num_params()) << " parameters, obs [" << names << "], F="
-      << ShortestNumber(*bound) << ", " << Fmt("%.1f", ms) << " ms\n";
+      << GroupedCount(policy.network().num_params()) << " parameters, obs [" << names
+      << "], F=" << ShortestNumber(*bound) << ", " << Fmt("%.1f", ms) << " ms\n";
 }
 
 }  // namespace attractor

@@ -40,8 +40,8 @@ void Check(const PolicyExport& policy) {
                      ActivationName(policy.network.output_activation()) + "', expected 'tanh'");
   if (static_cast<int>(policy.domain.size()) != policy.network.input_size())
     throw InputError("policy file '" + policy.source + "' takes " +
-                     std::to_string(policy.network.input_size()) + " observations, the domain has " +
-                     std::to_string(policy.domain.size()));
+                     std::to_string(policy.network.input_size()) +
+                     " observations, the domain has " + std::to_string(policy.domain.size()));
   for (const Interval& c : policy.domain)
     if (!(c.lo < c.hi) || !std::isfinite(c.hi - c.lo))
       throw InputError("domain of " + c.name + " is not a finite interval lo < hi");
@@ -57,7 +57,8 @@ std::vector<float> Scale(const Domain& domain) {
 }
 std::vector<float> Offset(const Domain& domain) {
   std::vector<float> v;
-  for (const Interval& c : domain) v.push_back(static_cast<float>(-2.0 * c.lo / (c.hi - c.lo) - 1.0));
+  for (const Interval& c : domain)
+    v.push_back(static_cast<float>(-2.0 * c.lo / (c.hi - c.lo) - 1.0));
   return v;
 }
 
@@ -80,15 +81,16 @@ std::string DomainText(const Domain& domain) {
 std::string Description(const PolicyExport& p) {
   return "attractor-selection policy of system " + p.system + " (" + p.source +
          "): action = clip(F * tanh(MLP(scale * obs + offset)), -F, F), F = " +
-         ShortestNumber(p.bound) + ", obs = [" + ObservationNames(p.domain) + "] scaled to [-1, 1] from " +
-         DomainText(p.domain) + ", MLP " + network_params::SizesText(p.network.sizes()) +
-         " with ReLU hidden layers";
+         ShortestNumber(p.bound) + ", obs = [" + ObservationNames(p.domain) +
+         "] scaled to [-1, 1] from " + DomainText(p.domain) + ", MLP " +
+         network_params::SizesText(p.network.sizes()) + " with ReLU hidden layers";
 }
 
 // ---- ONNX -------------------------------------------------------------------
 
 onnx::TensorProto* AddInitializer(onnx::GraphProto* graph, const std::string& name,
-                                  const std::vector<int64_t>& dims, const std::vector<float>& values) {
+                                  const std::vector<int64_t>& dims,
+                                  const std::vector<float>& values) {
   onnx::TensorProto* t = graph->add_initializer();
   t->set_name(name);
   t->set_data_type(onnx::TensorProto::FLOAT);

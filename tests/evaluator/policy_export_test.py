@@ -83,6 +83,10 @@ def check_close(what, got, want, bound):
         fail(f"{what}: max |difference| {diff} > 1e-5 F = {1e-5 * bound}")
     if np.max(np.abs(got)) > bound:
         fail(f"{what}: an action beyond F = {bound}")
+    # Not a comparison of saturated outputs only.
+    inside = float(np.mean(np.abs(want) < 0.99 * bound))
+    if inside < 0.05:
+        fail(f"{what}: only {inside:.0%} of the actions inside (-0.99 F, 0.99 F)")
 
 
 def check_onnx(policy, bound, obs_names, system_flags=(), bound_flags=()):

@@ -157,8 +157,9 @@ TEST(RunDir, LoadPolicyForChecksWidthAndTheRunsSystem) {
   EXPECT_EQ(LoadPolicyFor(path, *duffing, domain).network().input_size(), 3);
 
   // A config.toml of the same system is fine, another system's is refused.
-  const std::string run = "[run]\nalgo = \"cem\"\nfrom = \"SA\"\nto = \"LA\"\nseed = 1\n"
-                          "episodes = 1\nbounds = [4.0]\n";
+  const std::string run =
+      "[run]\nalgo = \"cem\"\nfrom = \"SA\"\nto = \"LA\"\nseed = 1\n"
+      "episodes = 1\nbounds = [4.0]\n";
   WriteFileAtomically(RunFile(dir, "config.toml"), run + "[system]\nname = \"duffing\"\n");
   EXPECT_EQ(ErrorOf([&] { LoadPolicyFor(path, *duffing, domain); }), "");
   WriteFileAtomically(RunFile(dir, "config.toml"),
@@ -172,8 +173,9 @@ TEST(RunDir, LoadPolicyForChecksWidthAndTheRunsSystem) {
   const std::string narrow = WritePolicy(TempDir("policy-for-narrow"), {2, 8, 1});
   EXPECT_EQ(ErrorOf([&] { LoadPolicyFor(narrow, *duffing, domain); }),
             "policy file '" + narrow + "' takes 2 observations, system 'duffing' has 3 (x,v,phi)");
-  EXPECT_NE(ErrorOf([&] { LoadPolicyFor(RunFile(dir, "none.pb"), *duffing, domain); })
-                .find("cannot read"),
+  EXPECT_NE(ErrorOf([&] {
+              LoadPolicyFor(RunFile(TempDir("policy-for-none"), "none.pb"), *duffing, domain);
+            }).find("cannot read"),
             std::string::npos);
 }
 
