@@ -620,7 +620,7 @@ void RunExport(const ExportCommand& command, std::ostream& out) {
     throw InputError("no --bound given and policy file '" + command.path +
                      "' is not named policy-F<bound>.pb");
   if (!std::isfinite(*bound) || *bound <= 0)
-    throw InputError("export bound must be finite and > 0, got " + ShortestNumber(*bound));
+    throw InputError("export bound must be finite and > 0, got " + Fmt("%g", *bound));
   std::error_code ec;
   if (!command.force && std::filesystem::exists(command.out_path, ec))
     throw InputError("'" + command.out_path + "' exists; pass --force to overwrite it");

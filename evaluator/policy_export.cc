@@ -46,7 +46,7 @@ void Check(const PolicyExport& policy) {
     if (!(c.lo < c.hi) || !std::isfinite(c.hi - c.lo))
       throw InputError("domain of " + c.name + " is not a finite interval lo < hi");
   if (!std::isfinite(policy.bound) || policy.bound <= 0)
-    throw InputError("export bound must be finite and > 0, got " + ShortestNumber(policy.bound));
+    throw InputError("export bound must be finite and > 0, got " + Fmt("%g", policy.bound));
 }
 
 // The scaling s' = scale * s + offset of ObservationScaler, as floats.

@@ -248,7 +248,7 @@ elif case == "bad_bound":
     expect_error(rf"no --bound given and policy file '{re.escape(p)}' is not named "
                  r"policy-F<bound>\.pb", p, "--format", "onnx", "--out", out, out=out)
     for bad in ("0", "-1", "inf", "nan"):
-        expect_error(r"bound must be finite and > 0|--bound", p, "--bound", bad, "--format", "onnx",
-                     "--out", out, out=out)
+        expect_error(rf"export bound must be finite and > 0, got {bad}$", p, "--bound", bad,
+                     "--format", "onnx", "--out", out, out=out)
 else:
     fail(f"unknown case {case}")
