@@ -19,7 +19,14 @@ struct LayerView {
   const Scalar* w;
   const Scalar* b;
   int in, out;
-  Scalar W(int i, int j) const { return w[static_cast<size_t>(j) * out + i]; }
+  // W row-major (out x in), as ONNX and C take it.
+  std::vector<float> RowMajorW() const {
+    std::vector<float> v;
+    v.reserve(static_cast<size_t>(in) * out);
+    for (int i = 0; i < out; ++i)
+      for (int j = 0; j < in; ++j) v.push_back(w[static_cast<size_t>(j) * out + i]);
+    return v;
+  }
 };
 
 std::vector<LayerView> Layers(const Mlp& net) {
@@ -69,7 +76,7 @@ std::string ObservationNames(const Domain& domain) {
   return names;
 }
 
-// "x in [-5, 5], v in [-15, 15], phi in [0, 6.28319]"
+// "x in [-10, 10], v in [-15, 15], phi in [0, 6.283185307179586]"
 std::string DomainText(const Domain& domain) {
   std::string text;
   for (const Interval& c : domain)
@@ -187,11 +194,7 @@ std::string OnnxModel(const PolicyExport& policy) {
   for (size_t l = 0; l < layers.size(); ++l) {
     const LayerView& L = layers[l];
     const std::string id = std::to_string(l);
-    std::vector<float> w;
-    w.reserve(static_cast<size_t>(L.in) * L.out);
-    for (int i = 0; i < L.out; ++i)
-      for (int j = 0; j < L.in; ++j) w.push_back(L.W(i, j));
-    AddInitializer(graph, "W" + id, {L.out, L.in}, w);
+    AddInitializer(graph, "W" + id, {L.out, L.in}, L.RowMajorW());
     AddInitializer(graph, "b" + id, {L.out}, std::vector<float>(L.b, L.b + L.out));
     onnx::NodeProto* gemm = AddNode(graph, "Gemm", {x, "W" + id, "b" + id}, "z" + id);
     onnx::AttributeProto* trans_b = gemm->add_attribute();
@@ -255,13 +258,10 @@ std::string CHeader(const PolicyExport& policy) {
   for (size_t l = 0; l < layers.size(); ++l) {
     const LayerView& L = layers[l];
     const std::string id = std::to_string(l);
-    std::vector<float> w;
-    for (int i = 0; i < L.out; ++i)
-      for (int j = 0; j < L.in; ++j) w.push_back(L.W(i, j));
     h += "\n/* Layer " + id + ": " + std::to_string(L.in) + " -> " + std::to_string(L.out) +
          ", W row-major (out x in). */\n";
     h += "static const float attractor_policy_w" + id + "[" + std::to_string(L.out) + " * " +
-         std::to_string(L.in) + "] = " + CFloats(w) + ";\n";
+         std::to_string(L.in) + "] = " + CFloats(L.RowMajorW()) + ";\n";
     h += "static const float attractor_policy_b" + id + "[" + std::to_string(L.out) +
          "] = " + CFloats(std::vector<float>(L.b, L.b + L.out)) + ";\n";
   }
