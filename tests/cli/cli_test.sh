@@ -91,6 +91,9 @@ case $case_name in
   help_attractors) expect_ok attractors --help ;;
   help_label) expect_ok label --help ;;
   help_episode) expect_ok episode --help ;;
+  help_export)
+    expect_ok export --help
+    grep -q -- "--format" "$tmp/out" && grep -q "attractor_policy" "$tmp/out" || fail "no --format in export --help" ;;
   *) echo "unknown case '$case_name'" >&2; exit 1 ;;
 esac
 exit 0
