@@ -19,7 +19,14 @@ struct LayerView {
   const Scalar* w;
   const Scalar* b;
   int in, out;
-  Scalar W(int i, int j) const { return w[static_cast<size_t>(j) * out + i]; }
+  // W row-major (out x in), as ONNX and C take it.
+  std::vector<float> RowMajorW() const {
+    std::vector<float> v;
+    v.reserve(static_cast<size_t>(in) * out);
+    for (int i = 0; i < out; ++i)
+      for (int j = 0; j < in; ++j) v.push_back(w[static_cast<size_t>(j) * out + i]);
+    return v;
+  }
 };
 
 std::vector<LayerView> Layers(const Mlp& net) {
@@ -40,13 +47,13 @@ void Check(const PolicyExport& policy) {
                      ActivationName(policy.network.output_activation()) + "', expected 'tanh'");
   if (static_cast<int>(policy.domain.size()) != policy.network.input_size())
     throw InputError("policy file '" + policy.source + "' takes " +
-                     std::to_string(policy.network.input_size()) + " observations, the domain has " +
-                     std::to_string(policy.domain.size()));
+                     std::to_string(policy.network.input_size()) +
+                     " observations, the domain has " + std::to_string(policy.domain.size()));
   for (const Interval& c : policy.domain)
     if (!(c.lo < c.hi) || !std::isfinite(c.hi - c.lo))
       throw InputError("domain of " + c.name + " is not a finite interval lo < hi");
   if (!std::isfinite(policy.bound) || policy.bound <= 0)
-    throw InputError("export bound must be finite and > 0, got " + ShortestNumber(policy.bound));
+    throw InputError("export bound must be finite and > 0, got " + Fmt("%g", policy.bound));
 }
 
 // The scaling s' = scale * s + offset of ObservationScaler, as floats.
@@ -57,7 +64,8 @@ std::vector<float> Scale(const Domain& domain) {
 }
 std::vector<float> Offset(const Domain& domain) {
   std::vector<float> v;
-  for (const Interval& c : domain) v.push_back(static_cast<float>(-2.0 * c.lo / (c.hi - c.lo) - 1.0));
+  for (const Interval& c : domain)
+    v.push_back(static_cast<float>(-2.0 * c.lo / (c.hi - c.lo) - 1.0));
   return v;
 }
 
@@ -68,7 +76,7 @@ std::string ObservationNames(const Domain& domain) {
   return names;
 }
 
-// "x in [-5, 5], v in [-15, 15], phi in [0, 6.28319]"
+// "x in [-10, 10], v in [-15, 15], phi in [0, 6.283185307179586]"
 std::string DomainText(const Domain& domain) {
   std::string text;
   for (const Interval& c : domain)
@@ -80,15 +88,16 @@ std::string DomainText(const Domain& domain) {
 std::string Description(const PolicyExport& p) {
   return "attractor-selection policy of system " + p.system + " (" + p.source +
          "): action = clip(F * tanh(MLP(scale * obs + offset)), -F, F), F = " +
-         ShortestNumber(p.bound) + ", obs = [" + ObservationNames(p.domain) + "] scaled to [-1, 1] from " +
-         DomainText(p.domain) + ", MLP " + network_params::SizesText(p.network.sizes()) +
-         " with ReLU hidden layers";
+         ShortestNumber(p.bound) + ", obs = [" + ObservationNames(p.domain) +
+         "] scaled to [-1, 1] from " + DomainText(p.domain) + ", MLP " +
+         network_params::SizesText(p.network.sizes()) + " with ReLU hidden layers";
 }
 
 // ---- ONNX -------------------------------------------------------------------
 
 onnx::TensorProto* AddInitializer(onnx::GraphProto* graph, const std::string& name,
-                                  const std::vector<int64_t>& dims, const std::vector<float>& values) {
+                                  const std::vector<int64_t>& dims,
+                                  const std::vector<float>& values) {
   onnx::TensorProto* t = graph->add_initializer();
   t->set_name(name);
   t->set_data_type(onnx::TensorProto::FLOAT);
@@ -185,11 +194,7 @@ std::string OnnxModel(const PolicyExport& policy) {
   for (size_t l = 0; l < layers.size(); ++l) {
     const LayerView& L = layers[l];
     const std::string id = std::to_string(l);
-    std::vector<float> w;
-    w.reserve(static_cast<size_t>(L.in) * L.out);
-    for (int i = 0; i < L.out; ++i)
-      for (int j = 0; j < L.in; ++j) w.push_back(L.W(i, j));
-    AddInitializer(graph, "W" + id, {L.out, L.in}, w);
+    AddInitializer(graph, "W" + id, {L.out, L.in}, L.RowMajorW());
     AddInitializer(graph, "b" + id, {L.out}, std::vector<float>(L.b, L.b + L.out));
     onnx::NodeProto* gemm = AddNode(graph, "Gemm", {x, "W" + id, "b" + id}, "z" + id);
     onnx::AttributeProto* trans_b = gemm->add_attribute();
@@ -253,13 +258,10 @@ std::string CHeader(const PolicyExport& policy) {
   for (size_t l = 0; l < layers.size(); ++l) {
     const LayerView& L = layers[l];
     const std::string id = std::to_string(l);
-    std::vector<float> w;
-    for (int i = 0; i < L.out; ++i)
-      for (int j = 0; j < L.in; ++j) w.push_back(L.W(i, j));
     h += "\n/* Layer " + id + ": " + std::to_string(L.in) + " -> " + std::to_string(L.out) +
          ", W row-major (out x in). */\n";
     h += "static const float attractor_policy_w" + id + "[" + std::to_string(L.out) + " * " +
-         std::to_string(L.in) + "] = " + CFloats(w) + ";\n";
+         std::to_string(L.in) + "] = " + CFloats(L.RowMajorW()) + ";\n";
     h += "static const float attractor_policy_b" + id + "[" + std::to_string(L.out) +
          "] = " + CFloats(std::vector<float>(L.b, L.b + L.out)) + ";\n";
   }
