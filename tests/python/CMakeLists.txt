@@ -4,12 +4,12 @@ add_executable(attractor-rollout-reference rollout_reference.cc)
 target_link_libraries(attractor-rollout-reference PRIVATE attractor_rollout attractor_basins
                       attractor_run attractor_warnings)
 
-foreach(name vector_env train)
+foreach(name vector_env train exported_policy)
   add_test(NAME python.${name}
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
                    ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.py
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(python.${name} PROPERTIES
     FIXTURES_REQUIRED basin_model TIMEOUT 300
-    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;ATTRACTOR_TEST_BIN=${CMAKE_BINARY_DIR}/bin;ATTRACTOR_TEST_BASINS=${CMAKE_BINARY_DIR}/tests/learner/basins.pb")
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;ATTRACTOR_TEST_SOURCE=${PROJECT_SOURCE_DIR};ATTRACTOR_TEST_BIN=${CMAKE_BINARY_DIR}/bin;ATTRACTOR_TEST_BASINS=${CMAKE_BINARY_DIR}/tests/learner/basins.pb")
 endforeach()

@@ -13,6 +13,11 @@ def bin_dir():
 
 
 @pytest.fixture(scope="session")
+def source_dir():
+    return os.environ["ATTRACTOR_TEST_SOURCE"]
+
+
+@pytest.fixture(scope="session")
 def basins():
     return os.environ["ATTRACTOR_TEST_BASINS"]
 

@@ -46,6 +46,7 @@ def test_attractors_match_the_cli(bin_dir):
     cli = json.loads(subprocess.run([f"{bin_dir}/attractor-evaluator", "attractors", "--json",
                                      "--samples", "50", "--seed", "3"], capture_output=True,
                                     text=True, check=True, timeout=120).stdout)
+    found.pop("wall_seconds"), cli.pop("wall_seconds")
     assert found == cli
     assert [a["name"] for a in found["attractors"]] == ["SA", "LA"]
 
