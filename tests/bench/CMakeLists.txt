@@ -42,3 +42,13 @@ set_tests_properties(bench.multihost_smoke PROPERTIES FIXTURES_REQUIRED basin_mo
 add_executable(attractor-basin-efficiency basin_efficiency.cc)
 target_link_libraries(attractor-basin-efficiency PRIVATE attractor_basin_build attractor_evaluator
                                                          CLI11::CLI11 attractor_warnings)
+
+# Smoke run of the Python-vs-C++ VectorEnv benchmark: prints both rates (no
+# speed threshold; README quotes a full run).
+add_test(NAME bench.python_vector_env_smoke
+         COMMAND bash -c [[out=$("$@") || exit 1; printf '%s\n' "$out"; grep -q 'Python/C++ = ' <<<"$out"]]
+                 smoke ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python_vector_env.py
+                 --bench $<TARGET_FILE:attractor-bench> --seconds 0.3
+                 --basins ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
+set_tests_properties(bench.python_vector_env_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 120
+                     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")

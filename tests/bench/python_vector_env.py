@@ -12,6 +12,7 @@ import argparse
 import json
 import os
 import subprocess
+import tempfile
 import time
 
 import numpy as np
@@ -35,10 +36,11 @@ def cpp_rate(bench, basins, seconds):
     env = dict(os.environ)
     if basins:
         env["ATTRACTOR_BENCH_BASINS"] = basins
-    out = subprocess.run([bench, "--benchmark_filter=BM_VectorEnvStep/1024",
-                          f"--benchmark_min_time={seconds}", "--benchmark_format=json"],
-                         capture_output=True, text=True, check=True, env=env).stdout
-    runs = json.loads(out)["benchmarks"]
+    with tempfile.NamedTemporaryFile(suffix=".json") as out:
+        subprocess.run([bench, "--benchmark_filter=BM_VectorEnvStep/1024",
+                        f"--benchmark_min_time={seconds}", f"--benchmark_out={out.name}",
+                        "--benchmark_out_format=json"], capture_output=True, check=True, env=env)
+        runs = json.load(open(out.name))["benchmarks"]
     if not runs or "error_message" in runs[0]:
         raise SystemExit(f"attractor-bench: {runs[0].get('error_message') if runs else 'no run'}")
     return runs[0]["items_per_second"]
