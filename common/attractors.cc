@@ -247,6 +247,12 @@ int AttractorSet::Find(const std::string& name) const {
   return -1;
 }
 
+int AttractorSet::Require(const std::string& name, const std::string& role) const {
+  const int i = Find(name);
+  if (i < 0) throw InputError("unknown " + role + " attractor '" + name + "' (known: " + Names() + ")");
+  return i;
+}
+
 std::string AttractorSet::Names() const {
   std::string s;
   for (const auto& a : attractors) s += (s.empty() ? "" : ", ") + a.name;

@@ -59,6 +59,9 @@ struct AttractorSet {
   int undecided_samples = 0;   // of which did not settle within the horizon
   // Index of the attractor named name, or -1.
   int Find(const std::string& name) const;
+  // Index of the attractor named name; throws InputError "unknown <role>
+  // attractor 'NAME' (known: ...)" (role: "initial" or "target").
+  int Require(const std::string& name, const std::string& role) const;
   // Names joined by ", " (for messages).
   std::string Names() const;
 };

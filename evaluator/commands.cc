@@ -445,13 +445,8 @@ void RunEpisode(const EpisodeCommand& command, std::ostream& out) {
   const AttractorSet set = Discover(system, command.system);
   EpisodeConfig config = command.episode;
   if (!command.system.domain.empty()) config.domain = ResolveDomain(*system, command.system);
-  config.from = set.Find(command.from);
-  config.to = set.Find(command.to);
-  if (config.from < 0)
-    throw InputError("unknown initial attractor '" + command.from + "' (known: " + set.Names() +
-                     ")");
-  if (config.to < 0)
-    throw InputError("unknown target attractor '" + command.to + "' (known: " + set.Names() + ")");
+  config.from = set.Require(command.from, "initial");
+  config.to = set.Require(command.to, "target");
   Validate(config, *system, set);
   LabelerOptions options;
   options.integrator = LabelerIntegrator(command.system.integrator);

@@ -47,11 +47,8 @@ void Validate(const TrainerConfig& c, const AttractorSet& attractors) {
     if (!(b > 0.0) || !std::isfinite(b))
       throw InputError("bound " + std::to_string(b) + " must be a finite number > 0");
   if (c.episodes < 1) throw InputError("episodes per bound must be >= 1");
-  if (attractors.Find(c.from) < 0)
-    throw InputError("unknown initial attractor '" + c.from + "' (known: " + attractors.Names() +
-                     ")");
-  if (attractors.Find(c.to) < 0)
-    throw InputError("unknown target attractor '" + c.to + "' (known: " + attractors.Names() + ")");
+  attractors.Require(c.from, "initial");
+  attractors.Require(c.to, "target");
   if (c.from == c.to) throw InputError("initial and target attractor are the same");
   if (!(c.updates_per_step > 0.0) || !std::isfinite(c.updates_per_step))
     throw InputError("updates_per_step must be > 0");

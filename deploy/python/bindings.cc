@@ -106,12 +106,8 @@ class PyVectorEnv {
     Validate(c, *sys);
     basins_ = std::make_unique<RewardBasins>(PrepareRewardBasins(sc, basin_model));
     const AttractorSet& set = basins_->classifier->attractors();
-    ep.from = set.Find(source);
-    ep.to = set.Find(target);
-    if (ep.from < 0)
-      throw InputError("unknown initial attractor '" + source + "' (known: " + set.Names() + ")");
-    if (ep.to < 0)
-      throw InputError("unknown target attractor '" + target + "' (known: " + set.Names() + ")");
+    ep.from = set.Require(source, "initial");
+    ep.to = set.Require(target, "target");
     Validate(ep, *sys, set);
     for (const Attractor& a : set.attractors) names_.push_back(a.name);
     variables_ = sys->Variables();

@@ -11,8 +11,10 @@ foreach(name vector_env train exported_policy)
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(python.${name} PROPERTIES
     FIXTURES_REQUIRED basin_model TIMEOUT 300
-    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;ATTRACTOR_TEST_SOURCE=${PROJECT_SOURCE_DIR};ATTRACTOR_TEST_BIN=${CMAKE_BINARY_DIR}/bin;ATTRACTOR_TEST_BASINS=${CMAKE_BINARY_DIR}/tests/learner/basins.pb")
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;ATTRACTOR_TEST_SOURCE=${PROJECT_SOURCE_DIR};ATTRACTOR_TEST_BIN=${CMAKE_BINARY_DIR}/bin;ATTRACTOR_TEST_BASINS=${CMAKE_BINARY_DIR}/tests/learner/basins.pb;ATTRACTOR_TEST_DOUBLE_WELL=${CMAKE_BINARY_DIR}/tests/examples/double-well.pb")
 endforeach()
+# The system-file case uses the double-well example's model.
+set_tests_properties(python.vector_env PROPERTIES FIXTURES_REQUIRED "basin_model;double_well_model")
 
 # The shipped example (deploy/python/examples/switch.py) trains, replays a
 # switch and writes its figure.

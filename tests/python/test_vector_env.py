@@ -1,6 +1,7 @@
 """VectorEnv: shapes, autoreset, seeds, constraints, bad input, the GIL, and
 rollouts equal to the C++ rollout worker's bit for bit."""
 
+import os
 import subprocess
 import threading
 import time
@@ -201,3 +202,19 @@ def test_rollout_equals_cpp_bit_for_bit(basins, bin_dir, tmp_path, what):
     for e in range(n):
         for key in ("obs", "action", "reward", "final", "reached"):
             assert py[e][key] == cpp[e][key], (e, key)
+
+
+def test_system_file(source_dir):
+    system = f"{source_dir}/deploy/systems/double-well.toml"
+    model = os.environ["ATTRACTOR_TEST_DOUBLE_WELL"]
+    env = ats.VectorEnv(system, num_envs=4, bound=0.5, source="A1", target="A2", seed=2,
+                        basin_model=model)
+    assert env.attractor_names == ["A1", "A2"] and env.observation_names == ["x", "v", "phi"]
+    obs, _ = env.reset()
+    assert obs.shape == (4, 3)
+    obs, reward, *_ = env.step(np.full(4, 0.5))
+    assert np.all(reward <= 0.0)
+    # The model was made for gamma = 0.2: refused for another value, naming it.
+    with pytest.raises(ValueError, match="gamma"):
+        ats.VectorEnv(system, num_envs=1, bound=0.5, source="A1", target="A2",
+                      params={"gamma": 0.25}, basin_model=model)
