@@ -12,20 +12,12 @@
 #include "common/errors.h"
 #include "common/proto_convert.h"
 #include "common/systems.h"
+#include "testing/error_of.h"
 
 namespace attractor {
 namespace {
 
-// Message of the InputError f throws ("" if none).
-template <typename F>
-std::string ErrorOf(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing::ErrorOf;
 
 class ModelFile : public ::testing::Test {
  protected:

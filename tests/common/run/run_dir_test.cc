@@ -12,6 +12,7 @@
 #include "common/errors.h"
 #include "common/policy/network_proto.h"
 #include "common/systems.h"
+#include "testing/error_of.h"
 
 namespace attractor {
 namespace {
@@ -138,16 +139,7 @@ std::string WritePolicy(const std::string& dir, const std::vector<int>& sizes) {
   return path;
 }
 
-// The InputError message of f, or "" if it does not throw.
-template <class F>
-std::string ErrorOf(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing::ErrorOf;
 
 TEST(RunDir, LoadPolicyForChecksWidthAndTheRunsSystem) {
   const SystemPtr duffing = MakeSystem("duffing");
