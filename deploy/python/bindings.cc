@@ -54,7 +54,8 @@ Array Checked(const py::array& arr, const char* what, py::ssize_t rows, py::ssiz
                   (rows < 0 && arr.ndim() == 2 && arr.shape(1) == cols);
   if (!ok) {
     std::string shape = "(";
-    for (py::ssize_t d = 0; d < arr.ndim(); ++d) shape += (d ? ", " : "") + std::to_string(arr.shape(d));
+    for (py::ssize_t d = 0; d < arr.ndim(); ++d)
+      shape += (d ? ", " : "") + std::to_string(arr.shape(d));
     shape += arr.ndim() == 1 ? ",)" : ")";
     const std::string n = rows < 0 ? "n" : std::to_string(rows);
     throw py::value_error(std::string(what) + ": expected shape (" + n +
@@ -110,12 +111,10 @@ class PyVectorEnv {
     ep.to = set.Require(target, "target");
     Validate(ep, *sys, set);
     for (const Attractor& a : set.attractors) names_.push_back(a.name);
-    variables_ = sys->Variables();
     for (const Interval& iv : ep.domain) obs_names_.push_back(iv.name);
-    env_ = std::make_unique<VectorEnv>(sys, basins_->For(ep.reward), ep, n, seed,
-                                       autoreset == "next-step" ? AutoReset::kNextStep
-                                                                : AutoReset::kDisabled,
-                                       sc.integrator);
+    env_ = std::make_unique<VectorEnv>(
+        sys, basins_->For(ep.reward), ep, n, seed,
+        autoreset == "next-step" ? AutoReset::kNextStep : AutoReset::kDisabled, sc.integrator);
   }
 
   py::tuple Reset(std::optional<uint64_t> seed) {
@@ -184,7 +183,7 @@ class PyVectorEnv {
 
   std::unique_ptr<RewardBasins> basins_;
   std::unique_ptr<VectorEnv> env_;
-  std::vector<std::string> names_, variables_, obs_names_;
+  std::vector<std::string> names_, obs_names_;
 };
 
 // A basin model file and its classifier.
@@ -256,8 +255,9 @@ class PyPolicy {
 };
 
 // Ground-truth labels of states (n x ObsDim) of a system.
-py::array_t<int> GroundTruthLabels(const std::string& system, const std::map<std::string, double>& params,
-                       const py::array& states) {
+py::array_t<int> GroundTruthLabels(const std::string& system,
+                                   const std::map<std::string, double>& params,
+                                   const py::array& states) {
   const SystemConfig sc = SystemOf(system, params);
   SystemPtr sys = BuildSystem(sc);
   const int d = sys->ObsDim();
@@ -327,7 +327,8 @@ py::tuple RunLearner(const std::vector<std::string>& args) {
   {
     py::gil_scoped_release release;
     std::lock_guard lock(mutex);
-    struct sigaction old_int {}, old_term {};
+    struct sigaction old_int {
+    }, old_term{};
     sigaction(SIGINT, nullptr, &old_int);
     sigaction(SIGTERM, nullptr, &old_term);
     cli::ClearStopFlag();
@@ -380,7 +381,8 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("domain",
                              [](const PyVectorEnv& e) {
                                std::vector<std::pair<double, double>> d;
-                               for (const Interval& iv : e.config().domain) d.emplace_back(iv.lo, iv.hi);
+                               for (const Interval& iv : e.config().domain)
+                                 d.emplace_back(iv.lo, iv.hi);
                                return d;
                              })
       .def_property_readonly("attractor_names", &PyVectorEnv::attractor_names)
@@ -408,7 +410,8 @@ PYBIND11_MODULE(_core, m) {
   m.def("policy_file_bound", [](const std::string& path) {
     const std::optional<double> bound = PolicyFileBound(path);
     if (!bound)
-      throw InputError("'" + path + "': no bound in the file name (policy-F<bound>.pb); give bound=");
+      throw InputError("'" + path +
+                       "': no bound in the file name (policy-F<bound>.pb); give bound=");
     return *bound;
   });
   m.def("label", &GroundTruthLabels, py::arg("system"), py::arg("params"), py::arg("states"));
