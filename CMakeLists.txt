@@ -47,6 +47,9 @@ find_package(fastrtps 2.9 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
+# DDS Security's credential checks (common/dds/participant.cc); libfastrtps
+# links the same libcrypto.
+find_package(OpenSSL 3 REQUIRED)
 # The Python module and its tests: Debian's Python (/usr/bin/python3, whose
 # numpy, pytest and pybind11 deploy/install-deps installs) unless
 # -DPython3_EXECUTABLE says otherwise.

@@ -293,6 +293,8 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
                    attractor::RewardBasins& basins) {
   using namespace attractor;
   learner::TrainerConfig& config = c.config;
+  if (c.dds.participant.identity.empty()) c.dds.participant.identity = "learner";
+  dds::CheckSecurityFiles(c.dds.participant);  // before the run directory is touched
   if (config.algo == "cem" && config.cem.start != "basin")
     throw InputError("--cem-start " + config.cem.start +
                      " is in-process only (actors sample the basin)");

@@ -45,6 +45,15 @@ inline CLI::Option* AddParticipantFlags(CLI::App* app, ParticipantOptions& p,
           ->type_name("ADDR");
   servers->needs(iface);
   iface->needs(servers);
+  CLI::Option* security =
+      app->add_option("--dds-security", p.security_dir,
+                      "DDS Security credentials (deploy/security init DIR): authenticate, "
+                      "access-control and encrypt this participant (README 'DDS Security')")
+          ->type_name("DIR");
+  app->add_option("--dds-identity", p.identity,
+                  "with --dds-security: the identity in DIR to use (default: this process's "
+                  "role: learner, evaluator, actor-<id>)")
+      ->needs(security);
   return run_id;
 }
 

@@ -14,6 +14,9 @@
 #include <tuple>
 #include <utility>
 
+#include <openssl/pem.h>
+#include <openssl/x509.h>
+
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/common/Locator.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
@@ -367,6 +370,80 @@ fdds::Topic* Participant::TopicFor(pb::PayloadKind kind) {
   return topic;
 }
 
+namespace {
+
+// security_dir/name.
+std::string SecurityFile(const ParticipantOptions& o, const std::string& name) {
+  return (std::filesystem::path(o.security_dir) / name).string();
+}
+
+// The builtin plugins' properties (Fast DDS 2.9 "Security" documentation).
+void AddSecurityProperties(const ParticipantOptions& o, fdds::DomainParticipantQos& qos) {
+  auto& props = qos.properties().properties();
+  auto file = [&](const std::string& name) {
+    return "file://" + std::filesystem::absolute(SecurityFile(o, name)).string();
+  };
+  const std::string id = o.identity + "/";
+  props.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file("ca.pem"));
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file(id + "cert.pem"));
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file(id + "key.pem"));
+  props.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+  props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file("ca.pem"));
+  props.emplace_back("dds.sec.access.builtin.Access-Permissions.governance",
+                     file("governance.smime"));
+  props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions",
+                     file("permissions.smime"));
+  props.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
+// The PEM object of a file (X509 or private key), or InputError naming it.
+template <class T, class Read, class Free>
+std::unique_ptr<T, Free> ReadPem(const std::string& path, Read read, Free free_fn,
+                                 const char* what) {
+  std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "r"), std::fclose);
+  if (!f) throw InputError("DDS security: cannot read '" + path + "'");
+  T* object = read(f.get(), nullptr, nullptr, nullptr);
+  if (object == nullptr)
+    throw InputError("DDS security: '" + path + "' holds no PEM " + what);
+  return std::unique_ptr<T, Free>(object, free_fn);
+}
+
+}  // namespace
+
+void CheckSecurityFiles(const ParticipantOptions& o) {
+  if (o.security_dir.empty()) return;
+  if (o.identity.empty()) throw InputError("DDS security: no identity given for this process");
+  for (const char* name : {"ca.pem", "governance.smime", "permissions.smime"}) {
+    const std::string path = SecurityFile(o, name);
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec))
+      throw InputError("DDS security: '" + path + "' is missing (deploy/security init " +
+                       o.security_dir + " makes it)");
+  }
+  const std::string cert_path = SecurityFile(o, o.identity + "/cert.pem");
+  const std::string key_path = SecurityFile(o, o.identity + "/key.pem");
+  for (const std::string& path : {cert_path, key_path}) {
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec))
+      throw InputError("DDS security: '" + path + "' is missing (identity '" + o.identity +
+                       "'; deploy/security add-actor adds an actor's)");
+  }
+  auto ca = ReadPem<X509>(SecurityFile(o, "ca.pem"), PEM_read_X509, X509_free, "certificate");
+  auto cert = ReadPem<X509>(cert_path, PEM_read_X509, X509_free, "certificate");
+  auto key = ReadPem<EVP_PKEY>(key_path, PEM_read_PrivateKey, EVP_PKEY_free, "private key");
+  if (X509_cmp_current_time(X509_get0_notAfter(cert.get())) <= 0)
+    throw InputError("DDS security: '" + cert_path + "' has expired");
+  if (X509_cmp_current_time(X509_get0_notBefore(cert.get())) >= 0)
+    throw InputError("DDS security: '" + cert_path + "' is not valid yet");
+  EVP_PKEY* ca_key = X509_get0_pubkey(ca.get());
+  if (ca_key == nullptr || X509_verify(cert.get(), ca_key) != 1)
+    throw InputError("DDS security: '" + cert_path + "' is not signed by '" +
+                     SecurityFile(o, "ca.pem") + "'");
+  if (X509_check_private_key(cert.get(), key.get()) != 1)
+    throw InputError("DDS security: '" + key_path + "' does not match '" + cert_path + "'");
+}
+
 std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) {
   if (options.run_id.empty()) throw InputError("DDS: empty run id");
   if (options.domain_id > kMaxDomainId)
@@ -398,6 +475,11 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
     qos = LoopbackQos(options);
   } else {
     qos = ProfileQos(options);
+  }
+
+  if (!options.security_dir.empty()) {
+    CheckSecurityFiles(options);
+    AddSecurityProperties(options, qos);
   }
 
   std::shared_ptr<Participant> p(new Participant());

@@ -64,7 +64,22 @@ struct ParticipantOptions {
   // With discovery_servers (and only then, required): the IPv4 address of
   // this host that the participant uses and announces instead of 127.0.0.1.
   std::string interface_address;
+  // DDS Security (deploy/security): not empty, the participant authenticates
+  // with PKI-DH as security_dir/<identity>/{cert.pem,key.pem} (CA
+  // security_dir/ca.pem), is access-controlled by security_dir/
+  // governance.smime and permissions.smime, and encrypts with AES-GCM-GMAC;
+  // peers without credentials of the same CA see nothing of it. Empty: no
+  // security.
+  std::string security_dir;
+  std::string identity;  // with security_dir: learner, evaluator, actor-K
 };
+
+// The files a secured participant of options needs, checked before any DDS
+// entity exists: each must be a readable regular file, the identity's
+// certificate must be signed by ca.pem and within its validity period, and
+// the key must match the certificate. Throws InputError, one line naming the
+// file and what is wrong. Does nothing when options.security_dir is empty.
+void CheckSecurityFiles(const ParticipantOptions& options);
 
 // One discovery server of ParticipantOptions::discovery_servers.
 struct DiscoveryServer {

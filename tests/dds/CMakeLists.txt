@@ -24,3 +24,15 @@ add_test(NAME dds.zero_packets_off_loopback
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/zero_packets_test.sh $<TARGET_FILE:dds_test>)
 set_tests_properties(dds.zero_packets_off_loopback PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
                      LABELS netns RUN_SERIAL TRUE)
+
+# DDS Security with real learner, actor and evaluator processes and
+# deploy/security's credentials (README "DDS Security").
+foreach(case secured_run no_credentials access_control bad_files tool)
+  add_test(NAME security.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_test.sh
+                   ${PROJECT_SOURCE_DIR}/deploy/security $<TARGET_FILE:attractor-learner>
+                   $<TARGET_FILE:attractor-actor> $<TARGET_FILE:attractor-evaluator>
+                   ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
+  set_tests_properties(security.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 150
+                       LABELS security)
+endforeach()
