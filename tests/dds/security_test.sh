@@ -16,6 +16,8 @@
 #                    an expired certificate, a certificate of another CA, an
 #                    unknown identity: one line naming the file, exit 2, no run
 #                    directory made
+#   deploy_train     deploy/train --secure (CEM, F = 4): the run's credentials in
+#                    <run dir>/security, the run completes with >= 90% verified
 #   tool             deploy/security: init refuses an existing folder; add-actor
 #                    adds an identity and re-signs the permissions; bad options
 # Every process started here is killed on exit; each case is bounded (100 s).
@@ -176,10 +178,23 @@ case $case in
     [[ ! -e $tmp/never ]] || fail "the evaluator made its run directory"
     ;;
 
+  deploy_train)
+    ATTRACTOR_TRAIN_SET_UP=1 ATTRACTOR_BUILD_DIR="$(dirname "$(dirname "$learner")")" \
+      timeout 120 "$(dirname "$security")/train" --secure --algo cem --bounds 4 --episodes 10 \
+      --basin-model "$model" --run-dir "$tmp/run" >"$tmp/train.log" 2>&1 ||
+      fail "deploy/train --secure failed: $(tail -n 5 "$tmp/train.log")"
+    grep -q "DDS Security: $tmp/run/security" "$tmp/train.log" || fail "not announced as secured"
+    [[ -s $tmp/run/security/actor/cert.pem && -s $tmp/run/security/permissions.smime ]] ||
+      fail "no credentials in the run directory"
+    jq -e '.stages[0].verified_success >= 0.9' "$tmp/run/summary.json" >/dev/null ||
+      fail "verified success: $(jq -c '.stages' "$tmp/run/summary.json")"
+    echo "deploy/train --secure: verified $(jq '.stages[0].verified_success' "$tmp/run/summary.json")"
+    ;;
+
   tool)
     expect_bad_input "'$tmp/creds' exists; credentials are never overwritten" \
       "$security" init "$tmp/creds"
-    expect_bad_input "--actors must be in \[1, 1000\]" "$security" init "$tmp/x" --actors 0
+    expect_bad_input "--actors must be in \[0, 1000\]" "$security" init "$tmp/x" --actors 1001
     expect_bad_input "holds no CA" "$security" add-actor "$tmp/nothing" 3
     before=$(md5sum <"$tmp/creds/permissions.smime")
     "$security" add-actor "$tmp/creds" 5
