@@ -48,8 +48,12 @@ class Actor {
       while (auto r = policy_reader_.TryPop())
         if (Apply(*r)) return ActorExit::kFinal;
       if (Since(last_new_version_) > options_.idle_timeout) {
+        std::string rejected;
+        if (policy_reader_.Rejected() > 0)
+          rejected = "; " + std::to_string(policy_reader_.Rejected()) +
+                     " policy samples rejected, the last " + policy_reader_.LastRejection();
         Log("no new policy for " + std::to_string(options_.idle_timeout) + " s: exiting (" +
-            policy_reader_.Status() + ")");
+            policy_reader_.Status() + rejected + ")");
         return policy_ ? ActorExit::kIdle : ActorExit::kNoLearner;
       }
       if (!policy_ || AtLimit()) {
@@ -197,11 +201,45 @@ ActorExit RunActorLoop(SystemPtr system, RewardBasins& basins, const ActorOption
   return actor.Run(stop);
 }
 
+// Why an actor cannot act with a snapshot ("" if it can): another system or
+// parameters, a network it cannot load (sizes, non-finite weights) or of
+// another observation width, an episode it cannot run; final snapshots too
+// (the learner's final is its last snapshot, flagged). The Policy reader
+// rejects and counts such samples, so a forged or foreign one is ignored
+// instead of ending the actor.
+std::string CheckSnapshot(const pb::PolicySnapshot& s, const DynamicalSystem& system,
+                          const pb::SystemSpec& expected, const AttractorSet& attractors) {
+  try {
+    CheckSameSystem(expected, s.system());
+    Domain domain;
+    SystemFromProto(s.system(), &domain);
+    const Mlp net = MlpFromProto(s.actor());
+    if (net.input_size() != system.ObsDim() || net.output_size() != 1)
+      return "policy network " + network_params::SizesText(net.sizes()) + " does not take " +
+             std::to_string(system.ObsDim()) + " observations to 1 action";
+    Validate(FromProto(s.episode(), attractors, domain), system, attractors);
+  } catch (const InputError& e) {
+    return std::string("policy: ") + e.what();
+  }
+  return "";
+}
+
 ActorExit RunActor(SystemPtr system, RewardBasins& basins, const ActorOptions& options,
                    std::ostream* log, ActorStats* stats, const std::atomic<bool>* stop) {
   Validate(options);
   auto participant = dds::MakeParticipant(options.participant);
-  dds::DdsInbox<pb::PolicySnapshot> policies(participant, pb::PAYLOAD_KIND_POLICY);
+  dds::ReaderOptions checks;
+  checks.validate = [&system = *system, expected = ToProto(*system, system->DefaultDomain()),
+                     &attractors = basins.classifier->attractors()](
+                        const dds::Envelope&, const google::protobuf::Message& body,
+                        std::string* why) {
+    const std::string bad =
+        CheckSnapshot(static_cast<const pb::PolicySnapshot&>(body), system, expected, attractors);
+    if (!bad.empty() && why) *why = bad;
+    return bad.empty();
+  };
+  dds::DdsInbox<pb::PolicySnapshot> policies(participant, pb::PAYLOAD_KIND_POLICY,
+                                             std::move(checks));
   dds::DdsOutbox<pb::Trajectory> trajectories(participant, pb::PAYLOAD_KIND_TRAJECTORY,
                                               dds::WriterOptions{.sender_id = options.actor_id});
   const SteadyClock clock;

@@ -27,7 +27,7 @@ set_tests_properties(dds.zero_packets_off_loopback PROPERTIES TIMEOUT 180 SKIP_R
 
 # DDS Security with real learner, actor and evaluator processes and
 # deploy/security's credentials (README "DDS Security").
-foreach(case secured_run no_credentials access_control bad_files deploy_train tool)
+foreach(case secured_run no_credentials access_control bad_files foreign_policy deploy_train tool)
   add_test(NAME security.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_test.sh
                    ${PROJECT_SOURCE_DIR}/deploy/security $<TARGET_FILE:attractor-learner>

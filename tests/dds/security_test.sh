@@ -16,6 +16,11 @@
 #                    an expired certificate, a certificate of another CA, an
 #                    unknown identity: one line naming the file, exit 2, no run
 #                    directory made
+#   foreign_policy   (defence in depth, no security) a learner of another system
+#                    (delta = 0.12) publishes to an actor of the default one: the
+#                    actor's Policy reader rejects every snapshot, the final one
+#                    too, names the reason and the peer, and the actor idles out
+#                    (exit 1, restartable) instead of exiting 2 or taking a final
 #   deploy_train     deploy/train --secure (CEM, F = 4): the run's credentials in
 #                    <run dir>/security, the run completes with >= 90% verified
 #   tool             deploy/security: init refuses an existing folder; add-actor
@@ -176,6 +181,23 @@ case $case in
     expect_bad_input "'$e/actor-0/cert.pem' has expired" "$evaluator" run "${common[@]}" \
       --dds-security "$e" --dds-identity actor-0 --run-dir "$tmp/never"
     [[ ! -e $tmp/never ]] || fail "the evaluator made its run directory"
+    ;;
+
+  foreign_policy)
+    "$evaluator" basins build --param delta=0.12 --classifier truth --no-progress \
+      --out "$tmp/other.pb" >/dev/null 2>"$tmp/build.log" || fail "no model for delta = 0.12"
+    "$learner" "${common[@]/$model/$tmp/other.pb}" --param delta=0.12 --idle-timeout 6 \
+      --algo cem --bounds 4 --episodes 2 --run-dir "$tmp/run" >/dev/null 2>"$tmp/learner.log" &
+    learner_pid=$!
+    pids+=("$learner_pid")
+    rc=0
+    timeout 60 "$actor" "${common[@]}" --idle-timeout 8 --actor-id 0 --envs 4 \
+      2>"$tmp/actor.log" || rc=$?
+    ((rc == 1)) || fail "the actor exited $rc, expected 1 (idle)"
+    grep -q "policy samples rejected, the last from 'attractor-learner'.*made for delta=0.12" \
+      "$tmp/actor.log" || fail "no rejection named: $(tail -n 3 "$tmp/actor.log")"
+    ! grep -q "final policy" "$tmp/actor.log" || fail "the actor took the foreign final"
+    grep -o '[0-9]* policy samples rejected' "$tmp/actor.log"
     ;;
 
   deploy_train)
