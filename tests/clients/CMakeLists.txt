@@ -1,0 +1,36 @@
+# A third-party DDS client (issue #21): its own `fastddsgen -cs` generation of
+# idl/attractor.idl in this build directory and a small program on those types
+# (plus libprotobuf and the generated attractor.pb.* to decode bodies), not
+# the project's DDS library. Generated code does not get the project's warnings.
+find_program(FASTDDSGEN_EXECUTABLE fastddsgen REQUIRED)
+set(_client_gen_dir ${CMAKE_CURRENT_BINARY_DIR}/client_gen)
+set(_client_gen_files
+    ${_client_gen_dir}/attractor.h
+    ${_client_gen_dir}/attractor.cxx
+    ${_client_gen_dir}/attractorPubSubTypes.h
+    ${_client_gen_dir}/attractorPubSubTypes.cxx)
+add_custom_command(
+  OUTPUT ${_client_gen_files}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${_client_gen_dir}
+  COMMAND ${FASTDDSGEN_EXECUTABLE} -cs -replace -d ${_client_gen_dir}
+          ${PROJECT_SOURCE_DIR}/idl/attractor.idl
+  DEPENDS ${PROJECT_SOURCE_DIR}/idl/attractor.idl
+  COMMENT "fastddsgen -cs attractor.idl (third-party client)"
+  VERBATIM)
+add_library(third_party_client_types STATIC ${_client_gen_files})
+target_include_directories(third_party_client_types PUBLIC ${_client_gen_dir})
+target_link_libraries(third_party_client_types PUBLIC fastrtps fastcdr)
+
+add_executable(third-party-client third_party_client.cc)
+target_link_libraries(third-party-client PRIVATE third_party_client_types attractor_proto
+                      attractor_warnings)
+
+# The client against a short real local run (learner, actor, evaluator) through
+# the shipped profile deploy/dds/client-profile.xml.
+add_test(NAME clients.third_party_client
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/third_party_client_test.sh
+                 $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                 $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb
+                 $<TARGET_FILE:third-party-client> ${PROJECT_SOURCE_DIR}/deploy/dds/client-profile.xml)
+set_tests_properties(clients.third_party_client PROPERTIES FIXTURES_REQUIRED basin_model
+                     TIMEOUT 150 LABELS clients)

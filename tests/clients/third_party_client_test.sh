@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# A third-party client (tests/clients/third_party_client.cc: its own fastddsgen
+# types, not the project's DDS library) in a short real local run:
+#   third_party_client_test.sh LEARNER ACTOR EVALUATOR MODEL CLIENT PROFILE
+# The shipped profile (PROFILE, deploy/dds/client-profile.xml) gets the run id
+# by its documented edit (ATTRACTOR_RUN_ID -> run id). The client starts first,
+# then the evaluator, a CEM learner (F = 4, 8 episodes) and one actor. Asserted:
+# - the client received Policy samples, every one with payload_kind 1, schema
+#   version 1, the run id and a body that parses as PolicySnapshot with a
+#   consistent actor network (checked by the client, reported as bad=0), and
+#   the final one;
+# - its 5 malformed Trajectory envelopes were acknowledged, and the learner
+#   rejected and counted exactly those (dds.json rejected == 5), naming the peer
+#   'third-party-client' in its log;
+# - learner, evaluator and client exit 0.
+# Bounded: a 100 s deadline for the whole case (CTest's TIMEOUT is 150 s); every
+# process started here is killed on exit, also on failure. Every participant is
+# loopback-only (the project's defaults and the shipped profile).
+set -euo pipefail
+learner=$1 actor=$2 evaluator=$3 model=$4 client=$5 profile=$6
+domain=$(($$ % 200 + 10))
+run_id="clients-$$"
+malformed=5
+tmp=$(mktemp -d)
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+fail() {
+  echo "FAIL: $*" >&2
+  for f in "$tmp"/*.log "$tmp"/*.out; do [[ -e $f ]] && { echo "--- $f" >&2; tail -n 20 "$f" >&2; }; done
+  exit 1
+}
+
+deadline=$((SECONDS + 100))
+wait_exit() {  # NAME PID: the process's exit status must be 0, before the deadline
+  while kill -0 "$2" 2>/dev/null; do
+    ((SECONDS < deadline)) || fail "the $1 still runs after 100 s"
+    sleep 0.1
+  done
+  local rc=0
+  wait "$2" || rc=$?
+  ((rc == 0)) || fail "$1 exited with $rc"
+}
+
+# The documented edit of the shipped profile: the partition is the run id.
+sed "s/ATTRACTOR_RUN_ID/$run_id/g" "$profile" >"$tmp/client-profile.xml"
+grep -q "<name>$run_id</name>" "$tmp/client-profile.xml" || fail "the profile has no ATTRACTOR_RUN_ID partition to set"
+! grep -q ATTRACTOR_RUN_ID "$tmp/client-profile.xml" || fail "ATTRACTOR_RUN_ID left in the profile"
+
+"$client" "$tmp/client-profile.xml" "$domain" "$run_id" "$malformed" 90 \
+  >"$tmp/client.out" 2>"$tmp/client.log" &
+client_pid=$!
+pids+=("$client_pid")
+
+common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20)
+"$evaluator" run "${common[@]}" --eval-rollouts 10 --run-dir "$tmp/run" \
+  >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
+evaluator_pid=$!
+pids+=("$evaluator_pid")
+"$learner" "${common[@]}" --algo cem --bounds 4 --episodes 8 --seed 1 --run-dir "$tmp/run" \
+  >"$tmp/learner.out" 2>"$tmp/learner.log" &
+learner_pid=$!
+pids+=("$learner_pid")
+"$actor" "${common[@]}" --actor-id 0 --envs 15 --seed 1 2>"$tmp/actor0.log" &
+pids+=($!)
+
+wait_exit learner "$learner_pid"
+wait_exit evaluator "$evaluator_pid"
+wait_exit client "$client_pid"
+cat "$tmp/client.out"
+
+# What the client decoded (its own report, stdout).
+policy=$(grep '^policy ' "$tmp/client.out") || fail "no policy line from the client"
+field() { sed -n "s/.* $1=\([^ ]*\).*/\1/p" <<<"$policy"; }
+samples=$(field samples) layers=$(field layers) body=$(field body_bytes)
+((samples >= 1)) || fail "the client received no Policy sample"
+[[ $(field bad) == 0 ]] || fail "the client got $(field bad) Policy samples that did not decode"
+[[ $(field final) == 1 ]] || fail "the client did not receive the final policy"
+[[ $(field kind) == 1 && $(field schema) == 1 ]] || fail "unexpected payload kind / schema version"
+[[ $layers =~ ^[0-9]+(,[0-9]+)+,1$ ]] || fail "actor network $layers: expected input,...,1"
+((body > 1000)) || fail "Policy body of only $body bytes"
+grep -q '^trajectory malformed_sent=5 acknowledged=1$' "$tmp/client.out" ||
+  fail "the client's malformed trajectories were not all sent and acknowledged"
+
+# The learner rejected and counted exactly the client's samples (dds.json).
+rejected=$(jq -e .rejected "$tmp/run/dds.json") || fail "dds.json has no rejected count"
+max_actors=$(jq -e .max_actors "$tmp/run/dds.json") || fail "dds.json has no max_actors"
+echo "client: $samples policies ($body body bytes, actor $layers); learner rejected $rejected of $malformed; dds.json max_actors $max_actors"
+((rejected == malformed)) || fail "the learner rejected $rejected, expected the client's $malformed"
+# The peer and the reason are only in the learner's log (no run file names them).
+grep -q "ignoring samples from peer 'third-party-client'.*does not parse" "$tmp/learner.log" ||
+  fail "the learner's log does not name 'third-party-client' with 'does not parse'"
