@@ -34,3 +34,16 @@ add_test(NAME clients.third_party_client
                  $<TARGET_FILE:third-party-client> ${PROJECT_SOURCE_DIR}/deploy/dds/client-profile.xml)
 set_tests_properties(clients.third_party_client PROPERTIES FIXTURES_REQUIRED basin_model
                      TIMEOUT 150 LABELS clients)
+
+# The same run inside a network namespace whose only exit leads to a sink
+# namespace (tests/dds/zero_packets_test.sh): the client, learner, actor and
+# evaluator send it zero packets (needs root and iproute2; skipped otherwise).
+# Here the client gets the profile through FASTRTPS_DEFAULT_PROFILES_FILE.
+add_test(NAME clients.zero_packets_off_loopback
+         COMMAND bash ${PROJECT_SOURCE_DIR}/tests/dds/zero_packets_test.sh --
+                 env CLIENT_PROFILE_VIA_ENV=1 bash ${CMAKE_CURRENT_SOURCE_DIR}/third_party_client_test.sh
+                 $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                 $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb
+                 $<TARGET_FILE:third-party-client> ${PROJECT_SOURCE_DIR}/deploy/dds/client-profile.xml)
+set_tests_properties(clients.zero_packets_off_loopback PROPERTIES FIXTURES_REQUIRED basin_model
+                     TIMEOUT 180 SKIP_RETURN_CODE 77 LABELS "clients;netns" RUN_SERIAL TRUE)

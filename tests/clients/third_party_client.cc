@@ -7,6 +7,7 @@
 // partition already set to the run id), loaded before the participant exists.
 //
 //   third-party-client PROFILE DOMAIN RUN_ID MALFORMED TIMEOUT_SECONDS
+// (PROFILE "-": the profile comes from FASTRTPS_DEFAULT_PROFILES_FILE.)
 //
 // It reads attractor/Policy until the final snapshot (or the timeout) and
 // checks every sample: header payload_kind 1 and schema version 1, the run id,
@@ -14,9 +15,10 @@
 // whose values fit its layer sizes. Once the learner's Trajectory reader has
 // matched it publishes MALFORMED envelopes on attractor/Trajectory (right
 // header and run id, a body that is not a Trajectory) and waits for their
-// acknowledgment. It prints one line per topic, e.g.
-//   policy samples=12 bad=0 final=1 first_version=1 last_version=11 kind=1 schema=1 body_bytes=69412 layers=2,64,64,1 values=4417
+// acknowledgment. It prints one line per topic, the trajectory line as soon
+// as the acknowledgment came (or at the end if nothing was sent), e.g.
 //   trajectory malformed_sent=5 acknowledged=1
+//   policy samples=9 bad=0 final=1 first_version=0 last_version=8 kind=1 schema=1 body_bytes=18209 layers=3,64,64,1 values=4481
 // Exit status: 0 when at least one good policy, the final one, no bad one
 // arrived and every malformed sample was acknowledged; 1 otherwise; 2 on bad
 // arguments or DDS setup errors.
@@ -81,9 +83,10 @@ int main(int argc, char** argv) {
   const int malformed = std::atoi(argv[4]);
   const double timeout_seconds = std::atof(argv[5]);
 
-  // The profile first: no participant may exist with Fast DDS's multicast defaults.
+  // The profile first: no participant may exist with Fast DDS's multicast
+  // defaults. PROFILE "-": Fast DDS loaded it from FASTRTPS_DEFAULT_PROFILES_FILE.
   auto* factory = fdds::DomainParticipantFactory::get_instance();
-  if (factory->load_XML_profiles_file(profile) != ReturnCode_t::RETCODE_OK)
+  if (profile != "-" && factory->load_XML_profiles_file(profile) != ReturnCode_t::RETCODE_OK)
     return SetupError("cannot load profile " + profile);
   fdds::DomainParticipant* participant =
       factory->create_participant_with_profile(domain, "attractor_client");
@@ -137,6 +140,9 @@ int main(int argc, char** argv) {
       }
       acknowledged = trajectory_writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10)) ==
                      ReturnCode_t::RETCODE_OK;
+      // At once: the test starts the actors only after this line.
+      std::printf("trajectory malformed_sent=%d acknowledged=%d\n", sent, acknowledged ? 1 : 0);
+      std::fflush(stdout);
     }
 
     // Every Policy sample: header, run id, body.
@@ -182,7 +188,7 @@ int main(int argc, char** argv) {
               samples, bad, final_seen ? 1 : 0, static_cast<unsigned long long>(first_version),
               static_cast<unsigned long long>(last_version), kPayloadPolicy, kSchemaVersion,
               body_bytes, layers.empty() ? "-" : layers.c_str(), value_count);
-  std::printf("trajectory malformed_sent=%d acknowledged=%d\n", sent, acknowledged ? 1 : 0);
+  if (sent == 0) std::printf("trajectory malformed_sent=0 acknowledged=%d\n", acknowledged ? 1 : 0);
   std::fflush(stdout);
   if (bad > 0) std::fprintf(stderr, "third-party-client: bad policy sample: %s\n", first_bad.c_str());
 

@@ -4,7 +4,8 @@
 #   third_party_client_test.sh LEARNER ACTOR EVALUATOR MODEL CLIENT PROFILE
 # The shipped profile (PROFILE, deploy/dds/client-profile.xml) gets the run id
 # by its documented edit (ATTRACTOR_RUN_ID -> run id). The client starts first,
-# then the evaluator, a CEM learner (F = 4, 8 episodes) and one actor. Asserted:
+# then the evaluator and a CEM learner (F = 4, 8 episodes); one actor starts
+# once the client's malformed samples are acknowledged. Asserted:
 # - the client received Policy samples, every one with payload_kind 1, schema
 #   version 1, the run id and a body that parses as PolicySnapshot with a
 #   consistent actor network (checked by the client, reported as bad=0), and
@@ -13,6 +14,8 @@
 #   rejected and counted exactly those (dds.json rejected == 5), naming the peer
 #   'third-party-client' in its log;
 # - learner, evaluator and client exit 0.
+# CLIENT_PROFILE_VIA_ENV=1: the client gets the profile through
+# FASTRTPS_DEFAULT_PROFILES_FILE instead of loading it explicitly.
 # Bounded: a 100 s deadline for the whole case (CTest's TIMEOUT is 150 s); every
 # process started here is killed on exit, also on failure. Every participant is
 # loopback-only (the project's defaults and the shipped profile).
@@ -53,8 +56,15 @@ sed "s/ATTRACTOR_RUN_ID/$run_id/g" "$profile" >"$tmp/client-profile.xml"
 grep -q "<name>$run_id</name>" "$tmp/client-profile.xml" || fail "the profile has no ATTRACTOR_RUN_ID partition to set"
 ! grep -q ATTRACTOR_RUN_ID "$tmp/client-profile.xml" || fail "ATTRACTOR_RUN_ID left in the profile"
 
-"$client" "$tmp/client-profile.xml" "$domain" "$run_id" "$malformed" 90 \
-  >"$tmp/client.out" 2>"$tmp/client.log" &
+# The client loads the profile itself, or (CLIENT_PROFILE_VIA_ENV=1) Fast DDS
+# loads it from FASTRTPS_DEFAULT_PROFILES_FILE, set for the client only.
+if [[ ${CLIENT_PROFILE_VIA_ENV:-0} == 1 ]]; then
+  FASTRTPS_DEFAULT_PROFILES_FILE=$tmp/client-profile.xml \
+    "$client" - "$domain" "$run_id" "$malformed" 90 >"$tmp/client.out" 2>"$tmp/client.log" &
+else
+  "$client" "$tmp/client-profile.xml" "$domain" "$run_id" "$malformed" 90 \
+    >"$tmp/client.out" 2>"$tmp/client.log" &
+fi
 client_pid=$!
 pids+=("$client_pid")
 
@@ -67,6 +77,15 @@ pids+=("$evaluator_pid")
   >"$tmp/learner.out" 2>"$tmp/learner.log" &
 learner_pid=$!
 pids+=("$learner_pid")
+# The actor only after the learner acknowledged the client's malformed
+# samples: they sit in the learner's queue before any real trajectory, so the
+# learner pops (and counts) them before it can finish.
+until grep -q '^trajectory ' "$tmp/client.out"; do
+  kill -0 "$client_pid" 2>/dev/null || fail "the client ended before sending its malformed trajectories"
+  kill -0 "$learner_pid" 2>/dev/null || fail "the learner ended before the client sent"
+  ((SECONDS < deadline)) || fail "the client sent nothing in 100 s"
+  sleep 0.1
+done
 "$actor" "${common[@]}" --actor-id 0 --envs 15 --seed 1 2>"$tmp/actor0.log" &
 pids+=($!)
 

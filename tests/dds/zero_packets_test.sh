@@ -10,8 +10,15 @@
 # namespace and checks that the sink counts it, so a zero is a real zero.
 # Everything is created here and removed on exit, also on failure.
 #   zero_packets_test.sh DDS_TEST_BINARY
+#   zero_packets_test.sh -- COMMAND [ARGS...]   the DDS traffic of COMMAND instead
+#                                               (e.g. a whole local run with a client)
 set -euo pipefail
-dds_test=$1
+if [[ $1 == -- ]]; then
+  shift
+  traffic=("$@")
+else
+  traffic=("$1" --gtest_filter='Topics.PolicyReachesReaderAndLateJoinerGetsLatest:Topics.ThousandTrajectoriesInOrderNoneLost:Participant.DefaultAnnouncesLoopbackAndShmOnly:Participant.ProfilesEnvironmentDoesNotChangeDefault')
+fi
 [[ $EUID -eq 0 ]] || { echo "SKIP: needs root for ip netns"; exit 77; }
 command -v ip >/dev/null || { echo "SKIP: needs iproute2"; exit 77; }
 
@@ -54,9 +61,8 @@ control=$(rx)
 ((control > base)) || { echo "FAIL: the sink did not see the control packet ($base -> $control)"; exit 1; }
 
 before=$(rx)
-ip netns exec "$ns" timeout 120 "$dds_test" \
-  --gtest_filter='Topics.PolicyReachesReaderAndLateJoinerGetsLatest:Topics.ThousandTrajectoriesInOrderNoneLost:Participant.DefaultAnnouncesLoopbackAndShmOnly:Participant.ProfilesEnvironmentDoesNotChangeDefault'
+ip netns exec "$ns" timeout 120 "${traffic[@]}"
 settle
 after=$(rx)
 echo "sink packets: control +$((control - base)), during DDS traffic +$((after - before))"
-((after == before)) || { echo "FAIL: default participants sent $((after - before)) packets off loopback"; exit 1; }
+((after == before)) || { echo "FAIL: the participants sent $((after - before)) packets off loopback"; exit 1; }
