@@ -47,3 +47,15 @@ add_test(NAME clients.zero_packets_off_loopback
                  $<TARGET_FILE:third-party-client> ${PROJECT_SOURCE_DIR}/deploy/dds/client-profile.xml)
 set_tests_properties(clients.zero_packets_off_loopback PROPERTIES FIXTURES_REQUIRED basin_model
                      TIMEOUT 180 SKIP_RETURN_CODE 77 LABELS "clients;netns" RUN_SERIAL TRUE)
+
+# The same client against a secured run (deploy/security credentials for the
+# run's processes, none for the client): it receives nothing and reaches no
+# reader, while the run completes.
+add_test(NAME clients.secured_run_without_credentials
+         COMMAND env CLIENT_SECURED_RUN=${PROJECT_SOURCE_DIR}/deploy/security
+                 bash ${CMAKE_CURRENT_SOURCE_DIR}/third_party_client_test.sh
+                 $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                 $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb
+                 $<TARGET_FILE:third-party-client> ${PROJECT_SOURCE_DIR}/deploy/dds/client-profile.xml)
+set_tests_properties(clients.secured_run_without_credentials PROPERTIES FIXTURES_REQUIRED basin_model
+                     TIMEOUT 150 LABELS "clients;security")

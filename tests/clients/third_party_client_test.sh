@@ -16,6 +16,10 @@
 # - learner, evaluator and client exit 0.
 # CLIENT_PROFILE_VIA_ENV=1: the client gets the profile through
 # FASTRTPS_DEFAULT_PROFILES_FILE instead of loading it explicitly.
+# CLIENT_SECURED_RUN=DEPLOY_SECURITY: the run is secured (credentials from
+# DEPLOY_SECURITY init, every process --dds-security); the same client,
+# without credentials, must receive no Policy sample and reach no reader
+# (nothing sent, dds.json rejected == 0), while the run completes.
 # Bounded: a 100 s deadline for the whole case (CTest's TIMEOUT is 150 s); every
 # process started here is killed on exit, also on failure. Every participant is
 # loopback-only (the project's defaults and the shipped profile).
@@ -55,6 +59,44 @@ wait_exit() {  # NAME PID: the process's exit status must be 0, before the deadl
 sed "s/ATTRACTOR_RUN_ID/$run_id/g" "$profile" >"$tmp/client-profile.xml"
 grep -q "<name>$run_id</name>" "$tmp/client-profile.xml" || fail "the profile has no ATTRACTOR_RUN_ID partition to set"
 ! grep -q ATTRACTOR_RUN_ID "$tmp/client-profile.xml" || fail "ATTRACTOR_RUN_ID left in the profile"
+
+if [[ -n ${CLIENT_SECURED_RUN:-} ]]; then
+  "$CLIENT_SECURED_RUN" init "$tmp/creds" --actors 1 >/dev/null
+  common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20
+    --dds-security "$tmp/creds")
+  "$client" "$tmp/client-profile.xml" "$domain" "$run_id" "$malformed" 20 \
+    >"$tmp/client.out" 2>"$tmp/client.log" &
+  client_pid=$!
+  pids+=("$client_pid")
+  "$evaluator" run "${common[@]}" --eval-rollouts 10 --run-dir "$tmp/run" \
+    >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
+  evaluator_pid=$!
+  pids+=("$evaluator_pid")
+  "$learner" "${common[@]}" --algo cem --bounds 4 --episodes 8 --seed 1 --run-dir "$tmp/run" \
+    >"$tmp/learner.out" 2>"$tmp/learner.log" &
+  learner_pid=$!
+  pids+=("$learner_pid")
+  "$actor" "${common[@]}" --actor-id 0 --envs 15 --seed 1 2>"$tmp/actor0.log" &
+  pids+=($!)
+  wait_exit learner "$learner_pid"
+  wait_exit evaluator "$evaluator_pid"
+  rc=0
+  while kill -0 "$client_pid" 2>/dev/null; do
+    ((SECONDS < deadline)) || fail "the client still runs after 100 s"
+    sleep 0.1
+  done
+  wait "$client_pid" || rc=$?
+  ((rc == 1)) || fail "the client without credentials exited $rc, expected 1 (no policy)"
+  cat "$tmp/client.out"
+  grep -q '^policy samples=0 ' "$tmp/client.out" || fail "the client received policies of a secured run"
+  grep -q '^trajectory malformed_sent=0 ' "$tmp/client.out" ||
+    fail "the client's trajectories reached the secured learner's reader"
+  jq -e '.rejected == 0 and .used > 0' "$tmp/run/dds.json" >/dev/null ||
+    fail "dds.json: $(jq -c '{used, rejected}' "$tmp/run/dds.json")"
+  echo "secured run: the client without credentials received 0 policies and reached no reader; the run used $(jq .used "$tmp/run/dds.json") trajectories"
+  echo "PASS"
+  exit 0
+fi
 
 # The client loads the profile itself, or (CLIENT_PROFILE_VIA_ENV=1) Fast DDS
 # loads it from FASTRTPS_DEFAULT_PROFILES_FILE, set for the client only.
