@@ -58,4 +58,4 @@ add_test(NAME clients.secured_run_without_credentials
                  $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb
                  $<TARGET_FILE:third-party-client> ${PROJECT_SOURCE_DIR}/deploy/dds/client-profile.xml)
 set_tests_properties(clients.secured_run_without_credentials PROPERTIES FIXTURES_REQUIRED basin_model
-                     TIMEOUT 150 LABELS "clients;security")
+                     TIMEOUT 150 LABELS "clients;security" RUN_SERIAL TRUE)

@@ -26,7 +26,10 @@ set_tests_properties(dds.zero_packets_off_loopback PROPERTIES TIMEOUT 180 SKIP_R
                      LABELS netns RUN_SERIAL TRUE)
 
 # DDS Security with real learner, actor and evaluator processes and
-# deploy/security's credentials (README "DDS Security").
+# deploy/security's credentials (README "DDS Security"). Run one at a time: in
+# one full-suite run under load the evaluator of security.deploy_train never
+# matched the learner within 60 s (cause not found; Fast DDS 2.9 retries a
+# handshake a fixed number of times), and 6 runs two at a time did not repeat it.
 foreach(case secured_run no_credentials access_control bad_files foreign_policy deploy_train tool)
   add_test(NAME security.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_test.sh
@@ -34,5 +37,5 @@ foreach(case secured_run no_credentials access_control bad_files foreign_policy 
                    $<TARGET_FILE:attractor-actor> $<TARGET_FILE:attractor-evaluator>
                    ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
   set_tests_properties(security.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 150
-                       LABELS security)
+                       LABELS security RUN_SERIAL TRUE)
 endforeach()
