@@ -1,6 +1,5 @@
 #include "common/rollout/vector_env.h"
 
-#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -39,10 +38,12 @@ void VectorEnv::Reset(const uint64_t* seed) {
   std::vector<int> all(n);
   for (int i = 0; i < n; ++i) all[i] = i;
   Start(all);
+  started_ = true;
 }
 
 void VectorEnv::Step(std::span<const double> actions) {
   const int n = size();
+  if (!started_) throw InputError("step before reset: call reset() first");
   if (static_cast<int>(actions.size()) != n)
     throw InputError("expected " + std::to_string(n) + " actions, got " +
                      std::to_string(actions.size()));

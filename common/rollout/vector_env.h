@@ -46,7 +46,8 @@ class VectorEnv {
   // restart from it, without one they go on.
   void Reset(const uint64_t* seed = nullptr);
   // One step (see the autoreset modes above). actions: size() values;
-  // throws InputError naming the environment on a non-finite one.
+  // throws InputError naming the environment on a non-finite one, and
+  // before the first Reset.
   void Step(std::span<const double> actions);
 
   std::span<const double> observations() const { return envs_.observations(); }
@@ -62,6 +63,7 @@ class VectorEnv {
 
   EnvBatch envs_;
   AutoReset autoreset_;
+  bool started_ = false;  // Reset was called
   std::vector<Rng> seed_streams_;
   std::vector<uint64_t> episode_seed_;
   std::vector<double> reward_;

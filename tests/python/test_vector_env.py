@@ -92,6 +92,8 @@ def test_constraints_hold(basins):
 
 def test_bad_input(basins, bin_dir):
     env = make(basins)
+    with pytest.raises(ValueError, match=r"step before reset: call reset\(\) first"):
+        env.step(np.zeros(8))
     env.reset()
     with pytest.raises(ValueError, match=r"actions: expected shape \(8,\), got \(3,\)"):
         env.step(np.zeros(3))
