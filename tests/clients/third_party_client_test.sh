@@ -28,21 +28,8 @@ learner=$1 actor=$2 evaluator=$3 model=$4 client=$5 profile=$6
 domain=$(($$ % 200 + 10))
 run_id="clients-$$"
 malformed=5
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-trap 'exit 130' INT TERM
-
-fail() {
-  echo "FAIL: $*" >&2
-  for f in "$tmp"/*.log "$tmp"/*.out; do [[ -e $f ]] && { echo "--- $f" >&2; tail -n 20 "$f" >&2; }; done
-  exit 1
-}
+# shellcheck source=tests/process_lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/../process_lib.sh"
 
 deadline=$((SECONDS + 100))
 wait_exit() {  # NAME PID: the process's exit status must be 0, before the deadline

@@ -32,21 +32,8 @@ source "$(dirname "${BASH_SOURCE[0]}")/../run_files.sh"
 security=$1 learner=$2 actor=$3 evaluator=$4 model=$5 case=$6
 domain=$(($$ % 200 + 10))
 run_id="security-$case-$$"
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-trap 'exit 130' INT TERM
-
-fail() {
-  echo "FAIL: $*" >&2
-  for f in "$tmp"/*.log; do [[ -e $f ]] && { echo "--- $f" >&2; tail -n 20 "$f" >&2; }; done
-  exit 1
-}
+# shellcheck source=tests/process_lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/../process_lib.sh"
 
 "$security" init "$tmp/creds" --actors 2 >/dev/null
 common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model")
