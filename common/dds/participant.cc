@@ -403,9 +403,12 @@ std::unique_ptr<T, Free> ReadPem(const std::string& path, Read read, Free free_f
                                  const char* what) {
   std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "r"), std::fclose);
   if (!f) throw InputError("DDS security: cannot read '" + path + "'");
-  T* object = read(f.get(), nullptr, nullptr, nullptr);
+  // No passphrase prompt: an encrypted key is refused, never waited on.
+  pem_password_cb* no_passphrase = [](char*, int, int, void*) { return 0; };
+  T* object = read(f.get(), nullptr, no_passphrase, nullptr);
   if (object == nullptr)
-    throw InputError("DDS security: '" + path + "' holds no PEM " + what);
+    throw InputError("DDS security: '" + path + "' holds no PEM " + what +
+                     " (or an encrypted one: the key must be unencrypted)");
   return std::unique_ptr<T, Free>(object, free_fn);
 }
 

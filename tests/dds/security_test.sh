@@ -13,7 +13,7 @@
 #                    started as actor-0 fails creating that writer) nor read
 #                    EpisodePolicy (an evaluator started as actor-0 fails)
 #   bad_files        a missing file, a key that does not match its certificate,
-#                    an expired certificate, a certificate of another CA, an
+#                    an encrypted key, an expired certificate, a certificate of another CA, an
 #                    unknown identity: one line naming the file, exit 2, no run
 #                    directory made
 #   foreign_policy   (defence in depth, no security) a learner of another system
@@ -141,6 +141,12 @@ case $case in
     cp "$c/actor-1/key.pem" "$tmp/swapped/actor-0/key.pem"
     expect_bad_input "'$tmp/swapped/actor-0/key.pem' does not match" "$actor" "${args[@]}" \
       --dds-security "$tmp/swapped"
+    # An encrypted key is refused at once, never prompted for.
+    cp -r "$c" "$tmp/encrypted"
+    openssl ec -in "$c/actor-0/key.pem" -aes256 -passout pass:secret \
+      -out "$tmp/encrypted/actor-0/key.pem" 2>/dev/null
+    expect_bad_input "'$tmp/encrypted/actor-0/key.pem' holds no PEM private key" \
+      timeout 20 "$actor" "${args[@]}" --dds-security "$tmp/encrypted" </dev/null
     "$security" init "$tmp/other" --actors 1 >/dev/null
     cp -r "$c" "$tmp/foreign"
     cp "$tmp/other/actor-0/"*.pem "$tmp/foreign/actor-0/"
