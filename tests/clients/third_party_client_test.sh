@@ -55,14 +55,19 @@ if [[ -n ${CLIENT_SECURED_RUN:-} ]]; then
     >"$tmp/client.out" 2>"$tmp/client.log" &
   client_pid=$!
   pids+=("$client_pid")
-  "$evaluator" run "${common[@]}" --eval-rollouts 10 --run-dir "$tmp/run" \
-    >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
-  evaluator_pid=$!
-  pids+=("$evaluator_pid")
+  # The learner first, then the others a second apart: secured participants
+  # started in the same instant sometimes never authenticate each other
+  # (Fast DDS 2.9; README "DDS Security").
   "$learner" "${common[@]}" --algo cem --bounds 4 --episodes 8 --seed 1 --run-dir "$tmp/run" \
     >"$tmp/learner.out" 2>"$tmp/learner.log" &
   learner_pid=$!
   pids+=("$learner_pid")
+  sleep 1
+  "$evaluator" run "${common[@]}" --eval-rollouts 10 --run-dir "$tmp/run" \
+    >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
+  evaluator_pid=$!
+  pids+=("$evaluator_pid")
+  sleep 1
   "$actor" "${common[@]}" --actor-id 0 --envs 15 --seed 1 2>"$tmp/actor0.log" &
   pids+=($!)
   wait_exit learner "$learner_pid"

@@ -26,10 +26,11 @@ set_tests_properties(dds.zero_packets_off_loopback PROPERTIES TIMEOUT 180 SKIP_R
                      LABELS netns RUN_SERIAL TRUE)
 
 # DDS Security with real learner, actor and evaluator processes and
-# deploy/security's credentials (README "DDS Security"). Run one at a time: in
-# one full-suite run under load the evaluator of security.deploy_train never
-# matched the learner within 60 s (cause not found; Fast DDS 2.9 retries a
-# handshake a fixed number of times), and 6 runs two at a time did not repeat it.
+# deploy/security's credentials (README "DDS Security"). Secured participants
+# started in the same instant sometimes never authenticate each other (Fast
+# DDS 2.9: security.secured_run failed 3 of 12 times so; 0 of 12 with the
+# learner started a second before the others, as the tests and deploy/train
+# --secure now do). One at a time, so that load does not stretch that second.
 foreach(case secured_run no_credentials access_control bad_files foreign_policy deploy_train tool)
   add_test(NAME security.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_test.sh

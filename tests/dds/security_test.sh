@@ -57,10 +57,15 @@ case $case in
       --episodes 20 --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
     learner_pid=$!
     pids+=("$learner_pid")
+    # Secured participants started in the same instant sometimes never
+    # authenticate each other (Fast DDS 2.9; README "DDS Security"): the
+    # learner first, as deploy/train --secure does.
+    sleep 1
     "$evaluator" run "${common[@]}" "${secured[@]}" --idle-timeout 30 --eval-rollouts 30 \
       --run-dir "$tmp/run" --no-report >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
     evaluator_pid=$!
     pids+=("$evaluator_pid")
+    sleep 1
     for k in 0 1; do
       "$actor" "${common[@]}" "${secured[@]}" --idle-timeout 30 --actor-id $k --envs 15 --seed 1 \
         2>"$tmp/actor$k.log" &
