@@ -75,3 +75,34 @@ def test_bad_files(tmp_path, basins):
         ats.Policy.load(bad)
     with pytest.raises(ValueError, match="bad.pb"):
         ats.Policy.load(bad, bound=4)
+
+
+def test_ctrl_c_raises_keyboard_interrupt_and_keeps_the_run(basins, tmp_path):
+    # A Python process training a long run gets SIGINT once episodes are
+    # under way: train() raises KeyboardInterrupt, the run directory holds
+    # the episodes done.
+    import signal
+    import sys
+    run = tmp_path / "run"
+    code = ("import attractor_selection as ats\n"
+            "try:\n"
+            f"    ats.train({str(run)!r}, algo='ddpg', bounds=[4], episodes=100000,\n"
+            f"              eval_rollouts=10, basin_model={basins!r})\n"
+            "except KeyboardInterrupt as e:\n"
+            "    print('KeyboardInterrupt:', e)\n")
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    # The learner's handlers are installed once episodes run: wait for the
+    # fifth progress line on stderr.
+    lines = []
+    for line in p.stderr:
+        lines.append(line)
+        if line.startswith("[F=4 episode 5]"):
+            break
+    p.send_signal(signal.SIGINT)
+    out, rest = p.communicate(timeout=120)
+    err = "".join(lines) + rest
+    assert "KeyboardInterrupt: interrupted; the run directory holds the episodes done" in out, err
+    for name in ("eval.csv", "summary.json", "policy-F4.pb"):
+        assert (run / name).exists(), name
+    assert len((run / "eval.csv").read_text().splitlines()) >= 2
