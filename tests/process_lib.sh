@@ -7,6 +7,8 @@
 #                          SIGKILLed on exit, also on failure or interruption
 #   fail MESSAGE...        prints "FAIL: MESSAGE" and the last 20 lines of every
 #                          $tmp/*.log and $tmp/*.out, then exits 1
+#   wait_exit NAME PID     waits for PID; fails unless it exits 0 before the
+#                          caller's $deadline (a SECONDS value)
 tmp=$(mktemp -d)
 pids=()
 cleanup() {
@@ -21,4 +23,14 @@ fail() {
   echo "FAIL: $*" >&2
   for f in "$tmp"/*.log "$tmp"/*.out; do [[ -e $f ]] && { echo "--- $f" >&2; tail -n 20 "$f" >&2; }; done
   exit 1
+}
+
+wait_exit() {
+  while kill -0 "$2" 2>/dev/null; do
+    ((SECONDS < deadline)) || fail "the $1 still runs at the case's deadline"
+    sleep 0.1
+  done
+  local rc=0
+  wait "$2" || rc=$?
+  ((rc == 0)) || fail "$1 exited with $rc"
 }

@@ -32,15 +32,6 @@ malformed=5
 source "$(dirname "${BASH_SOURCE[0]}")/../process_lib.sh"
 
 deadline=$((SECONDS + 100))
-wait_exit() {  # NAME PID: the process's exit status must be 0, before the deadline
-  while kill -0 "$2" 2>/dev/null; do
-    ((SECONDS < deadline)) || fail "the $1 still runs after 100 s"
-    sleep 0.1
-  done
-  local rc=0
-  wait "$2" || rc=$?
-  ((rc == 0)) || fail "$1 exited with $rc"
-}
 
 # The documented edit of the shipped profile: the partition is the run id.
 sed "s/ATTRACTOR_RUN_ID/$run_id/g" "$profile" >"$tmp/client-profile.xml"

@@ -37,22 +37,9 @@ source "$(dirname "${BASH_SOURCE[0]}")/../run_files.sh"
 learner=$1 actor=$2 evaluator=$3 model=$4 case=$5 rogue=${6:-}
 domain=$(($$ % 200 + 10))
 run_id="distributed-$case-$$"
-tmp=$(mktemp -d)
-pids=()
+# shellcheck source=tests/process_lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/../process_lib.sh"
 declare -A actor_pid=()  # actor id -> pid
-cleanup() {
-  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-trap 'exit 130' INT TERM
-
-fail() {
-  echo "FAIL: $*" >&2
-  for f in "$tmp"/*.log; do [[ -e $f ]] && { echo "--- $f" >&2; tail -n 20 "$f" >&2; }; done
-  exit 1
-}
 
 deadline=$((SECONDS + 100))
 common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20)
@@ -94,15 +81,6 @@ wait_for_episode() {
   return 1
 }
 
-wait_exit() {  # NAME PID: the process's exit status must be 0, before the deadline
-  while kill -0 "$2" 2>/dev/null; do
-    ((SECONDS < deadline)) || fail "the $1 still runs after 100 s"
-    sleep 0.1
-  done
-  local rc=0
-  wait "$2" || rc=$?
-  ((rc == 0)) || fail "$1 exited with $rc"
-}
 wait_learner() { wait_exit learner "$learner_pid"; }
 wait_evaluator() { wait_exit evaluator "$evaluator_pid"; }
 
