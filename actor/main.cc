@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
     options.participant.name = "attractor-actor-" + std::to_string(options.actor_id);
     if (options.participant.identity.empty())
       options.participant.identity = "actor-" + std::to_string(options.actor_id);
-    dds::CheckSecurityFiles(options.participant);  // before the basin model loads
+    dds::CheckParticipantOptions(options.participant);  // before the basin model loads
     const SystemConfig system_config = cli::Resolve(flags);
     SystemPtr system = BuildSystem(system_config);
     options.integrator = system_config.integrator;

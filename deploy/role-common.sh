@@ -7,12 +7,15 @@
 #   need FLAG ARGS...        exit 2 unless FLAG has a value (ARGS: "$@" of the parse loop)
 #   role_parse PROGRAM ARGS...   the shared flags and environment of a DDS role:
 #                            --run-id/ATTRACTOR_RUN_ID, --dds-domain/ATTRACTOR_DDS_DOMAIN (0),
-#                            --discovery-server/ATTRACTOR_DISCOVERY_SERVER,
-#                            --interface/ATTRACTOR_INTERFACE, --bin/ATTRACTOR_BIN
-#                            (<repo>/build/bin); checks them and that bin/PROGRAM
-#                            exists (exit 2 otherwise). Sets run_id, domain, servers,
-#                            iface, bin, exe, args (every other argument, in order)
-#                            and extra (ATTRACTOR_FLAGS split on spaces).
+#                            --discovery-server/ATTRACTOR_DISCOVERY_SERVER or
+#                            --peers/ATTRACTOR_PEERS (ADDR[,ADDR...]: no server,
+#                            for secured runs), --interface/ATTRACTOR_INTERFACE,
+#                            --bin/ATTRACTOR_BIN (<repo>/build/bin); checks them and
+#                            that bin/PROGRAM exists (exit 2 otherwise). Sets run_id,
+#                            domain, servers, peers, iface, bin, exe, args (every
+#                            other argument, in order: --dds-security DIR or
+#                            --dds-insecure among them) and extra (ATTRACTOR_FLAGS
+#                            split on spaces).
 #   role_given FLAG          FLAG is among args or extra
 #   role_exec [SUBCOMMAND...]    prints and execs exe [SUBCOMMAND] with the shared
 #                            DDS flags, then extra, then args
@@ -27,6 +30,7 @@ role_parse() {
   run_id=${ATTRACTOR_RUN_ID:-}
   domain=${ATTRACTOR_DDS_DOMAIN:-0}
   servers=${ATTRACTOR_DISCOVERY_SERVER:-}
+  peers=${ATTRACTOR_PEERS:-}
   iface=${ATTRACTOR_INTERFACE:-}
   bin=${ATTRACTOR_BIN:-$repo/build/bin}
   args=()
@@ -35,13 +39,16 @@ role_parse() {
       --run-id) need "$@"; run_id=$2; shift 2 ;;
       --dds-domain) need "$@"; domain=$2; shift 2 ;;
       --discovery-server) need "$@"; servers=$2; shift 2 ;;
+      --peers) need "$@"; peers=$2; shift 2 ;;
       --interface) need "$@"; iface=$2; shift 2 ;;
       --bin) need "$@"; bin=$2; shift 2 ;;
       *) args+=("$1"); shift ;;
     esac
   done
   [[ -n $run_id ]] || { echo "$me: give --run-id ID (or ATTRACTOR_RUN_ID)" >&2; exit 2; }
-  [[ -n $servers ]] || { echo "$me: give --discovery-server ADDR:PORT (or ATTRACTOR_DISCOVERY_SERVER)" >&2; exit 2; }
+  [[ -n $servers || -n $peers ]] ||
+    { echo "$me: give --discovery-server ADDR:PORT (or ATTRACTOR_DISCOVERY_SERVER), or --peers ADDR,... (or ATTRACTOR_PEERS)" >&2; exit 2; }
+  [[ -z $servers || -z $peers ]] || { echo "$me: give either --discovery-server or --peers, not both" >&2; exit 2; }
   [[ -n $iface ]] || { echo "$me: give --interface ADDR, this host's address (or ATTRACTOR_INTERFACE)" >&2; exit 2; }
   exe=$bin/$program
   [[ -x $exe ]] || { echo "$me: $exe not found; build first (deploy/test, or cmake --build build)" >&2; exit 2; }
@@ -61,6 +68,8 @@ role_print_exec() {
 
 # shellcheck disable=SC2120
 role_exec() {
-  role_print_exec "$exe" "$@" --run-id "$run_id" --dds-domain "$domain" --dds-discovery-server "$servers" \
+  local discovery=(--dds-discovery-server "$servers")
+  [[ -n $peers ]] && discovery=(--dds-peers "$peers")
+  role_print_exec "$exe" "$@" --run-id "$run_id" --dds-domain "$domain" "${discovery[@]}" \
     --dds-interface "$iface" "${extra[@]}" "${args[@]}"
 }

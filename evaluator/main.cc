@@ -396,7 +396,7 @@ int RunEvaluatorProcess(Commands& c) {
   o.report = !c.run_no_report;
   o.participant.name = "attractor-evaluator";
   if (o.participant.identity.empty()) o.participant.identity = "evaluator";
-  attractor::dds::CheckSecurityFiles(o.participant);
+  attractor::dds::CheckParticipantOptions(o.participant);
   attractor::Validate(o);
   attractor::SystemPtr system = attractor::BuildSystem(o.system);
   attractor::RewardBasins basins = attractor::PrepareRewardBasins(o.system, o.basin_model);

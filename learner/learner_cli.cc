@@ -294,7 +294,7 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
   using namespace attractor;
   learner::TrainerConfig& config = c.config;
   if (c.dds.participant.identity.empty()) c.dds.participant.identity = "learner";
-  dds::CheckSecurityFiles(c.dds.participant);  // before the run directory is touched
+  dds::CheckParticipantOptions(c.dds.participant);  // before the run directory is touched
   if (config.algo == "cem" && config.cem.start != "basin")
     throw InputError("--cem-start " + config.cem.start +
                      " is in-process only (actors sample the basin)");

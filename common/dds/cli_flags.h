@@ -1,6 +1,7 @@
 // The DDS flags of the executables (CLI11, header-only): --run-id,
-// --dds-domain, --dds-profile, --dds-discovery-server and --dds-interface
-// into ParticipantOptions.
+// --dds-domain, --dds-profile, --dds-discovery-server, --dds-peers,
+// --dds-interface, --dds-security, --dds-identity and --dds-insecure into
+// ParticipantOptions.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -38,13 +39,31 @@ inline CLI::Option* AddParticipantFlags(CLI::App* app, ParticipantOptions& p,
               },
               "", "discovery servers"))
           ->excludes(profile);
+  CLI::Option* peers =
+      app->add_option("--dds-peers", p.peers,
+                      "multi-host without a discovery server (secured runs): simple discovery by "
+                      "unicast to these hosts only; UDPv4 only on --dds-interface, no shared "
+                      "memory, no multicast")
+          ->type_name("ADDR[,ADDR...]")
+          ->check(CLI::Validator(
+              [](std::string& value) -> std::string {
+                try {
+                  ParsePeers(value);
+                } catch (const InputError& e) {
+                  return e.what();
+                }
+                return {};
+              },
+              "", "peer hosts"))
+          ->excludes(profile)
+          ->excludes(servers);
   CLI::Option* iface =
       app->add_option("--dds-interface", p.interface_address,
-                      "with --dds-discovery-server: this host's IPv4 address, used and announced "
-                      "instead of 127.0.0.1")
+                      "with --dds-discovery-server or --dds-peers: this host's IPv4 address, "
+                      "used and announced instead of 127.0.0.1")
           ->type_name("ADDR");
   servers->needs(iface);
-  iface->needs(servers);
+  peers->needs(iface);
   CLI::Option* security =
       app->add_option("--dds-security", p.security_dir,
                       "DDS Security credentials (deploy/security init DIR): authenticate, "
@@ -54,6 +73,10 @@ inline CLI::Option* AddParticipantFlags(CLI::App* app, ParticipantOptions& p,
                   "with --dds-security: the identity in DIR to use (default: this process's "
                   "role: learner, evaluator, actor-<id>)")
       ->needs(security);
+  app->add_flag("--dds-insecure", p.insecure,
+                "multi-host without credentials: accept that anyone who reaches these hosts can "
+                "read and write the run (refused otherwise)")
+      ->excludes(security);
   return run_id;
 }
 

@@ -6,6 +6,7 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -168,6 +169,38 @@ fdds::DomainParticipantQos ClientQos(const ParticipantOptions& o,
   return qos;
 }
 
+fdds::DomainParticipantQos PeersQos(const ParticipantOptions& o,
+                                    const std::vector<std::string>& peers) {
+  fdds::DomainParticipantQos qos;  // the library's hard-coded defaults, not XML
+  qos.name(o.name);
+  qos.transport().use_builtin_transports = false;  // no shared memory
+  qos.transport().user_transports.clear();
+  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList = {o.interface_address};
+  udp->maxInitialPeersRange = o.max_local_participants;
+  qos.transport().user_transports.push_back(udp);
+
+  auto& builtin = qos.wire_protocol().builtin;
+  builtin.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::SIMPLE;
+  builtin.discovery_config.leaseDuration = {10, 0};
+  builtin.discovery_config.leaseDuration_announcementperiod = {1, 0};
+  builtin.discovery_config.initial_announcements.count = 20;
+  builtin.discovery_config.initial_announcements.period = {0, 100000000};
+  builtin.metatrafficUnicastLocatorList.clear();
+  builtin.metatrafficUnicastLocatorList.push_back(Udp4(o.interface_address, 0));
+  builtin.metatrafficMulticastLocatorList.clear();
+  builtin.avoid_builtin_multicast = true;
+  // Every peer host (and this one): participant ids 0..max_local_participants-1.
+  builtin.initialPeersList.clear();
+  builtin.initialPeersList.push_back(Udp4(o.interface_address, 0));
+  for (const std::string& peer : peers)
+    if (peer != o.interface_address) builtin.initialPeersList.push_back(Udp4(peer, 0));
+  qos.wire_protocol().default_multicast_locator_list.clear();
+  qos.wire_protocol().default_unicast_locator_list.clear();
+  qos.wire_protocol().default_unicast_locator_list.push_back(Udp4(o.interface_address, 0));
+  return qos;
+}
+
 fdds::DomainParticipantQos ProfileQos(const ParticipantOptions& o) {
   if (!std::filesystem::is_regular_file(o.profile_file))
     throw InputError("DDS profile " + o.profile_file + ": no such file");
@@ -275,7 +308,31 @@ std::vector<DiscoveryServer> ParseDiscoveryServers(const std::string& list) {
   return out;
 }
 
+std::vector<std::string> ParsePeers(const std::string& list) {
+  std::vector<std::string> peers;
+  std::stringstream in(list);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    in_addr addr{};
+    if (!IsDottedNumbers(item) || inet_pton(AF_INET, item.c_str(), &addr) != 1)
+      throw InputError("DDS: --dds-peers: '" + item + "' is not a dotted IPv4 address");
+    if (std::find(peers.begin(), peers.end(), item) != peers.end())
+      throw InputError("DDS: --dds-peers: " + item + " is given twice");
+    peers.push_back(item);
+  }
+  if (peers.empty() || list.back() == ',')
+    throw InputError("DDS: --dds-peers: give ADDR[,ADDR...], got '" + list + "'");
+  if (peers.size() > 64) throw InputError("DDS: --dds-peers: more than 64 hosts");
+  return peers;
+}
+
 std::string DescribeDiscovery(const ParticipantOptions& o) {
+  if (!o.peers.empty()) {
+    std::string peers = o.peers;
+    std::replace(peers.begin(), peers.end(), ',', ' ');
+    return "simple discovery with peers " + peers + " over UDPv4 on " +
+           (o.interface_address.empty() ? "?" : o.interface_address);
+  }
   if (!o.discovery_servers.empty()) {
     std::string servers;
     std::vector<DiscoveryServer> parsed;
@@ -447,43 +504,69 @@ void CheckSecurityFiles(const ParticipantOptions& o) {
     throw InputError("DDS security: '" + key_path + "' does not match '" + cert_path + "'");
 }
 
-std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) {
+void CheckParticipantOptions(const ParticipantOptions& options) {
   if (options.run_id.empty()) throw InputError("DDS: empty run id");
   if (options.domain_id > kMaxDomainId)
     throw InputError("DDS: domain id " + std::to_string(options.domain_id) + " is over " +
                      std::to_string(kMaxDomainId));
-  fdds::DomainParticipantQos qos;
-  std::vector<DiscoveryServer> servers;
-  if (!options.interface_address.empty() && options.discovery_servers.empty())
-    throw InputError("DDS: --dds-interface needs --dds-discovery-server");
-  if (!options.discovery_servers.empty()) {
+  const char* ros_discovery_server = std::getenv("ROS_DISCOVERY_SERVER");
+  const bool ros_env = ros_discovery_server != nullptr && *ros_discovery_server != '\0';
+  const bool multi_host = !options.discovery_servers.empty() || !options.peers.empty();
+  const char* mode = options.peers.empty() ? "--dds-discovery-server" : "--dds-peers";
+  if (!options.interface_address.empty() && !multi_host)
+    throw InputError("DDS: --dds-interface needs --dds-discovery-server or --dds-peers");
+  if (options.insecure && !options.security_dir.empty())
+    throw InputError("DDS: give either --dds-security or --dds-insecure, not both");
+  if (multi_host) {
+    if (!options.discovery_servers.empty() && !options.peers.empty())
+      throw InputError("DDS: give either --dds-discovery-server or --dds-peers, not both");
     if (!options.profile_file.empty())
-      throw InputError("DDS: give either --dds-profile or --dds-discovery-server, not both");
-    if (const char* env = std::getenv("ROS_DISCOVERY_SERVER"); env != nullptr && *env != '\0')
-      throw InputError(
-          "DDS: ROS_DISCOVERY_SERVER is set; unset it, --dds-discovery-server gives the servers");
-    servers = ParseDiscoveryServers(options.discovery_servers);
+      throw InputError(std::string("DDS: give either --dds-profile or ") + mode + ", not both");
+    if (ros_env)
+      throw InputError(std::string("DDS: ROS_DISCOVERY_SERVER is set; unset it, ") + mode +
+                       " gives the hosts");
+    if (options.peers.empty())
+      ParseDiscoveryServers(options.discovery_servers);
+    else
+      ParsePeers(options.peers);
     if (options.interface_address.empty())
-      throw InputError(
-          "DDS: --dds-discovery-server needs --dds-interface ADDR (this host's address)");
+      throw InputError(std::string("DDS: ") + mode +
+                       " needs --dds-interface ADDR (this host's address)");
     CheckLocalInterface(options.interface_address);
-    qos = ClientQos(options, servers);
+    if (!options.discovery_servers.empty() && !options.security_dir.empty())
+      throw InputError(
+          "DDS security: Fast DDS 2.9 cannot secure a discovery server (secured servers came in "
+          "2.10); for a secured multi-host run use --dds-peers with --dds-security");
+    if (options.security_dir.empty() && !options.insecure)
+      throw InputError(
+          "DDS: a multi-host run without credentials is open to anyone who reaches these hosts; "
+          "give --dds-security DIR (with --dds-peers) or --dds-insecure");
   } else if (options.profile_file.empty()) {
-    if (const char* env = std::getenv("ROS_DISCOVERY_SERVER"); env != nullptr && *env != '\0')
+    if (ros_env)
       throw InputError(
           "DDS: ROS_DISCOVERY_SERVER is set; the loopback default refuses it, pass a profile "
           "(--dds-profile) for discovery-server runs");
     if (options.shm_segment_bytes < (64u << 10))
       throw InputError("DDS: shared-memory segment under 64 KiB");
+  }
+  CheckSecurityFiles(options);
+}
+
+std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) {
+  CheckParticipantOptions(options);
+  fdds::DomainParticipantQos qos;
+  std::vector<DiscoveryServer> servers;
+  if (!options.peers.empty()) {
+    qos = PeersQos(options, ParsePeers(options.peers));
+  } else if (!options.discovery_servers.empty()) {
+    servers = ParseDiscoveryServers(options.discovery_servers);
+    qos = ClientQos(options, servers);
+  } else if (options.profile_file.empty()) {
     qos = LoopbackQos(options);
   } else {
     qos = ProfileQos(options);
   }
-
-  if (!options.security_dir.empty()) {
-    CheckSecurityFiles(options);
-    AddSecurityProperties(options, qos);
-  }
+  if (!options.security_dir.empty()) AddSecurityProperties(options, qos);
 
   std::shared_ptr<Participant> p(new Participant());
   p->run_id_ = options.run_id;

@@ -9,6 +9,14 @@
 // discovery-server client) is refused. With a profile file the named
 // participant profile of that file is used as it is.
 //
+// Peers (secured multi-host runs, ParticipantOptions::peers): simple
+// discovery by unicast only: the one transport is UDPv4 whitelisted to
+// interface_address, initial peers are the peer hosts' (and this host's)
+// participant ports, no multicast locator at all, no shared memory.
+//
+// Multi-host without credentials is refused unless ParticipantOptions::
+// insecure; a discovery-server run cannot be secured with Fast DDS 2.9.
+//
 // Discovery-server client (multi-host runs, ParticipantOptions::
 // discovery_servers): discovery is CLIENT of one or two Fast DDS discovery
 // servers (`fast-discovery-server -i 0 ...`, `-i 1 ...`; the server of list
@@ -61,9 +69,20 @@ struct ParticipantOptions {
   // ids 0 and 1 in that order; ADDR an IPv4 address or a host name). Empty:
   // the loopback default (or the profile).
   std::string discovery_servers;
-  // With discovery_servers (and only then, required): the IPv4 address of
-  // this host that the participant uses and announces instead of 127.0.0.1.
+  // "ADDR[,ADDR...]" (dotted IPv4, up to 64): multi-host without a discovery
+  // server, for secured runs (Fast DDS 2.9 cannot secure a discovery
+  // server): simple discovery by unicast to these hosts' participant ports
+  // (ids 0..max_local_participants-1; this host's own address is added), no
+  // multicast. Excludes discovery_servers and profile_file.
+  std::string peers;
+  // With discovery_servers or peers (and only then, required): the IPv4
+  // address of this host that the participant uses and announces instead of
+  // 127.0.0.1.
   std::string interface_address;
+  // Multi-host (discovery_servers or peers) without security_dir is refused
+  // unless this is set (--dds-insecure): such a run is open to anyone who
+  // reaches the hosts. Contradicts security_dir.
+  bool insecure = false;
   // DDS Security (deploy/security): not empty, the participant authenticates
   // with PKI-DH as security_dir/<identity>/{cert.pem,key.pem} (CA
   // security_dir/ca.pem), is access-controlled by security_dir/
@@ -73,6 +92,14 @@ struct ParticipantOptions {
   std::string security_dir;
   std::string identity;  // with security_dir: learner, evaluator, actor-K
 };
+
+// Every check MakeParticipant makes before it creates anything: the run id,
+// the domain, how the options combine (multi-host needs --dds-interface, an
+// address of this host, and --dds-security or --dds-insecure; a
+// discovery-server run cannot be secured; ROS_DISCOVERY_SERVER is refused),
+// then CheckSecurityFiles. Throws InputError, one line. Executables call it
+// before they load models or touch a run directory.
+void CheckParticipantOptions(const ParticipantOptions& options);
 
 // The files a secured participant of options needs, checked before any DDS
 // entity exists: each must be a readable regular file, the identity's
@@ -96,10 +123,16 @@ struct DiscoveryServer {
 // looked up in DNS.
 std::vector<DiscoveryServer> ParseDiscoveryServers(const std::string& list);
 
+// Parses "ADDR[,ADDR...]" of ParticipantOptions::peers: dotted IPv4
+// addresses, 1 to 64, no repeats. Throws InputError with one line naming the
+// bad part.
+std::vector<std::string> ParsePeers(const std::string& list);
+
 // One line describing how a participant with these options discovers peers,
 // for messages such as an idle timeout: "loopback-only (UDPv4 127.0.0.1 and
 // shared memory, simple discovery)", "Fast DDS profile 'P' of FILE", or
-// "client of discovery server 10.77.0.1:11811 (id 0) over UDPv4 on 10.77.0.2".
+// "client of discovery server 10.77.0.1:11811 (id 0) over UDPv4 on 10.77.0.2",
+// "simple discovery with peers 10.77.0.3, 10.77.0.4 over UDPv4 on 10.77.0.2".
 // Does not validate (an unparsable server list is described as given).
 std::string DescribeDiscovery(const ParticipantOptions& options);
 

@@ -59,7 +59,7 @@ for algo in "${algo_list[@]}"; do
   for n in "${count_list[@]}"; do
     run=$((run + 1))
     run_id="bench-$id-$run"
-    role=(--run-id "$run_id" --dds-domain "$domain" --discovery-server "$server_list" --bin "$bin")
+    role=(--run-id "$run_id" --dds-domain "$domain" --discovery-server "$server_list" --bin "$bin" --dds-insecure)
     rm -rf "$tmp/run"
     actor_pids=()
     for ((a = 0; a < n; a++)); do

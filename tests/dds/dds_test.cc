@@ -465,7 +465,12 @@ std::string DefectOf(const pb::Trajectory& t) {
             std::abs(s.reward() + std::abs(s.action()) * t.episode().dt()) > 1e-9;
   }
   if (nan + sizes + outside + paid + reached > 1) return "several";
-  return nan ? "nan" : sizes ? "sizes" : outside ? "bound" : paid ? "reward" : reached ? "reached" : "";
+  return nan       ? "nan"
+         : sizes   ? "sizes"
+         : outside ? "bound"
+         : paid    ? "reward"
+         : reached ? "reached"
+                   : "";
 }
 
 // The test tool attractor-rogue (tests/dds/rogue_publisher.cc), run as a
@@ -520,12 +525,9 @@ TEST(RogueTool, ReaderRejectsSchemaRunAndBodyByPeerName) {
     ++defects[DefectOf(t)];
     ++first_param[t.system().params(0).value()];
   }
-  EXPECT_EQ(defects, (std::map<std::string, int>{{"", 2},
-                                                 {"bound", 2},
-                                                 {"nan", 2},
-                                                 {"sizes", 2},
-                                                 {"reward", 2},
-                                                 {"reached", 2}}));
+  EXPECT_EQ(defects,
+            (std::map<std::string, int>{
+                {"", 2}, {"bound", 2}, {"nan", 2}, {"sizes", 2}, {"reward", 2}, {"reached", 2}}));
   ASSERT_EQ(first_param.size(), 2u);
   EXPECT_EQ(std::min(first_param.begin()->second, first_param.rbegin()->second), 2);
 }
@@ -711,6 +713,7 @@ TEST(Participant, DiscoveryServerBadInputRejected) {
     ParticipantOptions o = Options("ds-bad");
     o.discovery_servers = bad;
     o.interface_address = "127.0.0.1";
+    o.insecure = true;
     if (*bad == '\0') {
       EXPECT_THROW(ParseDiscoveryServers(bad), InputError);
       continue;
@@ -761,12 +764,77 @@ TEST(Participant, DiscoveryServerClientNamesSilentServer) {
   ParticipantOptions o = Options("ds-client");
   o.discovery_servers = "127.0.0.1:" + std::to_string(20000 + getpid() % 20000);
   o.interface_address = "127.0.0.1";
+  o.insecure = true;
   auto p = MakeParticipant(o);
   EXPECT_EQ(p->discovery(), "client of discovery server " + o.discovery_servers +
                                 " (id 0) over UDPv4 on 127.0.0.1");
   std::this_thread::sleep_for(milliseconds(300));
   EXPECT_EQ(p->DiscoveryStatus(),
             p->discovery() + "; not answering: " + o.discovery_servers + " (id 0)");
+}
+
+// Multi-host without credentials is refused unless --dds-insecure; a
+// discovery-server run cannot be secured (Fast DDS 2.9); --dds-peers parses
+// dotted IPv4 lists only. Each refusal is one line, before any entity exists.
+TEST(Participant, MultiHostNeedsCredentialsOrInsecure) {
+  auto refusal = [](const ParticipantOptions& o) -> std::string {
+    try {
+      CheckParticipantOptions(o);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  ParticipantOptions ds = Options("mh-ds");
+  ds.discovery_servers = "127.0.0.1:11811";
+  ds.interface_address = "127.0.0.1";
+  EXPECT_NE(refusal(ds).find("--dds-insecure"), std::string::npos) << refusal(ds);
+  ds.insecure = true;
+  EXPECT_EQ(refusal(ds), "");
+  ds.insecure = false;
+  ds.security_dir = "/nonexistent-creds";
+  ds.identity = "learner";
+  EXPECT_NE(refusal(ds).find("cannot secure a discovery server"), std::string::npos) << refusal(ds);
+  ds.insecure = true;
+  EXPECT_NE(refusal(ds).find("not both"), std::string::npos) << refusal(ds);
+
+  ParticipantOptions peers = Options("mh-peers");
+  peers.peers = "127.0.0.1";
+  peers.interface_address = "127.0.0.1";
+  EXPECT_NE(refusal(peers).find("without credentials"), std::string::npos) << refusal(peers);
+  peers.insecure = true;
+  EXPECT_EQ(refusal(peers), "");
+  peers.discovery_servers = "127.0.0.1:11811";
+  EXPECT_NE(refusal(peers).find("not both"), std::string::npos) << refusal(peers);
+  ParticipantOptions no_interface = Options("mh-peers-no-interface");
+  no_interface.peers = "127.0.0.1";
+  no_interface.insecure = true;
+  EXPECT_NE(refusal(no_interface).find("--dds-interface"), std::string::npos);
+  for (const ParticipantOptions& o : {ds, peers, no_interface})
+    EXPECT_EQ(refusal(o).find('\n'), std::string::npos) << refusal(o);
+
+  EXPECT_EQ(ParsePeers("10.77.0.2,10.77.0.3"),
+            (std::vector<std::string>{"10.77.0.2", "10.77.0.3"}));
+  for (const char* bad : {"", ",", "10.77.0.2,", "10.77.0.2,10.77.0.2", "host.example", "999.1.1.1",
+                          "10.77.0.2;10.77.0.3"}) {
+    try {
+      ParsePeers(bad);
+      ADD_FAILURE() << "accepted --dds-peers '" << bad << "'";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("--dds-peers"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// A secured-capable peers participant: simple discovery by unicast on the
+// interface only (no multicast locator), described as such.
+TEST(Participant, PeersParticipantIsUnicastOnly) {
+  ParticipantOptions o = Options("peers");
+  o.peers = "127.0.0.1";
+  o.interface_address = "127.0.0.1";
+  o.insecure = true;
+  auto p = MakeParticipant(o);
+  EXPECT_EQ(p->discovery(), "simple discovery with peers 127.0.0.1 over UDPv4 on 127.0.0.1");
 }
 
 }  // namespace

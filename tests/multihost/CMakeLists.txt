@@ -5,11 +5,23 @@
 # Cases of multihost_test.sh (its last argument): ddpg_smoke, and the fault
 # drill actor_host_killed (SIGKILL an actor host's processes mid-run, restart
 # an actor there; the run must still finish and reach its success threshold).
-foreach(case ddpg_smoke actor_host_killed link_cut server_killed two_servers learner_killed)
+foreach(case ddpg_smoke actor_host_killed link_cut server_killed two_servers learner_killed
+             secured_peers)
   add_test(NAME multihost.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.sh ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
                    $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
   set_tests_properties(multihost.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 180
                        SKIP_RETURN_CODE 77 LABELS multihost RUN_SERIAL TRUE)
+endforeach()
+
+# deploy/discovery-server --backup restores its last complete database when a
+# kill cut the file (loopback only, no root needed).
+foreach(case restored control)
+  add_test(NAME multihost.server_backup_${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/server_backup_test.sh ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                   ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
+  set_tests_properties(multihost.server_backup_${case} PROPERTIES FIXTURES_REQUIRED basin_model
+                       TIMEOUT 120 SKIP_RETURN_CODE 77 LABELS multihost)
 endforeach()

@@ -34,6 +34,16 @@
 #                      3 s after the kill < 1 s; the 3 s before are printed)
 #                      and a new actor (id 2) started then joins through
 #                      server 1 and contributes.
+#   secured_peers      DDS Security across hosts (--dds-peers, no discovery
+#                      server: Fast DDS 2.9 cannot secure one): a discovery-
+#                      server process with credentials and one with neither
+#                      credentials nor --dds-insecure are refused (exit 2, one
+#                      line); learner, evaluator and two actors, each with its
+#                      own identity, started a second apart, finish the run
+#                      with both actors contributing and >= 0.9 verified at
+#                      F = 4, policies and trajectories crossing the veths; an
+#                      intruder on an actor host without credentials
+#                      (--dds-insecure) gets no policy and is used by nobody.
 #   learner_killed     SIGKILL the learner at episode 30 (checkpoints every 5
 #                      episodes) and start it again with --resume 1 s later on
 #                      the same host: it resumes at a checkpoint of stage 0,
@@ -48,10 +58,12 @@
 # Bounded: 110 s per case (CTest TIMEOUT 180 s).
 set -euo pipefail
 repo=$1 learner=$2 actor=$3 evaluator=$4 model=$5 case_name=${6:-ddpg_smoke}
-cases="ddpg_smoke actor_host_killed link_cut server_killed two_servers learner_killed"
+cases="ddpg_smoke actor_host_killed link_cut server_killed two_servers learner_killed secured_peers"
 [[ " $cases " == *" $case_name "* ]] || { echo "FAIL: unknown case '$case_name' ($cases)"; exit 1; }
 servers=1
 [[ $case_name == two_servers ]] && servers=2
+secured=0
+[[ $case_name == secured_peers ]] && secured=1
 budget=110
 # shellcheck source=tests/multihost/topology.sh
 source "$(dirname "${BASH_SOURCE[0]}")/topology.sh"
@@ -200,6 +212,9 @@ case_server_killed() {
   wait_for 10 learner_said "actor 2: first trajectory used" || fail "the new actor's trajectories were not used"
   still_running
   echo "server restarted: the new actor's first policy $(seconds_between "$t_restart" "$t_join") s later"
+  # Whether the server found its database cut by the kill: only its log says.
+  ! grep -q "restored the last complete copy" "$tmp/ds.log" ||
+    echo "the kill had cut the server's database file: deploy/discovery-server restored the last complete copy"
   wait_run
   check_after "$kill_ep"
   check_contributed 0 1 2
@@ -233,6 +248,62 @@ case_two_servers() {
   check_after "$kill_ep"
   check_contributed 0 1 2
   awk -v p="$pause" 'BEGIN { exit !(p < 1) }' || fail "the learner paused $pause s after server 0 died"
+}
+
+case_secured_peers() {
+  local rc
+  for bad in "--dds-discovery-server ${addr[ds]}:$port --dds-security $tmp/creds" \
+    "--dds-discovery-server ${addr[ds]}:$port" "--dds-peers ${addr[actor1]}"; do
+    set +e
+    # shellcheck disable=SC2086
+    in_ns learner timeout 10 "$actor" --run-id "$run_id" --actor-id 9 --dds-interface "${addr[learner]}" \
+      $bad >"$tmp/bad.out" 2>"$tmp/bad.err"
+    rc=$?
+    set -e
+    ((rc == 2)) || fail "attractor-actor $bad: exit $rc, expected 2"
+    (($(wc -l <"$tmp/bad.err") == 1)) || fail "attractor-actor $bad: not one line: $(cat "$tmp/bad.err")"
+    grep -qE "cannot secure a discovery server|without credentials" "$tmp/bad.err" ||
+      fail "attractor-actor $bad: $(cat "$tmp/bad.err")"
+    echo "refused ($bad): $(cat "$tmp/bad.err")"
+  done
+
+  declare -A before
+  for h in actor1 actor2; do before[$h]=$(rx_tx "$h"); done
+  # Secured participants that start in the same instant sometimes never
+  # authenticate each other (Fast DDS 2.9, README "DDS Security"): the
+  # learner first, then the others a second apart.
+  learner_flags=(--algo ddpg --bounds 4 --episodes 200 --seed 1)
+  run_start=$SECONDS
+  start_learner learner
+  sleep 1
+  start_evaluator 20
+  sleep 1
+  start_actor actor1 0 actor1
+  sleep 1
+  start_actor actor2 1 actor2
+  # An intruder on actor2's host, without credentials.
+  in_ns actor2 "$actor" --run-id "$run_id" --dds-domain "$domain" --dds-peers "${addr[learner]},${addr[actor2]}" \
+    --dds-interface "${addr[actor2]}" --dds-insecure --basin-model "$model" --idle-timeout 15 --actor-id 7 \
+    >"$tmp/intruder.out" 2>"$tmp/intruder.log" &
+  local intruder=$!
+  pids+=("$intruder")
+  wait_run
+  check_contributed 0 1
+  check_after 0
+  jq -e '.used_per_actor["7"] == null' "$tmp/run/dds.json" >/dev/null || fail "the intruder's trajectories were used"
+  for h in actor1 actor2; do
+    actor_exit "$h"
+    read -r rx0 tx0 <<<"${before[$h]}"
+    read -r rx1 tx1 <<<"$(rx_tx "$h")"
+    echo "$h (${addr[$h]}): eth0 RX +$((rx1 - rx0)) bytes, TX +$((tx1 - tx0)) bytes"
+    ((rx1 - rx0 > 100000)) || fail "$h: only RX +$((rx1 - rx0)) bytes crossed its veth"
+    ((tx1 - tx0 > 20000)) || fail "$h: only TX +$((tx1 - tx0)) bytes crossed its veth"
+  done
+  rc=0
+  wait_pid "$intruder" "the intruder" || rc=$?
+  ((rc != 0)) || fail "the intruder exited 0"
+  ! grep -q "first policy" "$tmp/intruder.log" || fail "the intruder received a policy"
+  echo "intruder without credentials: exit $rc, $(tail -n 1 "$tmp/intruder.log")"
 }
 
 case_learner_killed() {

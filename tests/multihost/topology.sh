@@ -100,7 +100,16 @@ in_ns() { local h=$1; shift; ip netns exec "$(ns "$h")" "$@"; }
 # would be a subshell, and killing it would leave the process running).
 server_list="${addr[ds]}:$port"
 ((servers == 2)) && server_list+=",${addr[ds2]}:$port"
-role=(--run-id "$run_id" --dds-domain "$domain" --discovery-server "$server_list" --bin "$bin")
+# Discovery-server runs cannot be secured with Fast DDS 2.9 (README "DDS
+# Security"): they say --dds-insecure. With secured=1 (before sourcing) every
+# process uses --dds-peers and the credentials in $tmp/creds instead.
+if ((${secured:-0})); then
+  "$repo/deploy/security" init "$tmp/creds" --actors 4 >/dev/null
+  role=(--run-id "$run_id" --dds-domain "$domain" --peers "${addr[learner]},${addr[actor1]},${addr[actor2]}"
+    --bin "$bin" --dds-security "$tmp/creds")
+else
+  role=(--run-id "$run_id" --dds-domain "$domain" --discovery-server "$server_list" --bin "$bin" --dds-insecure)
+fi
 
 wait_for() {  # SECONDS COMMAND...: until COMMAND succeeds, at most SECONDS
   local until=$((SECONDS + $1))
@@ -146,12 +155,15 @@ start_run() {  # EVAL_ROLLOUTS LEARNER_FLAGS...: evaluator, then learner (ns lea
   shift
   learner_flags=("$@")
   run_start=$SECONDS
+  start_evaluator "$rollouts"
+  start_learner learner
+}
+start_evaluator() {  # EVAL_ROLLOUTS: the evaluator in ns learner
   ip netns exec "$(ns learner)" "$repo/deploy/evaluator" "${role[@]}" --interface "${addr[learner]}" \
-    --basin-model "$model" --idle-timeout 30 --eval-rollouts "$rollouts" --run-dir "$tmp/run" \
+    --basin-model "$model" --idle-timeout 30 --eval-rollouts "$1" --run-dir "$tmp/run" \
     >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
   evaluator_pid=$!
   pids+=("$evaluator_pid")
-  start_learner learner
 }
 wait_pid() {  # PID NAME: its exit status; failure at the deadline
   local rc
