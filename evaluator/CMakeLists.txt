@@ -25,3 +25,40 @@ target_link_libraries(attractor_evaluator_dds PUBLIC attractor_report attractor_
 add_executable(attractor-evaluator main.cc)
 target_link_libraries(attractor-evaluator PRIVATE attractor_evaluator_dds attractor_cli
                       attractor_warnings)
+
+
+# The web dashboard (`serve`): pure parts (listen address, SSE, JSON, status)
+# and the HTTP server (cpp-httplib), with the page and the vendored uPlot
+# compiled in (evaluator/web/embed.cmake), so it needs no files at run time.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+add_library(attractor_dashboard STATIC dashboard.cc)
+target_link_libraries(attractor_dashboard PUBLIC attractor_run nlohmann_json::nlohmann_json
+                      PRIVATE attractor_warnings)
+
+set(web_files
+    "/=text/html=index.html"
+    "/app.js=text/javascript=app.js"
+    "/app.css=text/css=app.css"
+    "/vendor/uPlot.iife.min.js=text/javascript=vendor/uPlot.iife.min.js"
+    "/vendor/uPlot.min.css=text/css=vendor/uPlot.min.css"
+    "/vendor/uPlot.LICENSE=text/plain=vendor/uPlot.LICENSE")
+set(web_deps "")
+foreach(entry IN LISTS web_files)
+  string(REGEX REPLACE "^.*=" "" rel "${entry}")
+  list(APPEND web_deps ${CMAKE_CURRENT_SOURCE_DIR}/web/${rel})
+endforeach()
+list(JOIN web_files "|" web_arg)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc
+  COMMAND ${CMAKE_COMMAND} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc
+          -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/web "-DFILES=${web_arg}" -P
+          ${CMAKE_CURRENT_SOURCE_DIR}/web/embed.cmake
+  DEPENDS ${web_deps} ${CMAKE_CURRENT_SOURCE_DIR}/web/embed.cmake
+  COMMENT "Embedding the dashboard's web files"
+  VERBATIM)
+add_library(attractor_dashboard_server STATIC dashboard_server.cc
+                                              ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc)
+target_link_libraries(attractor_dashboard_server PUBLIC attractor_dashboard attractor_dds
+                      PRIVATE PkgConfig::HTTPLIB attractor_warnings)
+target_link_libraries(attractor-evaluator PRIVATE attractor_dashboard_server)

@@ -18,6 +18,7 @@
 #include "common/systems.h"
 #include "evaluator/basin_plot.h"
 #include "evaluator/commands.h"
+#include "evaluator/dashboard_server.h"
 #include "evaluator/eval_process.h"
 #include "evaluator/reproduction_report.h"
 #include "evaluator/run_report.h"
@@ -57,6 +58,7 @@ struct Commands {
   Command<attractor::EvaluatorOptions> run;
   bool run_no_report = false;
   Command<attractor::ExportCommand> export_;
+  Command<attractor::dashboard::ServeOptions> serve;
   double export_bound = 0.0;
   CLI::Option* export_bound_opt = nullptr;
 };
@@ -379,6 +381,40 @@ void AddExportCommand(CLI::App& app, Commands& c) {
   cmd->add_flag("--force", o.force, "overwrite an existing --out file");
 }
 
+// `serve`: the web dashboard of runs.
+void AddServeCommand(CLI::App& app, Commands& c) {
+  auto& o = c.serve.options;
+  CLI::App* cmd = c.serve.app = app.add_subcommand(
+      "serve",
+      "Serve a live web dashboard of runs (README 'Watch a run live'): learning curves, DDS "
+      "counters, actors and faults, status, success table and switch figure, from run "
+      "directories as they grow and, with --run-id, from the run's DDS domain");
+  cmd->add_option("RUN_DIR", o.run_dirs, "run directories to show side by side");
+  attractor::dds::AddParticipantFlags(
+      cmd, o.participant,
+      "also join this run on DDS (loopback only): evaluation reports, which processes are "
+      "alive, lost or restarted");
+  cmd->add_option("--listen", o.listen,
+                  "ADDR:PORT to serve on (port 0: any free port); anything but 127.x.x.x is "
+                  "served without authentication, with a warning")
+      ->capture_default_str();
+  cmd->add_option("--stale-after", o.stale_after,
+                  "a run without summary.json whose files have not changed for this many "
+                  "seconds is shown as stopped")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+}
+
+// Runs the dashboard (`serve`) until SIGINT or SIGTERM.
+int RunServeCommand(Commands& c) {
+  auto& o = c.serve.options;
+  if (o.participant.run_id.empty() && c.serve.app->count("--dds-domain"))
+    throw attractor::InputError("--dds-domain needs --run-id");
+  attractor::dds::CheckSecurityFiles(o.participant);
+  attractor::cli::InstallStopHandlers();
+  return attractor::dashboard::RunServe(o, std::cout, std::cerr, &attractor::cli::StopFlag());
+}
+
 // Runs `basins build`; its exit status.
 int RunBasinsBuild(Commands& c) {
   auto& o = c.build.options;
@@ -447,6 +483,8 @@ int RunParsed(Commands& c) {
     c.export_.options.system = Resolve(c.export_.flags);
     if (c.export_bound_opt->count()) c.export_.options.bound = c.export_bound;
     attractor::RunExport(c.export_.options, std::cout);
+  } else if (c.serve.app->parsed()) {
+    return RunServeCommand(c);
   } else if (c.classify.app->parsed()) {
     c.classify.options.system = Resolve(c.classify.flags);
     attractor::RunBasinsClassify(c.classify.options, std::cin, std::cout);
@@ -471,6 +509,7 @@ int main(int argc, char** argv) {
   AddReproductionCommand(app, commands);
   AddRunCommand(app, commands);
   AddExportCommand(app, commands);
+  AddServeCommand(app, commands);
 
   if (const int status = attractor::cli::Parse(app, argc, argv, kProgram); status >= 0)
     return status;

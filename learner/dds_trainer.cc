@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/atomic_file.h"
 #include "common/dds/channels.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
@@ -89,6 +90,18 @@ class ChannelSource final : public ExperienceSource {
       *progress_ << StatsLine() << std::flush;
       stats_printed_at_ = stats_.trajectories;
     }
+    WriteLiveStats();
+  }
+
+  // dds.json while the run goes ("running": true), at most once per
+  // stats_interval seconds, for the dashboard (evaluator/dashboard.h).
+  void WriteLiveStats() {
+    if (options_.stats_path.empty()) return;
+    if (last_stats_write_ && Since(*last_stats_write_) < options_.stats_interval) return;
+    last_stats_write_ = clock_.Now();
+    DdsRunStats s = stats();
+    s.running = true;
+    WriteFileAtomically(options_.stats_path, DdsJson(s));
   }
 
   // The last snapshot again, flagged final (with the run's final policy if
@@ -392,6 +405,7 @@ class ChannelSource final : public ExperienceSource {
   std::vector<uint64_t> published_;  // versions, ascending
   double credit_ = 0.0;              // ddpg rate limiter: updates owed
   double last_arrival_;              // clock_ times
+  std::optional<double> last_stats_write_;  // clock_ time of the last live dds.json
   DdsRunStats stats_;
   std::map<uint32_t, double> last_used_;  // per tracked actor id
   int64_t stats_printed_at_ = -1;

@@ -56,6 +56,10 @@ struct DdsRunOptions {
   int publish_every = 50;                // ddpg: updates between publications, > 0
   int max_staleness = 4;                 // ddpg: publications behind before a drop; < 0: never
   int max_trajectories_per_version = 1;  // ddpg: sent to actors; 0 = no limit
+  // Not empty: dds.json written there while the run goes ("running": true),
+  // at most once per stats_interval seconds, after an episode.
+  std::string stats_path;
+  double stats_interval = 1.0;
 };
 
 // Throws InputError naming the field.

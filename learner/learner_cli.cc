@@ -308,6 +308,7 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
                            c.resume);
   config.evaluate = false;  // attractor-evaluator evaluates
   config.checkpoint_path = RunFile(c.run_dir, "checkpoint.pb");
+  c.dds.stats_path = RunFile(c.run_dir, "dds.json");
   config.resume = c.resume;
   // A bad checkpoint is refused before any DDS entity exists.
   if (c.resume)

@@ -304,6 +304,7 @@ struct Participant::Listener : public fdds::DomainParticipantListener {
     peer.guid = GuidPrefixText(BytesOf(info.info.m_guid.guidPrefix));
     peer.alive = info.status == rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT ||
                  info.status == rtps::ParticipantDiscoveryInfo::CHANGED_QOS_PARTICIPANT;
+    peer.dropped = info.status == rtps::ParticipantDiscoveryInfo::DROPPED_PARTICIPANT;
     AddLocators(info.info.metatraffic_locators.unicast, false, true, &peer.locators);
     AddLocators(info.info.metatraffic_locators.multicast, true, true, &peer.locators);
     AddLocators(info.info.default_locators.unicast, false, false, &peer.locators);
@@ -311,6 +312,7 @@ struct Participant::Listener : public fdds::DomainParticipantListener {
     std::lock_guard<std::mutex> lock(mutex);
     if (!peer.alive && peers.count(peer.guid)) {
       peers[peer.guid].alive = false;  // keep the locators it announced
+      peers[peer.guid].dropped = peer.dropped;
     } else {
       peers[peer.guid] = std::move(peer);
     }

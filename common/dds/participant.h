@@ -123,6 +123,7 @@ struct DiscoveredPeer {
   std::string name;
   std::string guid;   // Fast DDS GUID prefix, text (GuidPrefixText)
   bool alive = true;  // false once removed or dropped (lease expired)
+  bool dropped = false;  // its lease expired (it vanished without leaving: killed, cut off)
   std::vector<PeerLocator> locators;
 };
 

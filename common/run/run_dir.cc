@@ -43,6 +43,38 @@ std::string TomlString(const std::string& s) {
   return out + "\"";
 }
 
+// A JSON file as read back, with typed key access that names the file and key.
+struct JsonFile {
+  std::string path;
+  Json json;
+  InputError Bad(const std::string& key, const std::string& what) const {
+    return InputError("'" + path + "': " + key + " " + what);
+  }
+  template <class T>
+  T Get(const std::string& key) const {
+    if (!json.contains(key)) throw Bad(key, "is missing");
+    try {
+      return json[key].get<T>();
+    } catch (const nlohmann::json::exception&) {
+      throw Bad(key, "has the wrong type");
+    }
+  }
+  // A number; null (a non-finite value written) reads as NaN.
+  double Number(const std::string& key) const {
+    if (json.contains(key) && json[key].is_null()) return std::nan("");
+    return Get<double>(key);
+  }
+};
+
+JsonFile ReadJsonFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot read '" + path + "'");
+  JsonFile f{path, Json::parse(in, nullptr, /*allow_exceptions=*/false)};
+  if (f.json.is_discarded() || !f.json.is_object())
+    throw InputError("'" + path + "' does not parse as a JSON object");
+  return f;
+}
+
 std::string Dump(const Json& j) {
   // Invalid UTF-8 in a string is replaced, never an exception.
   return j.dump(-1, ' ', false, Json::error_handler_t::replace) + "\n";
@@ -373,6 +405,39 @@ std::string SummaryJson(const RunConfig& c, const RunResult& r) {
   return Dump(js);
 }
 
+RunSummary ReadSummary(const std::string& path) {
+  const JsonFile f = ReadJsonFile(path);
+  RunSummary r;
+  r.algo = f.Get<std::string>("algo");
+  r.from = f.Get<std::string>("from");
+  r.to = f.Get<std::string>("to");
+  r.seed = f.Get<uint64_t>("seed");
+  r.eval_rollouts = f.Get<int>("eval_rollouts");
+  r.wall_seconds = f.Number("wall_seconds");
+  r.rejected = f.Get<int64_t>("rejected");
+  r.refused_updates = f.Get<int64_t>("refused_updates");
+  if (f.json.contains("status")) r.status = f.Get<std::string>("status");
+  if (f.json.contains("reason")) r.reason = f.Get<std::string>("reason");
+  if (!f.json.contains("stages") || !f.json["stages"].is_array())
+    throw f.Bad("stages", "is missing or not an array");
+  for (const Json& j : f.json["stages"]) {
+    const JsonFile st{path + " stages[" + std::to_string(r.stages.size()) + "]", j};
+    SummaryStage s;
+    s.bound = st.Number("bound");
+    s.success = st.Number("success");
+    s.verified_success = st.Number("verified_success");
+    s.episodes = st.Get<int>("episodes");
+    s.env_steps = st.Get<long>("env_steps");
+    s.episodes_to_90 = st.Get<int>("episodes_to_90");
+    s.env_steps_to_90 = st.Get<long>("env_steps_to_90");
+    s.mean_return = st.Number("mean_return");
+    s.mean_control_time = st.Number("mean_control_time");
+    s.mean_impulse = st.Number("mean_impulse");
+    r.stages.push_back(s);
+  }
+  return r;
+}
+
 std::string PolicyFileName(double bound) {
   std::ostringstream name;
   name << "policy-F" << bound << ".pb";
@@ -547,7 +612,39 @@ std::string DdsJson(const DdsRunStats& s) {
                    {"go_on", s.go_on},
                    {"used_per_actor", per_actor},
                    {"used_other_actors", s.used_other_actors}};
-  return Dump(js);
+  if (!s.running) return Dump(js);
+  Json live = js;
+  live["running"] = true;
+  return Dump(live);
+}
+
+DdsRunStats ReadDdsJson(const std::string& path) {
+  const JsonFile f = ReadJsonFile(path);
+  DdsRunStats s;
+  s.trajectories = f.Get<int64_t>("trajectories");
+  s.used = f.Get<int64_t>("used");
+  s.stale = f.Get<int64_t>("stale");
+  s.rejected = f.Get<int64_t>("rejected");
+  s.used_env_steps = f.Get<int64_t>("used_env_steps");
+  s.updates = f.Get<int64_t>("updates");
+  s.publications = f.Get<int64_t>("publications");
+  s.mean_staleness = f.Number("mean_staleness");
+  s.max_staleness = f.Get<int>("max_staleness");
+  s.mean_staleness_updates = f.Number("mean_staleness_updates");
+  s.max_actors = f.Get<int>("max_actors");
+  s.go_on = f.Get<int64_t>("go_on");
+  s.used_other_actors = f.Get<int64_t>("used_other_actors");
+  s.running = f.json.contains("running") && f.Get<bool>("running");
+  const Json& per = f.json.contains("used_per_actor") ? f.json["used_per_actor"] : Json();
+  if (!per.is_object()) throw f.Bad("used_per_actor", "is not an object");
+  for (const auto& [id, n] : per.items()) {
+    uint32_t actor = 0;
+    const auto r = std::from_chars(id.data(), id.data() + id.size(), actor);
+    if (r.ec != std::errc() || r.ptr != id.data() + id.size() || !n.is_number_integer())
+      throw f.Bad("used_per_actor", "has a bad entry '" + id + "'");
+    s.used_per_actor[actor] = n.get<int64_t>();
+  }
+  return s;
 }
 
 std::string EvaluatorJson(const EvaluatorCounts& r) {
@@ -560,6 +657,19 @@ std::string EvaluatorJson(const EvaluatorCounts& r) {
                    {"finished", r.finished},
                    {"skipped_versions", r.skipped_versions}};
   return Dump(js);
+}
+
+EvaluatorCounts ReadEvaluatorJson(const std::string& path) {
+  const JsonFile f = ReadJsonFile(path);
+  EvaluatorCounts c;
+  c.received = f.Get<int64_t>("received");
+  c.evaluated = f.Get<int64_t>("evaluated");
+  c.rejected = f.Get<int64_t>("rejected");
+  c.rewinds = f.Get<int>("rewinds");
+  c.rewound_rows = f.Get<int64_t>("rewound_rows");
+  c.finished = f.Get<bool>("finished");
+  c.skipped_versions = f.Get<std::vector<uint64_t>>("skipped_versions");
+  return c;
 }
 
 // ---- the directory ----------------------------------------------------------

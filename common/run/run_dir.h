@@ -157,6 +157,28 @@ std::vector<CurveRow> ReadCurve(const std::string& path);
 
 // summary.json's text.
 std::string SummaryJson(const RunConfig& config, const RunResult& result);
+// summary.json as read back (the dashboard, evaluator/dashboard.h).
+struct SummaryStage {
+  double bound = 0.0, success = 0.0, verified_success = 0.0;
+  int episodes = 0;
+  long env_steps = 0;
+  int episodes_to_90 = -1;
+  long env_steps_to_90 = -1;
+  double mean_return = 0.0, mean_control_time = 0.0, mean_impulse = 0.0;  // NaN when null
+};
+struct RunSummary {
+  std::string algo, from, to;
+  uint64_t seed = 0;
+  int eval_rollouts = 0;
+  double wall_seconds = 0.0;
+  int64_t rejected = 0, refused_updates = 0;
+  std::vector<SummaryStage> stages;
+  // How the run ended, when the file says (`status`, `reason`); empty otherwise.
+  std::string status, reason;
+};
+// Reads a summary.json. Throws InputError naming the file and the missing or
+// mistyped key (or that it does not parse).
+RunSummary ReadSummary(const std::string& path);
 // File name of a stage's final policy: "policy-F<bound>.pb" (4, 2, 0.5).
 std::string PolicyFileName(double bound);
 // The bound b of a policy file named policy-F<b>.pb (any directory; the
@@ -233,12 +255,18 @@ struct DdsRunStats {
   // at most kMaxTrackedActors ids, later ones are counted under "other").
   std::map<uint32_t, int64_t> used_per_actor;
   int64_t used_other_actors = 0;
+  // Written while the run goes (the learner rewrites dds.json about once a
+  // second, "running": true); false in the file of the run's end.
+  bool running = false;
   static constexpr std::size_t kMaxTrackedActors = 256;
   double UpdatesPerEnvStep() const {
     return used_env_steps > 0 ? static_cast<double>(updates) / used_env_steps : 0.0;
   }
 };
 std::string DdsJson(const DdsRunStats& stats);
+// Reads a dds.json (DdsJson's keys; "running" optional). Throws InputError
+// naming the file and the key.
+DdsRunStats ReadDdsJson(const std::string& path);
 
 // The evaluator process's counters.
 struct EvaluatorCounts {
@@ -251,6 +279,8 @@ struct EvaluatorCounts {
   bool finished = false;                   // the learner's final snapshot arrived
 };
 std::string EvaluatorJson(const EvaluatorCounts& counts);
+// Reads an evaluator.json. Throws InputError naming the file and the key.
+EvaluatorCounts ReadEvaluatorJson(const std::string& path);
 
 // ---- the directory ----------------------------------------------------------
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <limits>
 #include <string>
@@ -70,6 +71,64 @@ TEST(RunDir, DdsAndEvaluatorJsonParse) {
   EXPECT_EQ(ev["skipped"], 2);
   EXPECT_EQ(ev["skipped_versions"][1].get<uint64_t>(), 1ull << 41);
   EXPECT_EQ(ev["finished"], true);
+}
+
+TEST(RunDir, DdsEvaluatorAndSummaryJsonReadBack) {
+  const std::string dir = TempDir("read_back");
+  fs::create_directories(dir);
+  DdsRunStats s;
+  s.used = 7;
+  s.stale = 2;
+  s.used_env_steps = 40;
+  s.updates = 30;
+  s.mean_staleness = 1.5;
+  s.used_per_actor = {{0, 3}, {12, 4}};
+  s.running = true;
+  WriteFileAtomically(RunFile(dir, "dds.json"), DdsJson(s));
+  const DdsRunStats d = ReadDdsJson(RunFile(dir, "dds.json"));
+  EXPECT_EQ(d.used, 7);
+  EXPECT_EQ(d.stale, 2);
+  EXPECT_EQ(d.used_per_actor, s.used_per_actor);
+  EXPECT_DOUBLE_EQ(d.UpdatesPerEnvStep(), 0.75);
+  EXPECT_TRUE(d.running);
+  s.running = false;  // the end-of-run file has no "running"
+  WriteFileAtomically(RunFile(dir, "dds.json"), DdsJson(s));
+  EXPECT_EQ(nlohmann::json::parse(ReadWholeFile(RunFile(dir, "dds.json"))).count("running"), 0u);
+  EXPECT_FALSE(ReadDdsJson(RunFile(dir, "dds.json")).running);
+
+  EvaluatorCounts e;
+  e.evaluated = 5;
+  e.skipped_versions = {5, 1ull << 41};
+  WriteFileAtomically(RunFile(dir, "evaluator.json"), EvaluatorJson(e));
+  const EvaluatorCounts ev = ReadEvaluatorJson(RunFile(dir, "evaluator.json"));
+  EXPECT_EQ(ev.evaluated, 5);
+  EXPECT_EQ(ev.skipped_versions, e.skipped_versions);
+  EXPECT_FALSE(ev.finished);
+
+  RunConfig c;
+  c.algo = "cem";
+  WriteFileAtomically(RunFile(dir, "summary.json"), SummaryJson(c, OneStage(0.25)));
+  const RunSummary sum = ReadSummary(RunFile(dir, "summary.json"));
+  EXPECT_EQ(sum.algo, "cem");
+  ASSERT_EQ(sum.stages.size(), 1u);
+  EXPECT_EQ(sum.stages[0].success, 0.25);
+  EXPECT_EQ(sum.stages[0].verified_success, 0.1 + 0.2);
+  EXPECT_TRUE(std::isnan(sum.stages[0].mean_return));  // written as null
+  EXPECT_EQ(sum.stages[0].episodes_to_90, -1);
+  EXPECT_TRUE(sum.status.empty());
+}
+
+TEST(RunDir, JsonReadersNameTheFileAndKey) {
+  const std::string dir = TempDir("read_bad");
+  fs::create_directories(dir);
+  WriteFileAtomically(RunFile(dir, "dds.json"), "{\"used\": 1}\n");
+  EXPECT_NE(testing::ErrorOf([&] { ReadDdsJson(RunFile(dir, "dds.json")); }).find("trajectories is missing"),
+            std::string::npos);
+  WriteFileAtomically(RunFile(dir, "summary.json"), "{\"algo\": 3");
+  EXPECT_NE(testing::ErrorOf([&] { ReadSummary(RunFile(dir, "summary.json")); }).find("does not parse"),
+            std::string::npos);
+  EXPECT_NE(testing::ErrorOf([&] { ReadEvaluatorJson(RunFile(dir, "none.json")); }).find("cannot read"),
+            std::string::npos);
 }
 
 TEST(RunDir, ConfigTomlReadsBack) {
