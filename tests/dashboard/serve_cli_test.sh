@@ -45,6 +45,7 @@ start_serve() {
     sleep 0.1
   done
   url=$(sed -n 's/^serving \(http[^ ]*\).*/\1/p' "$tmp/serve.out")
+  url=${url%/}
 }
 
 get() { curl -sS -m 5 --fail "$url$1"; }
