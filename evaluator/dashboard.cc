@@ -19,7 +19,8 @@ Json Num(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
 ListenAddress ParseListen(const std::string& text) {
   auto bad = [&](const std::string& why) {
-    return InputError("--listen '" + text + "': " + why + " (expected ADDR:PORT, e.g. 127.0.0.1:8080)");
+    return InputError("--listen '" + text + "': " + why +
+                      " (expected ADDR:PORT, e.g. 127.0.0.1:8080)");
   };
   const size_t colon = text.rfind(':');
   if (colon == std::string::npos) throw bad("no port");
@@ -61,10 +62,18 @@ std::string SseMessage(const std::string& event, const std::string& data, uint64
 std::string SseComment(const std::string& text) { return ": " + text + "\n\n"; }
 
 const std::vector<std::string>& CurveColumns() {
-  static const std::vector<std::string> columns = {
-      "stage",       "bound",       "episode",           "global_episode", "env_steps",
-      "success",     "verified_success", "mean_return",  "std_return",     "mean_control_time",
-      "mean_impulse", "wall_seconds"};
+  static const std::vector<std::string> columns = {"stage",
+                                                   "bound",
+                                                   "episode",
+                                                   "global_episode",
+                                                   "env_steps",
+                                                   "success",
+                                                   "verified_success",
+                                                   "mean_return",
+                                                   "std_return",
+                                                   "mean_control_time",
+                                                   "mean_impulse",
+                                                   "wall_seconds"};
   return columns;
 }
 
@@ -140,10 +149,10 @@ Json DdsStatsJson(const DdsRunStats& s) {
 }
 
 Json EvaluatorCountsJson(const EvaluatorCounts& c) {
-  return {{"received", c.received},       {"evaluated", c.evaluated},
-          {"skipped", c.skipped_versions.size()}, {"rejected", c.rejected},
-          {"rewinds", c.rewinds},         {"rewound_rows", c.rewound_rows},
-          {"finished", c.finished}};
+  return {
+      {"received", c.received}, {"evaluated", c.evaluated}, {"skipped", c.skipped_versions.size()},
+      {"rejected", c.rejected}, {"rewinds", c.rewinds},     {"rewound_rows", c.rewound_rows},
+      {"finished", c.finished}};
 }
 
 std::map<uint32_t, double> ActorRates(const DdsRunStats& before, const DdsRunStats& now,

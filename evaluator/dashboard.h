@@ -22,8 +22,8 @@ using Json = nlohmann::ordered_json;
 
 // Where the server listens.
 struct ListenAddress {
-  std::string host;    // dotted IPv4
-  uint16_t port = 0;   // 0: any free port
+  std::string host;      // dotted IPv4
+  uint16_t port = 0;     // 0: any free port
   bool loopback = true;  // host is in 127.0.0.0/8
 };
 // Parses "ADDR:PORT": ADDR a dotted IPv4 address or "localhost" (127.0.0.1),
@@ -53,15 +53,15 @@ struct Status {
 };
 // What the status is derived from.
 struct StatusInputs {
-  bool has_dir = false;       // a run directory (else DDS only)
-  size_t points = 0;          // evaluations seen (eval.csv rows or EvalReports)
-  bool dds_running = false;   // dds.json says "running"
-  std::optional<RunSummary> summary;          // summary.json
-  std::optional<EvaluatorCounts> evaluator;   // evaluator.json
-  double seconds_since_change = 0.0;          // since eval.csv or dds.json last changed
-  double stale_after = 60.0;                  // no change for this long: not running
-  bool learner_alive = false;                 // a learner peer is alive (DDS)
-  bool learner_seen = false;                  // a learner peer was ever seen (DDS)
+  bool has_dir = false;                      // a run directory (else DDS only)
+  size_t points = 0;                         // evaluations seen (eval.csv rows or EvalReports)
+  bool dds_running = false;                  // dds.json says "running"
+  std::optional<RunSummary> summary;         // summary.json
+  std::optional<EvaluatorCounts> evaluator;  // evaluator.json
+  double seconds_since_change = 0.0;         // since eval.csv or dds.json last changed
+  double stale_after = 60.0;                 // no change for this long: not running
+  bool learner_alive = false;                // a learner peer is alive (DDS)
+  bool learner_seen = false;                 // a learner peer was ever seen (DDS)
 };
 // summary.json's own status if it has one; else with summary.json:
 // "completed" when evaluator.json says the learner's final policy arrived

@@ -89,7 +89,8 @@ class Dashboard {
       Run r;
       r.dir = dir;
       std::string name = fs::path(dir).lexically_normal().filename().string();
-      if (name.empty() || name == ".") name = fs::path(dir).lexically_normal().parent_path().filename().string();
+      if (name.empty() || name == ".")
+        name = fs::path(dir).lexically_normal().parent_path().filename().string();
       if (name.empty()) name = "run";
       if (int n = ++used[name]; n > 1) name += "-" + std::to_string(n);
       r.name = name;
@@ -157,49 +158,49 @@ class Dashboard {
       }
       SendJson(res, list);
     });
-    server.Get(R"(/api/runs/([^/]+)/eval)", [this](const httplib::Request& req,
-                                                    httplib::Response& res) {
-      size_t from = 0;
-      if (req.has_param("from")) {
-        try {
-          from = std::stoul(req.get_param_value("from"));
-        } catch (const std::exception&) {
-          res.status = 400;
-          return;
-        }
-      }
-      WithRun(req, res, [&](const Run& r) {
-        Json j = CurveJson(r.curve, std::min(from, r.curve.size()));
-        j["run"] = r.name;
-        return j;
-      });
-    });
-    server.Get(R"(/api/runs/([^/]+)/dds)", [this](const httplib::Request& req,
-                                                   httplib::Response& res) {
-      WithRun(req, res, [&](const Run& r) { return DdsPayload(r); });
-    });
-    server.Get(R"(/api/runs/([^/]+)/status)", [this](const httplib::Request& req,
-                                                      httplib::Response& res) {
-      WithRun(req, res, [&](const Run& r) { return StatusPayload(r); });
-    });
-    server.Get(R"(/api/runs/([^/]+)/switch.png)", [this](const httplib::Request& req,
-                                                          httplib::Response& res) {
-      std::string path;
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        const Run* r = Find(req.matches[1]);
-        if (r && !r->dir.empty()) path = RunFile(r->dir, "switch.png");
-      }
-      std::ifstream in(path, std::ios::binary);
-      if (path.empty() || !in) {
-        res.status = 404;
-        return;
-      }
-      std::stringstream bytes;
-      bytes << in.rdbuf();
-      res.set_content(bytes.str(), "image/png");
-      res.set_header("Cache-Control", "no-cache");
-    });
+    server.Get(R"(/api/runs/([^/]+)/eval)",
+               [this](const httplib::Request& req, httplib::Response& res) {
+                 size_t from = 0;
+                 if (req.has_param("from")) {
+                   try {
+                     from = std::stoul(req.get_param_value("from"));
+                   } catch (const std::exception&) {
+                     res.status = 400;
+                     return;
+                   }
+                 }
+                 WithRun(req, res, [&](const Run& r) {
+                   Json j = CurveJson(r.curve, std::min(from, r.curve.size()));
+                   j["run"] = r.name;
+                   return j;
+                 });
+               });
+    server.Get(R"(/api/runs/([^/]+)/dds)",
+               [this](const httplib::Request& req, httplib::Response& res) {
+                 WithRun(req, res, [&](const Run& r) { return DdsPayload(r); });
+               });
+    server.Get(R"(/api/runs/([^/]+)/status)",
+               [this](const httplib::Request& req, httplib::Response& res) {
+                 WithRun(req, res, [&](const Run& r) { return StatusPayload(r); });
+               });
+    server.Get(R"(/api/runs/([^/]+)/switch.png)",
+               [this](const httplib::Request& req, httplib::Response& res) {
+                 std::string path;
+                 {
+                   std::lock_guard<std::mutex> lock(mu_);
+                   const Run* r = Find(req.matches[1]);
+                   if (r && !r->dir.empty()) path = RunFile(r->dir, "switch.png");
+                 }
+                 std::ifstream in(path, std::ios::binary);
+                 if (path.empty() || !in) {
+                   res.status = 404;
+                   return;
+                 }
+                 std::stringstream bytes;
+                 bytes << in.rdbuf();
+                 res.set_content(bytes.str(), "image/png");
+                 res.set_header("Cache-Control", "no-cache");
+               });
     server.Get("/api/events", [this](const httplib::Request&, httplib::Response& res) {
       res.set_header("Cache-Control", "no-cache");
       uint64_t next = 0;
@@ -243,9 +244,9 @@ class Dashboard {
 
   // Adds an SSE message (mu_ held).
   void Push(const std::string& event, Json data) {
-    log_.emplace_back(next_id_, SseMessage(event, data.dump(-1, ' ', false,
-                                                            Json::error_handler_t::replace),
-                                           next_id_));
+    log_.emplace_back(
+        next_id_,
+        SseMessage(event, data.dump(-1, ' ', false, Json::error_handler_t::replace), next_id_));
     ++next_id_;
     while (log_.size() > kLogSize) log_.pop_front();
     cv_.notify_all();
@@ -327,19 +328,26 @@ class Dashboard {
       r.stats_time = t;
     });
     const bool ev = Reread(r, "evaluator.json", [&](const std::string* path) {
-      if (path) r.evaluator = ReadEvaluatorJson(*path);
-      else r.evaluator.reset();
+      if (path)
+        r.evaluator = ReadEvaluatorJson(*path);
+      else
+        r.evaluator.reset();
     });
     if (stats || ev) Push("dds", DdsPayload(r));
     bool changed = Reread(r, "summary.json", [&](const std::string* path) {
-      if (path) r.summary = ReadSummary(*path);
-      else r.summary.reset();
+      if (path)
+        r.summary = ReadSummary(*path);
+      else
+        r.summary.reset();
     });
     changed |= Reread(r, "config.toml", [&](const std::string* path) {
-      if (path) r.config = ReadRunConfig(*path);
-      else r.config.reset();
+      if (path)
+        r.config = ReadRunConfig(*path);
+      else
+        r.config.reset();
     });
-    changed |= Reread(r, "switch.png", [&](const std::string* path) { r.switch_png = path != nullptr; });
+    changed |=
+        Reread(r, "switch.png", [&](const std::string* path) { r.switch_png = path != nullptr; });
     if (changed) Push("status", StatusPayload(r));
   }
 
@@ -430,9 +438,12 @@ class Dashboard {
   Json StatusPayload(const Run& r) const {
     Json config = nullptr;
     if (r.config)
-      config = {{"algo", r.config->algo},     {"from", r.config->from},
-                {"to", r.config->to},         {"seed", r.config->seed},
-                {"bounds", r.config->bounds}, {"episodes", r.config->episodes},
+      config = {{"algo", r.config->algo},
+                {"from", r.config->from},
+                {"to", r.config->to},
+                {"seed", r.config->seed},
+                {"bounds", r.config->bounds},
+                {"episodes", r.config->episodes},
                 {"system", r.config->system_name}};
     Json current = nullptr;
     if (!r.curve.empty()) {
@@ -450,11 +461,16 @@ class Dashboard {
                  {"stages", SuccessTableJson(*r.summary)}};
     Json errors = Json::object();
     for (const auto& [file, why] : r.errors) errors[file] = why;
-    return {{"run", r.name},     {"dir", r.dir},
-            {"state", r.status.state}, {"reason", r.status.reason},
-            {"points", r.curve.size()}, {"config", config},
-            {"current", current}, {"summary", summary},
-            {"switch_png", r.switch_png}, {"errors", errors}};
+    return {{"run", r.name},
+            {"dir", r.dir},
+            {"state", r.status.state},
+            {"reason", r.status.reason},
+            {"points", r.curve.size()},
+            {"config", config},
+            {"current", current},
+            {"summary", summary},
+            {"switch_png", r.switch_png},
+            {"errors", errors}};
   }
 
   const ServeOptions& o_;
@@ -534,8 +550,8 @@ int RunServe(const ServeOptions& o, std::ostream& out, std::ostream& err,
   dash.StartDds();
   dash.Poll();
   std::thread http([&] { server.listen_after_bind(); });
-  out << "serving http://" << listen.host << ":" << port << "/ ("
-      << o.run_dirs.size() << " run directories"
+  out << "serving http://" << listen.host << ":" << port << "/ (" << o.run_dirs.size()
+      << " run directories"
       << (o.participant.run_id.empty() ? "" : ", DDS run '" + o.participant.run_id + "'") << ")\n"
       << std::flush;
   const auto period = std::chrono::duration<double>(o.poll_seconds);

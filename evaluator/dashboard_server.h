@@ -5,10 +5,10 @@
 //   GET /                          the page (uPlot charts, vendored)
 //   GET /api/runs                  [{name, dir, dds, status, reason, points, last}]
 //   GET /api/runs/NAME/eval?from=N eval.csv rows from N (dashboard.h CurveJson)
-//   GET /api/runs/NAME/dds         dds.json counters, per-actor rates, peers, events, evaluator.json
-//   GET /api/runs/NAME/status      status, reason, config, success table, switch figure
-//   GET /api/runs/NAME/switch.png  the run's switch figure
-//   GET /api/events                SSE: "eval" (new rows), "dds", "status", "runs"
+//   GET /api/runs/NAME/dds         dds.json counters, per-actor rates, peers, events,
+//   evaluator.json GET /api/runs/NAME/status      status, reason, config, success table, switch
+//   figure GET /api/runs/NAME/switch.png  the run's switch figure GET /api/events SSE: "eval" (new
+//   rows), "dds", "status", "runs"
 //
 // Sources: each RUN_DIR's files, read through common/run as they change (a
 // poll every 0.25 s: eval.csv grows during the run, dds.json is rewritten by

@@ -127,10 +127,11 @@ dds::DiscoveredPeer Peer(const std::string& name, const std::string& guid, bool 
 
 TEST(Dashboard, PeersJoinLeaveAndGetLost) {
   std::map<std::string, PeerState> known;
-  auto ev = UpdatePeers(known,
-                        {Peer("attractor-learner", "g1", true), Peer("attractor-actor-1", "g2", true),
-                         Peer("attractor-dashboard", "self", true)},
-                        "self");
+  auto ev =
+      UpdatePeers(known,
+                  {Peer("attractor-learner", "g1", true), Peer("attractor-actor-1", "g2", true),
+                   Peer("attractor-dashboard", "self", true)},
+                  "self");
   ASSERT_EQ(ev.size(), 2u);
   EXPECT_EQ(ev[0].kind, "joined");
   EXPECT_TRUE(UpdatePeers(known, {Peer("attractor-actor-1", "g2", true)}, "self").empty());

@@ -122,13 +122,17 @@ TEST(RunDir, JsonReadersNameTheFileAndKey) {
   const std::string dir = TempDir("read_bad");
   fs::create_directories(dir);
   WriteFileAtomically(RunFile(dir, "dds.json"), "{\"used\": 1}\n");
-  EXPECT_NE(testing::ErrorOf([&] { ReadDdsJson(RunFile(dir, "dds.json")); }).find("trajectories is missing"),
+  EXPECT_NE(testing::ErrorOf([&] {
+              ReadDdsJson(RunFile(dir, "dds.json"));
+            }).find("trajectories is missing"),
             std::string::npos);
   WriteFileAtomically(RunFile(dir, "summary.json"), "{\"algo\": 3");
-  EXPECT_NE(testing::ErrorOf([&] { ReadSummary(RunFile(dir, "summary.json")); }).find("does not parse"),
-            std::string::npos);
-  EXPECT_NE(testing::ErrorOf([&] { ReadEvaluatorJson(RunFile(dir, "none.json")); }).find("cannot read"),
-            std::string::npos);
+  EXPECT_NE(
+      testing::ErrorOf([&] { ReadSummary(RunFile(dir, "summary.json")); }).find("does not parse"),
+      std::string::npos);
+  EXPECT_NE(
+      testing::ErrorOf([&] { ReadEvaluatorJson(RunFile(dir, "none.json")); }).find("cannot read"),
+      std::string::npos);
 }
 
 TEST(RunDir, ConfigTomlReadsBack) {
