@@ -71,7 +71,8 @@ struct Run {
   std::optional<EvaluatorCounts> evaluator;
   std::optional<RunSummary> summary;
   bool switch_png = false;
-  std::map<std::string, Stamp> stamps;  // by file name
+  std::map<std::string, Stamp> stamps;       // by file name
+  std::optional<SteadyTime> eval_cut_since;  // eval.csv's last line cut since then
   SteadyTime last_change = Now();
   std::map<std::string, std::string> errors;  // file -> why it does not read
   std::map<std::string, PeerState> peers;     // DDS, by GUID prefix
@@ -304,9 +305,22 @@ class Dashboard {
       if (path) {
         try {
           curve = ReadCurve(*path);
+          r.eval_cut_since.reset();
         } catch (const InputError& e) {
+          const std::string why = e.what();
           // A header alone (no evaluation yet) is no data, not an error.
-          if (std::string(e.what()).find("has no episodes") == std::string::npos) throw;
+          if (why.find("has no episodes") != std::string::npos) {
+            curve.clear();
+          } else if (why.find("truncated") != std::string::npos &&
+                     (!r.eval_cut_since || SecondsBetween(*r.eval_cut_since, Now()) < 2.0)) {
+            // A line being appended: read again at the next look; an error
+            // only if it stays cut for 2 s (a writer that died mid-line).
+            if (!r.eval_cut_since) r.eval_cut_since = Now();
+            r.stamps["eval.csv"] = Stamp{};
+            return;
+          } else {
+            throw;
+          }
         }
       }
       // The rows are the old ones and more, or a rewound curve (sent whole).

@@ -120,6 +120,9 @@ function drawCurve(run) {
   t.replaceChildren(...run.columns.map((name, i) =>
     h("tr", {"data-col": name, "data-value": String(last[i])}, h("th", {text: name}), h("td", {text: fmt(last[i])}))));
   t.setAttribute("data-global-episode", String(last[col(run, "global_episode")]));
+  const at = (name) => last[col(run, name)];
+  run.el.querySelector(".current").textContent =
+    `current: stage ${at("stage")} (F = ${fmt(at("bound"))}), episode ${at("episode")}, global episode ${at("global_episode")}`;
 }
 
 function onEval(d) {
@@ -171,11 +174,9 @@ function onStatus(d) {
   st.textContent = d.state;
   st.setAttribute("data-state", d.state);
   run.el.querySelector(".reason").textContent = d.reason;
-  const c = d.config, cur = d.current;
+  const c = d.config;
   run.el.querySelector(".meta").textContent = (d.dir ? "run directory " + d.dir : "DDS only") +
     (c ? ` · ${c.algo} ${c.from}→${c.to} · F = ${c.bounds.join(", ")} · ${c.episodes} episodes per bound · seed ${c.seed}` : "");
-  run.el.querySelector(".current").textContent = cur
-    ? `current: stage ${cur.stage} (F = ${fmt(cur.bound)}), episode ${cur.episode}, global episode ${cur.global_episode}` : "";
   run.el.querySelector(".errors").textContent =
     Object.entries(d.errors).map(([f, why]) => `${f}: ${why}`).join("; ");
   const fin = run.el.querySelector(".finished");

@@ -98,7 +98,7 @@ def run_checks(driver, a):
     log(f"curve: {n1} -> {n2} points while the run is {s2}")
 
     # The numbers shown are eval.csv's, by column name.
-    compare_latest(driver, section(), a.run_dir)
+    compare_latest(driver, sel, a.run_dir)
 
     # Every process on DDS, then SIGKILL one actor: lost (lease expired), restarted.
     def alive(role):
@@ -128,20 +128,21 @@ def run_checks(driver, a):
     # The finished run: its status, the success table of summary.json, the switch figure.
     wait_until("status completed", lambda: state() == "completed", 90)
     summary = json.load(open(os.path.join(a.run_dir, "summary.json")))
-    def table_rows():
-        return section().find_elements(By.CSS_SELECTOR, "table.success tr[data-bound]")
-    wait_until("the success table", lambda: len(table_rows()) == len(summary["stages"]), 20)
-    for row, stage in zip(table_rows(), summary["stages"]):
-        assert close(float(row.get_attribute("data-bound")), stage["bound"]), "bound"
-        for cell in row.find_elements(By.CSS_SELECTOR, "td[data-col]"):
-            name = cell.get_attribute("data-col")
-            assert close(float(cell.get_attribute("data-value")), stage[name]), \
-                f"success table F={stage['bound']} {name}: {cell.get_attribute('data-value')} vs {stage[name]}"
+    read_table = """return [...document.querySelectorAll(arguments[0] + ' table.success tr[data-bound]')].map(
+        (r) => [Number(r.getAttribute('data-bound')), Object.fromEntries([...r.querySelectorAll('td[data-col]')].map(
+          (c) => [c.getAttribute('data-col'), Number(c.getAttribute('data-value'))]))]);"""
+    table = wait_until("the success table", lambda: (
+        lambda t: len(t) == len(summary["stages"]) and t)(driver.execute_script(read_table, sel)), 20)
+    for (bound, cells), stage in zip(table, summary["stages"]):
+        assert close(bound, stage["bound"]), f"bound {bound} vs {stage['bound']}"
+        assert len(cells) >= 5, cells
+        for name, value in cells.items():
+            assert close(value, stage[name]), f"success table F={bound} {name}: {value} vs {stage[name]}"
     log("success table = summary.json: " + ", ".join(
         f"F={s['bound']} verified {s['verified_success']}" for s in summary["stages"]))
     wait_until("the switch figure", lambda: driver.execute_script(
         f"const i = document.querySelector('{sel} img.switch'); return i && i.complete && i.naturalWidth"), 20)
-    compare_latest(driver, section(), a.run_dir)
+    compare_latest(driver, sel, a.run_dir)
     driver.execute_script("window.scrollTo(0, 0)")
     driver.save_screenshot(os.path.join(a.out, "dashboard-finished.png"))
 
@@ -156,13 +157,21 @@ def run_checks(driver, a):
     log(f"a run id nobody publishes: 'no data yet' after {time.monotonic() - t:.1f} s")
 
 
-def compare_latest(driver, section, run_dir):
+READ_LATEST = """
+const t = document.querySelector(arguments[0] + ' table.latest');
+if (!t || !t.getAttribute('data-global-episode')) return null;
+return {episode: Number(t.getAttribute('data-global-episode')),
+        rows: [...t.querySelectorAll('tr[data-col]')].map(
+          (r) => [r.getAttribute('data-col'), r.getAttribute('data-value'), r.querySelector('td').textContent])};
+"""
+
+
+def compare_latest(driver, sel, run_dir):
     """The latest evaluation the page shows equals eval.csv's row, column by column."""
-    table = section.find_element(By.CSS_SELECTOR, "table.latest")
-    episode = int(table.get_attribute("data-global-episode"))
-    shown = {r.get_attribute("data-col"): (r.get_attribute("data-value"),
-                                           r.find_element(By.TAG_NAME, "td").text)
-             for r in table.find_elements(By.CSS_SELECTOR, "tr[data-col]")}
+    # Read in one script: the table is redrawn as points arrive.
+    latest = wait_until("the latest evaluation", lambda: driver.execute_script(READ_LATEST, sel), 20)
+    episode = latest["episode"]
+    shown = {name: (value, text) for name, value, text in latest["rows"]}
     rows = [r for r in csv.DictReader(open(os.path.join(run_dir, "eval.csv")))
             if int(r["global_episode"]) == episode]
     assert rows, f"eval.csv has no global_episode {episode}"
@@ -174,7 +183,7 @@ def compare_latest(driver, section, run_dir):
         # The text is the value to 6 significant digits.
         assert math.isclose(float(text), float(want[name]), rel_tol=1e-5, abs_tol=1e-9), \
             f"{name}: shown {text}, eval.csv {want[name]}"
-    log(f"latest evaluation (global episode {episode}) = eval.csv: " +
+    log(f"latest evaluation (global episode {episode}) = eval.csv ({len(shown)} columns): " +
         ", ".join(f"{k}={shown[k][1]}" for k in ["bound", "success", "verified_success", "mean_return"]))
 
 
