@@ -154,7 +154,7 @@ function onDds(d) {
   const rates = run.el.querySelector("table.rates");
   rates.replaceChildren(h("tr", {}, h("th", {text: "actor"}), h("th", {text: "used"}), h("th", {text: "/s"})),
     ...Object.keys(used).map((id) => h("tr", {"data-actor": id},
-      h("th", {text: id}), h("td", {text: fmt(used[id])}), h("td", {text: fmt(d.actor_rates[id] ?? 0)}))));
+      h("th", {text: id}), h("td", {text: fmt(used[id])}), h("td", {text: s.running ? fmt(d.actor_rates[id] ?? 0) : "–"}))));
   const peers = run.el.querySelector("table.peers");
   if (!d.dds) peers.replaceChildren(h("tr", {}, h("td", {text: "not watching DDS (serve --run-id)"})));
   else peers.replaceChildren(h("tr", {}, ...["process", "alive", "lost", "restarts"].map((x) => h("th", {text: x}))),

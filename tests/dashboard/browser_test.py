@@ -62,15 +62,17 @@ def main():
     p.add_argument("--marker", required=True)
     p.add_argument("--nobody-url", required=True)
     p.add_argument("--out", required=True)
+    p.add_argument("--chromium", default="/usr/bin/chromium")
+    p.add_argument("--chromedriver", default="/usr/bin/chromedriver")
     a = p.parse_args()
 
     opts = Options()
-    opts.binary_location = "/usr/bin/chromium"
+    opts.binary_location = a.chromium
     for flag in ["--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,1900",
                  "--disable-dev-shm-usage", "--no-first-run", "--disable-extensions",
                  f"--user-data-dir={tempfile.mkdtemp(prefix='dashboard-chromium-')}"]:
         opts.add_argument(flag)
-    driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
+    driver = webdriver.Chrome(service=Service(a.chromedriver), options=opts)
     driver.set_page_load_timeout(30)
     try:
         run_checks(driver, a)

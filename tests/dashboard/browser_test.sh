@@ -11,7 +11,9 @@
 # chromedriver or python3-selenium. Bounded: 110 s (CTest TIMEOUT 150).
 set -euo pipefail
 learner=$1 actor=$2 evaluator=$3 model=$4 out=$5
-for need in /usr/bin/chromium /usr/bin/chromedriver; do
+# (CHROMIUM and CHROMEDRIVER override the Debian paths, e.g. to see the SKIP.)
+chromium=${CHROMIUM:-/usr/bin/chromium} chromedriver=${CHROMEDRIVER:-/usr/bin/chromedriver}
+for need in "$chromium" "$chromedriver"; do
   [[ -x $need ]] || { echo "SKIP: $need is missing (apt-get install chromium chromium-driver)"; exit 77; }
 done
 /usr/bin/python3 -c 'import selenium' 2>/dev/null ||
@@ -64,7 +66,7 @@ killed_actor=$last_actor
 
 /usr/bin/python3 "$(dirname "${BASH_SOURCE[0]}")/browser_test.py" --url "$url_run" \
   --run "$run_id" --run-dir "$run_dir" --kill-pid "$killed_actor" --marker "$tmp/killed" \
-  --nobody-url "$url_nobody" --out "$out" >"$tmp/browser.out" 2>&1 &
+  --nobody-url "$url_nobody" --out "$out" --chromium "$chromium" --chromedriver "$chromedriver" >"$tmp/browser.out" 2>&1 &
 browser_pid=$!
 pids+=("$browser_pid")
 # The replacement of the killed actor, as deploy/train restarts one.
