@@ -9,15 +9,17 @@ gtest_discover_tests(dashboard_test TEST_PREFIX "dashboard." PROPERTIES TIMEOUT 
 
 # Bad input and the JSON endpoints, without a browser (curl, jq).
 set(serve_cli_cases no_source missing_dir not_a_dir bad_listen domain_alone port_in_use
-                    off_loopback api)
+                    off_loopback api interrupted)
 foreach(case IN LISTS serve_cli_cases)
   add_test(NAME dashboard.serve_cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/serve_cli_test.sh
                    $<TARGET_FILE:attractor-evaluator> $<TARGET_FILE:attractor-learner>
-                   ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
+                   ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case}
+                   $<TARGET_FILE:attractor-actor>)
   set_tests_properties(dashboard.serve_cli.${case} PROPERTIES TIMEOUT 60)
 endforeach()
-set_tests_properties(dashboard.serve_cli.api PROPERTIES FIXTURES_REQUIRED basin_model)
+set_tests_properties(dashboard.serve_cli.api dashboard.serve_cli.interrupted
+                     PROPERTIES FIXTURES_REQUIRED basin_model)
 
 # The page in headless chromium during a live distributed run (label browser);
 # screenshots into this build directory; SKIP (77) without a browser.

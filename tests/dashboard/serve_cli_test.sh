@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # `attractor-evaluator serve` without a browser: bad input (one line, exit 2)
 # and the JSON endpoints on a real in-process run.
-#   serve_cli_test.sh EVALUATOR LEARNER MODEL CASE
+#   serve_cli_test.sh EVALUATOR LEARNER MODEL CASE [ACTOR]
 # CASE:
 #   no_source        neither RUN_DIR nor --run-id
 #   missing_dir      a RUN_DIR that does not exist
@@ -17,8 +17,12 @@
 #                    /eval (equal to eval.csv by column name), /status
 #                    (completed, the success table of summary.json), "no data
 #                    yet" for the others, answered at once
+#   interrupted      a distributed DDPG run whose evaluator is stopped (SIGINT)
+#                    mid-run: summary.json without the learner's final policy
+#                    (evaluator.json finished: false) is shown "interrupted",
+#                    with its success table
 set -euo pipefail
-evaluator=$1 learner=$2 model=$3 case=$4
+evaluator=$1 learner=$2 model=$3 case=$4 actor=${5:-}
 # shellcheck source=tests/process_lib.sh
 source "$(dirname "${BASH_SOURCE[0]}")/../process_lib.sh"
 deadline=$((SECONDS + 50))
@@ -136,6 +140,33 @@ EOF
     wait "$serve_pid" || rc=$?
     ((rc == 0 || rc == 130)) || fail "serve exited $rc on SIGINT"
     echo "api: ok"
+    ;;
+  interrupted)
+    domain=$(($$ % 200 + 10))
+    dds=(--run-id "interrupted-$$" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20)
+    "$evaluator" run "${dds[@]}" --eval-rollouts 10 --no-report --run-dir "$tmp/run" \
+      >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
+    evaluator_pid=$!
+    pids+=("$evaluator_pid")
+    "$learner" "${dds[@]}" --algo ddpg --bounds 4 --episodes 2000 --run-dir "$tmp/run" \
+      >"$tmp/learner.out" 2>"$tmp/learner.log" &
+    pids+=($!)
+    "$actor" "${dds[@]}" --actor-id 0 --envs 1 2>"$tmp/actor0.log" &
+    pids+=($!)
+    until [[ -s $tmp/run/eval.csv && $(wc -l <"$tmp/run/eval.csv") -ge 4 ]]; do
+      ((SECONDS < deadline)) || fail "no evaluations"
+      sleep 0.1
+    done
+    kill -INT "$evaluator_pid"
+    rc=0
+    wait "$evaluator_pid" || rc=$?
+    echo "evaluator stopped mid-run (exit $rc)"
+    jq -e '.finished == false' "$tmp/run/evaluator.json" >/dev/null || fail "evaluator.json finished"
+    start_serve "$tmp/run" --listen 127.0.0.1:0
+    get /api/runs/run/status >"$tmp/status.json"
+    jq -c '{state, reason, stages: [.summary.stages[] | {bound, verified_success}]}' "$tmp/status.json"
+    jq -e '.state == "interrupted" and (.summary.stages | length) == 1' "$tmp/status.json" \
+      >/dev/null || fail "not interrupted: $(cat "$tmp/status.json")"
     ;;
   *) fail "unknown case $case" ;;
 esac
