@@ -135,6 +135,7 @@ Json DdsStatsJson(const DdsRunStats& s) {
           {"used", s.used},
           {"stale", s.stale},
           {"rejected", s.rejected},
+          {"last_rejection", s.last_rejection},
           {"used_env_steps", s.used_env_steps},
           {"updates", s.updates},
           {"updates_per_env_step", Num(s.UpdatesPerEnvStep())},

@@ -410,7 +410,9 @@ int RunServeCommand(Commands& c) {
   auto& o = c.serve.options;
   if (o.participant.run_id.empty() && c.serve.app->count("--dds-domain"))
     throw attractor::InputError("--dds-domain needs --run-id");
-  attractor::dds::CheckSecurityFiles(o.participant);
+  // No identity of deploy/security may read EvalReport yet.
+  if (!o.participant.security_dir.empty())
+    throw attractor::InputError("serve does not join secured runs (--dds-security) yet");
   attractor::cli::InstallStopHandlers();
   return attractor::dashboard::RunServe(o, std::cout, std::cerr, &attractor::cli::StopFlag());
 }

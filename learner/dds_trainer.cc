@@ -141,6 +141,7 @@ class ChannelSource final : public ExperienceSource {
   DdsRunStats stats() const {
     DdsRunStats s = stats_;
     s.rejected = static_cast<int64_t>(reader_.Rejected());
+    if (s.rejected > 0) s.last_rejection = reader_.LastRejection();
     return s;
   }
 

@@ -612,10 +612,11 @@ std::string DdsJson(const DdsRunStats& s) {
                    {"go_on", s.go_on},
                    {"used_per_actor", per_actor},
                    {"used_other_actors", s.used_other_actors}};
-  if (!s.running) return Dump(js);
-  Json live = js;
-  live["running"] = true;
-  return Dump(live);
+  if (!s.running && s.last_rejection.empty()) return Dump(js);
+  Json more = js;
+  if (!s.last_rejection.empty()) more["last_rejection"] = s.last_rejection;
+  if (s.running) more["running"] = true;
+  return Dump(more);
 }
 
 DdsRunStats ReadDdsJson(const std::string& path) {
@@ -635,6 +636,7 @@ DdsRunStats ReadDdsJson(const std::string& path) {
   s.go_on = f.Get<int64_t>("go_on");
   s.used_other_actors = f.Get<int64_t>("used_other_actors");
   s.running = f.json.contains("running") && f.Get<bool>("running");
+  if (f.json.contains("last_rejection")) s.last_rejection = f.Get<std::string>("last_rejection");
   const Json& per = f.json.contains("used_per_actor") ? f.json["used_per_actor"] : Json();
   if (!per.is_object()) throw f.Bad("used_per_actor", "is not an object");
   for (const auto& [id, n] : per.items()) {

@@ -255,6 +255,9 @@ struct DdsRunStats {
   // at most kMaxTrackedActors ids, later ones are counted under "other").
   std::map<uint32_t, int64_t> used_per_actor;
   int64_t used_other_actors = 0;
+  // The most recent rejection, naming the peer and the reason (the reader's
+  // LastRejection); empty when nothing was rejected.
+  std::string last_rejection;
   // Written while the run goes (the learner rewrites dds.json about once a
   // second, "running": true); false in the file of the run's end.
   bool running = false;

@@ -147,6 +147,7 @@ function onDds(d) {
   const keys = ["trajectories", "used", "stale", "rejected", "updates_per_env_step",
                 "mean_staleness", "max_staleness", "publications", "max_actors"];
   const counters = s ? keys.map((k) => [k, s[k]]) : [["dds.json", "not yet"]];
+  if (s && s.last_rejection) counters.splice(4, 0, ["last rejection", s.last_rejection]);
   if (d.evaluator) counters.push(["evaluator: skipped", d.evaluator.skipped],
                                  ["evaluator: learner restarts", d.evaluator.rewinds]);
   table(run.el.querySelector("table.counters"), counters);

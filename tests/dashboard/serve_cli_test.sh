@@ -7,7 +7,7 @@
 #   missing_dir      a RUN_DIR that does not exist
 #   not_a_dir        a RUN_DIR that is a file
 #   bad_listen       --listen without a port, with a host name, with port 70000
-#   domain_alone     --dds-domain without --run-id
+#   domain_alone     --dds-domain without --run-id; --dds-security (not yet)
 #   port_in_use      a second server on the first one's port
 #   off_loopback     --listen 192.0.2.1:8080 (TEST-NET, not this host's): the
 #                    no-authentication warning, then the bind fails (nothing
@@ -70,6 +70,7 @@ case "$case" in
   domain_alone)
     mkdir "$tmp/run"
     expect_bad "--dds-domain needs --run-id" "$tmp/run" --dds-domain 3
+    expect_bad "does not join secured runs" "$tmp/run" --run-id r --dds-security "$tmp"
     ;;
   port_in_use)
     mkdir "$tmp/run"

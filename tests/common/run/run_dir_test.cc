@@ -84,6 +84,8 @@ TEST(RunDir, DdsEvaluatorAndSummaryJsonReadBack) {
   s.mean_staleness = 1.5;
   s.used_per_actor = {{0, 3}, {12, 4}};
   s.running = true;
+  s.rejected = 2;
+  s.last_rejection = "from 'rogue': wrong schema version 9 of attractor/Trajectory (ours 1)";
   WriteFileAtomically(RunFile(dir, "dds.json"), DdsJson(s));
   const DdsRunStats d = ReadDdsJson(RunFile(dir, "dds.json"));
   EXPECT_EQ(d.used, 7);
@@ -91,6 +93,7 @@ TEST(RunDir, DdsEvaluatorAndSummaryJsonReadBack) {
   EXPECT_EQ(d.used_per_actor, s.used_per_actor);
   EXPECT_DOUBLE_EQ(d.UpdatesPerEnvStep(), 0.75);
   EXPECT_TRUE(d.running);
+  EXPECT_EQ(d.last_rejection, s.last_rejection);
   s.running = false;  // the end-of-run file has no "running"
   WriteFileAtomically(RunFile(dir, "dds.json"), DdsJson(s));
   EXPECT_EQ(nlohmann::json::parse(ReadWholeFile(RunFile(dir, "dds.json"))).count("running"), 0u);
