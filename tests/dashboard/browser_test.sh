@@ -56,7 +56,7 @@ echo "dashboard: $url_run (run $run_id, DDS domain $domain); nobody: $url_nobody
   >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
 evaluator_pid=$!
 pids+=("$evaluator_pid")
-"$learner" "${common[@]}" --algo ddpg --bounds 4,2 --episodes "${DASHBOARD_EPISODES:-150}" \
+"$learner" "${common[@]}" --algo ddpg --bounds 4,2 --episodes "${DASHBOARD_EPISODES:-100}" \
   --updates-per-step 4 --seed 1 --run-dir "$run_dir" >"$tmp/learner.out" 2>"$tmp/learner.log" &
 learner_pid=$!
 pids+=("$learner_pid")

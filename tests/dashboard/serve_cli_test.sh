@@ -131,8 +131,12 @@ EOF
     done
     curl -sS -m 5 -o /dev/null -w '%{http_code}' "$url/api/runs/missing/status" | grep -q 404 ||
       fail "an unknown run is not 404"
-    get / | grep -q '<script src="/vendor/uPlot.iife.min.js">' || fail "no page"
-    get /vendor/uPlot.iife.min.js | head -c 200 | grep -q uPlot || fail "no uPlot"
+    # (Into files: a reader that stops early would fail curl under pipefail.)
+    get / >"$tmp/page.html"
+    grep -q '<script src="/vendor/uPlot.iife.min.js">' "$tmp/page.html" || fail "no page"
+    get /vendor/uPlot.iife.min.js >"$tmp/uplot.js"
+    cmp -s "$tmp/uplot.js" "$(dirname "${BASH_SOURCE[0]}")/../../evaluator/web/vendor/uPlot.iife.min.js" ||
+      fail "/vendor/uPlot.iife.min.js is not the vendored file"
     # The first SSE bytes arrive at once.
     curl -sS -m 3 -N "$url/api/events" >"$tmp/sse.txt" 2>/dev/null || true
     grep -q '^retry: 1000' "$tmp/sse.txt" || fail "no SSE stream"
