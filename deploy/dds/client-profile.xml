@@ -27,8 +27,10 @@
   partition of its subscriber/publisher). The domain id is the run's
   DDS domain (the number the learner, actors and evaluator were given), passed to
   create_participant_with_profile.
-  Not here: DDS Security (authentication, access control) is not available
-  yet (issue #15); a run is open to every process on the host.
+  This profile is for open runs. For a run started with dds-security, print
+  its secured counterpart (the run id set, the builtin security plugins'
+  properties for the run's "client" identity added to the participant):
+    deploy/security client-profile CREDENTIALS_DIR RUN_ID > client.xml
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>

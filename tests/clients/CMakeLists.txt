@@ -59,3 +59,15 @@ add_test(NAME clients.secured_run_without_credentials
                  $<TARGET_FILE:third-party-client> ${PROJECT_SOURCE_DIR}/deploy/dds/client-profile.xml)
 set_tests_properties(clients.secured_run_without_credentials PROPERTIES FIXTURES_REQUIRED basin_model
                      TIMEOUT 150 LABELS "clients;security" RUN_SERIAL TRUE)
+
+# The same client with the run's "client" identity (deploy/security
+# client-profile: the shipped profile, secured): everything of the open run
+# holds in the secured one.
+add_test(NAME clients.secured_run_with_credentials
+         COMMAND env CLIENT_SECURED_RUN=${PROJECT_SOURCE_DIR}/deploy/security CLIENT_CREDENTIALS=1
+                 bash ${CMAKE_CURRENT_SOURCE_DIR}/third_party_client_test.sh
+                 $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                 $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb
+                 $<TARGET_FILE:third-party-client> ${PROJECT_SOURCE_DIR}/deploy/dds/client-profile.xml)
+set_tests_properties(clients.secured_run_with_credentials PROPERTIES FIXTURES_REQUIRED basin_model
+                     TIMEOUT 150 LABELS "clients;security" RUN_SERIAL TRUE)

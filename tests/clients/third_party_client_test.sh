@@ -19,7 +19,11 @@
 # CLIENT_SECURED_RUN=DEPLOY_SECURITY: the run is secured (credentials from
 # DEPLOY_SECURITY init, every process --dds-security); the same client,
 # without credentials, must receive no Policy sample and reach no reader
-# (nothing sent, dds.json rejected == 0), while the run completes.
+# (nothing sent, dds.json rejected == 0), while the run completes. With
+# CLIENT_CREDENTIALS=1 as well, the client gets the secured profile
+# (DEPLOY_SECURITY client-profile: identity "client") and everything above
+# must hold as in an open run. Secured processes start a second apart
+# (README "DDS Security").
 # Bounded: a 100 s deadline for the whole case (CTest's TIMEOUT is 150 s); every
 # process started here is killed on exit, also on failure. Every participant is
 # loopback-only (the project's defaults and the shipped profile).
@@ -38,8 +42,15 @@ sed "s/ATTRACTOR_RUN_ID/$run_id/g" "$profile" >"$tmp/client-profile.xml"
 grep -q "<name>$run_id</name>" "$tmp/client-profile.xml" || fail "the profile has no ATTRACTOR_RUN_ID partition to set"
 ! grep -q ATTRACTOR_RUN_ID "$tmp/client-profile.xml" || fail "ATTRACTOR_RUN_ID left in the profile"
 
+secured=()
 if [[ -n ${CLIENT_SECURED_RUN:-} ]]; then
   "$CLIENT_SECURED_RUN" init "$tmp/creds" --actors 1 >/dev/null
+  secured=(--dds-security "$tmp/creds")
+fi
+if [[ -n ${CLIENT_SECURED_RUN:-} && ${CLIENT_CREDENTIALS:-0} == 1 ]]; then
+  "$CLIENT_SECURED_RUN" client-profile "$tmp/creds" "$run_id" >"$tmp/client-profile.xml"
+  grep -q "file://.*/client/cert.pem" "$tmp/client-profile.xml" || fail "the secured profile names no client identity"
+elif [[ -n ${CLIENT_SECURED_RUN:-} ]]; then
   common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20
     --dds-security "$tmp/creds")
   "$client" "$tmp/client-profile.xml" "$domain" "$run_id" "$malformed" 20 \
@@ -93,15 +104,29 @@ fi
 client_pid=$!
 pids+=("$client_pid")
 
-common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20)
-"$evaluator" run "${common[@]}" --eval-rollouts 10 --run-dir "$tmp/run" \
-  >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
-evaluator_pid=$!
-pids+=("$evaluator_pid")
-"$learner" "${common[@]}" --algo cem --bounds 4 --episodes 8 --seed 1 --run-dir "$tmp/run" \
-  >"$tmp/learner.out" 2>"$tmp/learner.log" &
-learner_pid=$!
-pids+=("$learner_pid")
+common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20 "${secured[@]}")
+start_evaluator() {
+  "$evaluator" run "${common[@]}" --eval-rollouts 10 --run-dir "$tmp/run" \
+    >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
+  evaluator_pid=$!
+  pids+=("$evaluator_pid")
+}
+start_learner() {
+  "$learner" "${common[@]}" --algo cem --bounds 4 --episodes 8 --seed 1 --run-dir "$tmp/run" \
+    >"$tmp/learner.out" 2>"$tmp/learner.log" &
+  learner_pid=$!
+  pids+=("$learner_pid")
+}
+if ((${#secured[@]})); then
+  sleep 1
+  start_learner
+  sleep 1
+  start_evaluator
+  sleep 1
+else
+  start_evaluator
+  start_learner
+fi
 # The actor only after the learner acknowledged the client's malformed
 # samples: they sit in the learner's queue before any real trajectory, so the
 # learner pops (and counts) them before it can finish.
