@@ -410,9 +410,10 @@ int RunServeCommand(Commands& c) {
   auto& o = c.serve.options;
   if (o.participant.run_id.empty() && c.serve.app->count("--dds-domain"))
     throw attractor::InputError("--dds-domain needs --run-id");
-  // No identity of deploy/security may read EvalReport yet.
-  if (!o.participant.security_dir.empty())
-    throw attractor::InputError("serve does not join secured runs (--dds-security) yet");
+  // A secured run is read as its third-party "client" identity (deploy/security),
+  // which may read EvalReport.
+  if (o.participant.identity.empty()) o.participant.identity = "client";
+  attractor::dds::CheckParticipantOptions(o.participant);
   attractor::cli::InstallStopHandlers();
   return attractor::dashboard::RunServe(o, std::cout, std::cerr, &attractor::cli::StopFlag());
 }

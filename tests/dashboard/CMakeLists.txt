@@ -9,7 +9,7 @@ gtest_discover_tests(dashboard_test TEST_PREFIX "dashboard." PROPERTIES TIMEOUT 
 
 # Bad input and the JSON endpoints, without a browser (curl, jq).
 set(serve_cli_cases no_source missing_dir not_a_dir bad_listen domain_alone port_in_use
-                    off_loopback api interrupted)
+                    off_loopback api interrupted secured)
 foreach(case IN LISTS serve_cli_cases)
   add_test(NAME dashboard.serve_cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/serve_cli_test.sh
@@ -19,7 +19,8 @@ foreach(case IN LISTS serve_cli_cases)
   set_tests_properties(dashboard.serve_cli.${case} PROPERTIES TIMEOUT 60)
 endforeach()
 set_tests_properties(dashboard.serve_cli.api dashboard.serve_cli.interrupted
-                     PROPERTIES FIXTURES_REQUIRED basin_model)
+                     dashboard.serve_cli.secured PROPERTIES FIXTURES_REQUIRED basin_model)
+set_tests_properties(dashboard.serve_cli.secured PROPERTIES LABELS security RUN_SERIAL TRUE)
 
 # The page in headless chromium during a live distributed run (label browser);
 # screenshots into this build directory; SKIP (77) without a browser.

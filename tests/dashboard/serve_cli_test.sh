@@ -7,7 +7,11 @@
 #   missing_dir      a RUN_DIR that does not exist
 #   not_a_dir        a RUN_DIR that is a file
 #   bad_listen       --listen without a port, with a host name, with port 70000
-#   domain_alone     --dds-domain without --run-id; --dds-security (not yet)
+#   domain_alone     --dds-domain without --run-id; --dds-security without credentials
+#   secured          a secured distributed CEM run (deploy/security): serve
+#                    --run-id with its credentials (identity "client") shows
+#                    its evaluations from DDS, each one a row of eval.csv;
+#                    serve without credentials sees "no data yet"
 #   port_in_use      a second server on the first one's port
 #   off_loopback     --listen 192.0.2.1:8080 (TEST-NET, not this host's): the
 #                    no-authentication warning, then the bind fails (nothing
@@ -70,7 +74,7 @@ case "$case" in
   domain_alone)
     mkdir "$tmp/run"
     expect_bad "--dds-domain needs --run-id" "$tmp/run" --dds-domain 3
-    expect_bad "does not join secured runs" "$tmp/run" --run-id r --dds-security "$tmp"
+    expect_bad "is missing" "$tmp/run" --run-id r --dds-security "$tmp/no-credentials"
     ;;
   port_in_use)
     mkdir "$tmp/run"
@@ -145,6 +149,57 @@ EOF
     wait "$serve_pid" || rc=$?
     ((rc == 0 || rc == 130)) || fail "serve exited $rc on SIGINT"
     echo "api: ok"
+    ;;
+  secured)
+    domain=$(($$ % 200 + 10))
+    run_id="secured-$$"
+    "$(dirname "${BASH_SOURCE[0]}")/../../deploy/security" init "$tmp/creds" --actors 1 >/dev/null
+    common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20
+      --dds-security "$tmp/creds")
+    # With credentials (identity "client"), and without.
+    start_serve --run-id "$run_id" --dds-domain "$domain" --dds-security "$tmp/creds" --listen 127.0.0.1:0
+    secured_url=$url
+    mv "$tmp/serve.out" "$tmp/serve-secured.out"
+    start_serve --run-id "$run_id" --dds-domain "$domain" --listen 127.0.0.1:0
+    open_url=$url
+    # Secured participants start a second apart (README "DDS Security").
+    sleep 1
+    "$learner" "${common[@]}" --algo cem --bounds 4 --episodes 10 --seed 1 --run-dir "$tmp/run" \
+      >"$tmp/learner.out" 2>"$tmp/learner.log" &
+    learner_pid=$!
+    pids+=("$learner_pid")
+    sleep 1
+    "$evaluator" run "${common[@]}" --eval-rollouts 10 --run-dir "$tmp/run" \
+      >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
+    evaluator_pid=$!
+    pids+=("$evaluator_pid")
+    sleep 1
+    "$actor" "${common[@]}" --actor-id 0 --envs 15 --seed 1 2>"$tmp/actor0.log" &
+    pids+=($!)
+    wait_exit learner "$learner_pid"
+    wait_exit evaluator "$evaluator_pid"
+    sleep 2
+    url=$secured_url
+    get "/api/runs/$run_id/eval" >"$tmp/secured.json"
+    url=$open_url
+    get "/api/runs/$run_id/status" >"$tmp/open.json"
+    /usr/bin/python3 - "$tmp/run/eval.csv" "$tmp/secured.json" <<'EOF' || fail "the secured dashboard's curve"
+import csv, json, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+got = json.load(open(sys.argv[2]))
+cols = got["columns"]
+assert got["rows"], "no evaluation from DDS"
+want = [(float(r["bound"]), float(r["verified_success"]), float(r["mean_return"])) for r in rows]
+for have in got["rows"]:
+    h = dict(zip(cols, have))
+    key = (h["bound"], h["verified_success"], h["mean_return"])
+    assert any(abs(key[0] - w[0]) < 1e-9 and abs(key[1] - w[1]) < 1e-9 and
+               abs(key[2] - w[2]) <= 1e-6 * max(1, abs(w[2])) for w in want), key
+print(f"secured dashboard: {len(got['rows'])} evaluations from DDS, each a row of eval.csv ({len(rows)} rows)")
+EOF
+    jq -e '.state == "no data yet" and .points == 0' "$tmp/open.json" >/dev/null ||
+      fail "a dashboard without credentials saw the secured run: $(jq -c '{state, points}' "$tmp/open.json")"
+    echo "without credentials: $(jq -c '{state, points}' "$tmp/open.json")"
     ;;
   interrupted)
     domain=$(($$ % 200 + 10))
