@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 
@@ -43,6 +44,9 @@ class Inbox {
   virtual int Peers() const = 0;
   virtual std::uint64_t Rejected() const = 0;
   virtual std::string LastRejection() const = 0;
+  // Rejected messages by reason name, the reasons that occurred (they add up
+  // to Rejected()).
+  virtual std::map<std::string, std::uint64_t> RejectedByReason() const = 0;
   // How discovery stands, for error messages ("3 participants, ...").
   virtual std::string Status() const = 0;
 };

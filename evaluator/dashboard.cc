@@ -136,6 +136,7 @@ Json DdsStatsJson(const DdsRunStats& s) {
           {"stale", s.stale},
           {"rejected", s.rejected},
           {"last_rejection", s.last_rejection},
+          {"rejected_by_reason", s.rejected_by_reason},
           {"used_env_steps", s.used_env_steps},
           {"updates", s.updates},
           {"updates_per_env_step", Num(s.UpdatesPerEnvStep())},

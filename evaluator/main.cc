@@ -412,8 +412,12 @@ int RunServeCommand(Commands& c) {
     throw attractor::InputError("--dds-domain needs --run-id");
   // A secured run is read as its third-party "client" identity (deploy/security),
   // which may read EvalReport.
-  if (o.participant.identity.empty()) o.participant.identity = "client";
-  attractor::dds::CheckParticipantOptions(o.participant);
+  if (o.participant.run_id.empty() && !o.participant.security_dir.empty())
+    throw attractor::InputError("--dds-security needs --run-id");
+  if (!o.participant.run_id.empty()) {
+    if (o.participant.identity.empty()) o.participant.identity = "client";
+    attractor::dds::CheckParticipantOptions(o.participant);
+  }
   attractor::cli::InstallStopHandlers();
   return attractor::dashboard::RunServe(o, std::cout, std::cerr, &attractor::cli::StopFlag());
 }

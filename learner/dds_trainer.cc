@@ -142,6 +142,8 @@ class ChannelSource final : public ExperienceSource {
     DdsRunStats s = stats_;
     s.rejected = static_cast<int64_t>(reader_.Rejected());
     if (s.rejected > 0) s.last_rejection = reader_.LastRejection();
+    for (const auto& [reason, n] : reader_.RejectedByReason())
+      s.rejected_by_reason[reason] = static_cast<int64_t>(n);
     return s;
   }
 
@@ -403,9 +405,9 @@ class ChannelSource final : public ExperienceSource {
   uint64_t instance_;                 // ours, in every snapshot
   std::set<uint64_t> others_warned_;  // older learners' instances
   pb::EpisodeConfig episode_;
-  std::vector<uint64_t> published_;  // versions, ascending
-  double credit_ = 0.0;              // ddpg rate limiter: updates owed
-  double last_arrival_;              // clock_ times
+  std::vector<uint64_t> published_;         // versions, ascending
+  double credit_ = 0.0;                     // ddpg rate limiter: updates owed
+  double last_arrival_;                     // clock_ times
   std::optional<double> last_stats_write_;  // clock_ time of the last live dds.json
   DdsRunStats stats_;
   std::map<uint32_t, double> last_used_;  // per tracked actor id

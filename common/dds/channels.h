@@ -32,6 +32,13 @@ class DdsInbox final : public Inbox<Message> {
   int Peers() const override { return reader_.MatchedWriters(); }
   std::uint64_t Rejected() const override { return reader_.RejectedTotal(); }
   std::string LastRejection() const override { return reader_.LastRejection(); }
+  std::map<std::string, std::uint64_t> RejectedByReason() const override {
+    std::map<std::string, std::uint64_t> by;
+    for (int r = 0; r < static_cast<int>(RejectReason::kCount); ++r)
+      if (const auto n = reader_.Rejected(static_cast<RejectReason>(r)); n > 0)
+        by[ReasonName(static_cast<RejectReason>(r))] = n;
+    return by;
+  }
   std::string Status() const override { return participant_->DiscoveryStatus(); }
 
  private:

@@ -257,9 +257,10 @@ namespace {
 
 // The first 13 columns, in the order of the first eval.csv.
 constexpr const char* kCurveColumns[] = {
-    "stage",      "bound",      "episode",           "global_episode", "env_steps",
-    "policy_version", "success", "verified_success", "mean_return",    "std_return",
-    "mean_control_time", "mean_impulse", "wall_seconds"};
+    "stage",       "bound",          "episode",           "global_episode",
+    "env_steps",   "policy_version", "success",           "verified_success",
+    "mean_return", "std_return",     "mean_control_time", "mean_impulse",
+    "wall_seconds"};
 
 }  // namespace
 
@@ -306,7 +307,8 @@ std::vector<CurveRow> ReadCurve(const std::string& path) {
   const std::string text = whole.str();
   // The header: column names, the first 13 required.
   const size_t header_end = text.find('\n');
-  if (header_end == std::string::npos) throw InputError("'" + path + "' is not an eval.csv (header)");
+  if (header_end == std::string::npos)
+    throw InputError("'" + path + "' is not an eval.csv (header)");
   std::vector<std::string> names;
   std::stringstream hs(text.substr(0, header_end));
   for (std::string name; std::getline(hs, name, ',');) names.push_back(name);
@@ -612,9 +614,10 @@ std::string DdsJson(const DdsRunStats& s) {
                    {"go_on", s.go_on},
                    {"used_per_actor", per_actor},
                    {"used_other_actors", s.used_other_actors}};
-  if (!s.running && s.last_rejection.empty()) return Dump(js);
+  if (!s.running && s.last_rejection.empty() && s.rejected_by_reason.empty()) return Dump(js);
   Json more = js;
   if (!s.last_rejection.empty()) more["last_rejection"] = s.last_rejection;
+  if (!s.rejected_by_reason.empty()) more["rejected_by_reason"] = s.rejected_by_reason;
   if (s.running) more["running"] = true;
   return Dump(more);
 }
@@ -645,6 +648,15 @@ DdsRunStats ReadDdsJson(const std::string& path) {
     if (r.ec != std::errc() || r.ptr != id.data() + id.size() || !n.is_number_integer())
       throw f.Bad("used_per_actor", "has a bad entry '" + id + "'");
     s.used_per_actor[actor] = n.get<int64_t>();
+  }
+  if (f.json.contains("rejected_by_reason")) {
+    const Json& by = f.json["rejected_by_reason"];
+    if (!by.is_object()) throw f.Bad("rejected_by_reason", "is not an object");
+    for (const auto& [reason, n] : by.items()) {
+      if (!n.is_number_integer() || n.get<int64_t>() < 0)
+        throw f.Bad("rejected_by_reason", "has a bad entry '" + reason + "'");
+      s.rejected_by_reason[reason] = n.get<int64_t>();
+    }
   }
   return s;
 }

@@ -146,7 +146,7 @@ struct CurveRow {
          impulse = 0, wall = 0;
   double max_impulse = 0, limit_violation_fraction = 0;  // 0 in files without the columns
   std::vector<std::pair<std::string, double>> max_abs;   // (variable, max |value|)
-  int line = 0;  // line number in the file (header = 1)
+  int line = 0;                                          // line number in the file (header = 1)
 };
 // Reads an eval.csv, columns by name: the header must hold the first 13
 // columns of EvalCsvHeader() (the later ones are optional, so files of older
@@ -258,6 +258,10 @@ struct DdsRunStats {
   // The most recent rejection, naming the peer and the reason (the reader's
   // LastRejection); empty when nothing was rejected.
   std::string last_rejection;
+  // Rejected trajectories by reason (the reader's ReasonName: "body does not
+  // parse", "rejected by validator", ...), the reasons that occurred; they add
+  // up to rejected.
+  std::map<std::string, int64_t> rejected_by_reason;
   // Written while the run goes (the learner rewrites dds.json about once a
   // second, "running": true); false in the file of the run's end.
   bool running = false;

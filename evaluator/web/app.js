@@ -37,7 +37,7 @@ function runPanel(info) {
     <div class="reason"></div><div class="meta"></div><div class="current"></div>
     <div class="nodata">no data yet</div>
     <div class="errors"></div>
-    <div class="charts"><div class="chart-episode"></div><div class="chart-return"></div><div class="chart-samples"></div></div>
+    <div class="charts"><div class="chart-episode"></div><div class="chart-return"></div><div class="chart-samples"></div><div class="chart-return-samples"></div></div>
     <div class="panels">
       <div><h3>latest evaluation</h3><table class="latest"></table></div>
       <div><h3>learner (dds.json)</h3><table class="counters"></table>
@@ -97,8 +97,12 @@ function makePlots(run) {
   const p3 = new uPlot(opts("success against training samples", "env steps",
     [{label: "success", stroke: "#36c"}, {label: "verified", stroke: "#393"}], [0, 1]),
     empty(3), run.el.querySelector(".chart-samples"));
+  const p4 = new uPlot(opts("mean return ± std against training samples", "env steps",
+    [{label: "mean return", stroke: "#c60"}, {label: "− std", stroke: "#dca", dash: [4, 4]},
+     {label: "+ std", stroke: "#dca", dash: [4, 4]}]),
+    empty(4), run.el.querySelector(".chart-return-samples"));
   for (const p of [p1, p2]) p.hooks.draw = [stageLines(run)];
-  run.plots = [p1, p2, p3];
+  run.plots = [p1, p2, p3, p4];
 }
 
 function drawCurve(run) {
@@ -114,6 +118,7 @@ function drawCurve(run) {
   const d2 = [ep, ret, ret.map((v, i) => v - sd[i]), ret.map((v, i) => v + sd[i])];
   run.plots[1].setData(d2);
   run.plots[2].setData([c("env_steps"), c("success"), c("verified_success")]);
+  run.plots[3].setData([c("env_steps"), ret, d2[2], d2[3]]);
   // The latest row, every column by eval.csv's name.
   const last = run.rows[n - 1];
   const t = run.el.querySelector("table.latest");
@@ -148,6 +153,8 @@ function onDds(d) {
                 "mean_staleness", "max_staleness", "publications", "max_actors"];
   const counters = s ? keys.map((k) => [k, s[k]]) : [["dds.json", "not yet"]];
   if (s && s.last_rejection) counters.splice(4, 0, ["last rejection", s.last_rejection]);
+  for (const [reason, n] of Object.entries((s && s.rejected_by_reason) || {}))
+    counters.splice(4, 0, [`rejected: ${reason}`, n]);
   if (d.evaluator) counters.push(["evaluator: skipped", d.evaluator.skipped],
                                  ["evaluator: learner restarts", d.evaluator.rewinds]);
   table(run.el.querySelector("table.counters"), counters);

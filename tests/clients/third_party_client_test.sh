@@ -162,6 +162,9 @@ rejected=$(jq -e .rejected "$tmp/run/dds.json") || fail "dds.json has no rejecte
 max_actors=$(jq -e .max_actors "$tmp/run/dds.json") || fail "dds.json has no max_actors"
 echo "client: $samples policies ($body body bytes, actor $layers); learner rejected $rejected of $malformed; dds.json max_actors $max_actors"
 ((rejected == malformed)) || fail "the learner rejected $rejected, expected the client's $malformed"
+jq -e --argjson n "$malformed" '[.rejected_by_reason[]] | add == $n' "$tmp/run/dds.json" >/dev/null ||
+  fail "dds.json rejected_by_reason does not add up to $malformed: $(jq -c .rejected_by_reason "$tmp/run/dds.json")"
+echo "rejected by reason: $(jq -c .rejected_by_reason "$tmp/run/dds.json")"
 # The peer and the reason are only in the learner's log (no run file names them).
 grep -q "ignoring samples from peer 'third-party-client'.*does not parse" "$tmp/learner.log" ||
   fail "the learner's log does not name 'third-party-client' with 'does not parse'"

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <utility>
@@ -60,6 +61,7 @@ class FakeInbox final : public Inbox<Message> {
   int Peers() const override { return peers; }
   std::uint64_t Rejected() const override { return rejected; }
   std::string LastRejection() const override { return ""; }
+  std::map<std::string, std::uint64_t> RejectedByReason() const override { return {}; }
   std::string Status() const override { return "fake transport"; }
 
  private:

@@ -86,8 +86,10 @@ TEST(RunDir, DdsEvaluatorAndSummaryJsonReadBack) {
   s.running = true;
   s.rejected = 2;
   s.last_rejection = "from 'rogue': wrong schema version 9 of attractor/Trajectory (ours 1)";
+  s.rejected_by_reason = {{"wrong schema version", 1}, {"rejected by validator", 1}};
   WriteFileAtomically(RunFile(dir, "dds.json"), DdsJson(s));
   const DdsRunStats d = ReadDdsJson(RunFile(dir, "dds.json"));
+  EXPECT_EQ(d.rejected_by_reason, s.rejected_by_reason);
   EXPECT_EQ(d.used, 7);
   EXPECT_EQ(d.stale, 2);
   EXPECT_EQ(d.used_per_actor, s.used_per_actor);
@@ -305,9 +307,8 @@ TEST(RunDir, ConstraintsRoundTripThroughConfigToml) {
   fs::create_directories(dir);
   WriteFileAtomically(RunFile(dir, "config.toml"), text);
   EXPECT_EQ(ReadRunConfig(RunFile(dir, "config.toml")).constraints, c.constraints);
-  WriteFileAtomically(RunFile(dir, "config.toml"),
-                      text.substr(0, text.find("[constraints]")) +
-                          "[constraints]\nstate_limits = [\"v=7\"]\n");
+  WriteFileAtomically(RunFile(dir, "config.toml"), text.substr(0, text.find("[constraints]")) +
+                                                       "[constraints]\nstate_limits = [\"v=7\"]\n");
   try {
     ReadRunConfig(RunFile(dir, "config.toml"));
     FAIL() << "accepted";
@@ -352,8 +353,8 @@ TEST(RunDir, EvalCsvConstraintColumnsAreAppended) {
   EXPECT_EQ(old[0].impulse, 4);
   EXPECT_EQ(old[0].wall, 5);
   // A line with another number of columns than the header is refused.
-  WriteFileAtomically(RunFile(dir, "eval.csv"), text.substr(0, text.find('\n') + 1) +
-                                                    "0,4,1,1,10,1,0.5,0.5,1,2,3,4,5\n");
+  WriteFileAtomically(RunFile(dir, "eval.csv"),
+                      text.substr(0, text.find('\n') + 1) + "0,4,1,1,10,1,0.5,0.5,1,2,3,4,5\n");
   EXPECT_THROW(ReadCurve(RunFile(dir, "eval.csv")), InputError);
 }
 
