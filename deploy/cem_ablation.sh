@@ -13,9 +13,13 @@
 #     (--wide: one row per variant and direction, "verified (classifier)"
 #     means per bound, the README's table)
 #
-# Variants (each a set of learner flags; --define adds or replaces one):
-#   today                 (no flag: elite among pairs, Adam carried, s0 over
-#                         the basin, no update without a success)
+# Variants (each a set of learner flags; --define adds or replaces one).
+# "today" is the behaviour the ablation started from, so it and the four
+# switches pass --cem-target clipped (the default then; unclipped is the
+# default since, README "CEM ablation"):
+#   today                 --cem-target clipped (elite among pairs, Adam
+#                         carried, s0 over the basin, no update without a
+#                         success)
 #   elite-trajectories    --cem-elite trajectories (rho 0)
 #   adam-restart          --cem-adam restart
 #   start-attractor       --cem-start attractor
@@ -44,15 +48,15 @@ dry=0
 csv_file=
 wide=0
 declare -A flags=(
-  [today]=""
-  [elite-trajectories]="--cem-elite trajectories"
-  [adam-restart]="--cem-adam restart"
-  [start-attractor]="--cem-start attractor"
-  [no-success-fit]="--cem-no-success fit"
+  [today]="--cem-target clipped"
+  [elite-trajectories]="--cem-target clipped --cem-elite trajectories"
+  [adam-restart]="--cem-target clipped --cem-adam restart"
+  [start-attractor]="--cem-target clipped --cem-start attractor"
+  [no-success-fit]="--cem-target clipped --cem-no-success fit"
   [unclipped]="--cem-target unclipped"
   [start-attractor+unclipped]="--cem-start attractor --cem-target unclipped"
-  [today+eval-attractor]="--eval-start attractor"
-  [start-attractor+eval-attractor]="--cem-start attractor --eval-start attractor"
+  [today+eval-attractor]="--cem-target clipped --eval-start attractor"
+  [start-attractor+eval-attractor]="--cem-target clipped --cem-start attractor --eval-start attractor"
   [unclipped+eval-attractor]="--cem-target unclipped --eval-start attractor"
 )
 while (($#)); do

@@ -15,8 +15,11 @@ void Validate(const CemOptions& o) {
     throw InputError("cem elite_fraction must be in (0, 1]");
   if (o.fit.epochs < 1) throw InputError("cem fit epochs must be >= 1");
   if (o.archive_episodes < 1) throw InputError("cem archive_episodes must be >= 1");
-  if (o.target != "action" && o.target != "unclipped")
-    throw InputError("cem target must be 'action' or 'unclipped', not '" + o.target + "'");
+  if (o.target != "unclipped" && o.target != "clipped" && o.target != "action")
+    throw InputError(
+        "cem target must be 'unclipped' or 'clipped' ('action' is the old name of "
+        "clipped), not '" +
+        o.target + "'");
   if (o.elite != "pairs" && o.elite != "trajectories")
     throw InputError("cem elite must be 'pairs' or 'trajectories', not '" + o.elite + "'");
   if (!std::isfinite(o.rho)) throw InputError("cem rho must be a finite number");

@@ -2,7 +2,8 @@
 // the actors roll out N trajectories of policy version v (plus exploration
 // noise); Learn() keeps the successful ones, labels each of their (s, a) pairs
 // with its trajectory's return, takes the elite fraction p of the pairs with
-// the largest returns, fits the policy to them (MSE on a / F) and publishes
+// the largest returns, fits the policy to them (MSE on the actor's unclipped action / F by
+// default, CemOptions::target) and publishes
 // version v + 1. Trajectories of another version are stale: counted, not used.
 // Malformed trajectories (sizes, non-finite values, actions beyond the bound)
 // are rejected and counted, never learned from.
@@ -32,14 +33,16 @@ struct CemOptions {
   // pairs keep their own return. Not in checkpoints: a resumed run starts a
   // new archive.
   int archive_episodes = 1;
-  // Variant (not the paper's: "action"): the fit's target for an elite pair.
-  // "action": a / F, the applied action, clipped to [-1, 1] (the paper);
-  // "unclipped": the actor's pi(s) + noise before the clipping (the step's
-  // unclipped_action / F; a / F where a trajectory lacks it). Why: the mean of
-  // clipped noisy actions is pulled towards 0, so with "action" every fit
-  // shrinks |pi| and at F = 1 the policy pushes too weakly to switch within
-  // T2 (README, "Reproduction of the paper").
-  std::string target = "action";
+  // The fit's target for an elite pair, a choice the paper does not fix.
+  // "unclipped" (the default: the paper variant's behaviour since the CEM
+  // ablation, README "CEM ablation"): the actor's pi(s) + noise before the
+  // clipping (the step's unclipped_action / F; a / F where a trajectory
+  // lacks it); "clipped" (this project's earlier default; "action" is its
+  // old name, still accepted): a / F, the applied action, clipped to
+  // [-1, 1]. Why: the mean of clipped noisy actions is pulled towards 0, so
+  // with "clipped" every fit shrinks |pi| and at F = 1 the policy pushes too
+  // weakly to switch within T2 (0.67-0.76 verified against 0.94-0.97).
+  std::string target = "unclipped";
   // Ablation switches (README, "CEM ablation"); the defaults are this
   // project's reading of the paper, which does not fix these choices.
   // elite: "pairs": the ceil(p n) (s, a) pairs of the successful trajectories
@@ -90,8 +93,9 @@ std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim);
 // (kUndecided: the name is unknown, rejected). Tolerance: 1e-9 relative.
 // REQUIRES: CheckTrajectory(t, ...) is "".
 std::string CheckRewards(const pb::Trajectory& t, BasinClassifier& reward_classifier, int target);
-// The fit target of a step under a bound: a / F, or for target "unclipped"
-// the step's unclipped_action / F if it has one.
+// The fit target of a step under a bound: for target "unclipped" the step's
+// unclipped_action / F if it has one, else (and for "clipped" / "action")
+// a / F.
 double CemTarget(const pb::Step& step, double bound, const std::string& target);
 
 // One (s, a) candidate of the elite: its trajectory's return and an id of

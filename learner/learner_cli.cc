@@ -182,8 +182,10 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                  "(paper: 1)")
       ->capture_default_str();
   app.add_option("--cem-target", config.cem.target,
-                 "cem variant: the fit's target for an elite (s, a) pair: action (a / F, "
-                 "clipped; paper) or unclipped (the actor's F (pi(s) + noise) before clipping)")
+                 "cem: the fit's target for an elite (s, a) pair: unclipped (the actor's "
+                 "F (pi(s) + noise) before clipping; the paper variant's default, README 'CEM "
+                 "ablation') or clipped (the applied a / F; the earlier default; 'action' is "
+                 "its old name)")
       ->capture_default_str();
   // The CEM ablation (README, "CEM ablation"): one switch per choice the
   // paper does not fix; each default is today's behaviour.

@@ -23,7 +23,9 @@
 #                           equation and column, exit 2; a right-hand side that turns NaN
 #                           at run time: one line naming the equation and the state, exit
 #                           1, and the file `basins build --out` would have replaced is intact
-# Outcomes come from summary.json (jq) and the run's files.
+# Outcomes come from summary.json (jq) and the run's files. The CEM runs pass
+# --cem-target clipped: README's table of these systems was measured with the
+# clipped fit target, the default before the CEM ablation made unclipped it.
 set -euo pipefail
 repo=$1 build=$2 case=$3
 bin=$build/bin
@@ -73,7 +75,7 @@ case $case in
     ;;
   double_well)
     "$bin/attractor-learner" --in-process --system "$dw" --algo cem --from A1 --to A2 \
-      --bounds 0.5,0.3 --episodes 25 --reward boundary-truth --basin-model "$model" \
+      --bounds 0.5,0.3 --episodes 25 --reward boundary-truth --cem-target clipped --basin-model "$model" \
       --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" || fail "learner failed"
     cat "$tmp/learner.out"
     check_verified "$tmp/run/summary.json" 0.3
@@ -87,7 +89,7 @@ case $case in
       fail "not the two fixed points: $(cat "$tmp/att.json")"
     "$bin/attractor-evaluator" basins build --system "$ts" --out "$tmp/ts.pb" --no-progress
     "$bin/attractor-learner" --in-process --system "$ts" --algo cem --from A1 --to A2 \
-      --bounds 0.2 --episodes 30 --basin-model "$tmp/ts.pb" --run-dir "$tmp/run" \
+      --bounds 0.2 --episodes 30 --cem-target clipped --basin-model "$tmp/ts.pb" --run-dir "$tmp/run" \
       >"$tmp/learner.out" 2>"$tmp/learner.log" || fail "learner failed"
     cat "$tmp/learner.out"
     check_verified "$tmp/run/summary.json" 0.2
@@ -95,7 +97,8 @@ case $case in
   double_well_end_to_end)
     ATTRACTOR_TRAIN_SET_UP=1 ATTRACTOR_BUILD_DIR="$build" timeout 800 "$repo/deploy/train" \
       --system "$dw" --algo cem --from A1 --to A2 --bounds 0.5,0.3 --episodes 25 \
-      --learner-flag --reward=boundary-truth --run-dir "$tmp/run" >"$tmp/train.log" 2>&1 ||
+      --learner-flag --reward=boundary-truth --learner-flag --cem-target=clipped \
+      --run-dir "$tmp/run" >"$tmp/train.log" 2>&1 ||
       { tail -n 30 "$tmp/train.log"; fail "deploy/train failed"; }
     tail -n 12 "$tmp/train.log"
     for f in report.md learning_curve.png switch.png summary.json eval.csv policy-F0.3.pb; do
@@ -122,6 +125,7 @@ case $case in
       --check-samples 500 --out "$tmp/cd.pb"
     "$bin/attractor-learner" --in-process --system "$cd_system" --basin-model "$tmp/cd.pb" \
       --algo cem --from A2 --to A4 --bounds 4,2 --t2 40 --episodes 10 --reward boundary-truth \
+      --cem-target clipped \
       --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" || fail "learner failed"
     cat "$tmp/learner.out"
     check_verified "$tmp/run/summary.json" 2

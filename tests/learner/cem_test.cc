@@ -84,12 +84,15 @@ TEST(Cem, ArchiveKeepsTheElitePairsOfEarlierEpisodes) {
   }
 }
 
-// The unclipped-target variant: two successful trajectories at the same
-// state, one clipped at +F (its actor's pi + noise was 1.5 F), one at -F / 2.
-// The paper's target averages the clipped actions, (1 - 0.5) / 2 = 0.25; the
-// variant the actor's actions before the clipping, (1.5 - 0.5) / 2 = 0.5.
+// The unclipped target (the default): two successful trajectories at the
+// same state, one clipped at +F (its actor's pi + noise was 1.5 F), one at
+// -F / 2. The clipped target ("action" its old name) averages the clipped
+// actions, (1 - 0.5) / 2 = 0.25; the unclipped one the actor's actions before
+// the clipping, (1.5 - 0.5) / 2 = 0.5.
 TEST(Cem, UnclippedTargetFitsTheActionsBeforeTheClipping) {
-  for (const std::string target : {"action", "unclipped"}) {
+  EXPECT_EQ(CemOptions{}.target, "unclipped")
+      << "the paper variant's target (README, CEM ablation)";
+  for (const std::string target : {"clipped", "action", "unclipped"}) {
     CemOptions o;
     o.elite_fraction = 1.0;
     o.fit.epochs = 300;
@@ -101,7 +104,7 @@ TEST(Cem, UnclippedTargetFitsTheActionsBeforeTheClipping) {
     for (auto& s : *inside.mutable_steps()) s.set_unclipped_action(-2.0);
     ASSERT_TRUE(cem.Learn({clipped, inside}).fitted);
     const double a = ActionAtFive(cem);
-    EXPECT_NEAR(a, target == "action" ? 0.25 : 0.5, 0.05) << target;
+    EXPECT_NEAR(a, target == "unclipped" ? 0.5 : 0.25, 0.05) << target;
   }
 }
 
@@ -111,7 +114,8 @@ TEST(Cem, TargetOfAStep) {
   EXPECT_DOUBLE_EQ(CemTarget(s, 2.0, "action"), 1.0);
   EXPECT_DOUBLE_EQ(CemTarget(s, 2.0, "unclipped"), 1.0) << "no unclipped action: a / F";
   s.set_unclipped_action(3.0);
-  EXPECT_DOUBLE_EQ(CemTarget(s, 2.0, "action"), 1.0) << "the paper's target ignores it";
+  EXPECT_DOUBLE_EQ(CemTarget(s, 2.0, "action"), 1.0) << "the clipped target ignores it";
+  EXPECT_DOUBLE_EQ(CemTarget(s, 2.0, "clipped"), 1.0) << "the clipped target ignores it";
   EXPECT_DOUBLE_EQ(CemTarget(s, 2.0, "unclipped"), 1.5);
   auto t = Make(5, 1.0, 1.0, true, 50.0, 0);
   t.mutable_steps(1)->set_unclipped_action(NAN);

@@ -157,13 +157,13 @@ TEST_F(TrainerTest, RunDirectoryIsWrittenOnceAndNeverOverwritten) {
 TEST_F(TrainerTest, ConfigTomlCarriesTheCemVariantSettings) {
   TrainerConfig c = Short("cem");
   EXPECT_EQ(ConfigTomlText(RunConfigOf(c, "duffing")).find("[cem]"), std::string::npos);
-  c.cem.target = "unclipped";
+  // The default target is unclipped (README, CEM ablation); clipped is the variant now.
+  c.cem.target = "clipped";
   const std::string toml = ConfigTomlText(RunConfigOf(c, "duffing"));
-  EXPECT_NE(
-      toml.find("[cem]\nelite_fraction = 0.8\narchive_episodes = 1\ntarget = \"unclipped\"\n"),
-      std::string::npos)
+  EXPECT_NE(toml.find("[cem]\nelite_fraction = 0.8\narchive_episodes = 1\ntarget = \"clipped\"\n"),
+            std::string::npos)
       << toml;
-  c.cem.target = "action";
+  c.cem.target = "unclipped";
   c.cem.archive_episodes = 10;
   EXPECT_NE(ConfigTomlText(RunConfigOf(c, "duffing")).find("archive_episodes = 10"),
             std::string::npos);
@@ -184,9 +184,10 @@ TEST_F(TrainerTest, ConfigTomlCarriesTheCemAblationSwitches) {
     TrainerConfig c = Short("cem");
     edit(c.cem);
     const std::string toml = ConfigTomlText(RunConfigOf(c, "duffing"));
-    EXPECT_NE(toml.find("[cem]\nelite_fraction = 0.8\narchive_episodes = 1\ntarget = \"action\"\n" +
-                        line),
-              std::string::npos)
+    EXPECT_NE(
+        toml.find("[cem]\nelite_fraction = 0.8\narchive_episodes = 1\ntarget = \"unclipped\"\n" +
+                  line),
+        std::string::npos)
         << toml;
     for (const auto& [other_edit, other] : switches)
       if (other != line) {
@@ -198,11 +199,10 @@ TEST_F(TrainerTest, ConfigTomlCarriesTheCemAblationSwitches) {
   const std::string toml = ConfigTomlText(RunConfigOf(e, "duffing"));
   EXPECT_NE(toml.find("\neval_start = \"attractor\"\n"), std::string::npos) << toml;
   EXPECT_EQ(toml.find("[cem]"), std::string::npos) << toml;
-  // The earlier variants' config.toml is unchanged.
+  // The clipped target's config.toml has the earlier variants' form.
   TrainerConfig c = Short("cem");
-  c.cem.target = "unclipped";
-  EXPECT_NE(ConfigTomlText(RunConfigOf(c, "duffing"))
-                .find("target = \"unclipped\"\n[system]"),
+  c.cem.target = "clipped";
+  EXPECT_NE(ConfigTomlText(RunConfigOf(c, "duffing")).find("target = \"clipped\"\n[system]"),
             std::string::npos);
 }
 
