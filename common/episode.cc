@@ -10,6 +10,15 @@
 
 namespace attractor {
 
+void Validate(const Perturbation& p) {
+  if (!std::isfinite(p.obs_noise) || p.obs_noise < 0.0)
+    throw InputError("perturbation obs_noise must be a finite number >= 0");
+  if (p.action_delay < 0 || p.action_delay > 1000)
+    throw InputError("perturbation action_delay must be an integer in [0, 1000]");
+  if (!std::isfinite(p.actuator_gain) || !(p.actuator_gain > 0.0))
+    throw InputError("perturbation actuator_gain must be a finite number > 0");
+}
+
 void Validate(const EpisodeConfig& c, const DynamicalSystem& system,
               const AttractorSet& attractors) {
   auto finite_positive = [](double v) { return std::isfinite(v) && v > 0.0; };
@@ -32,6 +41,7 @@ void Validate(const EpisodeConfig& c, const DynamicalSystem& system,
       if (!std::isfinite(v)) throw InputError("episode fixed_start must be finite");
   }
   Validate(c.constraints, system);
+  Validate(c.perturbation);
 }
 
 int MaxControlSteps(const EpisodeConfig& c) {
@@ -67,6 +77,31 @@ EnvBatch::EnvBatch(SystemPtr system, std::shared_ptr<BasinClassifier> basins,
   reached_.assign(n_, 0);
   violated_.assign(n_, 0);
   steps_.assign(n_, 0);
+  const Perturbation& p = config_.perturbation;
+  if (p.obs_noise > 0.0) {
+    for (int j = 0; j < dim_; ++j)
+      noise_sigma_.push_back(p.obs_noise * (domain_[j].hi - domain_[j].lo));
+    noise_rng_.assign(n_, Rng(0));
+    noisy_obs_ = obs_;
+  }
+  delay_line_.assign(static_cast<size_t>(n_) * p.action_delay, 0.0);
+  delay_head_.assign(n_, 0);
+}
+
+void EnvBatch::StartPerturbation(int e, uint64_t seed) {
+  const Perturbation& p = config_.perturbation;
+  if (p.obs_noise > 0.0) noise_rng_[e] = Rng(seed ^ 0x73656e736f72ULL);  // "sensor"
+  std::fill_n(delay_line_.begin() + static_cast<ptrdiff_t>(e) * p.action_delay, p.action_delay,
+              0.0);
+  delay_head_[e] = 0;
+}
+
+void EnvBatch::ObserveWithNoise(int e) {
+  if (!(config_.perturbation.obs_noise > 0.0)) return;
+  for (int j = 0; j < od_; ++j) {
+    const double v = obs_[e * od_ + j];
+    noisy_obs_[e * od_ + j] = j < dim_ ? v + noise_sigma_[j] * noise_rng_[e].Normal() : v;
+  }
 }
 
 void EnvBatch::Reset(std::span<const uint64_t> seeds) {
@@ -80,6 +115,7 @@ void EnvBatch::Reset(std::span<const int> envs, std::span<const uint64_t> seeds)
   for (int e : envs)
     if (e < 0 || e >= n_) throw std::invalid_argument("EnvBatch::Reset: env out of range");
   SampleInitialStates(envs, seeds);
+  for (size_t k = 0; k < envs.size(); ++k) StartPerturbation(envs[k], seeds[k]);
   RunPhase1(envs);
 }
 
@@ -91,6 +127,7 @@ void EnvBatch::ResetFrom(int env, std::span<const double> s0, double phase1_dura
     if (!std::isfinite(v)) throw std::invalid_argument("EnvBatch::ResetFrom: non-finite state");
   std::copy(s0.begin(), s0.end(), &s0_[env * od_]);
   t1_[env] = phase1_duration;
+  StartPerturbation(env, 0x7265706c6179ULL + static_cast<uint64_t>(env));  // "replay"
   const int e[1] = {env};
   RunPhase1(e);
 }
@@ -152,6 +189,7 @@ void EnvBatch::RunPhase1(std::span<const int> envs) {
     reward_[e] = action_[e] = return_[e] = impulse_[e] = 0.0;
     done_[e] = reached_[e] = violated_[e] = 0;
     steps_[e] = 0;
+    ObserveWithNoise(e);
   }
 }
 
@@ -170,13 +208,26 @@ void EnvBatch::Step(std::span<const double> actions) {
   if (active.empty()) return;
   const size_t m = active.size();
   std::vector<double> x(m * dim_), phase(m), u(m);
+  const Perturbation& p = config_.perturbation;
   for (size_t k = 0; k < m; ++k) {
     const int e = active[k];
     std::copy_n(&obs_[e * od], dim_, &x[k * dim_]);
     phase[k] = ObsPhase(*system_, &obs_[e * od]);
-    u[k] = ProjectedAction(e, actions[e]);
+    double chosen = actions[e];
+    if (p.action_delay > 0) {  // apply the oldest chosen action, queue this one
+      double& slot = delay_line_[static_cast<size_t>(e) * p.action_delay + delay_head_[e]];
+      std::swap(chosen, slot);
+      delay_head_[e] = (delay_head_[e] + 1) % p.action_delay;
+    }
+    u[k] = ProjectedAction(e, chosen);
   }
-  integrator_.Advance(x, phase, u, config_.dt);
+  if (p.actuator_gain != 1.0) {
+    std::vector<double> plant(u);
+    for (double& v : plant) v *= p.actuator_gain;
+    integrator_.Advance(x, phase, plant, config_.dt);
+  } else {
+    integrator_.Advance(x, phase, u, config_.dt);
+  }
   const double omega = system_->ForcingFrequency();
   std::vector<double> next(m * od);
   for (size_t k = 0; k < m; ++k) {
@@ -200,6 +251,7 @@ void EnvBatch::Step(std::span<const double> actions) {
     reached_[e] = in_target;
     violated_[e] = outside;
     done_[e] = in_target || outside || steps_[e] >= max_steps_;
+    ObserveWithNoise(e);
   }
 }
 

@@ -28,8 +28,35 @@
 #include "common/basins/basin_classifier.h"
 #include "common/constraints.h"
 #include "common/integrator.h"
+#include "common/rng.h"
 
 namespace attractor {
+
+// Mismatch between the model and the plant or its sensor and actuator (README,
+// "Robustness"): episode options, none by default (an episode without them is
+// bit-identical to one before they existed). In-process only (not carried to
+// actors in the episode's protobuf). A perturbed system parameter is not one
+// of them: it is another system (the plant), given to EnvBatch as such.
+struct Perturbation {
+  // Gaussian noise on each state variable of the observation the policy sees:
+  // sigma = obs_noise x that variable's domain width (EpisodeConfig::domain,
+  // else the system's default). The phase of a forced system is the forcing
+  // clock's and stays exact. The reward classifier, the episode's end and the
+  // recorded final observation use the true state. >= 0, finite.
+  double obs_noise = 0.0;
+  // Control step k applies the action the policy chose at step k -
+  // action_delay (0 before the first action_delay steps), projected onto the
+  // constraints at step k. 0 to 1000.
+  int action_delay = 0;
+  // The plant receives actuator_gain x the applied action; the reward, the
+  // impulse and the constraints count the applied (commanded) action. > 0,
+  // finite.
+  double actuator_gain = 1.0;
+  bool Any() const { return obs_noise != 0.0 || action_delay != 0 || actuator_gain != 1.0; }
+};
+
+// Throws InputError naming the field.
+void Validate(const Perturbation& p);
 
 struct EpisodeConfig {
   double bound = 4.0;             // F > 0: the action is clipped to [-F, F]
@@ -51,6 +78,8 @@ struct EpisodeConfig {
   std::string reward;
   // Impulse budget, state limits, slew limit, bound schedule; none by default.
   Constraints constraints;
+  // Sensor and actuator mismatch; none by default.
+  Perturbation perturbation;
 };
 
 // Throws InputError naming the offending field (constraints: the flag).
@@ -81,9 +110,18 @@ class EnvBatch {
   // ignored for done ones). Throws std::invalid_argument on a non-finite action.
   void Step(std::span<const double> actions);
 
-  // Observation [x..., phi] of env i.
+  // Observation [x..., phi] of env i: the true state.
   std::span<const double> obs(int i) const { return {&obs_[i * od_], size_t(od_)}; }
   std::span<const double> observations() const { return obs_; }
+  // What the policy sees: the observation with the perturbation's sensor
+  // noise (the observation itself without it).
+  std::span<const double> policy_obs(int i) const {
+    return {&policy_observations()[i * od_], size_t(od_)};
+  }
+  std::span<const double> policy_observations() const {
+    return config_.perturbation.obs_noise > 0.0 ? std::span<const double>(noisy_obs_)
+                                                : std::span<const double>(obs_);
+  }
   double reward(int i) const { return reward_[i]; }          // of the last step
   double applied_action(int i) const { return action_[i]; }  // projected, last step
   bool done(int i) const { return done_[i] != 0; }
@@ -107,6 +145,10 @@ class EnvBatch {
   void SampleInitialStates(std::span<const int> envs, std::span<const uint64_t> seeds);
   // Whether the state x (Dim() values) is outside a state limit's box.
   bool OutsideLimits(const double* x) const;
+  // The perturbation's state at an episode start of env e (noise stream from
+  // seed, empty delay line) and the noisy observation of env e now.
+  void StartPerturbation(int e, uint64_t seed);
+  void ObserveWithNoise(int e);
 
   SystemPtr system_;
   std::shared_ptr<BasinClassifier> basins_;
@@ -118,6 +160,13 @@ class EnvBatch {
   std::vector<uint8_t> done_, reached_, violated_;
   std::vector<int> limit_index_;  // state index of each state limit
   std::vector<int> steps_;
+  // Perturbation: the sensor noise's streams and the noisy observations, the
+  // delay lines (action_delay chosen actions per env, oldest at delay_head_).
+  std::vector<double> noise_sigma_;  // per state variable
+  std::vector<Rng> noise_rng_;
+  std::vector<double> noisy_obs_;
+  std::vector<double> delay_line_;
+  std::vector<int> delay_head_;
 };
 
 // One environment: the batch of size 1.

@@ -17,11 +17,17 @@ add_library(attractor_report STATIC run_report.cc reproduction_report.cc)
 target_link_libraries(attractor_report PUBLIC attractor_evaluator attractor_run attractor_policy
                       PRIVATE attractor_warnings)
 
+# Robustness of a run's policies under model mismatch (`robustness`).
+add_library(attractor_evaluator_robustness STATIC robustness.cc)
+target_link_libraries(attractor_evaluator_robustness PUBLIC attractor_evaluator attractor_run attractor_policy
+                      PRIVATE attractor_warnings)
+
 # The evaluator process of the distributed runtime (DDS).
 add_library(attractor_evaluator_dds STATIC eval_process.cc)
 target_link_libraries(attractor_evaluator_dds PUBLIC attractor_report attractor_dds
                       PRIVATE attractor_warnings)
 
 add_executable(attractor-evaluator main.cc)
-target_link_libraries(attractor-evaluator PRIVATE attractor_evaluator_dds attractor_cli
+target_link_libraries(attractor-evaluator PRIVATE attractor_evaluator_dds attractor_evaluator_robustness
+                      attractor_cli
                       attractor_warnings)

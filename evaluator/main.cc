@@ -20,6 +20,7 @@
 #include "evaluator/commands.h"
 #include "evaluator/eval_process.h"
 #include "evaluator/reproduction_report.h"
+#include "evaluator/robustness.h"
 #include "evaluator/run_report.h"
 
 namespace {
@@ -54,6 +55,7 @@ struct Commands {
   Command<attractor::BasinsPlotCommand> plot;
   Command<attractor::ReportCommand> report;
   Command<attractor::ReproductionCommand> reproduction;
+  Command<attractor::RobustnessCommand> robustness;
   Command<attractor::EvaluatorOptions> run;
   bool run_no_report = false;
   Command<attractor::ExportCommand> export_;
@@ -310,6 +312,39 @@ void AddReportCommand(CLI::App& app, Commands& c) {
   cmd->add_option("--gnuplot", o.gnuplot, "gnuplot program")->capture_default_str();
 }
 
+// `robustness`: a run's policies under model mismatch.
+void AddRobustnessCommand(CLI::App& app, Commands& c) {
+  auto& o = c.robustness.options;
+  CLI::App* cmd = c.robustness.app = app.add_subcommand(
+      "robustness",
+      "Replay each stage's final policy of a run directory (verified success) under each system "
+      "parameter scaled by 0.8, 0.9, 1.1, 1.2 (the plant; the policy and its reward classifier "
+      "keep the model), sensor noise of 1%, 5%, 10% of each variable's domain width, a one-step "
+      "action delay and an actuator gain of 0.8 and 1.2; writes robustness.csv, robustness.json "
+      "and robustness.png into it and prints the table");
+  AddSystemFlags(cmd, c.robustness.flags, /*with_domain=*/true);
+  cmd->add_option("RUN_DIR", o.run_dir, "run directory (config.toml, policy-F*.pb)")->required();
+  cmd->add_option("--basin-model", o.basin_model,
+                  "basin model of the run (default: the cached model of the system)")
+      ->type_name("FILE");
+  cmd->add_option("--rollouts", o.rollouts, "rollouts per stage and perturbation (>= 1)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--seed", o.seed,
+                  "base seed of the initial states (default: the runs' evaluation seed, so the "
+                  "nominal row repeats the run's final evaluation)")
+      ->check(kNonNegative)
+      ->capture_default_str();
+  cmd->add_option("--param-scales", o.param_scales,
+                  "the factors each system parameter is scaled by, one at a time (comma "
+                  "separated; 1 replays the model through the plant's own discovery and "
+                  "labeler)")
+      ->delimiter(',')
+      ->capture_default_str();
+  cmd->add_flag("--json", o.json, "print robustness.json instead of the table");
+  cmd->add_option("--gnuplot", o.gnuplot, "gnuplot program")->capture_default_str();
+}
+
 // `reproduction`: report of a directory of run directories.
 void AddReproductionCommand(CLI::App& app, Commands& c) {
   auto& o = c.reproduction.options;
@@ -435,6 +470,9 @@ int RunParsed(Commands& c) {
   } else if (c.report.app->parsed()) {
     c.report.options.system = Resolve(c.report.flags);
     attractor::RunReport(c.report.options, std::cout);
+  } else if (c.robustness.app->parsed()) {
+    c.robustness.options.system = Resolve(c.robustness.flags);
+    attractor::RunRobustness(c.robustness.options, std::cout, &std::cerr);
   } else if (c.reproduction.app->parsed()) {
     c.reproduction.options.system = Resolve(c.reproduction.flags);
     attractor::RunReproduction(c.reproduction.options, std::cout);
@@ -469,6 +507,7 @@ int main(int argc, char** argv) {
   AddBasinsCommand(app, commands);
   AddReportCommand(app, commands);
   AddReproductionCommand(app, commands);
+  AddRobustnessCommand(app, commands);
   AddRunCommand(app, commands);
   AddExportCommand(app, commands);
 

@@ -64,7 +64,8 @@ EvalResult Evaluate(const Policy& policy, SystemPtr system,
     r.env_steps += t.steps_size();
   }
   int verified = 0;
-  for (int label : labels) verified += label == episode.to;
+  const int target = config.verify_target == -1 ? episode.to : config.verify_target;
+  for (int label : labels) verified += label == target;
   const double n = config.rollouts;
   r.success = reached.size() / n;
   r.verified_success = verified / n;

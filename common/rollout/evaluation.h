@@ -24,6 +24,12 @@ namespace attractor {
 struct EvalConfig {
   int rollouts = 100;      // > 0
   uint64_t seed = 424242;  // base seed of the initial states
+  // The truth labeler's index of the target attractor, when the labeler is
+  // of another system than the reward classifier (a perturbed plant, whose
+  // attractors are matched to the model's: evaluator robustness); -1: the
+  // episode's `to`. An index the labeler never gives (e.g. -2: the plant has
+  // no such attractor) verifies nothing.
+  int verify_target = -1;
 };
 
 struct EvalResult {

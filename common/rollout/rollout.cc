@@ -42,7 +42,9 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
   const int n = envs_.size(), od = envs_.obs_dim();
   const double bound = envs_.config().bound;
   std::vector<double> pi(n), actions(n, 0.0), unclipped(n, 0.0);
-  const std::vector<double> before(envs_.observations().begin(), envs_.observations().end());
+  // What the policy sees (with the episode's sensor noise, if any).
+  const std::span<const double> seen = envs_.policy_observations();
+  const std::vector<double> before(seen.begin(), seen.end());
   policy.Act(before, od, pi);
   for (int i = 0; i < n; ++i)
     if (!envs_.done(i)) {
@@ -63,7 +65,7 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
       t.obs.assign(s.begin(), s.end());
       t.action = envs_.applied_action(i) / bound;
       t.reward = envs_.reward(i);
-      t.next_obs.assign(envs_.obs(i).begin(), envs_.obs(i).end());
+      t.next_obs.assign(envs_.policy_obs(i).begin(), envs_.policy_obs(i).end());
       t.terminal = envs_.reached(i) || envs_.limit_violated(i);
       transitions->push_back(std::move(t));
     }

@@ -444,6 +444,72 @@ MlpPolicy LoadPolicyFor(const std::string& path, const DynamicalSystem& system,
   return policy;
 }
 
+namespace {
+std::string G10(double v) {
+  std::ostringstream o;
+  o << std::setprecision(10) << v;
+  return o.str();
+}
+}  // namespace
+
+std::string RobustnessCsvText(const std::vector<RobustnessRow>& rows) {
+  std::ostringstream out;
+  out << "bound,perturbation,parameter,value,plant_value,rollouts,success,verified_success,"
+         "verified_ci95_lo,verified_ci95_hi,mean_control_time,mean_impulse,note\n";
+  for (const auto& r : rows) {
+    std::string note = r.note;
+    if (!note.empty()) {
+      std::string q = "\"";
+      for (char c : note) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+      note = q + "\"";
+    }
+    out << G10(r.bound) << ',' << r.perturbation << ',' << r.parameter << ',' << G10(r.value) << ','
+        << G10(r.plant_value) << ',' << r.rollouts << ',' << G10(r.success) << ','
+        << G10(r.verified_success) << ',' << G10(r.verified_lo) << ',' << G10(r.verified_hi) << ','
+        << G10(r.mean_control_time) << ',' << G10(r.mean_impulse) << ',' << note << '\n';
+  }
+  return out.str();
+}
+
+std::string RobustnessJson(const RobustnessReport& report) {
+  Json rows = Json::array();
+  for (const auto& r : report.rows)
+    rows.push_back({{"bound", r.bound},
+                    {"perturbation", r.perturbation},
+                    {"parameter", r.parameter},
+                    {"value", r.value},
+                    {"plant_value", r.plant_value},
+                    {"rollouts", r.rollouts},
+                    {"success", r.success},
+                    {"verified_success", r.verified_success},
+                    {"verified_ci95_lo", r.verified_lo},
+                    {"verified_ci95_hi", r.verified_hi},
+                    {"mean_control_time", r.mean_control_time},
+                    {"mean_impulse", r.mean_impulse},
+                    {"note", r.note}});
+  Json j = {{"system", report.system},
+            {"algo", report.algo},
+            {"from", report.from},
+            {"to", report.to},
+            {"rollouts", report.rollouts},
+            {"seed", report.seed},
+            {"wall_seconds", report.wall_seconds},
+            {"rows", rows}};
+  return j.dump(2) + "\n";
+}
+
+void CheckNoRobustness(const std::string& dir) {
+  for (const char* f : {"robustness.csv", "robustness.json"})
+    if (std::filesystem::exists(RunFile(dir, f)))
+      throw InputError("'" + dir + "' already holds " + f + "; move it away to measure again");
+}
+
+void WriteRobustness(const std::string& dir, const RobustnessReport& report) {
+  CheckNoRobustness(dir);
+  WriteFileAtomically(RunFile(dir, "robustness.csv"), RobustnessCsvText(report.rows));
+  WriteFileAtomically(RunFile(dir, "robustness.json"), RobustnessJson(report));
+}
+
 void WriteResults(const std::string& dir, const RunConfig& c, const RunResult& r) {
   WriteFileAtomically(RunFile(dir, "eval.csv"), EvalCsvText(r.curve));
   for (const auto& s : r.stages)

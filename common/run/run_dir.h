@@ -186,6 +186,54 @@ std::string ProgressLine(const EvalRow& row, long steps_per_second);
 // The success table printed at the end of a run.
 std::string SuccessTable(const RunConfig& config, const RunResult& result);
 
+// ---- robustness.csv, robustness.json ---------------------------------------
+
+// One row of `attractor-evaluator robustness`: a stage's final policy
+// replayed under one perturbation (evaluator/robustness.h).
+struct RobustnessRow {
+  double bound = 0.0;  // the stage's bound F
+  // "nominal", "parameter" (one system parameter scaled: the plant), "obs_noise"
+  // (sensor noise, sigma as a fraction of each variable's domain width),
+  // "action_delay" (control steps) or "actuator_gain".
+  std::string perturbation;
+  std::string parameter;     // "parameter": its name; else empty
+  double value = 0.0;        // the scale factor, sigma fraction, steps or gain; nominal 1
+  double plant_value = 0.0;  // "parameter": the plant's value of it; else 0
+  int rollouts = 0;
+  double success = 0.0;                         // by the reward classifier (the model's)
+  double verified_success = 0.0;                // ground truth on the plant
+  double verified_lo = 0.0, verified_hi = 0.0;  // its 95% Wilson interval
+  double mean_control_time = 0.0;
+  double mean_impulse = 0.0;
+  // What the perturbed plant changed about the switch, if anything: "plant
+  // has no attractor like <target>" (verified 0), "plant's <initial> and
+  // <target> are one attractor", "plant has no attractor like <initial>"
+  // (verified measured, but no switch needed). Empty otherwise.
+  std::string note;
+};
+
+struct RobustnessReport {
+  std::string system, algo, from, to;
+  int rollouts = 0;
+  uint64_t seed = 0;  // base seed of the initial states
+  double wall_seconds = 0.0;
+  std::vector<RobustnessRow> rows;
+};
+
+// robustness.csv: bound,perturbation,parameter,value,plant_value,rollouts,
+// success,verified_success,verified_ci95_lo,verified_ci95_hi,
+// mean_control_time,mean_impulse,note (10 significant digits; the note
+// quoted when not empty).
+std::string RobustnessCsvText(const std::vector<RobustnessRow>& rows);
+// robustness.json: the report's fields and "rows" (the CSV's columns by name).
+std::string RobustnessJson(const RobustnessReport& report);
+// Refuses (InputError "RUN_DIR already holds robustness.csv; move it away to
+// measure again") when dir holds robustness.csv or robustness.json, so that
+// a measurement is never replaced; call before measuring.
+void CheckNoRobustness(const std::string& dir);
+// Writes both files into dir (atomically; CheckNoRobustness first).
+void WriteRobustness(const std::string& dir, const RobustnessReport& report);
+
 // ---- trajectories.pb -------------------------------------------------------
 
 // The run's trajectories as length-delimited pb::Trajectory records

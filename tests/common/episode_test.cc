@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <vector>
 
 #include "common/errors.h"
 #include "common/labeler.h"
@@ -288,6 +289,160 @@ TEST(Episode, ConstraintsOnUnknownVariablesAreRefused) {
   EpisodeConfig cfg;
   cfg.constraints.state_limits = {{"theta", 0.0, 1.0}};
   EXPECT_THROW(Env(MakeSystem("duffing"), basins.classifier, cfg), InputError);
+}
+
+// ---- The episode's sensor and actuator perturbations (Perturbation): each
+// one against the unperturbed episode it must equal.
+
+std::shared_ptr<FunctionClassifier> Never() {
+  return std::make_shared<FunctionClassifier>(
+      TwoNamedAttractors(), [](std::span<const double>) { return 0; }, 3);
+}
+
+const std::vector<double> kStart = {1.0, -0.5, 0.3};
+
+// Two single environments from the same state, one with perturbation p.
+struct Pair {
+  EnvBatch plain, perturbed;
+  Pair(const Perturbation& p, double bound = 4.0)
+      : plain(MakeSystem("duffing"), Never(), Config({}, bound), 1),
+        perturbed(MakeSystem("duffing"), Never(), Config(p, bound), 1) {
+    plain.ResetFrom(0, kStart, 1.0);
+    perturbed.ResetFrom(0, kStart, 1.0);
+  }
+  static EpisodeConfig Config(const Perturbation& p, double bound) {
+    EpisodeConfig c;
+    c.bound = bound;
+    c.perturbation = p;
+    return c;
+  }
+};
+
+void Step(EnvBatch& env, double a) {
+  const double u[1] = {a};
+  env.Step(u);
+}
+
+TEST(Perturbation, NoneByDefault) {
+  EXPECT_FALSE(Perturbation{}.Any());
+  EXPECT_FALSE(EpisodeConfig{}.perturbation.Any());
+  Perturbation p;
+  p.actuator_gain = 1.2;
+  EXPECT_TRUE(p.Any());
+}
+
+// Gain g: the plant moves as under g a, the episode reports and pays a.
+TEST(Perturbation, ActuatorGainScalesWhatThePlantReceives) {
+  Perturbation p;
+  p.actuator_gain = 1.5;
+  Pair e(p, 4.0);
+  for (double a : {1.0, -2.0, 0.5, 2.5}) {
+    Step(e.plain, 1.5 * a);
+    Step(e.perturbed, a);
+    EXPECT_EQ(e.perturbed.applied_action(0), a);
+    EXPECT_DOUBLE_EQ(e.perturbed.reward(0), -std::abs(a) * 0.25);
+    for (int j = 0; j < 3; ++j) EXPECT_EQ(e.perturbed.obs(0)[j], e.plain.obs(0)[j]) << a;
+  }
+  EXPECT_DOUBLE_EQ(e.perturbed.impulse(0), (1.0 + 2.0 + 0.5 + 2.5) * 0.25);
+}
+
+// The gain acts after the clip: at the bound the plant gets g F.
+TEST(Perturbation, ActuatorGainActsAfterTheBound) {
+  Perturbation p;
+  p.actuator_gain = 0.8;
+  Pair e(p, 2.0);
+  Step(e.plain, 0.8 * 2.0);
+  Step(e.perturbed, 10.0);
+  EXPECT_EQ(e.perturbed.applied_action(0), 2.0);
+  for (int j = 0; j < 3; ++j) EXPECT_EQ(e.perturbed.obs(0)[j], e.plain.obs(0)[j]);
+}
+
+// Delay d: step k applies the action chosen at step k - d (0 before).
+TEST(Perturbation, ActionDelayAppliesTheActionChosenEarlier) {
+  for (int d : {1, 3}) {
+    Perturbation p;
+    p.action_delay = d;
+    Pair e(p);
+    const std::vector<double> chosen = {1.0, -2.0, 3.0, 0.5, -1.0, 2.0};
+    for (size_t k = 0; k < chosen.size(); ++k) {
+      const double applied = k >= static_cast<size_t>(d) ? chosen[k - d] : 0.0;
+      Step(e.plain, applied);
+      Step(e.perturbed, chosen[k]);
+      EXPECT_EQ(e.perturbed.applied_action(0), applied) << "delay " << d << " step " << k;
+      for (int j = 0; j < 3; ++j) EXPECT_EQ(e.perturbed.obs(0)[j], e.plain.obs(0)[j]);
+    }
+    // A new episode starts with an empty delay line.
+    e.perturbed.ResetFrom(0, kStart, 1.0);
+    Step(e.perturbed, 4.0);
+    EXPECT_EQ(e.perturbed.applied_action(0), 0.0);
+  }
+}
+
+// Sensor noise: only what the policy sees; the state variables get
+// N(0, (s width)^2) each, the phase none; the dynamics are untouched.
+TEST(Perturbation, ObservationNoiseIsWhatThePolicySeesOnly) {
+  Perturbation p;
+  p.obs_noise = 0.05;
+  const int n = 4000;
+  EpisodeConfig plain_cfg, noisy_cfg;
+  noisy_cfg.perturbation = p;
+  EnvBatch plain(MakeSystem("duffing"), Never(), plain_cfg, n);
+  EnvBatch noisy(MakeSystem("duffing"), Never(), noisy_cfg, n);
+  std::vector<uint64_t> seeds(n);
+  for (int i = 0; i < n; ++i) seeds[i] = 100 + i;
+  plain.Reset(seeds);
+  noisy.Reset(seeds);
+  const Domain domain = MakeSystem("duffing")->DefaultDomain();
+  std::vector<double> sum(2, 0.0), sum2(2, 0.0);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < 3; ++j) EXPECT_EQ(noisy.obs(i)[j], plain.obs(i)[j]);
+    EXPECT_EQ(noisy.policy_obs(i)[2], noisy.obs(i)[2]) << "the phase is exact";
+    for (int j = 0; j < 2; ++j) {
+      const double e = noisy.policy_obs(i)[j] - noisy.obs(i)[j];
+      sum[j] += e;
+      sum2[j] += e * e;
+    }
+    EXPECT_EQ(plain.policy_obs(i)[0], plain.obs(i)[0]) << "no noise: the observation itself";
+  }
+  for (int j = 0; j < 2; ++j) {
+    const double sigma = 0.05 * (domain[j].hi - domain[j].lo);
+    const double mean = sum[j] / n, sd = std::sqrt(sum2[j] / n - mean * mean);
+    EXPECT_NEAR(mean, 0.0, 4 * sigma / std::sqrt(n)) << j;
+    EXPECT_NEAR(sd, sigma, 0.05 * sigma) << j;
+  }
+  // A step draws new noise; the same seeds give the same noise.
+  const double before = noisy.policy_obs(0)[0] - noisy.obs(0)[0];
+  std::vector<double> zero(n, 0.0);
+  noisy.Step(zero);
+  plain.Step(zero);
+  EXPECT_EQ(noisy.obs(0)[0], plain.obs(0)[0]);
+  EXPECT_NE(noisy.policy_obs(0)[0] - noisy.obs(0)[0], before);
+  EnvBatch again(MakeSystem("duffing"), Never(), noisy_cfg, n);
+  again.Reset(seeds);
+  again.Step(zero);
+  EXPECT_EQ(again.policy_obs(7)[1], noisy.policy_obs(7)[1]);
+}
+
+TEST(Perturbation, BadValuesAreRefusedByName) {
+  auto refused = [](auto edit, const char* what) {
+    Perturbation p;
+    edit(p);
+    try {
+      Validate(p);
+      ADD_FAILURE() << what << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  refused([](Perturbation& p) { p.obs_noise = -0.1; }, "obs_noise");
+  refused([](Perturbation& p) { p.obs_noise = NAN; }, "obs_noise");
+  refused([](Perturbation& p) { p.action_delay = -1; }, "action_delay");
+  refused([](Perturbation& p) { p.action_delay = 1001; }, "action_delay");
+  refused([](Perturbation& p) { p.actuator_gain = 0.0; }, "actuator_gain");
+  refused([](Perturbation& p) { p.actuator_gain = INFINITY; }, "actuator_gain");
+  EpisodeConfig c;
+  c.perturbation.actuator_gain = -1;
+  EXPECT_THROW(EnvBatch(MakeSystem("duffing"), Never(), c, 1), InputError);
 }
 
 }  // namespace

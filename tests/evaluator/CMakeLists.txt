@@ -49,6 +49,21 @@ target_link_libraries(attractor_sweep_test PRIVATE attractor_evaluator GTest::gt
                                                    attractor_warnings)
 gtest_discover_tests(attractor_sweep_test TEST_PREFIX "evaluator." PROPERTIES TIMEOUT 60)
 
+# `robustness` (evaluator/robustness.h): its conditions and attractor matching
+# (pure logic), then the command on a short real run (robustness_cli_test.sh).
+add_executable(robustness_test robustness_test.cc)
+target_link_libraries(robustness_test PRIVATE attractor_evaluator_robustness GTest::gtest_main
+                                              attractor_warnings)
+gtest_discover_tests(robustness_test TEST_PREFIX "evaluator." PROPERTIES TIMEOUT 60)
+foreach(case duffing bad_input)
+  add_test(NAME evaluator.robustness_cli.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/robustness_cli_test.sh
+                   $<TARGET_FILE:attractor-evaluator> $<TARGET_FILE:attractor-learner>
+                   ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
+  set_tests_properties(evaluator.robustness_cli.${case}
+                       PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 120)
+endforeach()
+
 # Shell-level tests of `attractors --sweep` (sweep_cli_test.sh): a small Duffing
 # sweep along gamma (SA alone, then SA and LA), a system file, bad input.
 set(sweep_cli_cases

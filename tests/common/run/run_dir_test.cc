@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <limits>
 #include <string>
@@ -320,6 +322,58 @@ TEST(RunDir, TrajectoryLogReadsBackAndRefusesTruncation) {
   const std::string bytes = ReadWholeFile(path);
   WriteFileAtomically(path, bytes.substr(0, bytes.size() - 1));
   EXPECT_THROW(ReadTrajectories(path), InputError);
+}
+
+// robustness.csv / .json (attractor-evaluator robustness): the columns, a
+// note with a comma and a quote survives CSV quoting, the JSON holds the
+// same rows, and a directory with a measurement refuses another.
+TEST(RunDir, RobustnessFilesHoldEveryRowAndAreNeverReplaced) {
+  RobustnessReport report;
+  report.system = "duffing";
+  report.algo = "cem";
+  report.from = "SA";
+  report.to = "LA";
+  report.rollouts = 200;
+  report.seed = 424242;
+  RobustnessRow a;
+  a.bound = 4;
+  a.perturbation = "nominal";
+  a.value = 1;
+  a.rollouts = 200;
+  a.success = 1;
+  a.verified_success = 0.985;
+  a.verified_lo = 0.957;
+  a.verified_hi = 0.995;
+  RobustnessRow b = a;
+  b.perturbation = "parameter";
+  b.parameter = "omega";
+  b.value = 1.2;
+  b.plant_value = 1.68;
+  b.verified_success = 0;
+  b.note = "plant has no attractor like \"LA\", x";
+  report.rows = {a, b};
+  const std::string csv = RobustnessCsvText(report.rows);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "bound,perturbation,parameter,value,plant_value,rollouts,success,verified_success,"
+            "verified_ci95_lo,verified_ci95_hi,mean_control_time,mean_impulse,note");
+  EXPECT_NE(csv.find("\n4,nominal,,1,0,200,1,0.985,0.957,0.995,0,0,\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",\"plant has no attractor like \"\"LA\"\", x\"\n"), std::string::npos) << csv;
+  const auto j = nlohmann::json::parse(RobustnessJson(report));
+  ASSERT_EQ(j["rows"].size(), 2u);
+  EXPECT_EQ(j["rows"][1]["parameter"], "omega");
+  EXPECT_EQ(j["rows"][1]["plant_value"], 1.68);
+  EXPECT_EQ(j["rows"][1]["note"], b.note);
+  EXPECT_EQ(j["rollouts"], 200);
+  const std::string dir =
+      (std::filesystem::temp_directory_path() / ("robustness_" + std::to_string(::getpid())))
+          .string();
+  std::filesystem::create_directories(dir);
+  WriteRobustness(dir, report);
+  EXPECT_EQ(ReadWholeFile(RunFile(dir, "robustness.csv")), csv);
+  EXPECT_THROW(WriteRobustness(dir, report), InputError);
+  std::filesystem::remove(RunFile(dir, "robustness.csv"));
+  EXPECT_THROW(CheckNoRobustness(dir), InputError) << "robustness.json alone counts too";
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
