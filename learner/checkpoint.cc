@@ -1,5 +1,7 @@
 #include "learner/checkpoint.h"
 
+#include <optional>
+
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
@@ -121,8 +123,9 @@ void SaveCheckpoint(const std::string& path, pb::Checkpoint c) {
   WriteFileAtomically(path, c.SerializeAsString());
 }
 
-pb::Checkpoint LoadCheckpoint(const std::string& path, const pb::SystemSpec& expected,
-                              const std::string& algorithm) {
+namespace {
+// The checkpoint of path, its hash and schema verified.
+pb::Checkpoint ReadCheckpoint(const std::string& path) {
   const std::string bytes = ReadWholeFile(path);
   pb::Checkpoint c;
   if (!c.ParseFromString(bytes))
@@ -135,6 +138,13 @@ pb::Checkpoint LoadCheckpoint(const std::string& path, const pb::SystemSpec& exp
     throw InputError("checkpoint '" + path + "' has schema version " +
                      std::to_string(c.schema_version()) + ", this build reads " +
                      std::to_string(kCheckpointSchema));
+  return c;
+}
+}  // namespace
+
+pb::Checkpoint LoadCheckpoint(const std::string& path, const pb::SystemSpec& expected,
+                              const std::string& algorithm) {
+  pb::Checkpoint c = ReadCheckpoint(path);
   try {
     CheckSameSystem(expected, c.system());
   } catch (const InputError& e) {
@@ -142,6 +152,48 @@ pb::Checkpoint LoadCheckpoint(const std::string& path, const pb::SystemSpec& exp
   }
   CheckAlgorithm(c, algorithm);
   return c;
+}
+
+void WarmStart(const std::string& policy_file, const std::string& critic_checkpoint,
+               CemLearner* cem, DdpgLearner* ddpg) {
+  if (!critic_checkpoint.empty() && !ddpg)
+    throw InputError("--init-critic is for ddpg (cem has no critic)");
+  // Everything is read and checked before the learner changes.
+  std::optional<Mlp> policy;
+  if (!policy_file.empty()) {
+    const std::string what = "--init-policy '" + policy_file + "': ";
+    pb::NetworkParams msg;
+    try {
+      if (!msg.ParseFromString(ReadWholeFile(policy_file)))
+        throw InputError("does not parse as a policy (NetworkParams)");
+      Mlp net = cem ? cem->policy() : ddpg->policy();
+      FromProto(msg, &net);
+      policy = std::move(net);
+    } catch (const InputError& e) {
+      throw InputError(what + e.what());
+    }
+  }
+  std::optional<Critic> critic;
+  if (!critic_checkpoint.empty()) {
+    try {
+      const pb::Checkpoint c = ReadCheckpoint(critic_checkpoint);
+      CheckAlgorithm(c, "ddpg");
+      Critic net = ddpg->ddpg().critic();
+      FromProto(c.critic(), &net);
+      critic = std::move(net);
+    } catch (const InputError& e) {
+      throw InputError("--init-critic '" + critic_checkpoint + "': " + e.what());
+    }
+  }
+  if (policy && cem) cem->mutable_policy() = *policy;
+  if (policy && ddpg) {
+    ddpg->ddpg().actor() = *policy;
+    ddpg->ddpg().target_actor() = *policy;
+  }
+  if (critic) {
+    ddpg->ddpg().critic() = *critic;
+    ddpg->ddpg().target_critic() = *critic;
+  }
 }
 
 }  // namespace attractor::learner

@@ -39,4 +39,18 @@ void SaveCheckpoint(const std::string& path, pb::Checkpoint checkpoint);
 pb::Checkpoint LoadCheckpoint(const std::string& path, const pb::SystemSpec& expected,
                               const std::string& algorithm);
 
+// Warm start of a fresh run (--init-policy, --init-critic; README
+// "Transfer"): policy_file, a pb::NetworkParams file (a run's
+// policy-F<bound>.pb), goes into CEM's policy or DDPG's actor and target
+// actor; critic_checkpoint, a DDPG checkpoint.pb (the critic is saved only
+// there), gives its critic to the critic and the target critic. The
+// checkpoint may be of another system (the point of a transfer) as long as
+// the networks fit. Optimizers, replay buffer and counters stay fresh. An
+// empty path is skipped. Throws InputError, one line naming the flag and the
+// file, when it cannot be read, does not parse, is no DDPG checkpoint (or is
+// corrupted), or its network does not fit the learner's (kind, shape,
+// activations); the learner is unchanged then.
+void WarmStart(const std::string& policy_file, const std::string& critic_checkpoint,
+               CemLearner* cem, DdpgLearner* ddpg);
+
 }  // namespace attractor::learner

@@ -223,6 +223,14 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                  "ddpg variant: add this times the mean squared pre-tanh output of the actor to "
                  "its loss, keeping tanh out of saturation (paper: 0)")
       ->capture_default_str();
+  app.add_option("--init-policy", config.init_policy,
+                 "start training from this policy (a run's policy-F<bound>.pb): CEM's policy, "
+                 "DDPG's actor and target actor; the optimizers start fresh (README 'Transfer')")
+      ->type_name("FILE");
+  app.add_option("--init-critic", config.init_critic,
+                 "ddpg: start the critic and target critic from this DDPG checkpoint.pb's critic "
+                 "(it may be of another system; the networks must fit)")
+      ->type_name("FILE");
   app.add_option("--basin-model", basin_model,
                  "basin model for the reward (default: the cached model of this system, built "
                  "on first use)")
@@ -270,6 +278,7 @@ int RunInProcess(LearnerCommand& c, attractor::SystemPtr system, attractor::Rewa
   using namespace attractor;
   if (c.resume) throw InputError("--resume is for the distributed learner (--run-id)");
   const RunConfig run = learner::RunConfigOf(c.config, c.system_source);
+  learner::CheckWarmStart(c.config, c.config.episode.domain);  // before the run directory
   CreateRunDirectory(c.run_dir, RunWriter::kInProcessLearner);
   if (!c.config.trajectories_path.empty()) CheckNoTrajectoryLog(c.config.trajectories_path);
   const std::shared_ptr<BasinClassifier> reward = basins.For(c.config.episode.reward);
@@ -306,6 +315,7 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
   const std::shared_ptr<BasinClassifier> reward = basins.For(config.episode.reward);
   if (!config.trajectories_path.empty() && !c.resume)
     CheckNoTrajectoryLog(config.trajectories_path);
+  learner::CheckWarmStart(config, config.episode.domain);  // before the run directory
   PrepareDistributedRunDir(c.run_dir, ConfigTomlText(learner::RunConfigOf(config, c.system_source)),
                            c.resume);
   config.evaluate = false;  // attractor-evaluator evaluates

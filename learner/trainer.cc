@@ -176,7 +176,10 @@ class TrainingRun {
 
   TrainResult Run() {
     MakeLearners();
-    if (config_.resume) Resume();
+    if (config_.resume)
+      Resume();
+    else
+      WarmStart(config_.init_policy, config_.init_critic, cem_.get(), ddpg_.get());
     result_.start = at_;
     source_.Start(at_);
     env_steps_ = static_cast<long>(at_.env_steps);
@@ -372,6 +375,8 @@ RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {
   r.ddpg_preact_penalty = c.ddpg.ddpg.preact_penalty;
   r.t1 = c.episode.t1;
   r.t2 = c.episode.t2;
+  r.init_policy = c.init_policy;
+  r.init_critic = c.init_critic;
   const CemOptions paper;
   if (c.algo == "cem" &&
       (c.cem.archive_episodes != paper.archive_episodes ||
@@ -384,6 +389,21 @@ RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {
   r.system_name = system_name;
   r.constraints = c.episode.constraints;
   return r;
+}
+
+void CheckWarmStart(const TrainerConfig& config, const Domain& domain) {
+  if (config.init_policy.empty() && config.init_critic.empty()) return;
+  const ObservationScaler scaler(domain);
+  if (config.algo == "cem") {
+    CemLearner cem(config.cem, scaler);
+    WarmStart(config.init_policy, config.init_critic, &cem, nullptr);
+  } else {
+    DdpgLearnerOptions o = config.ddpg;
+    o.replay_capacity = 1;  // the networks are what is checked
+    o.min_replay = 1;
+    DdpgLearner ddpg(o, scaler);
+    WarmStart(config.init_policy, config.init_critic, nullptr, &ddpg);
+  }
 }
 
 void WriteRun(const std::string& dir, const TrainerConfig& c, const std::string& system_name,

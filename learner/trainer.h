@@ -69,6 +69,11 @@ struct TrainerConfig {
   // Where the training trajectories go (common/run TrajectoryLog); empty:
   // nowhere. A fresh run refuses an existing file, a resumed one appends.
   std::string trajectories_path;
+  // Warm start of a fresh run (learner/checkpoint.h WarmStart): a policy
+  // file for the policy / actor, a DDPG checkpoint for the critic; empty:
+  // none. A resumed run ignores them (its checkpoint holds the networks).
+  std::string init_policy;
+  std::string init_critic;
 };
 
 // The initial state of CEM's start "attractor" (learner/cem.h): the
@@ -79,6 +84,10 @@ std::vector<double> AttractorStart(const DynamicalSystem& system, const Attracto
 // Throws InputError naming the offending field (empty curriculum, bound <= 0,
 // unknown algorithm or attractor, ...).
 void Validate(const TrainerConfig& config, const AttractorSet& attractors);
+// Reads and checks config's warm-start files against the learner it would
+// train, on the observation domain (one line naming the flag and file, as
+// WarmStart); a command line calls it before its run directory exists.
+void CheckWarmStart(const TrainerConfig& config, const Domain& domain);
 
 // The run's curve and stage results (common/run/run_dir.h), and how it ended.
 struct TrainResult : RunResult {

@@ -135,6 +135,8 @@ std::string ConfigTomlText(const RunConfig& c) {
       v << std::setprecision(12) << value;
       cfg << "\n" << key << " = " << v.str();
     }
+  if (!c.init_policy.empty()) cfg << "\ninit_policy = " << TomlString(c.init_policy);
+  if (!c.init_critic.empty()) cfg << "\ninit_critic = " << TomlString(c.init_critic);
   cfg << "\n[noise]\nkind = " << TomlString(c.noise.kind) << "\ntheta = " << c.noise.theta
       << "\nsigma = " << c.noise.sigma << "\n";
   if (c.cem)

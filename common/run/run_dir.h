@@ -61,6 +61,9 @@ struct RunConfig {
   // Episode lengths, written only when not the defaults (common/episode.h).
   double t1 = EpisodeConfig{}.t1;
   double t2 = EpisodeConfig{}.t2;
+  // Warm-start files (attractor-learner --init-policy, --init-critic), as
+  // given; written only when set.
+  std::string init_policy, init_critic;
   struct Cem {
     double elite_fraction = 0.0;
     int archive_episodes = 0;

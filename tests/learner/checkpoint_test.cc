@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "common/errors.h"
+#include "common/policy/network_proto.h"
 #include "common/proto_convert.h"
 #include "common/systems.h"
 
@@ -124,6 +125,73 @@ TEST(Checkpoint, BadFilesAreRefusedWithTheReason) {
   std::filesystem::remove(path);
   EXPECT_NE(message([&] { LoadCheckpoint(path, Spec(), "ddpg"); }).find("cannot read"),
             std::string::npos);
+}
+
+// Warm start (--init-policy, --init-critic): the networks of the files, the
+// rest fresh; a file that does not fit is refused and changes nothing.
+void WriteBytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+TEST(Checkpoint, WarmStartTakesThePolicyAndTheCriticOnly) {
+  DdpgLearnerOptions o;
+  o.min_replay = 16;
+  o.ddpg.minibatch = 16;
+  o.seed = 4;
+  DdpgLearner a(o, Scaler());
+  for (int i = 0; i < 100; ++i) {
+    a.Observe(T(i));
+    a.Step();
+  }
+  const std::string policy = TempPath("warm_policy"), checkpoint = TempPath("warm_ckpt");
+  WriteBytes(policy, ToProto(a.policy()).SerializeAsString());
+  // The checkpoint may be of another system (a transfer): gamma 1.5.
+  SaveCheckpoint(checkpoint, MakeCheckpoint(a, Spec({{"gamma", 1.5}}), {0, 5, 100}));
+  o.seed = 9;
+  DdpgLearner b(o, Scaler());
+  ASSERT_NE(b.policy().params(), a.policy().params());
+  WarmStart(policy, checkpoint, nullptr, &b);
+  EXPECT_EQ(b.policy().params(), a.policy().params());
+  EXPECT_EQ(b.ddpg().target_actor().params(), a.policy().params());
+  EXPECT_EQ(b.ddpg().critic().params(), a.ddpg().critic().params());
+  EXPECT_EQ(b.ddpg().target_critic().params(), a.ddpg().critic().params());
+  EXPECT_EQ(b.version(), 0u) << "counters stay fresh";
+  EXPECT_EQ(b.replay().size(), 0) << "the replay buffer stays empty";
+  EXPECT_EQ(b.ddpg().actor_optimizer().step(), 0) << "a fresh optimizer";
+
+  // CEM takes a policy of its own shape; DDPG's actor (128 units) does not fit.
+  CemLearner cem(CemOptions{}, Scaler());
+  const Mlp before = cem.policy();
+  try {
+    WarmStart(policy, "", &cem, nullptr);
+    ADD_FAILURE() << "a DDPG actor was accepted as a CEM policy";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("--init-policy '" + policy + "'"), std::string::npos) << m;
+  }
+  EXPECT_EQ(cem.policy().params(), before.params()) << "unchanged when refused";
+  WriteBytes(policy, ToProto(before).SerializeAsString());
+  CemOptions o5;
+  o5.seed = 5;
+  CemLearner cem2(o5, Scaler());
+  WarmStart(policy, "", &cem2, nullptr);
+  EXPECT_EQ(cem2.policy().params(), before.params());
+  EXPECT_THROW(WarmStart("", checkpoint, &cem2, nullptr), InputError) << "cem has no critic";
+
+  // Not a policy, not a checkpoint, a missing file, a CEM checkpoint as critic.
+  WriteBytes(policy, "garbage that is no protobuf \xff\xff\xff");
+  EXPECT_THROW(WarmStart(policy, "", nullptr, &b), InputError);
+  EXPECT_THROW(WarmStart(policy + ".missing", "", nullptr, &b), InputError);
+  EXPECT_THROW(WarmStart("", policy, nullptr, &b), InputError);
+  SaveCheckpoint(checkpoint, MakeCheckpoint(cem2, Spec(), {0, 1, 10}));
+  try {
+    WarmStart("", checkpoint, nullptr, &b);
+    ADD_FAILURE() << "a CEM checkpoint was accepted as a critic";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--init-critic"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(policy);
+  std::filesystem::remove(checkpoint);
 }
 
 }  // namespace

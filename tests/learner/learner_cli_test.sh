@@ -196,6 +196,28 @@ EOF
     rm "$tmp/run/config.toml" "$tmp/run/eval.csv" "$tmp/run/summary.json"
     expect_error "already holds a run \(trajectories.pb\)" "${quick[@]}" --bounds 4 \
       --record-trajectories ;;
+  init_policy)
+    # --init-policy / --init-critic: bad or mismatched files are one line and
+    # exit 2 before any run directory exists; a fitting policy starts the run
+    # and config.toml records it (the networks themselves: learner.Checkpoint.WarmStart*).
+    run --in-process --basin-model "$model" --episodes 2 --eval-rollouts 20 --bounds 4 --algo cem \
+      --seed 3 --run-dir "$tmp/src"
+    [[ $status -eq 0 ]] || fail "source run: exit status $status"
+    p=$tmp/src/policy-F4.pb
+    expect_error "learner: --init-policy '$tmp/missing.pb'.*cannot read" "${quick[@]}" --init-policy "$tmp/missing.pb"
+    [[ ! -e $tmp/run ]] || fail "a run directory was created"
+    printf 'not a policy' >"$tmp/junk.pb"
+    expect_error "learner: --init-policy '$tmp/junk.pb'" "${quick[@]}" --algo cem --init-policy "$tmp/junk.pb"
+    expect_error "learner: --init-policy '$p'.*" "${quick[@]}" --algo ddpg --init-policy "$p"
+    [[ ! -e $tmp/run ]] || fail "a run directory was created"
+    expect_error "learner: --init-critic is for ddpg" "${quick[@]}" --algo cem --init-critic "$p"
+    expect_error "learner: --init-critic '$p'" "${quick[@]}" --algo ddpg --init-critic "$p"
+    [[ ! -e $tmp/run ]] || fail "a run directory was created"
+    run --in-process --basin-model "$model" --episodes 1 --eval-rollouts 20 --bounds 4 --algo cem \
+      --seed 3 --init-policy "$p" --run-dir "$tmp/run"
+    [[ $status -eq 0 ]] || fail "warm-started run: exit status $status"
+    grep -qF "init_policy = \"$p\"" "$tmp/run/config.toml" || fail "config.toml lacks init_policy"
+    ;;
   help) run --help; [[ $status -eq 0 ]] || fail "--help exit $status" ;;
   *) echo "unknown case $case_name" >&2; exit 1 ;;
 esac
