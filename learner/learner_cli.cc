@@ -69,7 +69,7 @@ struct LearnerCommand {
   attractor::learner::TrainerConfig config;
   attractor::learner::DdsRunOptions dds;
   bool in_process = false, json = false, resume = false, prepare_basins = false,
-       record_trajectories = false;
+       record_trajectories = false, save_checkpoint = false;
   std::string bounds = "4,2,1", run_dir, basin_model, check_run_dir;
   // The system as given (a built-in name or a system file's path), for config.toml.
   std::string system_source;
@@ -106,6 +106,10 @@ void AddConstraintFlags(CLI::App& app, LearnerCommand& command) {
   app.add_flag("--record-trajectories", command.record_trajectories,
                "write every training trajectory (the ones learned from) to "
                "<run dir>/trajectories.pb (length-delimited Trajectory records)");
+  app.add_flag("--save-checkpoint", command.save_checkpoint,
+               "in-process: write <run dir>/checkpoint.pb as the distributed learner does "
+               "(every --checkpoint-every episodes and at each stage end; DDPG's is the file "
+               "--init-critic reads)");
 }
 
 void AddFlags(CLI::App& app, LearnerCommand& command) {
@@ -140,7 +144,8 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                "distributed: continue the run in --run-dir from its checkpoint.pb (same "
                "configuration required)");
   app.add_option("--checkpoint-every", config.checkpoint_every,
-                 "distributed: episodes between checkpoints (also at the end of every stage)")
+                 "episodes between checkpoints (also at the end of every stage; distributed, and "
+                 "in-process with --save-checkpoint)")
       ->capture_default_str();
   app.add_option("--reward", config.episode.reward,
                  "reward classifier: model (the basin model's) or boundary-truth (the ground "
@@ -277,6 +282,7 @@ void Resolve(LearnerCommand& c, const attractor::DynamicalSystem& system,
 int RunInProcess(LearnerCommand& c, attractor::SystemPtr system, attractor::RewardBasins& basins) {
   using namespace attractor;
   if (c.resume) throw InputError("--resume is for the distributed learner (--run-id)");
+  if (c.save_checkpoint) c.config.checkpoint_path = RunFile(c.run_dir, "checkpoint.pb");
   const RunConfig run = learner::RunConfigOf(c.config, c.system_source);
   learner::CheckWarmStart(c.config, c.config.episode.domain);  // before the run directory
   CreateRunDirectory(c.run_dir, RunWriter::kInProcessLearner);

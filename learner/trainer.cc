@@ -408,7 +408,16 @@ void CheckWarmStart(const TrainerConfig& config, const Domain& domain) {
 
 void WriteRun(const std::string& dir, const TrainerConfig& c, const std::string& system_name,
               const TrainResult& r) {
-  CreateRunDirectory(dir, RunWriter::kInProcessLearner);
+  // The run's own checkpoint (--save-checkpoint) is already there; any other
+  // file of a run is refused.
+  if (!c.checkpoint_path.empty() && c.checkpoint_path == RunFile(dir, "checkpoint.pb") &&
+      std::filesystem::exists(c.checkpoint_path)) {
+    for (const std::string& f : OwnedFiles(RunWriter::kInProcessLearner))
+      if (f != "checkpoint.pb" && std::filesystem::exists(RunFile(dir, f)))
+        throw InputError("'" + dir + "' already holds a run (" + f + "); choose another --run-dir");
+  } else {
+    CreateRunDirectory(dir, RunWriter::kInProcessLearner);
+  }
   const RunConfig run = RunConfigOf(c, system_name);
   WriteFileAtomically(RunFile(dir, "config.toml"), ConfigTomlText(run));
   WriteResults(dir, run, r);

@@ -217,6 +217,20 @@ EOF
       --seed 3 --init-policy "$p" --run-dir "$tmp/run"
     [[ $status -eq 0 ]] || fail "warm-started run: exit status $status"
     grep -qF "init_policy = \"$p\"" "$tmp/run/config.toml" || fail "config.toml lacks init_policy"
+    # --save-checkpoint: an in-process DDPG run leaves checkpoint.pb, whose
+    # critic --init-critic takes (with its actor as --init-policy).
+    run --in-process --basin-model "$model" --episodes 2 --eval-rollouts 4 --bounds 4 --algo ddpg \
+      --seed 3 --save-checkpoint --run-dir "$tmp/ddpg"
+    [[ $status -eq 0 ]] || fail "ddpg --save-checkpoint: exit status $status"
+    for f in checkpoint.pb summary.json eval.csv config.toml policy-F4.pb; do
+      [[ -s $tmp/ddpg/$f ]] || fail "--save-checkpoint run lacks $f"
+    done
+    run --in-process --basin-model "$model" --episodes 1 --eval-rollouts 4 --bounds 4 --algo ddpg \
+      --seed 3 --init-policy "$tmp/ddpg/policy-F4.pb" --init-critic "$tmp/ddpg/checkpoint.pb" \
+      --run-dir "$tmp/warm"
+    [[ $status -eq 0 ]] || fail "ddpg warm start with a critic: exit status $status"
+    grep -qF "init_critic = \"$tmp/ddpg/checkpoint.pb\"" "$tmp/warm/config.toml" ||
+      fail "config.toml lacks init_critic"
     ;;
   help) run --help; [[ $status -eq 0 ]] || fail "--help exit $status" ;;
   *) echo "unknown case $case_name" >&2; exit 1 ;;
