@@ -14,7 +14,10 @@
 # then for each changed system P (NAME=VALUE, passed as --param) two runs at
 # the single bound --bound for --episodes episodes, evaluated after every
 # episode: DIR/runs/<P>-scratch-seed<N> (fresh networks) and
-# DIR/runs/<P>-init-seed<N> (--init-policy the source's policy-F<bound>.pb).
+# DIR/runs/<P>-init-seed<N> (--init-policy the source's policy-F<bound>.pb)
+# and, for DDPG, DIR/runs/<P>-critic-seed<N> (also --init-critic the
+# source's critic: the source run repeated with --save-checkpoint into
+# DIR/runs/nominal-checkpoint-seed<N>, its policy checked bit for bit).
 # Samples to 95%: the training environment steps (control steps) at the
 # first evaluation with verified success >= 0.95 (-1: never). A run whose
 # summary.json exists is not rerun, so an interrupted experiment continues;
@@ -64,7 +67,7 @@ source "$here/tests/run_files.sh"
 collect() {
   local tmp=$csv.tmp run name system start seed
   echo "plant,start,seed,bound,episodes,samples_to_95,episodes_to_95,first_verified,final_verified,env_steps" >"$tmp"
-  for run in "$out"/runs/*-scratch-seed*/ "$out"/runs/*-init-seed*/; do
+  for run in "$out"/runs/*-scratch-seed*/ "$out"/runs/*-init-seed*/ "$out"/runs/*-critic-seed*/; do
     [[ -f $run/summary.json ]] || continue
     name=$(basename "$run")
     seed=${name##*-seed}
@@ -126,11 +129,13 @@ set key outside right
 "
   for sys in $systems; do
     local plots=() run seed color
-    for run in "$out"/runs/"$sys"-scratch-seed*/ "$out"/runs/"$sys"-init-seed*/; do
+    for run in "$out"/runs/"$sys"-scratch-seed*/ "$out"/runs/"$sys"-init-seed*/ \
+      "$out"/runs/"$sys"-critic-seed*/; do
       [[ -f $run/eval.csv ]] || continue
       seed=${run%/}; seed=${seed##*-seed}
       csv_awk "$run/eval.csv" env_steps verified_success -- 'NR > 1 { print $env_steps, $verified_success }' >"$run/.curve"
       if [[ $run == *-init-* ]]; then color="#ee6677"; dt=2; label="nominal policy, seed $seed"
+      elif [[ $run == *-critic-* ]]; then color="#228833"; dt=4; label="nominal policy + critic, seed $seed"
       else color="#4477aa"; dt=1; label="from scratch, seed $seed"; fi
       plots+=("'$run/.curve' using 1:2 with lines lw 1.5 dt $dt lc rgb '$color' title '$label'")
     done
@@ -182,10 +187,23 @@ for seed in $seeds; do
   run "$src" --bounds "$source_bounds" --seed "$seed"
   policy=$src/$(printf 'policy-F%s.pb' "$bound")
   ((dry)) || [[ -f $policy ]] || { echo "transfer.sh: the source run has no $policy" >&2; exit 2; }
+  # DDPG: the same source run again with its checkpoint (the only file with
+  # the critic); saving it changes nothing else, so its policy must be the
+  # source's, bit for bit.
+  if [[ $algo == ddpg ]]; then
+    ckpt_src=$out/runs/nominal-checkpoint-seed$seed
+    run "$ckpt_src" --bounds "$source_bounds" --seed "$seed" --save-checkpoint
+    ((dry)) || cmp -s "$policy" "$ckpt_src/$(basename "$policy")" ||
+      { echo "transfer.sh: $ckpt_src's policy differs from $src's" >&2; exit 1; }
+  fi
   for sys in $systems; do
     run "$out/runs/$sys-scratch-seed$seed" --param "$sys" --bounds "$bound" --episodes "$episodes" --seed "$seed"
     run "$out/runs/$sys-init-seed$seed" --param "$sys" --bounds "$bound" --episodes "$episodes" --seed "$seed" \
       --init-policy "$policy"
+    if [[ $algo == ddpg ]]; then
+      run "$out/runs/$sys-critic-seed$seed" --param "$sys" --bounds "$bound" --episodes "$episodes" \
+        --seed "$seed" --init-policy "$policy" --init-critic "$ckpt_src/checkpoint.pb"
+    fi
   done
 done
 ((dry)) || { collect; print_table; }
