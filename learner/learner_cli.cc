@@ -69,7 +69,7 @@ struct LearnerCommand {
   attractor::learner::TrainerConfig config;
   attractor::learner::DdsRunOptions dds;
   bool in_process = false, json = false, resume = false, prepare_basins = false,
-       record_trajectories = false;
+       record_trajectories = false, save_checkpoint = false;
   std::string bounds = "4,2,1", run_dir, basin_model, check_run_dir;
   // The system as given (a built-in name or a system file's path), for config.toml.
   std::string system_source;
@@ -106,6 +106,10 @@ void AddConstraintFlags(CLI::App& app, LearnerCommand& command) {
   app.add_flag("--record-trajectories", command.record_trajectories,
                "write every training trajectory (the ones learned from) to "
                "<run dir>/trajectories.pb (length-delimited Trajectory records)");
+  app.add_flag("--save-checkpoint", command.save_checkpoint,
+               "in-process: write <run dir>/checkpoint.pb as the distributed learner does "
+               "(every --checkpoint-every episodes and at each stage end; DDPG's is the file "
+               "--init-critic reads)");
 }
 
 void AddFlags(CLI::App& app, LearnerCommand& command) {
@@ -140,7 +144,8 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                "distributed: continue the run in --run-dir from its checkpoint.pb (same "
                "configuration required)");
   app.add_option("--checkpoint-every", config.checkpoint_every,
-                 "distributed: episodes between checkpoints (also at the end of every stage)")
+                 "episodes between checkpoints (also at the end of every stage; distributed, and "
+                 "in-process with --save-checkpoint)")
       ->capture_default_str();
   app.add_option("--reward", config.episode.reward,
                  "reward classifier: model (the basin model's) or boundary-truth (the ground "
@@ -182,8 +187,10 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                  "(paper: 1)")
       ->capture_default_str();
   app.add_option("--cem-target", config.cem.target,
-                 "cem variant: the fit's target for an elite (s, a) pair: action (a / F, "
-                 "clipped; paper) or unclipped (the actor's F (pi(s) + noise) before clipping)")
+                 "cem: the fit's target for an elite (s, a) pair: unclipped (the actor's "
+                 "F (pi(s) + noise) before clipping; the paper variant's default, README 'CEM "
+                 "ablation') or clipped (the applied a / F; the earlier default; 'action' is "
+                 "its old name)")
       ->capture_default_str();
   // The CEM ablation (README, "CEM ablation"): one switch per choice the
   // paper does not fix; each default is today's behaviour.
@@ -221,6 +228,14 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                  "ddpg variant: add this times the mean squared pre-tanh output of the actor to "
                  "its loss, keeping tanh out of saturation (paper: 0)")
       ->capture_default_str();
+  app.add_option("--init-policy", config.init_policy,
+                 "start training from this policy (a run's policy-F<bound>.pb): CEM's policy, "
+                 "DDPG's actor and target actor; the optimizers start fresh (README 'Transfer')")
+      ->type_name("FILE");
+  app.add_option("--init-critic", config.init_critic,
+                 "ddpg: start the critic and target critic from this DDPG checkpoint.pb's critic "
+                 "(it may be of another system; the networks must fit)")
+      ->type_name("FILE");
   app.add_option("--basin-model", basin_model,
                  "basin model for the reward (default: the cached model of this system, built "
                  "on first use)")
@@ -267,7 +282,9 @@ void Resolve(LearnerCommand& c, const attractor::DynamicalSystem& system,
 int RunInProcess(LearnerCommand& c, attractor::SystemPtr system, attractor::RewardBasins& basins) {
   using namespace attractor;
   if (c.resume) throw InputError("--resume is for the distributed learner (--run-id)");
+  if (c.save_checkpoint) c.config.checkpoint_path = RunFile(c.run_dir, "checkpoint.pb");
   const RunConfig run = learner::RunConfigOf(c.config, c.system_source);
+  learner::CheckWarmStart(c.config, c.config.episode.domain);  // before the run directory
   CreateRunDirectory(c.run_dir, RunWriter::kInProcessLearner);
   if (!c.config.trajectories_path.empty()) CheckNoTrajectoryLog(c.config.trajectories_path);
   const std::shared_ptr<BasinClassifier> reward = basins.For(c.config.episode.reward);
@@ -304,6 +321,7 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
   const std::shared_ptr<BasinClassifier> reward = basins.For(config.episode.reward);
   if (!config.trajectories_path.empty() && !c.resume)
     CheckNoTrajectoryLog(config.trajectories_path);
+  learner::CheckWarmStart(config, config.episode.domain);  // before the run directory
   PrepareDistributedRunDir(c.run_dir, ConfigTomlText(learner::RunConfigOf(config, c.system_source)),
                            c.resume);
   config.evaluate = false;  // attractor-evaluator evaluates
