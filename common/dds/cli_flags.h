@@ -11,6 +11,21 @@
 
 namespace attractor::dds {
 
+// A CLI11 check that runs parse (which throws InputError) on the value.
+template <class Parse>
+CLI::Validator ParsedBy(Parse parse, const std::string& name) {
+  return CLI::Validator(
+      [parse](std::string& value) -> std::string {
+        try {
+          parse(value);
+        } catch (const InputError& e) {
+          return e.what();
+        }
+        return {};
+      },
+      "", name);
+}
+
 // Returns the --run-id option (the caller may make it required).
 inline CLI::Option* AddParticipantFlags(CLI::App* app, ParticipantOptions& p,
                                         const std::string& run_id_help) {
@@ -28,16 +43,7 @@ inline CLI::Option* AddParticipantFlags(CLI::App* app, ParticipantOptions& p,
                       "redundant ones (fast-discovery-server -i 0 / -i 1, in that order); UDPv4 "
                       "only on --dds-interface, no shared memory, no multicast")
           ->type_name("ADDR:PORT[,ADDR:PORT]")
-          ->check(CLI::Validator(
-              [](std::string& value) -> std::string {
-                try {
-                  ParseDiscoveryServers(value);
-                } catch (const InputError& e) {
-                  return e.what();
-                }
-                return {};
-              },
-              "", "discovery servers"))
+          ->check(ParsedBy(ParseDiscoveryServers, "discovery servers"))
           ->excludes(profile);
   CLI::Option* peers =
       app->add_option("--dds-peers", p.peers,
@@ -45,16 +51,7 @@ inline CLI::Option* AddParticipantFlags(CLI::App* app, ParticipantOptions& p,
                       "unicast to these hosts only; UDPv4 only on --dds-interface, no shared "
                       "memory, no multicast")
           ->type_name("ADDR[,ADDR...]")
-          ->check(CLI::Validator(
-              [](std::string& value) -> std::string {
-                try {
-                  ParsePeers(value);
-                } catch (const InputError& e) {
-                  return e.what();
-                }
-                return {};
-              },
-              "", "peer hosts"))
+          ->check(ParsedBy(ParsePeers, "peer hosts"))
           ->excludes(profile)
           ->excludes(servers);
   CLI::Option* iface =

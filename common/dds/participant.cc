@@ -135,29 +135,24 @@ void CheckLocalInterface(const std::string& address) {
     throw InputError("DDS: --dds-interface " + address + " is not an address of this host");
 }
 
-fdds::DomainParticipantQos ClientQos(const ParticipantOptions& o,
-                                     const std::vector<DiscoveryServer>& servers) {
+// The QoS both multi-host modes share: one UDPv4 transport whitelisted to
+// interface_address (no shared memory), metatraffic and user unicast there,
+// no multicast locator, no initial peers (yet), a 10 s lease.
+fdds::DomainParticipantQos MultiHostQos(const ParticipantOptions& o,
+                                        rtps::DiscoveryProtocol_t protocol) {
   fdds::DomainParticipantQos qos;  // the library's hard-coded defaults, not XML
   qos.name(o.name);
-  qos.transport().use_builtin_transports = false;  // no shared memory
+  qos.transport().use_builtin_transports = false;
   qos.transport().user_transports.clear();
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = {o.interface_address};
+  udp->maxInitialPeersRange = o.max_local_participants;
   qos.transport().user_transports.push_back(udp);
 
   auto& builtin = qos.wire_protocol().builtin;
-  builtin.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
+  builtin.discovery_config.discoveryProtocol = protocol;
   builtin.discovery_config.leaseDuration = {10, 0};
   builtin.discovery_config.leaseDuration_announcementperiod = {1, 0};
-  builtin.discovery_config.m_DiscoveryServers.clear();
-  for (const DiscoveryServer& s : servers) {
-    eprosima::fastdds::rtps::RemoteServerAttributes remote;
-    if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(s.id, remote.guidPrefix))
-      throw InputError("DDS: no default GUID prefix for discovery server id " +
-                       std::to_string(s.id));
-    remote.metatrafficUnicastLocatorList.push_back(Udp4(s.address, s.port));
-    builtin.discovery_config.m_DiscoveryServers.push_back(remote);
-  }
   builtin.metatrafficUnicastLocatorList.clear();
   builtin.metatrafficUnicastLocatorList.push_back(Udp4(o.interface_address, 0));
   builtin.metatrafficMulticastLocatorList.clear();
@@ -169,35 +164,32 @@ fdds::DomainParticipantQos ClientQos(const ParticipantOptions& o,
   return qos;
 }
 
+fdds::DomainParticipantQos ClientQos(const ParticipantOptions& o,
+                                     const std::vector<DiscoveryServer>& servers) {
+  fdds::DomainParticipantQos qos = MultiHostQos(o, rtps::DiscoveryProtocol_t::CLIENT);
+  auto& builtin = qos.wire_protocol().builtin;
+  builtin.discovery_config.m_DiscoveryServers.clear();
+  for (const DiscoveryServer& s : servers) {
+    eprosima::fastdds::rtps::RemoteServerAttributes remote;
+    if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(s.id, remote.guidPrefix))
+      throw InputError("DDS: no default GUID prefix for discovery server id " +
+                       std::to_string(s.id));
+    remote.metatrafficUnicastLocatorList.push_back(Udp4(s.address, s.port));
+    builtin.discovery_config.m_DiscoveryServers.push_back(remote);
+  }
+  return qos;
+}
+
 fdds::DomainParticipantQos PeersQos(const ParticipantOptions& o,
                                     const std::vector<std::string>& peers) {
-  fdds::DomainParticipantQos qos;  // the library's hard-coded defaults, not XML
-  qos.name(o.name);
-  qos.transport().use_builtin_transports = false;  // no shared memory
-  qos.transport().user_transports.clear();
-  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
-  udp->interfaceWhiteList = {o.interface_address};
-  udp->maxInitialPeersRange = o.max_local_participants;
-  qos.transport().user_transports.push_back(udp);
-
+  fdds::DomainParticipantQos qos = MultiHostQos(o, rtps::DiscoveryProtocol_t::SIMPLE);
   auto& builtin = qos.wire_protocol().builtin;
-  builtin.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::SIMPLE;
-  builtin.discovery_config.leaseDuration = {10, 0};
-  builtin.discovery_config.leaseDuration_announcementperiod = {1, 0};
   builtin.discovery_config.initial_announcements.count = 20;
   builtin.discovery_config.initial_announcements.period = {0, 100000000};
-  builtin.metatrafficUnicastLocatorList.clear();
-  builtin.metatrafficUnicastLocatorList.push_back(Udp4(o.interface_address, 0));
-  builtin.metatrafficMulticastLocatorList.clear();
-  builtin.avoid_builtin_multicast = true;
   // Every peer host (and this one): participant ids 0..max_local_participants-1.
-  builtin.initialPeersList.clear();
   builtin.initialPeersList.push_back(Udp4(o.interface_address, 0));
   for (const std::string& peer : peers)
     if (peer != o.interface_address) builtin.initialPeersList.push_back(Udp4(peer, 0));
-  qos.wire_protocol().default_multicast_locator_list.clear();
-  qos.wire_protocol().default_unicast_locator_list.clear();
-  qos.wire_protocol().default_unicast_locator_list.push_back(Udp4(o.interface_address, 0));
   return qos;
 }
 
