@@ -12,6 +12,7 @@
 #include "common/cli/run_main.h"
 #include "common/cli/system_flags.h"
 #include "common/dds/cli_flags.h"
+#include "common/dds/participant.h"
 #include "common/errors.h"
 #include "common/systems.h"
 
@@ -48,7 +49,7 @@ int main(int argc, char** argv) {
   if (const int status = attractor::cli::Parse(app, argc, argv, kProgram); status >= 0)
     return status;
   return cli::RunMain(kProgram, [&] {
-    options.participant.name = "attractor-actor-" + std::to_string(options.actor_id);
+    options.participant.name = dds::ActorParticipantName(options.actor_id);
     if (options.participant.identity.empty())
       options.participant.identity = "actor-" + std::to_string(options.actor_id);
     dds::CheckParticipantOptions(options.participant);  // before the basin model loads
@@ -62,7 +63,7 @@ int main(int argc, char** argv) {
     std::cerr << "[actor " << options.actor_id << "] done: " << stats.trajectories
               << " trajectories, " << stats.env_steps << " env steps, versions "
               << stats.first_version << ".." << stats.last_version << " (" << stats.versions
-              << " received)\n";
+              << " received), " << stats.publish_failures << " publish failures\n";
     if (how == ActorExit::kStopped) return cli::kExitInterrupted;
     if (how == ActorExit::kNoLearner) {
       std::cerr << kProgram << ": error: no policy from a learner within --idle-timeout\n";

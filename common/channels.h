@@ -42,6 +42,13 @@ class Inbox {
   virtual std::size_t Queued() const = 0;
   // Peers currently publishing to this inbox.
   virtual int Peers() const = 0;
+  // The same peers by participant name (else GUID prefix); a name several
+  // peers share counts each, so the counts add up to Peers().
+  virtual std::map<std::string, int> PeersByName() const = 0;
+  // Messages received so far, valid or rejected, by sending peer's name.
+  virtual std::map<std::string, std::uint64_t> ReceivedByPeer() const = 0;
+  // Messages the transport reports lost on the way (never delivered).
+  virtual std::uint64_t Lost() const = 0;
   virtual std::uint64_t Rejected() const = 0;
   virtual std::string LastRejection() const = 0;
   // Rejected messages by reason name, the reasons that occurred (they add up

@@ -16,6 +16,7 @@
 
 #include "common/atomic_file.h"
 #include "common/dds/channels.h"
+#include "common/dds/participant.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
 #include "common/rollout/rollout.h"
@@ -125,7 +126,7 @@ class ChannelSource final : public ExperienceSource {
     std::snprintf(line, sizeof line,
                   "[dds] actors %d  trajectories %lld (used %lld, stale %lld, rejected %lld)  "
                   "updates/env step %.3f  staleness %.2f (max %d) publications, %.1f updates\n",
-                  reader_.Peers(), static_cast<long long>(stats_.trajectories),
+                  actors_now_, static_cast<long long>(stats_.trajectories),
                   static_cast<long long>(stats_.used), static_cast<long long>(stats_.stale),
                   static_cast<long long>(reader_.Rejected()), stats_.UpdatesPerEnvStep(),
                   stats_.mean_staleness, stats_.max_staleness, stats_.mean_staleness_updates);
@@ -138,8 +139,28 @@ class ChannelSource final : public ExperienceSource {
       *progress_ << StatsLine() << std::flush;
   }
 
+  // The trajectory writers matched now: actors (dds::IsActorParticipantName)
+  // and the others, foreign writers, whose names stats() reports apart.
+  void CountWriters() {
+    int actors = 0, foreign = 0;
+    for (const auto& [name, n] : reader_.PeersByName()) {
+      if (dds::IsActorParticipantName(name)) {
+        actors += n;
+      } else {
+        foreign += n;
+        stats_.foreign_writers.try_emplace(name, 0);
+      }
+    }
+    actors_now_ = actors;
+    stats_.max_actors = std::max(stats_.max_actors, actors);
+    stats_.max_foreign_writers = std::max(stats_.max_foreign_writers, foreign);
+  }
+
   DdsRunStats stats() const {
     DdsRunStats s = stats_;
+    for (const auto& [name, n] : reader_.ReceivedByPeer())
+      if (!dds::IsActorParticipantName(name)) s.foreign_writers[name] = static_cast<int64_t>(n);
+    s.lost = static_cast<int64_t>(reader_.Lost());
     s.rejected = static_cast<int64_t>(reader_.Rejected());
     if (s.rejected > 0) s.last_rejection = reader_.LastRejection();
     for (const auto& [reason, n] : reader_.RejectedByReason())
@@ -212,7 +233,7 @@ class ChannelSource final : public ExperienceSource {
   void Publish(Learners l, bool final) {
     pb::PolicySnapshot s = Snapshot(l, final);
     if (l.cem) {
-      const int actors = std::max(1, reader_.Peers());
+      const int actors = std::max(1, actors_now_);
       s.set_max_trajectories_per_version(
           static_cast<uint32_t>((config_.cem.trajectories + actors - 1) / actors));
     } else {
@@ -235,7 +256,7 @@ class ChannelSource final : public ExperienceSource {
     bool asked = false;
     while (!Stopped()) {
       CheckOtherLearners();
-      stats_.max_actors = std::max(stats_.max_actors, reader_.Peers());
+      CountWriters();
       if (auto t = reader_.WaitPop(asked || !go_on ? 0.1 : 0.005)) {
         last_arrival_ = clock_.Now();
         ++stats_.trajectories;
@@ -410,6 +431,7 @@ class ChannelSource final : public ExperienceSource {
   double last_arrival_;                     // clock_ times
   std::optional<double> last_stats_write_;  // clock_ time of the last live dds.json
   DdsRunStats stats_;
+  int actors_now_ = 0;                    // actors' trajectory writers matched (CountWriters)
   std::map<uint32_t, double> last_used_;  // per tracked actor id
   int64_t stats_printed_at_ = -1;
   std::optional<pb::PolicySnapshot> last_snapshot_;

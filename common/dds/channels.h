@@ -30,6 +30,11 @@ class DdsInbox final : public Inbox<Message> {
   }
   std::size_t Queued() const override { return reader_.Queued(); }
   int Peers() const override { return reader_.MatchedWriters(); }
+  std::map<std::string, int> PeersByName() const override { return reader_.MatchedWritersByName(); }
+  std::map<std::string, std::uint64_t> ReceivedByPeer() const override {
+    return reader_.ReceivedPeers();
+  }
+  std::uint64_t Lost() const override { return reader_.Lost(); }
   std::uint64_t Rejected() const override { return reader_.RejectedTotal(); }
   std::string LastRejection() const override { return reader_.LastRejection(); }
   std::map<std::string, std::uint64_t> RejectedByReason() const override {

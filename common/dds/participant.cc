@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 #include <tuple>
 #include <utility>
 
@@ -378,6 +379,17 @@ Participant::~Participant() {
   for (auto& [kind, topic] : topics_) participant_->delete_topic(topic);
   participant_->delete_contained_entities();
   fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+std::string ActorParticipantName(std::uint32_t actor_id) {
+  return kActorNamePrefix + std::to_string(actor_id);
+}
+
+bool IsActorParticipantName(const std::string& name) {
+  const std::string_view prefix = kActorNamePrefix;
+  if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) return false;
+  return std::all_of(name.begin() + static_cast<std::ptrdiff_t>(prefix.size()), name.end(),
+                     [](char c) { return c >= '0' && c <= '9'; });
 }
 
 std::vector<DiscoveredPeer> Participant::Peers() const {

@@ -55,6 +55,15 @@ namespace attractor::dds {
 // Conventional participant profile name in project XML profiles (deploy/).
 inline constexpr char kDefaultProfileName[] = "attractor_participant";
 
+// An actor's participant is named "attractor-actor-K" (K its --actor-id). The
+// learner counts Trajectory writers of such participants as actors and every
+// other one as a foreign writer (dds.json). Without DDS Security a name is
+// what the peer declares; with it only actor and client identities may
+// write trajectories at all.
+inline constexpr char kActorNamePrefix[] = "attractor-actor-";
+std::string ActorParticipantName(std::uint32_t actor_id);
+bool IsActorParticipantName(const std::string& name);
+
 struct ParticipantOptions {
   std::uint32_t domain_id = 0;  // Fast DDS accepts 0..232 with its default ports
   std::string run_id;           // DDS partition of every endpoint; must not be empty
@@ -154,8 +163,8 @@ std::string GuidPrefixText(const GuidPrefix& prefix);
 // A participant seen by discovery.
 struct DiscoveredPeer {
   std::string name;
-  std::string guid;   // Fast DDS GUID prefix, text (GuidPrefixText)
-  bool alive = true;  // false once removed or dropped (lease expired)
+  std::string guid;      // Fast DDS GUID prefix, text (GuidPrefixText)
+  bool alive = true;     // false once removed or dropped (lease expired)
   bool dropped = false;  // its lease expired (it vanished without leaving: killed, cut off)
   std::vector<PeerLocator> locators;
 };

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include <fastdds/rtps/common/InstanceHandle.h>
+#include <fastdds/dds/core/status/BaseStatus.hpp>
 #include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -54,7 +56,7 @@ void SetCommonQos(pb::PayloadKind kind, Qos* q) {
       break;
     case pb::PAYLOAD_KIND_TRAJECTORY:
       q->durability().kind = fdds::VOLATILE_DURABILITY_QOS;
-      q->history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+      q->history().kind = fdds::KEEP_LAST_HISTORY_QOS;  // never blocks a writer (topics.h)
       depth = kTrajectoryHistory;
       break;
     case pb::PAYLOAD_KIND_EPISODE_POLICY:
@@ -131,9 +133,6 @@ EnvelopeWriter::EnvelopeWriter(std::shared_ptr<Participant> participant, pb::Pay
   if (publisher_ == nullptr) throw std::runtime_error("DDS: cannot create publisher");
   fdds::DataWriterQos qos;
   SetCommonQos(kind, &qos);
-  if (kind == pb::PAYLOAD_KIND_TRAJECTORY)
-    qos.reliability().max_blocking_time =
-        eprosima::fastrtps::Duration_t(kTrajectoryBlockingSeconds);
   writer_ = publisher_->create_datawriter(topic, qos, listener_.get(),
                                           fdds::StatusMask::publication_matched());
   if (writer_ == nullptr) {
@@ -184,10 +183,23 @@ struct EnvelopeReader::Listener : public fdds::DataReaderListener {
   void on_subscription_matched(fdds::DataReader*,
                                const fdds::SubscriptionMatchedStatus& status) override {
     {
+      GuidPrefix writer{};
+      const rtps::GuidPrefix_t& prefix =
+          rtps::iHandle2GUID(status.last_publication_handle).guidPrefix;
+      std::copy(std::begin(prefix.value), std::end(prefix.value), writer.begin());
       std::lock_guard<std::mutex> lock(owner->mutex_);
       owner->matched_.store(status.current_count);
+      if (status.current_count_change > 0) {
+        owner->matched_writers_.insert(writer);
+      } else if (status.current_count_change < 0) {
+        if (auto it = owner->matched_writers_.find(writer); it != owner->matched_writers_.end())
+          owner->matched_writers_.erase(it);
+      }
     }
     owner->cv_.notify_all();
+  }
+  void on_sample_lost(fdds::DataReader*, const fdds::SampleLostStatus& status) override {
+    owner->lost_.fetch_add(static_cast<std::uint64_t>(std::max(0, status.total_count_change)));
   }
   EnvelopeReader* owner;
 };
@@ -208,7 +220,8 @@ EnvelopeReader::EnvelopeReader(std::shared_ptr<Participant> participant, pb::Pay
   SetCommonQos(kind, &qos);
   reader_ = subscriber_->create_datareader(topic, qos, listener_.get(),
                                            fdds::StatusMask::data_available()
-                                               << fdds::StatusMask::subscription_matched());
+                                               << fdds::StatusMask::subscription_matched()
+                                               << fdds::StatusMask::sample_lost());
   if (reader_ == nullptr) {
     dp->delete_subscriber(subscriber_);
     throw std::runtime_error(std::string("DDS: cannot create reader on ") + spec_.name);
@@ -274,18 +287,19 @@ std::optional<Received> EnvelopeReader::Check(Pending&& pending) {
       if (!why.empty()) detail = ": " + why;
     }
   }
+  const std::string peer = PeerLabel(pending.writer);
   if (reason == RejectReason::kCount) {
     accepted_.fetch_add(1);
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++received_peers_[peer];
     return Received{std::move(env), std::move(body)};
   }
   rejected_[static_cast<int>(reason)].fetch_add(1);
 
-  const std::string guid = GuidPrefixText(pending.writer);
-  std::string peer = participant_->PeerName(guid);
-  if (peer.empty()) peer = guid;
   bool first = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    ++received_peers_[peer];
     last_rejection_ = "from '" + peer + "': " + what + on + spec_.name + detail;
     ++rejected_peers_[peer];
     first = logged_.emplace(peer, reason).second;
@@ -357,6 +371,28 @@ std::string EnvelopeReader::LastRejection() const {
 std::map<std::string, std::uint64_t> EnvelopeReader::RejectedPeers() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return rejected_peers_;
+}
+
+std::map<std::string, std::uint64_t> EnvelopeReader::ReceivedPeers() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return received_peers_;
+}
+
+std::map<std::string, int> EnvelopeReader::MatchedWritersByName() const {
+  std::multiset<GuidPrefix> writers;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    writers = matched_writers_;
+  }
+  std::map<std::string, int> by_name;
+  for (const GuidPrefix& w : writers) ++by_name[PeerLabel(w)];
+  return by_name;
+}
+
+std::string EnvelopeReader::PeerLabel(const GuidPrefix& writer) const {
+  const std::string guid = GuidPrefixText(writer);
+  std::string name = participant_->PeerName(guid);
+  return name.empty() ? guid : name;
 }
 
 }  // namespace attractor::dds

@@ -16,8 +16,14 @@
 // QoS (all: partition = run id, history memory PREALLOCATED_WITH_REALLOC,
 // data sharing off since the body is unbounded):
 //   Policy     RELIABLE, TRANSIENT_LOCAL, KEEP_LAST(1)
-//   Trajectory RELIABLE, VOLATILE, KEEP_ALL (writer blocks up to
-//              kTrajectoryBlockingSeconds when kTrajectoryHistory samples are unacknowledged)
+//   Trajectory RELIABLE, VOLATILE, KEEP_LAST(kTrajectoryHistory): a write
+//              never blocks, whatever a reader does. A reader that falls
+//              kTrajectoryHistory samples behind (stuck, stopped, or never
+//              taking) loses the oldest ones instead of stalling the actor;
+//              the learner's reader takes each sample as it arrives, so the
+//              history is its repair window (it counts any it lost, Lost()).
+//              With KEEP_ALL one such foreign reader would block every
+//              actor's write once the history filled.
 //   EvalReport RELIABLE, TRANSIENT_LOCAL, KEEP_LAST(kEvalReportHistory)
 //   EpisodePolicy (learner -> evaluator: the policy at the end of every
 //              episode) RELIABLE, TRANSIENT_LOCAL, KEEP_LAST(kEpisodePolicyHistory)
@@ -59,8 +65,7 @@ class DataReader;
 
 namespace attractor::dds {
 
-inline constexpr std::int32_t kTrajectoryHistory = 4096;     // samples
-inline constexpr double kTrajectoryBlockingSeconds = 10.0;   // writer blocking limit
+inline constexpr std::int32_t kTrajectoryHistory = 4096;     // samples a writer keeps for repair
 inline constexpr std::int32_t kEvalReportHistory = 1024;     // samples kept for late joiners
 inline constexpr std::int32_t kEpisodePolicyHistory = 4096;  // episode-end policies kept
 
@@ -101,7 +106,7 @@ class EnvelopeWriter {
 
   // Serializes body (must be the topic's message type) into an envelope with
   // header {sender id, sequence, kind, our schema version} and the run id.
-  // Returns false if DDS did not accept it (e.g. KEEP_ALL blocking timed out).
+  // Returns false if DDS did not accept it.
   bool Publish(std::uint64_t sequence, const google::protobuf::Message& body);
   // Writes an envelope as it is (tests, bridges).
   bool PublishRaw(const Envelope& envelope);
@@ -164,6 +169,14 @@ class EnvelopeReader {
 
   int MatchedWriters() const { return matched_.load(); }
   bool WaitForWriters(int n, std::chrono::milliseconds timeout) const;
+  // The writers matched right now, by their participant's name (see above:
+  // else the GUID prefix); a name several writers share counts each.
+  std::map<std::string, int> MatchedWritersByName() const;
+  // Samples received so far (accepted or rejected) by sending peer.
+  std::map<std::string, std::uint64_t> ReceivedPeers() const;
+  // Samples DDS reports lost: a writer dropped them before this reader had
+  // them (SampleLostStatus).
+  std::uint64_t Lost() const { return lost_.load(); }
 
   std::uint64_t Accepted() const { return accepted_.load(); }
   std::uint64_t Rejected(RejectReason reason) const;
@@ -186,19 +199,25 @@ class EnvelopeReader {
   };
   void OnData(eprosima::fastdds::dds::DataReader* reader);  // DDS thread: copies into queue_
   std::optional<Received> Check(Pending&& pending);         // consumer's thread
+  // The peer name of a writer's participant (PeerName), else its GUID prefix.
+  std::string PeerLabel(const GuidPrefix& writer) const;
 
   std::shared_ptr<Participant> participant_;
   const TopicSpec& spec_;
   ReaderOptions options_;
   std::atomic<int> matched_{0};
   std::atomic<std::uint64_t> accepted_{0};
+  std::atomic<std::uint64_t> lost_{0};
   std::array<std::atomic<std::uint64_t>, static_cast<int>(RejectReason::kCount)> rejected_{};
-  // Guards queue_, last_rejection_, rejected_peers_ and logged_.
+  // Guards queue_, last_rejection_, rejected_peers_, received_peers_,
+  // matched_writers_ and logged_.
   mutable std::mutex mutex_;
   mutable std::condition_variable cv_;  // queue_ grew or matched_ changed
   std::deque<Pending> queue_;
   std::string last_rejection_;
   std::map<std::string, std::uint64_t> rejected_peers_;    // by peer name (or GUID prefix)
+  std::map<std::string, std::uint64_t> received_peers_;    // by peer name (or GUID prefix)
+  std::multiset<GuidPrefix> matched_writers_;              // their participants' GUID prefixes
   std::set<std::pair<std::string, RejectReason>> logged_;  // (peer, reason) already logged
   std::unique_ptr<Listener> listener_;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;

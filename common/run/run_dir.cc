@@ -679,6 +679,9 @@ std::string DdsJson(const DdsRunStats& s) {
                    {"max_staleness", s.max_staleness},
                    {"mean_staleness_updates", s.mean_staleness_updates},
                    {"max_actors", s.max_actors},
+                   {"max_foreign_writers", s.max_foreign_writers},
+                   {"foreign_writers", s.foreign_writers},
+                   {"lost", s.lost},
                    {"go_on", s.go_on},
                    {"used_per_actor", per_actor},
                    {"used_other_actors", s.used_other_actors}};
@@ -704,6 +707,19 @@ DdsRunStats ReadDdsJson(const std::string& path) {
   s.max_staleness = f.Get<int>("max_staleness");
   s.mean_staleness_updates = f.Number("mean_staleness_updates");
   s.max_actors = f.Get<int>("max_actors");
+  // Absent in dds.json files of runs made before they were written.
+  if (f.json.contains("max_foreign_writers"))
+    s.max_foreign_writers = f.Get<int>("max_foreign_writers");
+  if (f.json.contains("lost")) s.lost = f.Get<int64_t>("lost");
+  if (f.json.contains("foreign_writers")) {
+    const Json& by = f.json["foreign_writers"];
+    if (!by.is_object()) throw f.Bad("foreign_writers", "is not an object");
+    for (const auto& [name, n] : by.items()) {
+      if (!n.is_number_integer() || n.get<int64_t>() < 0)
+        throw f.Bad("foreign_writers", "has a bad entry '" + name + "'");
+      s.foreign_writers[name] = n.get<int64_t>();
+    }
+  }
   s.go_on = f.Get<int64_t>("go_on");
   s.used_other_actors = f.Get<int64_t>("used_other_actors");
   s.running = f.json.contains("running") && f.Get<bool>("running");

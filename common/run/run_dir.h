@@ -300,8 +300,15 @@ struct DdsRunStats {
   double mean_staleness = 0.0;  // ddpg: publications behind, over used trajectories
   int max_staleness = 0;
   double mean_staleness_updates = 0.0;  // ddpg: updates behind, over used trajectories
-  int max_actors = 0;                   // most trajectory writers matched at once
-  int64_t go_on = 0;                    // ddpg: same version published again (actors go on)
+  int max_actors = 0;                   // most actors' trajectory writers matched at once
+  // Trajectory writers of other participants (not named as actors:
+  // dds::IsActorParticipantName): the most matched at once, and each one's
+  // name with the trajectories received from it (valid or rejected; 0 for a
+  // writer that matched and sent nothing).
+  int max_foreign_writers = 0;
+  std::map<std::string, int64_t> foreign_writers;
+  int64_t lost = 0;   // trajectories the transport reports lost on the way
+  int64_t go_on = 0;  // ddpg: same version published again (actors go on)
   // Used trajectories per actor id (the id an actor puts in its trajectories;
   // at most kMaxTrackedActors ids, later ones are counted under "other").
   std::map<uint32_t, int64_t> used_per_actor;

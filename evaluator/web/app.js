@@ -150,11 +150,14 @@ function onDds(d) {
   if (!run) return;
   const s = d.stats;
   const keys = ["trajectories", "used", "stale", "rejected", "updates_per_env_step",
-                "mean_staleness", "max_staleness", "publications", "max_actors"];
+                "mean_staleness", "max_staleness", "publications", "max_actors", "lost",
+                "max_foreign_writers"];
   const counters = s ? keys.map((k) => [k, s[k]]) : [["dds.json", "not yet"]];
   if (s && s.last_rejection) counters.splice(4, 0, ["last rejection", s.last_rejection]);
   for (const [reason, n] of Object.entries((s && s.rejected_by_reason) || {}))
     counters.splice(4, 0, [`rejected: ${reason}`, n]);
+  for (const [name, n] of Object.entries((s && s.foreign_writers) || {}))
+    counters.push([`foreign writer '${name}': trajectories`, n]);
   if (d.evaluator) counters.push(["evaluator: skipped", d.evaluator.skipped],
                                  ["evaluator: learner restarts", d.evaluator.rewinds]);
   table(run.el.querySelector("table.counters"), counters);

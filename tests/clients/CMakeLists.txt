@@ -24,6 +24,8 @@ target_link_libraries(third_party_client_types PUBLIC fastrtps fastcdr)
 add_executable(third-party-client third_party_client.cc)
 target_link_libraries(third-party-client PRIVATE third_party_client_types attractor_proto
                       attractor_warnings)
+add_executable(stuck-trajectory-reader stuck_reader.cc)
+target_link_libraries(stuck-trajectory-reader PRIVATE third_party_client_types attractor_warnings)
 
 # The client against a short real local run (learner, actor, evaluator) through
 # the shipped profile deploy/dds/client-profile.xml.
@@ -71,3 +73,14 @@ add_test(NAME clients.secured_run_with_credentials
                  $<TARGET_FILE:third-party-client> ${PROJECT_SOURCE_DIR}/deploy/dds/client-profile.xml)
 set_tests_properties(clients.secured_run_with_credentials PROPERTIES FIXTURES_REQUIRED basin_model
                      TIMEOUT 150 LABELS "clients;security" RUN_SERIAL TRUE)
+
+# A stuck, then frozen, third-party Trajectory reader (never takes, holds one
+# sample) in a CEM run: the actor's writes never block or fail, the learner
+# uses every trajectory and counts no foreign writer.
+add_test(NAME clients.stuck_reader_cannot_stall_actors
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stuck_reader_test.sh
+                 $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                 $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb
+                 $<TARGET_FILE:stuck-trajectory-reader> ${PROJECT_SOURCE_DIR}/deploy/dds/client-profile.xml)
+set_tests_properties(clients.stuck_reader_cannot_stall_actors PROPERTIES FIXTURES_REQUIRED basin_model
+                     TIMEOUT 150 LABELS clients)

@@ -12,7 +12,8 @@
 #   the final one;
 # - its 5 malformed Trajectory envelopes were acknowledged, and the learner
 #   rejected and counted exactly those (dds.json rejected == 5), naming the peer
-#   'third-party-client' in its log;
+#   'third-party-client' in its log; dds.json reports the client's writer
+#   apart from the actor's (max_actors 1, foreign_writers {"third-party-client": 5});
 # - learner, evaluator and client exit 0.
 # CLIENT_PROFILE_VIA_ENV=1: the client gets the profile through
 # FASTRTPS_DEFAULT_PROFILES_FILE instead of loading it explicitly.
@@ -85,8 +86,9 @@ elif [[ -n ${CLIENT_SECURED_RUN:-} ]]; then
   grep -q '^policy samples=0 ' "$tmp/client.out" || fail "the client received policies of a secured run"
   grep -q '^trajectory malformed_sent=0 ' "$tmp/client.out" ||
     fail "the client's trajectories reached the secured learner's reader"
-  jq -e '.rejected == 0 and .used > 0' "$tmp/run/dds.json" >/dev/null ||
-    fail "dds.json: $(jq -c '{used, rejected}' "$tmp/run/dds.json")"
+  jq -e '.rejected == 0 and .used > 0 and .max_foreign_writers == 0 and .foreign_writers == {}' \
+    "$tmp/run/dds.json" >/dev/null ||
+    fail "dds.json: $(jq -c '{used, rejected, max_foreign_writers, foreign_writers}' "$tmp/run/dds.json")"
   echo "secured run: the client without credentials received 0 policies and reached no reader; the run used $(jq .used "$tmp/run/dds.json") trajectories"
   echo "PASS"
   exit 0
@@ -165,6 +167,12 @@ echo "client: $samples policies ($body body bytes, actor $layers); learner rejec
 jq -e --argjson n "$malformed" '[.rejected_by_reason[]] | add == $n' "$tmp/run/dds.json" >/dev/null ||
   fail "dds.json rejected_by_reason does not add up to $malformed: $(jq -c .rejected_by_reason "$tmp/run/dds.json")"
 echo "rejected by reason: $(jq -c .rejected_by_reason "$tmp/run/dds.json")"
+# The client's writer is reported apart from the actor's (dds.json): one
+# actor, and the client as a foreign writer with the samples it sent.
+jq -e --argjson n "$malformed" '.max_actors == 1 and .max_foreign_writers == 1 and
+    .foreign_writers == {"third-party-client": $n}' "$tmp/run/dds.json" >/dev/null ||
+  fail "dds.json does not report the client apart from the actor: $(jq -c '{max_actors, max_foreign_writers, foreign_writers}' "$tmp/run/dds.json")"
+echo "writers: $(jq -c '{max_actors, max_foreign_writers, foreign_writers}' "$tmp/run/dds.json")"
 # The peer and the reason are only in the learner's log (no run file names them).
 grep -q "ignoring samples from peer 'third-party-client'.*does not parse" "$tmp/learner.log" ||
   fail "the learner's log does not name 'third-party-client' with 'does not parse'"

@@ -18,7 +18,13 @@
 #include <thread>
 #include <vector>
 
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
 
 #include "attractor.pb.h"
 #include "common/dds/participant.h"
@@ -195,6 +201,41 @@ TEST(Topics, MatchingTracksWriters) {
   EXPECT_EQ(reader.MatchedWriters(), 0);
 }
 
+// Matched writers by their participants' names, and samples by sender:
+// what the learner reports as actors and foreign writers.
+TEST(Topics, MatchedWritersAndReceivedSamplesByPeerName) {
+  EXPECT_TRUE(IsActorParticipantName(ActorParticipantName(7)));
+  EXPECT_EQ(ActorParticipantName(7), "attractor-actor-7");
+  EXPECT_FALSE(IsActorParticipantName("attractor-actor-"));
+  EXPECT_FALSE(IsActorParticipantName("attractor-actor-7x"));
+  EXPECT_FALSE(IsActorParticipantName("third-party-client"));
+  auto rp = MakeParticipant(Options("learner"));
+  EnvelopeReader reader(rp, pb::PAYLOAD_KIND_TRAJECTORY, Quiet());
+  auto ap = MakeParticipant(Options(ActorParticipantName(3)));
+  auto cp = MakeParticipant(Options("third-party-client"));
+  EnvelopeWriter actor(ap, pb::PAYLOAD_KIND_TRAJECTORY, {.sender_id = 3});
+  EnvelopeWriter client(cp, pb::PAYLOAD_KIND_TRAJECTORY, {.sender_id = 4242});
+  EnvelopeWriter client2(cp, pb::PAYLOAD_KIND_TRAJECTORY, {.sender_id = 4243});
+  ASSERT_TRUE(reader.WaitForWriters(3, seconds(10)));
+  const std::map<std::string, int> expected = {{"attractor-actor-3", 1}, {"third-party-client", 2}};
+  EXPECT_EQ(reader.MatchedWritersByName(), expected);
+  ASSERT_TRUE(actor.WaitForReaders(1, seconds(10)));
+  ASSERT_TRUE(client.WaitForReaders(1, seconds(10)));
+  ASSERT_TRUE(actor.Publish(0, MakeTrajectory(3, 10)));
+  ASSERT_TRUE(actor.Publish(1, MakeTrajectory(3, 10)));
+  ASSERT_TRUE(client.Publish(0, MakeTrajectory(4242, 10)));
+  Envelope bad;  // rejected samples count too
+  bad.run_id(rp->run_id());
+  bad.header().payload_kind(static_cast<std::uint32_t>(pb::PAYLOAD_KIND_TRAJECTORY));
+  bad.header().schema_version(99);
+  ASSERT_TRUE(client.PublishRaw(bad));
+  Drain(reader, 4);
+  const std::map<std::string, std::uint64_t> received = {{"attractor-actor-3", 2},
+                                                         {"third-party-client", 2}};
+  EXPECT_EQ(reader.ReceivedPeers(), received);
+  EXPECT_EQ(reader.Lost(), 0u);
+}
+
 // Another run id is another partition: not even matched.
 TEST(Topics, OtherRunIsNotMatched) {
   auto wp = MakeParticipant(Options("learner"));
@@ -238,6 +279,68 @@ TEST(Topics, ThousandTrajectoriesInOrderNoneLost) {
   producer.join();
   EXPECT_EQ(next, kCount);
   EXPECT_EQ(reader.RejectedTotal(), 0u);
+}
+
+// A reliable Trajectory reader that never takes and holds one sample (a
+// stuck foreign program) matched next to the learner's: every write still
+// returns at once and the learner's reader gets every sample, far more than
+// the writer's history (KEEP_LAST; KEEP_ALL would block write
+// kTrajectoryHistory + 1 for its 10 s and fail it).
+TEST(Topics, StuckReaderDoesNotBlockTrajectoryWriter) {
+  namespace fdds = eprosima::fastdds::dds;
+  auto wp = MakeParticipant(Options(ActorParticipantName(1)));
+  auto rp = MakeParticipant(Options("learner"));
+  auto sp = MakeParticipant(Options("stuck-client"));
+  fdds::SubscriberQos sub_qos;
+  sub_qos.partition().push_back(sp->run_id().c_str());
+  fdds::Subscriber* sub = sp->dds()->create_subscriber(sub_qos);
+  ASSERT_NE(sub, nullptr);
+  fdds::DataReaderQos qos;
+  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  qos.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+  qos.resource_limits().max_samples = 1;
+  qos.resource_limits().max_instances = 1;
+  qos.resource_limits().max_samples_per_instance = 1;
+  qos.resource_limits().allocated_samples = 1;
+  fdds::DataReader* stuck = sub->create_datareader(sp->TopicFor(pb::PAYLOAD_KIND_TRAJECTORY), qos);
+  ASSERT_NE(stuck, nullptr);
+  EnvelopeWriter writer(wp, pb::PAYLOAD_KIND_TRAJECTORY, {.sender_id = 1});
+  EnvelopeReader reader(rp, pb::PAYLOAD_KIND_TRAJECTORY);
+  ASSERT_TRUE(writer.WaitForReaders(2, seconds(10)));
+  ASSERT_TRUE(reader.WaitForWriters(1, seconds(10)));
+  fdds::SubscriptionMatchedStatus matched;
+  for (int i = 0; i < 200 && matched.current_count < 1; ++i) {
+    stuck->get_subscription_matched_status(matched);
+    std::this_thread::sleep_for(milliseconds(50));
+  }
+  ASSERT_EQ(matched.current_count, 1) << "the stuck reader did not match the writer";
+
+  constexpr int kCount = 4 * kTrajectoryHistory;
+  pb::Trajectory t = MakeTrajectory(0, 20);
+  const auto start = std::chrono::steady_clock::now();
+  double slowest = 0.0;
+  for (int i = 0; i < kCount; ++i) {
+    t.set_seed(static_cast<std::uint64_t>(i));
+    const auto before = std::chrono::steady_clock::now();
+    ASSERT_TRUE(writer.Publish(static_cast<std::uint64_t>(i), t)) << "write " << i << " failed";
+    slowest = std::max(
+        slowest, std::chrono::duration<double>(std::chrono::steady_clock::now() - before).count());
+  }
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("%d writes beside a stuck reader in %.3f s, the slowest %.4f s\n", kCount, took,
+              slowest);
+  int next = 0;
+  while (next < kCount) {
+    auto got = reader.WaitPop(seconds(10));
+    if (!got) break;
+    EXPECT_EQ(got->As<pb::Trajectory>().seed(), static_cast<std::uint64_t>(next));
+    ++next;
+  }
+  EXPECT_EQ(next, kCount);
+  EXPECT_EQ(reader.Lost(), 0u);
+  sub->delete_datareader(stuck);
+  sp->dds()->delete_subscriber(sub);
 }
 
 // (c) A body far over one UDP datagram and fastddsgen's nominal bound.

@@ -38,6 +38,9 @@ class FakeInbox final : public Inbox<Message> {
   std::function<void()> on_empty;
   int peers = 1;
   std::uint64_t rejected = 0;
+  std::map<std::string, int> peers_by_name;
+  std::map<std::string, std::uint64_t> received_by_peer;
+  std::uint64_t lost = 0;
   int waits = 0;  // WaitPop calls on an empty inbox
 
   std::optional<Message> TryPop() override {
@@ -59,6 +62,13 @@ class FakeInbox final : public Inbox<Message> {
   }
   std::size_t Queued() const override { return queue_.size(); }
   int Peers() const override { return peers; }
+  // peers_by_name when set, else all peers named "attractor-actor-0".
+  std::map<std::string, int> PeersByName() const override {
+    if (!peers_by_name.empty()) return peers_by_name;
+    return {{"attractor-actor-0", peers}};
+  }
+  std::map<std::string, std::uint64_t> ReceivedByPeer() const override { return received_by_peer; }
+  std::uint64_t Lost() const override { return lost; }
   std::uint64_t Rejected() const override { return rejected; }
   std::string LastRejection() const override { return ""; }
   std::map<std::string, std::uint64_t> RejectedByReason() const override { return {}; }

@@ -66,6 +66,9 @@ TEST(RunDir, DdsAndEvaluatorJsonParse) {
   EXPECT_EQ(dds["used"], 7);
   EXPECT_TRUE(dds["mean_staleness"].is_null());
   EXPECT_EQ(dds["used_per_actor"]["12"], 4);
+  EXPECT_TRUE(dds["foreign_writers"].is_object());  // {} when there is none
+  EXPECT_TRUE(dds["foreign_writers"].empty());
+  EXPECT_EQ(dds["lost"], 0);
   EvaluatorCounts e;
   e.skipped_versions = {5, 1ull << 41};
   e.finished = true;
@@ -89,8 +92,16 @@ TEST(RunDir, DdsEvaluatorAndSummaryJsonReadBack) {
   s.rejected = 2;
   s.last_rejection = "from 'rogue': wrong schema version 9 of attractor/Trajectory (ours 1)";
   s.rejected_by_reason = {{"wrong schema version", 1}, {"rejected by validator", 1}};
+  s.max_actors = 2;
+  s.max_foreign_writers = 1;
+  s.foreign_writers = {{"third-party-client", 5}, {"silent-monitor", 0}};
+  s.lost = 3;
   WriteFileAtomically(RunFile(dir, "dds.json"), DdsJson(s));
   const DdsRunStats d = ReadDdsJson(RunFile(dir, "dds.json"));
+  EXPECT_EQ(d.max_actors, 2);
+  EXPECT_EQ(d.max_foreign_writers, 1);
+  EXPECT_EQ(d.foreign_writers, s.foreign_writers);
+  EXPECT_EQ(d.lost, 3);
   EXPECT_EQ(d.rejected_by_reason, s.rejected_by_reason);
   EXPECT_EQ(d.used, 7);
   EXPECT_EQ(d.stale, 2);
