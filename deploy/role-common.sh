@@ -15,7 +15,12 @@
 #                            domain, servers, peers, iface, bin, exe, args (every
 #                            other argument, in order: --dds-security DIR or
 #                            --dds-insecure among them) and extra (ATTRACTOR_FLAGS
-#                            split on spaces).
+#                            split on spaces, then what ATTRACTOR_SECURITY and
+#                            ATTRACTOR_DDS_IDENTITY say, unless the arguments
+#                            or ATTRACTOR_FLAGS already choose: ATTRACTOR_SECURITY
+#                            "insecure" adds --dds-insecure, a folder adds
+#                            --dds-security DIR (deploy/security init);
+#                            ATTRACTOR_DDS_IDENTITY adds --dds-identity NAME).
 #   role_given FLAG          FLAG is among args or extra
 #   role_exec [SUBCOMMAND...]    prints and execs exe [SUBCOMMAND] with the shared
 #                            DDS flags, then extra, then args
@@ -56,6 +61,20 @@ role_parse() {
   if [[ -n ${ATTRACTOR_FLAGS:-} ]]; then
     # shellcheck disable=SC2206
     extra+=(${ATTRACTOR_FLAGS})
+  fi
+  # The security choice of the systemd units (deploy/systemd): flags win.
+  local security=${ATTRACTOR_SECURITY:-}
+  if [[ -n $security ]] && ! role_given --dds-security && ! role_given --dds-insecure; then
+    if [[ $security == insecure ]]; then
+      extra+=(--dds-insecure)
+    else
+      [[ -d $security ]] ||
+        { echo "$me: ATTRACTOR_SECURITY: '$security' is neither 'insecure' nor a credentials folder" >&2; exit 2; }
+      extra+=(--dds-security "$security")
+    fi
+  fi
+  if [[ -n ${ATTRACTOR_DDS_IDENTITY:-} ]] && ! role_given --dds-identity; then
+    extra+=(--dds-identity "$ATTRACTOR_DDS_IDENTITY")
   fi
 }
 

@@ -25,3 +25,10 @@ foreach(case restored control)
   set_tests_properties(multihost.server_backup_${case} PROPERTIES FIXTURES_REQUIRED basin_model
                        TIMEOUT 120 SKIP_RETURN_CODE 77 LABELS multihost)
 endforeach()
+
+# The systemd unit templates and their secured drop-ins (deploy/systemd): the
+# command each would run, unsecured and secured (stub binaries, no DDS, no
+# root), and systemd-analyze verify.
+add_test(NAME multihost.systemd_units
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/systemd_units_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(multihost.systemd_units PROPERTIES TIMEOUT 60 LABELS "multihost;security")
