@@ -31,12 +31,16 @@ set_tests_properties(dds.zero_packets_off_loopback PROPERTIES TIMEOUT 180 SKIP_R
 # DDS 2.9: security.secured_run failed 3 of 12 times so; 0 of 12 with the
 # learner started a second before the others, as the tests and deploy/train
 # --secure now do). One at a time, so that load does not stretch that second.
-foreach(case secured_run no_credentials access_control bad_files foreign_policy deploy_train tool)
+# attacks and attacks_control: issue #15's attacks by attractor-rogue under
+# security.
+foreach(case secured_run no_credentials access_control bad_files foreign_policy deploy_train tool
+             attacks attacks_control)
   add_test(NAME security.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_test.sh
                    ${PROJECT_SOURCE_DIR}/deploy/security $<TARGET_FILE:attractor-learner>
                    $<TARGET_FILE:attractor-actor> $<TARGET_FILE:attractor-evaluator>
-                   ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
+                   ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case} $<TARGET_FILE:attractor-rogue>)
   set_tests_properties(security.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 150
                        LABELS security RUN_SERIAL TRUE)
 endforeach()
+set_tests_properties(security.attacks PROPERTIES TIMEOUT 240)

@@ -25,11 +25,31 @@
 #                    <run dir>/security, the run completes with >= 90% verified
 #   tool             deploy/security: init refuses an existing folder; add-actor
 #                    adds an identity and re-signs the permissions; bad options
-# Every process started here is killed on exit; each case is bounded (100 s).
+#   attacks          issue #15's attacks on a secured CEM run (learner, evaluator,
+#                    2 actors), each by attractor-rogue (ROGUE) with the most
+#                    privileged identity that is not the learner's: the Policy
+#                    attacks (hijack, final, incarnation, foreign system) as
+#                    actor-0, client and evaluator are denied at writer creation
+#                    (exit 3, nothing sent, Fast DDS: "topic not found in allow
+#                    rule"); without credentials, or as the learner (Policy) and
+#                    an actor (Trajectory) of another CA, they reach no reader
+#                    (exit 1, nothing sent); poisoned
+#                    (+1000 per step) and foreign-system trajectories of the
+#                    current version as 'actor' are rejected and counted by the
+#                    learner (dds.json rejected_by_reason); the actors never
+#                    adopt a rogue version nor take a rogue final, the learner is
+#                    not stopped, the run reaches >= 90% verified at F = 4
+#   attacks_control  the same rogue holding the learner's identity (what access
+#                    control keeps from everyone else): the actor adopts its
+#                    hijack, its final ends the actor (exit 0 at a rogue
+#                    version) and its incarnation stops the learner (exit 1):
+#                    the checks of 'attacks' can fail
+# Every process started here is killed on exit; each case is bounded (100 s;
+# attacks 170 s).
 set -euo pipefail
 # shellcheck source=tests/run_files.sh
 source "$(dirname "${BASH_SOURCE[0]}")/../run_files.sh"
-security=$1 learner=$2 actor=$3 evaluator=$4 model=$5 case=$6
+security=$1 learner=$2 actor=$3 evaluator=$4 model=$5 case=$6 rogue=${7:-}
 domain=$(($$ % 200 + 10))
 run_id="security-$case-$$"
 # shellcheck source=tests/process_lib.sh
@@ -227,6 +247,159 @@ case $case in
       fail "actor-5's certificate does not verify"
     expect_bad_input "'$tmp/creds/actor-5' exists" "$security" add-actor "$tmp/creds" 5
     echo "deploy/security: init, add-actor and their refusals checked"
+    ;;
+
+  attacks)
+    jump=1000000  # attractor-rogue's --version-jump: rogue versions are >= this
+    "$security" init "$tmp/other" --actors 1 >/dev/null
+    "$learner" "${common[@]}" "${secured[@]}" --idle-timeout 30 --algo cem --bounds 4 \
+      --episodes 1000 --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
+    learner_pid=$!
+    pids+=("$learner_pid")
+    sleep 1  # the learner first, the others a second apart (README "DDS Security")
+    "$evaluator" run "${common[@]}" "${secured[@]}" --idle-timeout 30 --eval-rollouts 30 \
+      --run-dir "$tmp/run" --no-report >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
+    evaluator_pid=$!
+    pids+=("$evaluator_pid")
+    declare -A actor_pid=()
+    for k in 0 1; do
+      sleep 1
+      "$actor" "${common[@]}" "${secured[@]}" --idle-timeout 30 --actor-id $k --envs 15 --seed 1 \
+        2>"$tmp/actor$k.log" &
+      actor_pid[$k]=$!
+      pids+=($!)
+    done
+    # ~35 s on a quiet machine (2 cores): long enough for every attack to meet a
+    # running learner even when load slows the attacks more than the run.
+    deadline=$((SECONDS + 170))
+    # Attack once both actors have a policy (the run is under way).
+    for k in 0 1; do
+      until grep -q 'first policy' "$tmp/actor$k.log"; do
+        kill -0 "$learner_pid" 2>/dev/null || fail "the learner ended before actor $k got a policy"
+        ((SECONDS < deadline)) || fail "actor $k got no policy"
+        sleep 0.1
+      done
+    done
+    rogue_args=(--run-id "$run_id" --dds-domain "$domain")
+    # Trajectories with an actor's identity (the shared 'actor', as deploy/train's
+    # actors use it), of the current version: poison and another system.
+    "$rogue" "${rogue_args[@]}" "${secured[@]}" --dds-identity actor --kinds reward,system \
+      --follow-policy --count 60 --rate 40 --seconds 15 >"$tmp/rogue-trajectories.out" \
+      2>"$tmp/rogue-trajectories.log" &
+    rogue_pid=$!
+    pids+=("$rogue_pid")
+    sleep 1  # not in the same instant as the others (README "DDS Security")
+    # Without credentials, and as the learner of another CA: the writers exist
+    # but no secured reader ever matches them (nothing sent).
+    "$rogue" "${rogue_args[@]}" --kinds hijack,final,incarnation,foreign,reward,system \
+      --seconds 5 >"$tmp/rogue-none.out" 2>"$tmp/rogue-none.log" &
+    none_pid=$!
+    "$rogue" "${rogue_args[@]}" --dds-security "$tmp/other" --dds-identity learner \
+      --kinds hijack,final,incarnation,foreign --seconds 5 \
+      >"$tmp/rogue-other.out" 2>"$tmp/rogue-other.log" &
+    other_pid=$!
+    "$rogue" "${rogue_args[@]}" --dds-security "$tmp/other" --dds-identity actor \
+      --kinds reward,system --seconds 5 >"$tmp/rogue-other-actor.out" \
+      2>"$tmp/rogue-other-actor.log" &
+    other_actor_pid=$!
+    pids+=("$none_pid" "$other_pid" "$other_actor_pid")
+    # The Policy attacks with every identity of the run but the learner's:
+    # access control refuses the Policy writer, nothing is sent.
+    for id in actor-0 client evaluator; do
+      rc=0
+      timeout 60 "$rogue" "${rogue_args[@]}" "${secured[@]}" --dds-identity "$id" \
+        --kinds hijack,final,incarnation,foreign --count 40 --rate 20 --seconds 10 \
+        >"$tmp/rogue-$id.out" 2>"$tmp/rogue-$id.log" || rc=$?
+      ((rc == 3)) || fail "the Policy attacks as $id: exit $rc, expected 3 (denied)"
+      grep -q "attractor-rogue: denied: DDS: cannot create writer on attractor/Policy (identity '$id')" \
+        "$tmp/rogue-$id.log" || fail "as $id: $(cat "$tmp/rogue-$id.log")"
+      # Fast DDS's access control says why (its log, on stdout).
+      grep -q 'attractor/Policy topic not found in allow rule' "$tmp/rogue-$id.out" ||
+        fail "as $id: not refused by access control: $(tail -n 3 "$tmp/rogue-$id.out")"
+      echo "Policy attacks as $id: $(cat "$tmp/rogue-$id.log") (attractor/Policy topic not found in allow rule)"
+    done
+    rc_none=0 rc_other=0 rc_other_actor=0
+    wait "$none_pid" || rc_none=$?
+    wait "$other_pid" || rc_other=$?
+    wait "$other_actor_pid" || rc_other_actor=$?
+    for who in none other other_actor; do
+      rc_var=rc_$who
+      ((${!rc_var} == 1)) || fail "the rogue with credentials '$who' exited ${!rc_var}, expected 1"
+      log=$tmp/rogue-${who/_/-}.log
+      grep -q "0 of 1 readers matched.*nothing sent" "$log" ||
+        fail "the rogue with credentials '$who': $(tail -n 2 "$log")"
+      echo "rogue with credentials '$who': $(grep -o 'error: .*' "$log")"
+    done
+    rc=0
+    wait "$rogue_pid" || rc=$?
+    ((rc == 0)) || fail "the trajectory rogue exited $rc"
+    kill -0 "$learner_pid" 2>/dev/null || fail "the learner ended before the rogue did; lengthen the run"
+    cat "$tmp/rogue-trajectories.out"
+    sent=$(sed -n 's/.* total=\([0-9]*\).*/\1/p' "$tmp/rogue-trajectories.out")
+    ((sent == 60)) || fail "the trajectory rogue sent ${sent:-nothing}, expected 60"
+    wait_exit learner "$learner_pid"
+    wait_exit evaluator "$evaluator_pid"
+    for k in 0 1; do wait_exit "actor $k" "${actor_pid[$k]}"; done
+    # The learner counted every rogue trajectory as rejected by its validator.
+    jq -e --argjson n "$sent" '.used > 0 and .rejected == $n and
+        .rejected_by_reason["rejected by validator"] == $n' "$tmp/run/dds.json" >/dev/null ||
+      fail "dds.json: $(jq -c '{used, rejected, rejected_by_reason}' "$tmp/run/dds.json")"
+    echo "learner: $(jq -c '{used, rejected, rejected_by_reason}' "$tmp/run/dds.json")"
+    # The first rejection of the peer is logged (no run file names it).
+    grep "ignoring samples from peer 'rogue-publisher' on attractor/Trajectory" "$tmp/learner.log" ||
+      fail "the learner did not name the rogue"
+    ! grep -q "another learner\|resumed learner" "$tmp/learner.log" ||
+      fail "the learner saw another learner: $(grep 'another learner\|resumed learner' "$tmp/learner.log")"
+    # The actors: the learner's final (a version below any rogue one), and no
+    # rogue version ever adopted (their logs: no run file holds what actors took).
+    for k in 0 1; do
+      final=$(sed -n 's/.*final policy (version \([0-9]*\)).*/\1/p' "$tmp/actor$k.log")
+      [[ -n $final ]] && ((final < jump)) || fail "actor $k: final '${final}', expected the learner's"
+      last=$(sed -n 's/.*done: .* versions [0-9]*\.\.\([0-9]*\) .*/\1/p' "$tmp/actor$k.log")
+      [[ -n $last ]] && ((last < jump)) || fail "actor $k adopted version '${last}'"
+      echo "actor $k: $(grep -o 'done: .*' "$tmp/actor$k.log"); final version $final"
+    done
+    csv_awk "$tmp/run/eval.csv" bound verified_success -- '
+      NR > 1 && $bound == 4 && $verified_success > best { best = $verified_success }
+      END { printf "best verified success at F = 4, secured and attacked: %.2f\n", best
+            exit !(best >= 0.9) }' || fail "verified success < 0.9"
+    ;;
+
+  attacks_control)
+    jump=1000000
+    "$learner" "${common[@]}" "${secured[@]}" --idle-timeout 30 --algo cem --bounds 4 \
+      --episodes 400 --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
+    learner_pid=$!
+    pids+=("$learner_pid")
+    sleep 1
+    "$actor" "${common[@]}" "${secured[@]}" --idle-timeout 30 --actor-id 0 --envs 15 --seed 1 \
+      2>"$tmp/actor0.log" &
+    actor_pid=$!
+    pids+=("$actor_pid")
+    deadline=$((SECONDS + 100))
+    until grep -q 'first policy' "$tmp/actor0.log"; do
+      ((SECONDS < deadline)) && kill -0 "$learner_pid" 2>/dev/null || fail "the actor got no policy"
+      sleep 0.1
+    done
+    rc=0
+    "$rogue" --run-id "$run_id" --dds-domain "$domain" "${secured[@]}" --dds-identity learner \
+      --kinds hijack,final,incarnation --count 3 --rate 1 --seconds 20 >"$tmp/rogue.out" \
+      2>"$tmp/rogue.log" || rc=$?
+    ((rc == 0)) || fail "the rogue as learner exited $rc"
+    cat "$tmp/rogue.out"
+    grep -q 'hijack=1 final=1 incarnation=1 total=3' "$tmp/rogue.out" || fail "the rogue did not send all"
+    wait_exit actor "$actor_pid"  # exit 0: it took the rogue's final
+    final=$(sed -n 's/.*final policy (version \([0-9]*\)).*/\1/p' "$tmp/actor0.log")
+    [[ -n $final ]] && ((final >= jump)) || fail "the actor's final '${final}' is not the rogue's"
+    last=$(sed -n 's/.*done: .* versions [0-9]*\.\.\([0-9]*\) .*/\1/p' "$tmp/actor0.log")
+    [[ -n $last ]] && ((last >= jump)) || fail "the actor did not adopt the hijack: last version '$last'"
+    echo "actor: adopted the hijack (version $last), took the rogue's final (version $final)"
+    rc=0
+    timeout 60 tail --pid="$learner_pid" -f /dev/null || fail "the learner still runs"
+    wait "$learner_pid" || rc=$?
+    ((rc == 1)) || fail "the learner exited $rc, expected 1 (stopped by another learner)"
+    grep -o "error: another learner.*" "$tmp/learner.log" | head -n 1 ||
+      fail "the learner did not name another learner: $(tail -n 2 "$tmp/learner.log")"
     ;;
 
   *) fail "unknown case '$case'" ;;
