@@ -24,6 +24,23 @@ add_test(NAME bench.dds_smoke
 set_tests_properties(bench.dds_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 60
                      ENVIRONMENT "ASAN_OPTIONS=new_delete_type_mismatch=0")
 
+# The same smoke run secured (--dds-security, credentials made by
+# deploy/security init in the test's build folder), with the latency phase.
+add_test(NAME bench.dds_secured_smoke
+         COMMAND bash -c [[creds=$1/dds-secured-smoke-creds; rm -rf "$creds"; shift
+                           "$0" init "$creds" --actors 2 >/dev/null || exit 1
+                           out=$("$@" --dds-security "$creds") || { rc=$?; printf '%s\n' "$out"; exit $rc; }
+                           printf '%s\n' "$out"; grep -q 'DDS Security' <<<"$out" && grep -q '^learner ingest' <<<"$out" &&
+                           grep -q '^policy broadcast latency' <<<"$out"]]
+                 ${PROJECT_SOURCE_DIR}/deploy/security ${CMAKE_CURRENT_BINARY_DIR}
+                 $<TARGET_FILE:attractor-dds-bench>
+                 --actor $<TARGET_FILE:attractor-actor>
+                 --basin-model ${CMAKE_BINARY_DIR}/tests/learner/basins.pb
+                 --warmup-seconds 0.5 --seconds 1 --envs 1 --latency-samples 50)
+set_tests_properties(bench.dds_secured_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 90
+                     LABELS security RUN_SERIAL TRUE
+                     ENVIRONMENT "ASAN_OPTIONS=new_delete_type_mismatch=0")
+
 # Multi-host scale benchmark (tests/bench/multihost_bench.sh; README "Running
 # across machines"). Smoke run: 2 actors, both algorithms, short; passes if it
 # exits 0 and scale.csv has one row per run (no speed thresholds).

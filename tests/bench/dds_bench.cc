@@ -8,19 +8,32 @@
 //   - learner ingest: every trajectory the reader takes is checked against
 //     its sender's sequence (header.sequence_number, per actor); a gap is a
 //     lost trajectory and fails the bench (exit 1).
+//   - start-up: per actor, the seconds from its spawn to its first trajectory
+//     received (an upper bound of spawn -> first policy), and the actor's own
+//     "first policy ... s after joining" (from its log);
 // Then a final snapshot ends the actors; any still running after a bounded
 // wait is killed, as is every actor on error or interruption.
+// Last, policy broadcast latency: the snapshot (a DDPG actor) published
+// --latency-samples times by the bench's participant until a second
+// participant of this process pops it (validated, parsed), p50 and p99, as
+// BM_PolicyBroadcastLatency measures it, and how long the two took to match.
 // Participants are the default loopback-only ones (common/dds/participant.h);
 // the domain id comes from the pid, the run id is unique per run.
+// --dds-security DIR (deploy/security init DIR --actors 2): every participant
+// is secured (the bench as "learner", the actors as actor-K, the latency
+// reader as "actor"), to compare with the same bench unsecured
+// (tests/bench/dds_security_bench.sh runs both, interleaved).
 //
 // Run: build/bin/attractor-dds-bench --actor build/bin/attractor-actor
-//        --basin-model FILE [--envs 1,15] [--warmup-seconds 2] [--seconds 10] [--json]
+//        --basin-model FILE [--envs 1,15] [--warmup-seconds 2] [--seconds 10]
+//        [--latency-samples 200] [--dds-security DIR] [--json]
 // Figures and the machine they came from are recorded in README.
 #include <fcntl.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -33,6 +46,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -83,6 +97,8 @@ struct Options {
   uint64_t seed = 1;
   int domain = -1;  // -1: from the pid
   bool json = false;
+  std::string security;       // credentials folder; empty: unsecured
+  int latency_samples = 200;  // 0: no latency phase
 };
 
 std::vector<int> ParseEnvs(const std::string& text) {
@@ -248,16 +264,18 @@ struct RunResult {
   double window = 0;  // measured seconds
   int64_t trajectories = 0;
   int64_t steps = 0;
-  int64_t ingested = 0;         // trajectories taken over the whole run
-  int64_t lost = 0;             // sequence gaps over the whole run
-  int64_t out_of_order = 0;     // sequence not above the previous one
-  int64_t rejected = 0;         // invalid samples (envelope checks)
-  int64_t unknown_sender = 0;   // sender id not one of our actors
-  int64_t missed_at_start = 0;  // first sequence > 0 (before the match)
-  std::size_t backlog = 0;      // samples queued, unvalidated, at the window's end
-  double actor_cpu = 0;         // cores the actors used in the window
-  double bench_cpu = 0;         // cores this process used in the window
-  double other_cpu = 0;         // cores everything else on the machine used in the window
+  int64_t ingested = 0;                  // trajectories taken over the whole run
+  int64_t lost = 0;                      // sequence gaps over the whole run
+  int64_t out_of_order = 0;              // sequence not above the previous one
+  int64_t rejected = 0;                  // invalid samples (envelope checks)
+  int64_t unknown_sender = 0;            // sender id not one of our actors
+  int64_t missed_at_start = 0;           // first sequence > 0 (before the match)
+  std::size_t backlog = 0;               // samples queued, unvalidated, at the window's end
+  std::vector<double> first_trajectory;  // per actor: spawn -> first trajectory taken, s
+  std::vector<double> first_policy;      // per actor: its log's "first policy" after joining, s
+  double actor_cpu = 0;                  // cores the actors used in the window
+  double bench_cpu = 0;                  // cores this process used in the window
+  double other_cpu = 0;                  // cores everything else on the machine used in the window
   double TrajectoryRate() const { return window > 0 ? trajectories / window : 0.0; }
   double StepRate() const { return window > 0 ? steps / window : 0.0; }
 };
@@ -267,6 +285,7 @@ struct Sequences {
   std::map<uint32_t, uint64_t> next;  // expected next sequence per sender
   RunResult* r;
   int actors;
+  std::vector<Clock::time_point> spawned;  // per actor
   void Take(const dds::Received& got) {
     const uint32_t sender = got.envelope.header().sender_id();
     const uint64_t seq = got.envelope.header().sequence_number();
@@ -279,6 +298,7 @@ struct Sequences {
     if (it == next.end()) {
       r->missed_at_start += static_cast<int64_t>(seq);
       next[sender] = seq + 1;
+      r->first_trajectory[sender] = Since(spawned[sender]);
       return;
     }
     if (seq > it->second) r->lost += static_cast<int64_t>(seq - it->second);
@@ -301,6 +321,8 @@ RunResult RunOnce(const Setup& setup, int envs, int actors) {
               std::to_string(std::chrono::system_clock::now().time_since_epoch().count()) + "-e" +
               std::to_string(envs) + "-a" + std::to_string(actors);
   po.name = kProgram;
+  po.security_dir = o.security;
+  po.identity = "learner";
   auto participant = dds::MakeParticipant(po);
   dds::EnvelopeWriter policy(participant, pb::PAYLOAD_KIND_POLICY);
   dds::EnvelopeReader reader(participant, pb::PAYLOAD_KIND_TRAJECTORY);
@@ -310,14 +332,30 @@ RunResult RunOnce(const Setup& setup, int envs, int actors) {
   Actors procs;
   // Actors leave after idle_timeout without a new version: longer than the run.
   const double idle = o.start_timeout + o.warmup + o.seconds + o.exit_timeout + 30.0;
+  Sequences seqs{{}, &r, actors, {}};
+  r.first_trajectory.assign(actors, -1.0);
+  r.first_policy.assign(actors, -1.0);
   for (int k = 0; k < actors; ++k) {
     const std::string log = setup.log_dir + "/actor-e" + std::to_string(envs) + "-a" +
                             std::to_string(actors) + "-" + std::to_string(k) + ".log";
-    procs.Spawn(
-        {o.actor, "--basin-model", setup.model_path, "--run-id", po.run_id, "--dds-domain",
-         std::to_string(setup.domain), "--actor-id", std::to_string(k), "--envs",
-         std::to_string(envs), "--seed", std::to_string(o.seed), "--idle-timeout", cli::Str(idle)},
-        log);
+    std::vector<std::string> args = {o.actor,
+                                     "--basin-model",
+                                     setup.model_path,
+                                     "--run-id",
+                                     po.run_id,
+                                     "--dds-domain",
+                                     std::to_string(setup.domain),
+                                     "--actor-id",
+                                     std::to_string(k),
+                                     "--envs",
+                                     std::to_string(envs),
+                                     "--seed",
+                                     std::to_string(o.seed),
+                                     "--idle-timeout",
+                                     cli::Str(idle)};
+    if (!o.security.empty()) args.insert(args.end(), {"--dds-security", o.security});
+    seqs.spawned.push_back(Clock::now());
+    procs.Spawn(args, log);
   }
   auto fail = [&](const std::string& what) {
     procs.KillAll();
@@ -335,7 +373,6 @@ RunResult RunOnce(const Setup& setup, int envs, int actors) {
            " before the final snapshot");
   };
 
-  Sequences seqs{{}, &r, actors};
   // Start: every actor has delivered a trajectory.
   const auto t_start = Clock::now();
   while (static_cast<int>(seqs.next.size()) < actors) {
@@ -383,6 +420,16 @@ RunResult RunOnce(const Setup& setup, int envs, int actors) {
   while (auto got = reader.TryPop()) seqs.Take(*got);
   r.rejected = static_cast<int64_t>(reader.RejectedTotal());
   for (std::size_t k = 0; k < procs.children().size(); ++k) {
+    // "[actor K] first policy: version V, 0.123 s after joining"
+    std::ifstream log(procs.children()[k].log);
+    for (std::string line; std::getline(log, line);)
+      if (const auto at = line.find("first policy: version "); at != std::string::npos) {
+        const auto comma = line.find(", ", at);
+        if (comma != std::string::npos) r.first_policy[k] = std::atof(line.c_str() + comma + 2);
+        break;
+      }
+  }
+  for (std::size_t k = 0; k < procs.children().size(); ++k) {
     const Actors::Child& c = procs.children()[k];
     if (c.killed)
       throw std::runtime_error("actor " + std::to_string(k) + " still ran " +
@@ -393,6 +440,64 @@ RunResult RunOnce(const Setup& setup, int envs, int actors) {
                                " after the final snapshot\n" + procs.Logs());
   }
   return r;
+}
+
+struct Latency {
+  int samples = 0;
+  double match_seconds = 0;  // both participants made -> writer and reader matched
+  double p50_us = 0, p99_us = 0, max_us = 0;
+  std::size_t body_bytes = 0;
+};
+
+// Policy broadcast latency between two participants of this process (the
+// bench's Policy writer, a reader as an actor would have it).
+Latency MeasureLatency(const Setup& setup) {
+  const Options& o = setup.options;
+  Latency l;
+  dds::ParticipantOptions po;
+  po.domain_id = setup.domain;
+  po.run_id = "dds-bench-latency-" + std::to_string(getpid()) + "-" +
+              std::to_string(std::chrono::system_clock::now().time_since_epoch().count());
+  po.security_dir = o.security;
+  po.name = kProgram;
+  po.identity = "learner";
+  const auto t0 = Clock::now();
+  auto wp = dds::MakeParticipant(po);
+  po.name = std::string(kProgram) + "-reader";
+  po.identity = "actor";
+  auto rp = dds::MakeParticipant(po);
+  dds::EnvelopeWriter writer(wp, pb::PAYLOAD_KIND_POLICY);
+  dds::EnvelopeReader reader(rp, pb::PAYLOAD_KIND_POLICY);
+  if (!writer.WaitForReaders(1, std::chrono::seconds(60)) ||
+      !reader.WaitForWriters(1, std::chrono::seconds(60)))
+    throw std::runtime_error("latency: the policy writer and reader did not match in 60 s");
+  l.match_seconds = Since(t0);
+  pb::PolicySnapshot policy = setup.snapshot;
+  l.body_bytes = policy.ByteSizeLong();
+  std::vector<double> us;
+  for (int i = 0; i < o.latency_samples && !g_stop; ++i) {
+    const uint64_t version = static_cast<uint64_t>(i) + 1;
+    policy.set_version(version);
+    const auto t1 = Clock::now();
+    if (!writer.Publish(version, policy)) throw std::runtime_error("latency: publish failed");
+    std::optional<dds::Received> got;
+    // KEEP_LAST(1): an older sample may still be queued; wait for this one.
+    while ((got = reader.WaitPop(std::chrono::seconds(5))) &&
+           got->As<pb::PolicySnapshot>().version() != version) {
+    }
+    if (!got)
+      throw std::runtime_error("latency: policy version " + std::to_string(version) +
+                               " not received within 5 s");
+    us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t1).count());
+  }
+  if (g_stop) throw std::runtime_error("interrupted");
+  std::sort(us.begin(), us.end());
+  l.samples = static_cast<int>(us.size());
+  auto pct = [&](double q) { return us[static_cast<std::size_t>(q * (us.size() - 1))]; };
+  l.p50_us = pct(0.50);
+  l.p99_us = pct(0.99);
+  l.max_us = us.back();
+  return l;
 }
 
 std::string Fixed(double v, int digits) {
@@ -408,6 +513,17 @@ int Run(const Options& o) {
     throw InputError("--warmup-seconds must be >= 0");
   if (access(o.actor.c_str(), X_OK) != 0)
     throw InputError("--actor '" + o.actor + "' is not an executable file");
+  if (!o.security.empty()) {
+    // Every identity the bench uses, checked before any DDS entity exists.
+    dds::ParticipantOptions check;
+    check.run_id = "check";
+    check.security_dir = o.security;
+    for (const std::string& id : {std::string("learner"), std::string("actor"),
+                                  std::string("actor-0"), std::string("actor-1")}) {
+      check.identity = id;
+      dds::CheckSecurityFiles(check);
+    }
+  }
 
   Setup setup;
   setup.options = o;
@@ -460,6 +576,8 @@ int Run(const Options& o) {
   std::vector<RunResult> results;
   for (int envs : envs_list)
     for (int actors = 1; actors <= 2; ++actors) results.push_back(RunOnce(setup, envs, actors));
+  std::optional<Latency> latency;
+  if (o.latency_samples > 0) latency = MeasureLatency(setup);
 
   int64_t lost = 0;
   for (const RunResult& r : results)
@@ -492,6 +610,8 @@ int Run(const Options& o) {
       run["unknown_sender"] = r.unknown_sender;
       run["missed_at_start"] = r.missed_at_start;
       run["backlog"] = r.backlog;
+      run["first_trajectory_after_spawn"] = r.first_trajectory;
+      run["first_policy_after_joining"] = r.first_policy;
       runs.push_back(run);
     }
     const Json js = {{"cores", cores},
@@ -502,15 +622,25 @@ int Run(const Options& o) {
                      {"to", "LA"},
                      {"warmup_seconds", o.warmup},
                      {"seconds", o.seconds},
+                     {"security", !o.security.empty()},
                      {"runs", runs},
                      {"lost", lost}};
-    std::cout << js.dump(-1, ' ', false, Json::error_handler_t::replace) << "\n";
+    Json out = js;
+    if (latency)
+      out["latency"] = {{"samples", latency->samples},
+                        {"body_bytes", latency->body_bytes},
+                        {"match_seconds", latency->match_seconds},
+                        {"p50_us", latency->p50_us},
+                        {"p99_us", latency->p99_us},
+                        {"max_us", latency->max_us}};
+    std::cout << out.dump(-1, ' ', false, Json::error_handler_t::replace) << "\n";
   } else {
     std::printf(
         "%s: %u cores, load average %.2f %.2f %.2f at start; %s snapshot, SA->LA, F = 4; "
-        "warm-up %s s, window %s s\n",
+        "warm-up %s s, window %s s; %s\n",
         kProgram, cores, load[0], load[1], load[2], o.algo.c_str(), cli::Str(o.warmup).c_str(),
-        cli::Str(o.seconds).c_str());
+        cli::Str(o.seconds).c_str(),
+        o.security.empty() ? "unsecured" : ("DDS Security: " + o.security).c_str());
     std::printf("%10s %6s %14s %12s %10s %9s %9s %9s\n", "envs/actor", "actors", "trajectories/s",
                 "env steps/s", "efficiency", "actor cpu", "bench cpu", "other cpu");
     for (std::size_t i = 0; i < results.size(); ++i) {
@@ -529,6 +659,24 @@ int Run(const Options& o) {
                     static_cast<long long>(r.ingested),
                     static_cast<long long>(r.lost + r.out_of_order + r.rejected + r.unknown_sender),
                     r.backlog);
+    std::printf(
+        "start-up (s): spawn -> first trajectory taken; the actor's first policy after "
+        "joining (its log)\n");
+    std::printf("%10s %6s %s\n", "envs/actor", "actors", "per actor");
+    for (const RunResult& r : results) {
+      std::string cells;
+      for (int k = 0; k < r.actors; ++k)
+        cells += (k ? ", " : "") + Fixed(r.first_trajectory[k], 2) + " (" +
+                 Fixed(r.first_policy[k], 3) + ")";
+      std::printf("%10d %6d %s\n", r.envs, r.actors, cells.c_str());
+    }
+    if (latency)
+      std::printf(
+          "policy broadcast latency, %zu B snapshot, publish -> popped and parsed by "
+          "another participant of this process: p50 %.0f us, p99 %.0f us, max %.0f us "
+          "(%d samples; matched %.2f s after the participants were made)\n",
+          latency->body_bytes, latency->p50_us, latency->p99_us, latency->max_us, latency->samples,
+          latency->match_seconds);
     std::fflush(stdout);
   }
   for (const RunResult& r : results)
@@ -573,6 +721,14 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--dds-domain", o.domain, "DDS domain id (default: from the pid)")
       ->check(CLI::Range(0, 232));
+  app.add_option("--latency-samples", o.latency_samples,
+                 "policy broadcast latency: snapshots published and timed (0: skip)")
+      ->check(CLI::Range(0, 1000000))
+      ->capture_default_str();
+  app.add_option("--dds-security", o.security,
+                 "secure every participant with these credentials (deploy/security init DIR): "
+                 "the bench as learner, actors as actor-K, the latency reader as actor")
+      ->type_name("DIR");
   app.add_flag("--json", o.json, "print one JSON object instead of the tables");
   if (const int status = cli::Parse(app, argc, argv, kProgram); status >= 0) return status;
   std::signal(SIGINT, OnSignal);
