@@ -15,8 +15,11 @@
 // wait is killed, as is every actor on error or interruption.
 // Last, policy broadcast latency: the snapshot (a DDPG actor) published
 // --latency-samples times by the bench's participant until a second
-// participant of this process pops it (validated, parsed), p50 and p99, as
-// BM_PolicyBroadcastLatency measures it, and how long the two took to match.
+// participant of this process pops it (validated, parsed), p50 and p99, and
+// how long the two took to match. Fast DDS's intra-process delivery is off
+// (unless --intraprocess), so the snapshot goes through the shared-memory
+// transport as it does to actor processes (BM_PolicyBroadcastLatency keeps
+// intra-process delivery, which a secured participant does not use).
 // Participants are the default loopback-only ones (common/dds/participant.h);
 // the domain id comes from the pid, the run id is unique per run.
 // --dds-security DIR (deploy/security init DIR --actors 2): every participant
@@ -53,6 +56,8 @@
 #include <thread>
 #include <vector>
 
+#include <fastrtps/attributes/LibrarySettingsAttributes.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -99,6 +104,7 @@ struct Options {
   bool json = false;
   std::string security;       // credentials folder; empty: unsecured
   int latency_samples = 200;  // 0: no latency phase
+  bool intraprocess = false;  // keep Fast DDS's intra-process delivery
 };
 
 std::vector<int> ParseEnvs(const std::string& text) {
@@ -623,6 +629,7 @@ int Run(const Options& o) {
                      {"warmup_seconds", o.warmup},
                      {"seconds", o.seconds},
                      {"security", !o.security.empty()},
+                     {"intraprocess", o.intraprocess},
                      {"runs", runs},
                      {"lost", lost}};
     Json out = js;
@@ -673,10 +680,11 @@ int Run(const Options& o) {
     if (latency)
       std::printf(
           "policy broadcast latency, %zu B snapshot, publish -> popped and parsed by "
-          "another participant of this process: p50 %.0f us, p99 %.0f us, max %.0f us "
-          "(%d samples; matched %.2f s after the participants were made)\n",
-          latency->body_bytes, latency->p50_us, latency->p99_us, latency->max_us, latency->samples,
-          latency->match_seconds);
+          "another participant of this process (intra-process delivery %s): p50 %.0f us, "
+          "p99 %.0f us, max %.0f us (%d samples; matched %.2f s after the participants "
+          "were made)\n",
+          latency->body_bytes, o.intraprocess ? "on" : "off", latency->p50_us, latency->p99_us,
+          latency->max_us, latency->samples, latency->match_seconds);
     std::fflush(stdout);
   }
   for (const RunResult& r : results)
@@ -729,10 +737,18 @@ int main(int argc, char** argv) {
                  "secure every participant with these credentials (deploy/security init DIR): "
                  "the bench as learner, actors as actor-K, the latency reader as actor")
       ->type_name("DIR");
+  app.add_flag("--intraprocess", o.intraprocess,
+               "keep Fast DDS's intra-process delivery for the latency phase (default: off, "
+               "through the shared-memory transport as to actor processes)");
   app.add_flag("--json", o.json, "print one JSON object instead of the tables");
   if (const int status = cli::Parse(app, argc, argv, kProgram); status >= 0) return status;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
+  if (!o.intraprocess) {  // before any participant exists
+    eprosima::fastrtps::LibrarySettingsAttributes library;
+    library.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+    eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(library);
+  }
   try {
     return Run(o);
   } catch (const InputError& e) {
