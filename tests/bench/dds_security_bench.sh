@@ -5,7 +5,8 @@
 # folder). Prints each run's figures and the means side by side: trajectory
 # ingest from 2 actors (1 and 15 environments each), policy broadcast latency
 # (p50, p99), and the start-up of the actors (spawn -> first trajectory taken
-# by the bench; the actor's own first policy after joining). A benchmark, not
+# by the bench, an upper bound of its first policy after start: one DDPG
+# episode later; the actor's own first policy after joining). A benchmark, not
 # a test: nothing is asserted but that every bench run succeeds (none lost).
 #   tests/bench/dds_security_bench.sh BENCH ACTOR MODEL [N] [attractor-dds-bench flags...]
 # e.g. tests/bench/dds_security_bench.sh build/bin/attractor-dds-bench \
@@ -37,10 +38,18 @@ for ((i = 1; i <= n; ++i)); do
       "$p50" "$p99" "$match" "$spawn" "$join"
   done
 done
-echo "means over $n runs (spawn->1st and join->policy: the worst actor of each run, then the mean):"
+echo "means over $n runs (spawn->1st s and join->policy s: the worst actor of each run):"
 for mode in unsecured secured; do
   cat "$tmp/$mode"-*.tsv | awk -v mode="$mode" '
-    { for (c = 1; c <= 7; ++c) s[c] += $c; if ($6 > worst) worst = $6; n++ }
-    END { printf "%-9s     %14.0f %14.0f %9.0f %9.0f %8.2f %13.2f %13.3f  (worst spawn->1st %.2f s)\n",
-          mode, s[1]/n, s[2]/n, s[3]/n, s[4]/n, s[5]/n, s[6]/n, s[7]/n, worst }'
+    { for (c = 1; c <= 7; ++c) s[c] += $c; n++ }
+    END { printf "%-9s     %14.0f %14.0f %9.0f %9.0f %8.2f %13.2f %13.3f\n",
+          mode, s[1]/n, s[2]/n, s[3]/n, s[4]/n, s[5]/n, s[6]/n, s[7]/n }'
+done
+echo "start-up of every actor started (6 per run: 1 + 2 actors, 2 layouts), min / median / max:"
+for mode in unsecured secured; do
+  for what in first_trajectory_after_spawn first_policy_after_joining; do
+    cat "$tmp/$mode"-*.json | jq -r ".runs[].${what}[]" | sort -g | awk -v mode="$mode" -v what="$what" '
+      { v[NR] = $1 } END { printf "%-9s %-29s %.2f / %.2f / %.2f s (%d actors)\n", mode, what, v[1],
+        (NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2), v[NR], NR }'
+  done
 done
