@@ -6,7 +6,7 @@
 # drill actor_host_killed (SIGKILL an actor host's processes mid-run, restart
 # an actor there; the run must still finish and reach its success threshold).
 foreach(case ddpg_smoke actor_host_killed link_cut server_killed two_servers learner_killed
-             secured_peers)
+             secured_peers secured_units)
   add_test(NAME multihost.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.sh ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>

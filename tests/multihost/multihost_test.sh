@@ -44,6 +44,10 @@
 #                      F = 4, policies and trajectories crossing the veths; an
 #                      intruder on an actor host without credentials
 #                      (--dds-insecure) gets no policy and is used by nobody.
+#   secured_units      secured_peers with each role's DDS settings from its
+#                      systemd unit and secured drop-in (deploy/systemd/secured:
+#                      no discovery server, ATTRACTOR_PEERS, ATTRACTOR_SECURITY)
+#                      instead of flags; the same checks.
 #   learner_killed     SIGKILL the learner at episode 30 (checkpoints every 5
 #                      episodes) and start it again with --resume 1 s later on
 #                      the same host: it resumes at a checkpoint of stage 0,
@@ -58,12 +62,14 @@
 # Bounded: 110 s per case (CTest TIMEOUT 180 s).
 set -euo pipefail
 repo=$1 learner=$2 actor=$3 evaluator=$4 model=$5 case_name=${6:-ddpg_smoke}
-cases="ddpg_smoke actor_host_killed link_cut server_killed two_servers learner_killed secured_peers"
+cases="ddpg_smoke actor_host_killed link_cut server_killed two_servers learner_killed secured_peers secured_units"
 [[ " $cases " == *" $case_name "* ]] || { echo "FAIL: unknown case '$case_name' ($cases)"; exit 1; }
 servers=1
 [[ $case_name == two_servers ]] && servers=2
 secured=0
-[[ $case_name == secured_peers ]] && secured=1
+units=0
+[[ $case_name == secured_peers || $case_name == secured_units ]] && secured=1
+[[ $case_name == secured_units ]] && units=1
 budget=110
 # shellcheck source=tests/multihost/topology.sh
 source "$(dirname "${BASH_SOURCE[0]}")/topology.sh"
@@ -336,6 +342,20 @@ case_learner_killed() {
   echo "fault cost: $(seconds_between "$t_kill" "$t_first") s from the kill to the resumed learner's first used trajectory" \
     "(1 s of it the pause before the restart); episodes $((episode + 1))..$kill_ep redone;" \
     "stale in the resumed learner: $(jq .stale "$tmp/run/dds.json")"
+}
+
+case_secured_units() {
+  case_secured_peers
+  # The commands the role scripts printed: peers and credentials came from the
+  # units' environment (no such flag was given).
+  local log line
+  for log in learner evaluator actor1 actor2; do
+    line=$(grep -m 1 '^deploy/[a-z]*: ' "$tmp/$log.log") || fail "$log: no command printed"
+    [[ $line == *"--dds-peers ${addr[learner]},${addr[actor1]},${addr[actor2]}"* &&
+      $line == *"--dds-security $tmp/creds"* && $line != *--dds-discovery-server* &&
+      $line != *--dds-insecure* ]] || fail "$log: not the secured unit's command: $line"
+    echo "$log: $line"
+  done
 }
 
 "case_$case_name"

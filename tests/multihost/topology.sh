@@ -107,9 +107,28 @@ if ((${secured:-0})); then
   "$repo/deploy/security" init "$tmp/creds" --actors 4 >/dev/null
   role=(--run-id "$run_id" --dds-domain "$domain" --peers "${addr[learner]},${addr[actor1]},${addr[actor2]}"
     --bin "$bin" --dds-security "$tmp/creds")
+  # With units=1 too: no such flags; each role's environment is its systemd
+  # unit's plus the secured drop-in's (deploy/systemd, %i the actor id), with
+  # the site's values an operator sets there (run id, domain, peers,
+  # credentials folder, bin folder) replaced by this test's (unit_vars).
+  ((${units:-0})) && role=()
 else
   role=(--run-id "$run_id" --dds-domain "$domain" --discovery-server "$server_list" --bin "$bin" --dds-insecure)
 fi
+
+uenv=()
+unit_vars() {  # UNIT INSTANCE: uenv=(KEY=VALUE...) for env(1), empty unless units=1
+  uenv=()
+  ((${units:-0})) || return 0
+  local f
+  for f in "$repo/deploy/systemd/$1" "$repo/deploy/systemd/secured/$1.d/secured.conf"; do
+    [[ -f $f ]] || fail "$f is missing"
+    mapfile -t -O "${#uenv[@]}" uenv < <(sed -n 's/^Environment=//p' "$f" | sed 's/^"\(.*\)"$/\1/; s/%i/'"$2"'/g')
+  done
+  uenv+=(ATTRACTOR_RUN_ID="$run_id" ATTRACTOR_DDS_DOMAIN="$domain" ATTRACTOR_BIN="$bin"
+    ATTRACTOR_PEERS="${addr[learner]},${addr[actor1]},${addr[actor2]}" ATTRACTOR_SECURITY="$tmp/creds"
+    ATTRACTOR_FLAGS=)
+}
 
 wait_for() {  # SECONDS COMMAND...: until COMMAND succeeds, at most SECONDS
   local until=$((SECONDS + $1))
@@ -134,7 +153,8 @@ start_ds() {  # HOST [FLAGS...]: deploy/discovery-server in HOST (ds: id 0, ds2:
 start_actor() {  # HOST ACTOR_ID LOGNAME [FLAGS...]: deploy/actor in HOST, stderr to $tmp/LOGNAME.log
   local h=$1 aid=$2 log=$3
   shift 3
-  ip netns exec "$(ns "$h")" "$repo/deploy/actor" "${role[@]}" --interface "${addr[$h]}" \
+  unit_vars attractor-actor@.service "$aid"
+  ip netns exec "$(ns "$h")" env "${uenv[@]}" "$repo/deploy/actor" "${role[@]}" --interface "${addr[$h]}" \
     --basin-model "$model" --idle-timeout 30 --actor-id "$aid" --envs "${actor_envs:-1}" --seed 1 "$@" \
     >"$tmp/$log.out" 2>"$tmp/$log.log" &
   actor_pid[$log]=$!
@@ -144,7 +164,8 @@ learner_flags=()
 start_learner() {  # LOGNAME [MORE FLAGS...]: deploy/learner in ns learner with $learner_flags
   local log=$1
   shift
-  ip netns exec "$(ns learner)" "$repo/deploy/learner" "${role[@]}" --interface "${addr[learner]}" \
+  unit_vars attractor-learner.service ""
+  ip netns exec "$(ns learner)" env "${uenv[@]}" "$repo/deploy/learner" "${role[@]}" --interface "${addr[learner]}" \
     --basin-model "$model" --idle-timeout 30 "${learner_flags[@]}" "$@" \
     --run-dir "$tmp/run" >"$tmp/$log.out" 2>"$tmp/$log.log" &
   learner_pid=$!
@@ -159,7 +180,8 @@ start_run() {  # EVAL_ROLLOUTS LEARNER_FLAGS...: evaluator, then learner (ns lea
   start_learner learner
 }
 start_evaluator() {  # EVAL_ROLLOUTS: the evaluator in ns learner
-  ip netns exec "$(ns learner)" "$repo/deploy/evaluator" "${role[@]}" --interface "${addr[learner]}" \
+  unit_vars attractor-evaluator.service ""
+  ip netns exec "$(ns learner)" env "${uenv[@]}" "$repo/deploy/evaluator" "${role[@]}" --interface "${addr[learner]}" \
     --basin-model "$model" --idle-timeout 30 --eval-rollouts "$1" --run-dir "$tmp/run" \
     >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
   evaluator_pid=$!
