@@ -318,13 +318,12 @@ case $case in
         fail "as $id: not refused by access control: $(tail -n 3 "$tmp/rogue-$id.out")"
       echo "Policy attacks as $id: $(cat "$tmp/rogue-$id.log") (attractor/Policy topic not found in allow rule)"
     done
-    rc_none=0 rc_other=0 rc_other_actor=0
-    wait "$none_pid" || rc_none=$?
-    wait "$other_pid" || rc_other=$?
-    wait "$other_actor_pid" || rc_other_actor=$?
+    declare -A rogue_rc=([none]=0 [other]=0 [other_actor]=0)
+    wait "$none_pid" || rogue_rc[none]=$?
+    wait "$other_pid" || rogue_rc[other]=$?
+    wait "$other_actor_pid" || rogue_rc[other_actor]=$?
     for who in none other other_actor; do
-      rc_var=rc_$who
-      ((${!rc_var} == 1)) || fail "the rogue with credentials '$who' exited ${!rc_var}, expected 1"
+      ((rogue_rc[$who] == 1)) || fail "the rogue with credentials '$who' exited ${rogue_rc[$who]}, expected 1"
       log=$tmp/rogue-${who/_/-}.log
       grep -q "0 of 1 readers matched.*nothing sent" "$log" ||
         fail "the rogue with credentials '$who': $(tail -n 2 "$log")"
@@ -374,8 +373,8 @@ case $case in
     sleep 1
     "$actor" "${common[@]}" "${secured[@]}" --idle-timeout 30 --actor-id 0 --envs 15 --seed 1 \
       2>"$tmp/actor0.log" &
-    actor_pid=$!
-    pids+=("$actor_pid")
+    actor0_pid=$!
+    pids+=("$actor0_pid")
     deadline=$((SECONDS + 100))
     until grep -q 'first policy' "$tmp/actor0.log"; do
       ((SECONDS < deadline)) && kill -0 "$learner_pid" 2>/dev/null || fail "the actor got no policy"
@@ -388,7 +387,7 @@ case $case in
     ((rc == 0)) || fail "the rogue as learner exited $rc"
     cat "$tmp/rogue.out"
     grep -q 'hijack=1 final=1 incarnation=1 total=3' "$tmp/rogue.out" || fail "the rogue did not send all"
-    wait_exit actor "$actor_pid"  # exit 0: it took the rogue's final
+    wait_exit actor "$actor0_pid"  # exit 0: it took the rogue's final
     final=$(sed -n 's/.*final policy (version \([0-9]*\)).*/\1/p' "$tmp/actor0.log")
     [[ -n $final ]] && ((final >= jump)) || fail "the actor's final '${final}' is not the rogue's"
     last=$(sed -n 's/.*done: .* versions [0-9]*\.\.\([0-9]*\) .*/\1/p' "$tmp/actor0.log")
