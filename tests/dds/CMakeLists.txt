@@ -5,7 +5,8 @@ add_executable(dds_test dds_test.cc)
 target_link_libraries(dds_test PRIVATE attractor_dds GTest::gtest_main attractor_warnings)
 
 # attractor-rogue (test tool): a hostile peer publishing malformed Trajectory
-# envelopes; dds_test runs it as a child process.
+# envelopes and hostile Policy snapshots (hijack, final, incarnation, another
+# system); dds_test, distributed.rogue and security.attacks run it.
 add_executable(attractor-rogue rogue_publisher.cc)
 target_link_libraries(attractor-rogue PRIVATE attractor_dds attractor_proto attractor_common
                       CLI11::CLI11 attractor_warnings)
