@@ -30,8 +30,8 @@ namespace {
 dds::ReaderOptions SnapshotChecks(SystemPtr dynamics, const pb::SystemSpec& system,
                                   const AttractorSet& attractors) {
   dds::ReaderOptions o;
-  o.validate = [dynamics, system, &attractors](const dds::Envelope&, const google::protobuf::Message& body,
-                                     std::string* why) {
+  o.validate = [dynamics, system, &attractors](
+                   const dds::Envelope&, const google::protobuf::Message& body, std::string* why) {
     const auto& s = static_cast<const pb::PolicySnapshot&>(body);
     try {
       CheckSameSystem(system, s.system());
@@ -93,6 +93,7 @@ class Evaluator {
   void Remember(const pb::PolicySnapshot& s);
   // Writes what was evaluated: summary.json, stage policies, evaluator.json, report.
   void Finish();
+  void EndAs(const pb::PolicySnapshot& final);
   // Writes the report of the run directory (figures, report.md).
   void WriteReport();
 
@@ -164,12 +165,14 @@ void Evaluator::Queue(pb::PolicySnapshot s) {
 }
 
 void Evaluator::FailIdle() {
-  Finish();
   std::ostringstream msg;
   msg << "no policy from the learner for " << o_.idle_timeout << " s (" << reader_.Peers()
       << " learners matched; is attractor-learner running with "
       << "the same --dds-domain and --run-id?; " << reader_.Status() << ")";
   if (reader_.Rejected() > 0) msg << "; last rejection: " << reader_.LastRejection();
+  out_.result.status = RunResult::kFailed;
+  out_.result.reason = "the evaluator heard no learner: " + msg.str();
+  Finish();
   throw std::runtime_error(msg.str());
 }
 
@@ -188,7 +191,30 @@ void Evaluator::EvaluateNext() {
                       s.incarnation() == last_->incarnation();
   // (A run stopped before its first episode has nothing to evaluate.)
   if (!repeat && !(s.final() && s.global_episode() == 0)) Evaluate(s);
-  if (s.final()) out_.finished = true;
+  if (s.final()) {
+    out_.finished = true;
+    EndAs(s);
+  }
+}
+
+// The run's status as the learner's final snapshot says it (a learner that
+// does not say: completed).
+void Evaluator::EndAs(const pb::PolicySnapshot& final) {
+  RunResult& r = out_.result;
+  r.reason = final.end_reason();
+  switch (final.end_status()) {
+    case pb::RUN_STATUS_INTERRUPTED:
+      r.status = RunResult::kInterrupted;
+      if (r.reason.empty()) r.reason = "the learner was interrupted";
+      break;
+    case pb::RUN_STATUS_FAILED:
+      r.status = RunResult::kFailed;
+      r.reason = "the learner failed: " + (r.reason.empty() ? "no reason given" : r.reason);
+      break;
+    default:
+      r.status = RunResult::kCompleted;
+      r.reason.clear();
+  }
 }
 
 void Evaluator::Track(const EvalRow& row, const pb::NetworkParams& policy) {
@@ -322,6 +348,10 @@ void Evaluator::Remember(const pb::PolicySnapshot& s) {
 
 void Evaluator::Finish() {
   RunResult& result = out_.result;
+  if (result.status.empty()) {  // neither the learner's end nor an idle timeout: stopped here
+    result.status = RunResult::kInterrupted;
+    result.reason = "the evaluator was stopped before the learner's final policy";
+  }
   csv_.close();
   result.stages.clear();
   out_.run.bounds.clear();

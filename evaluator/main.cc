@@ -172,7 +172,8 @@ void AddBasinsBuildCommand(CLI::App& basins, Commands& c) {
                   "grid range of a coordinate, repeatable (default: the system's domain)")
       ->type_name("NAME=LO:HI")
       ->allow_extra_args(false);
-  cmd->add_option("--classifier", o.classifier, "classifier kind: fast, truth or svm (--method grid)")
+  cmd->add_option("--classifier", o.classifier,
+                  "classifier kind: fast, truth or svm (--method grid)")
       ->capture_default_str();
   cmd->add_option("--method", o.method,
                   "grid: label a full grid (then refine or fit); adaptive: label a space-filling "
@@ -483,8 +484,9 @@ int RunEvaluatorProcess(Commands& c) {
       attractor::RunEvaluator(system, basins, o, &std::cerr, &attractor::cli::StopFlag());
   std::cout << attractor::SuccessTable(out.run, out.result);
   std::cout << "evaluated " << out.evaluated << " of " << out.received << " policies (skipped "
-            << out.skipped_versions.size() << ", rejected " << out.rejected
-            << ")\nrun directory: " << o.run_dir << "\n";
+            << out.skipped_versions.size() << ", rejected " << out.rejected << ")\nrun "
+            << out.result.status << (out.result.reason.empty() ? "" : ": " + out.result.reason)
+            << "\nrun directory: " << o.run_dir << "\n";
   if (!out.finished) {
     std::cerr << kProgram << ": interrupted; the run directory holds the evaluations done\n";
     return attractor::cli::kExitInterrupted;

@@ -194,14 +194,14 @@ std::string SwitchPanel(const TempDir& tmp, size_t i, double bound, const std::s
   sgp << "set title "
       << GnuplotQuoted("F = " + Fmt(bound, 0) + ": control " + Fmt(std::max(0.0, c1 - c0)) +
                        " time units")
-      << "\nset xlabel 't'\nset ylabel " << GnuplotQuoted(variable) << "\nset y2label 'action'\nset y2tics\nset ytics "
+      << "\nset xlabel 't'\nset ylabel " << GnuplotQuoted(variable)
+      << "\nset y2label 'action'\nset y2tics\nset ytics "
          "nomirror\n"
       << "set y2range [" << -1.2 * bound << ":" << 1.2 * bound << "]\n"
       << "set object 1 rect from " << c0 << ", graph 0 to " << c1
       << ", graph 1 fc rgb '#ffe0b0' fs solid 0.6 behind\n"
-      << "plot " << GnuplotQuoted(file)
-      << " using 1:2 with lines lw 1.2 lc rgb '#4477aa' title " << GnuplotQuoted(variable) << ", "
-      << GnuplotQuoted(file)
+      << "plot " << GnuplotQuoted(file) << " using 1:2 with lines lw 1.2 lc rgb '#4477aa' title "
+      << GnuplotQuoted(variable) << ", " << GnuplotQuoted(file)
       << " using 1:3 axes x1y2 with steps lw 1 lc rgb '#ee6677' "
       << "title 'action (shaded: control)'\nunset object 1\n";
   return sgp.str();
@@ -246,10 +246,22 @@ int SwitchFigure(const ReportCommand& command, const std::string& gnuplot, const
   return drawn;
 }
 
-// report.md: the stage table and the figures (switch.png if drawn).
-std::string ReportMd(const RunIdentity& id, const std::vector<Stage>& stages, bool switch_drawn) {
+// How the run ended, from its summary.json (": completed", ": failed
+// (reason)"); empty when the file is absent or does not say.
+std::string EndOf(const fs::path& dir) {
+  const fs::path summary = dir / "summary.json";
+  if (!fs::exists(summary)) return "";
+  const RunSummary s = ReadSummary(summary.string());
+  if (s.status.empty()) return "";
+  return ": " + s.status + (s.reason.empty() ? "" : " (" + s.reason + ")");
+}
+
+// report.md: how the run ended (first line), the stage table and the figures
+// (switch.png if drawn).
+std::string ReportMd(const RunIdentity& id, const std::vector<Stage>& stages, bool switch_drawn,
+                     const std::string& end) {
   std::ostringstream md;
-  md << "# " << id.algo << " " << id.from << " -> " << id.to << "\n\n"
+  md << "# " << id.algo << " " << id.from << " -> " << id.to << end << "\n\n"
      << "| bound | success | verified | episodes | episodes to 90% verified | samples | "
         "control time | impulse |\n|---|---|---|---|---|---|---|---|\n";
   for (const auto& s : stages)
@@ -315,8 +327,8 @@ SwitchTrace SimulateSwitch(SystemPtr system, BasinClassifier& basins, const MlpP
     const std::vector<double> now = obs();
     double a = 0.0;
     policy.Act(now, static_cast<int>(now.size()), std::span(&a, 1));
-    const double m = c.impulse_budget ? BudgetMagnitude(*c.impulse_budget - used,
-                                                        *c.impulse_budget, ep.dt, c.slew_limit)
+    const double m = c.impulse_budget ? BudgetMagnitude(*c.impulse_budget - used, *c.impulse_budget,
+                                                        ep.dt, c.slew_limit)
                                       : std::numeric_limits<double>::infinity();
     const double u = ProjectAction(
         ep.bound * a,
@@ -363,7 +375,7 @@ void RunReport(const ReportCommand& command, std::ostream& out) {
   TempDir tmp;
   const std::string curve_png = LearningCurveFigure(gnuplot, tmp, dir, rows, stages, id);
   const int drawn = SwitchFigure(command, gnuplot, tmp, dir, stages, id);
-  WriteFileAtomically((dir / "report.md").string(), ReportMd(id, stages, drawn > 0));
+  WriteFileAtomically((dir / "report.md").string(), ReportMd(id, stages, drawn > 0, EndOf(dir)));
   out << "wrote " << (dir / "report.md").string() << ", " << curve_png
       << (drawn > 0 ? ", " + (dir / "switch.png").string() : std::string()) << "\n";
 }

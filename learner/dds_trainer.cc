@@ -96,6 +96,12 @@ class ChannelSource final : public ExperienceSource {
 
   // dds.json while the run goes ("running": true), at most once per
   // stats_interval seconds, for the dashboard (evaluator/dashboard.h).
+  // dds.json of the run's end (before the final snapshot: a run whose files
+  // cannot be written ends failed). Throws when it cannot be written.
+  void WriteFinalStats() const {
+    if (!options_.stats_path.empty()) WriteFileAtomically(options_.stats_path, DdsJson(stats()));
+  }
+
   void WriteLiveStats() {
     if (options_.stats_path.empty()) return;
     if (last_stats_write_ && Since(*last_stats_write_) < options_.stats_interval) return;
@@ -106,10 +112,13 @@ class ChannelSource final : public ExperienceSource {
   }
 
   // The last snapshot again, flagged final (with the run's final policy if
-  // given): actors exit on it.
-  void PublishFinal(const TrainResult* result) {
+  // given) and how the run ended: actors exit on it, the evaluator writes
+  // that status.
+  void PublishFinal(const TrainResult* result, pb::RunStatus status, const std::string& reason) {
     if (!last_snapshot_) return;
     last_snapshot_->set_final(true);
+    last_snapshot_->set_end_status(status);
+    last_snapshot_->set_end_reason(reason);
     if (result && !result->stages.empty() && !result->curve.empty()) {
       *last_snapshot_->mutable_actor() = result->stages.back().policy;
       last_snapshot_->set_version(Wire(result->curve.back().policy_version));
@@ -118,6 +127,8 @@ class ChannelSource final : public ExperienceSource {
     // The evaluator's end of run: the last episode's snapshot, flagged final.
     pb::PolicySnapshot end = last_episode_snapshot_ ? *last_episode_snapshot_ : *last_snapshot_;
     end.set_final(true);
+    end.set_end_status(status);
+    end.set_end_reason(reason);
     episode_writer_.Publish(end.version(), end);
   }
 
@@ -462,21 +473,29 @@ DdsTrainResult TrainOverChannels(SystemPtr system, std::shared_ptr<BasinClassifi
   ChannelSource source(channels, config, options, ToProto(*system, domain),
                        reward_basins->attractors(), progress, stop, log.get());
   DdsTrainResult out;
-  auto finish = [&](const TrainResult* result) {
-    source.PublishFinal(result);
+  auto finish = [&](const TrainResult* result, pb::RunStatus status, const std::string& reason) {
+    source.PublishFinal(result, status, reason);
     if (channels.after_final) channels.after_final();
   };
   try {
     out.train = Train(system, reward_basins, truth, config, source, progress, stop);
+    out.stats = source.stats();
+    source.WriteFinalStats();
   } catch (const SupersededError&) {
     throw;  // the run is the other learner's: no final snapshot
+  } catch (const std::exception& e) {
+    finish(nullptr, pb::RUN_STATUS_FAILED, e.what());
+    throw;
   } catch (...) {
-    finish(nullptr);
+    finish(nullptr, pb::RUN_STATUS_FAILED, "the learner failed");
     throw;
   }
-  out.stats = source.stats();
   source.FinalStatsLine();
-  finish(&out.train);
+  if (out.train.stopped) {
+    finish(&out.train, pb::RUN_STATUS_INTERRUPTED, "the learner was stopped by a signal");
+  } else {
+    finish(&out.train, pb::RUN_STATUS_COMPLETED, "");
+  }
   return out;
 }
 

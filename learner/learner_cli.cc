@@ -10,7 +10,6 @@
 #include <CLI/CLI.hpp>
 
 #include "common/atomic_file.h"
-#include "common/format.h"
 #include "common/basins/build.h"
 #include "common/basins/reward_basins.h"
 #include "common/cli/noise_flags.h"
@@ -18,6 +17,7 @@
 #include "common/cli/system_flags.h"
 #include "common/dds/cli_flags.h"
 #include "common/errors.h"
+#include "common/format.h"
 #include "common/proto_convert.h"
 #include "common/systems.h"
 #include "learner/checkpoint.h"
@@ -162,8 +162,7 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
   app.add_option("--t1", config.episode.t1,
                  "episode Phase 1 base duration (uncontrolled settling; finite >= 0)")
       ->capture_default_str();
-  app.add_option("--t2", config.episode.t2,
-                 "episode Phase 2 (control) time limit (finite > 0)")
+  app.add_option("--t2", config.episode.t2, "episode Phase 2 (control) time limit (finite > 0)")
       ->capture_default_str();
   app.add_option("--seed", config.seed, "random seed (networks, episodes, noise)")
       ->check(cli::kNonNegative)
@@ -339,7 +338,6 @@ int RunDistributed(LearnerCommand& c, attractor::SystemPtr system,
             << c.dds.participant.domain_id << "\n";
   auto out = learner::TrainOverDds(system, reward, *basins.truth, config, c.dds, &std::cerr,
                                    &cli::StopFlag());
-  WriteFileAtomically(RunFile(c.run_dir, "dds.json"), DdsJson(out.stats));
   std::cout << learner::LearnerTable(config, out) << "run directory: " << c.run_dir << "\n";
   if (out.train.stopped) {
     std::cerr << kProgram << ": interrupted; checkpoint.pb holds the run so far (--resume)\n";

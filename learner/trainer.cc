@@ -383,9 +383,9 @@ RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {
        c.cem.elite_fraction != paper.elite_fraction || c.cem.target != paper.target ||
        c.cem.elite != paper.elite || c.cem.rho != paper.rho || c.cem.adam != paper.adam ||
        c.cem.no_success != paper.no_success || c.cem.start != paper.start))
-    r.cem = RunConfig::Cem{c.cem.elite_fraction, c.cem.archive_episodes, c.cem.target,
-                           c.cem.elite,          c.cem.rho,              c.cem.adam,
-                           c.cem.no_success,     c.cem.start};
+    r.cem = RunConfig::Cem{
+        c.cem.elite_fraction, c.cem.archive_episodes, c.cem.target, c.cem.elite, c.cem.rho,
+        c.cem.adam,           c.cem.no_success,       c.cem.start};
   r.system_name = system_name;
   r.constraints = c.episode.constraints;
   return r;
@@ -420,7 +420,10 @@ void WriteRun(const std::string& dir, const TrainerConfig& c, const std::string&
   }
   const RunConfig run = RunConfigOf(c, system_name);
   WriteFileAtomically(RunFile(dir, "config.toml"), ConfigTomlText(run));
-  WriteResults(dir, run, r);
+  RunResult ended = r;
+  ended.status = r.stopped ? RunResult::kInterrupted : RunResult::kCompleted;
+  ended.reason = r.stopped ? "stopped by a signal (SIGINT or SIGTERM)" : "";
+  WriteResults(dir, run, ended);
 }
 
 }  // namespace attractor::learner

@@ -1,7 +1,10 @@
 #include "common/cli/run_main.h"
 
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <iostream>
 
@@ -12,18 +15,43 @@ namespace attractor::cli {
 namespace {
 
 std::atomic<bool> g_stop{false};
+std::atomic<int> g_signals{0};
+
+// Async-signal-safe: write(2) of a constant line.
+void SayOnSignal(const char* line) {
+  ssize_t ignored = ::write(STDERR_FILENO, line, std::strlen(line));
+  (void)ignored;
+}
 
 extern "C" void OnStopSignal(int) {
-  if (g_stop.exchange(true)) std::_Exit(kExitInterrupted);
+  const int n = g_signals.fetch_add(1) + 1;
+  g_stop.store(true);
+  if (n == 1) {
+    ::alarm(kShutdownSeconds);  // a shutdown that hangs still ends
+  } else if (n == 2) {
+    SayOnSignal("stopping: still saving the run; a third signal exits at once without saving\n");
+  } else {
+    std::_Exit(kExitInterrupted);
+  }
+}
+
+extern "C" void OnShutdownTimeout(int) {
+  SayOnSignal("stopping: saving took over the shutdown limit; exiting without finishing\n");
+  std::_Exit(kExitInterrupted);
 }
 
 }  // namespace
 
 const std::atomic<bool>& StopFlag() { return g_stop; }
 
-void ClearStopFlag() { g_stop = false; }
+void ClearStopFlag() {
+  ::alarm(0);
+  g_signals = 0;
+  g_stop = false;
+}
 
 void InstallStopHandlers() {
+  std::signal(SIGALRM, OnShutdownTimeout);
   std::signal(SIGINT, OnStopSignal);
   std::signal(SIGTERM, OnStopSignal);
 }

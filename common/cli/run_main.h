@@ -6,8 +6,12 @@
 //   130  interrupted (SIGINT or SIGTERM)
 //
 // InstallStopHandlers() makes SIGINT and SIGTERM set StopFlag(): long work
-// checks it and ends cleanly (saving what it has); a second signal exits 130
-// at once (files are written atomically, so none is left torn).
+// checks it and ends cleanly, saving what it has. A second signal (a
+// terminal's Ctrl-C reaches every process of the group, then deploy/train
+// stops its children) does not cut the saving short: it only says so. A
+// third exits 130 at once, and so does a shutdown still running
+// kShutdownSeconds after the first signal (SIGALRM). Files are written
+// atomically, so none is left torn either way.
 #pragma once
 
 #include <atomic>
@@ -19,13 +23,16 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;
 inline constexpr int kExitBadInput = 2;
 inline constexpr int kExitInterrupted = 130;
+// The longest a stop may take to save before the process exits anyway: well
+// beyond the writes of a run (a checkpoint, the policies, the reports).
+inline constexpr unsigned kShutdownSeconds = 60;
 
 // Set once a stop signal arrived (process-wide).
 const std::atomic<bool>& StopFlag();
-// Clears it: a process that runs several commands in turn (the Python
-// module) starts each one unstopped.
+// Clears it, the signal count and the shutdown alarm: a process that runs
+// several commands in turn (the Python module) starts each one unstopped.
 void ClearStopFlag();
-// Installs the handlers of SIGINT and SIGTERM; call where stopping cleanly
+// Installs the handlers of SIGINT, SIGTERM (and SIGALRM); call where stopping cleanly
 // begins to make sense (before it, a signal ends the process as usual).
 void InstallStopHandlers();
 

@@ -405,6 +405,8 @@ std::string SummaryJson(const RunConfig& c, const RunResult& r) {
                    {"wall_seconds", r.wall_seconds},
                    {"rejected", r.rejected},
                    {"refused_updates", r.refused_updates},
+                   {"status", r.status},
+                   {"reason", r.reason},
                    {"stages", stages}};
   return Dump(js);
 }

@@ -128,6 +128,14 @@ struct RunResult {
   double wall_seconds = 0.0;
   int64_t rejected = 0;  // malformed trajectories or transitions
   int64_t refused_updates = 0;
+  // How the run ended (summary.json "status", "reason"): kCompleted,
+  // kInterrupted (a signal stopped it) or kFailed, with the reason when not
+  // completed.
+  std::string status;
+  std::string reason;
+  static constexpr char kCompleted[] = "completed";
+  static constexpr char kInterrupted[] = "interrupted";
+  static constexpr char kFailed[] = "failed";
 };
 
 // The columns: stage, bound, episode, global_episode, env_steps,

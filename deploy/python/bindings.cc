@@ -328,17 +328,20 @@ py::tuple RunLearner(const std::vector<std::string>& args) {
     py::gil_scoped_release release;
     std::lock_guard lock(mutex);
     struct sigaction old_int {
-    }, old_term{};
+    }, old_term{}, old_alarm{};
     sigaction(SIGINT, nullptr, &old_int);
     sigaction(SIGTERM, nullptr, &old_term);
+    sigaction(SIGALRM, nullptr, &old_alarm);
     cli::ClearStopFlag();
     std::streambuf* cout_buf = std::cout.rdbuf(out.rdbuf());
     std::streambuf* cerr_buf = std::cerr.rdbuf(&err);
     status = learner::RunLearnerCommandLine(static_cast<int>(argv.size()), argv.data());
     std::cout.rdbuf(cout_buf);
     std::cerr.rdbuf(cerr_buf);
+    cli::ClearStopFlag();  // no shutdown alarm left armed in Python
     sigaction(SIGINT, &old_int, nullptr);
     sigaction(SIGTERM, &old_term, nullptr);
+    sigaction(SIGALRM, &old_alarm, nullptr);
   }
   return py::make_tuple(status, out.str(), err.last_line());
 }

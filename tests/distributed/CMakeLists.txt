@@ -18,3 +18,11 @@ add_test(NAME distributed.reproduce_reduced
                  ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
 set_tests_properties(distributed.reproduce_reduced PROPERTIES FIXTURES_REQUIRED basin_model
                      TIMEOUT 320)
+
+# Ctrl-C on deploy/train: SIGINT to its whole process group mid-run; the run
+# directory keeps an interrupted run whose files agree.
+add_test(NAME distributed.train_interrupted
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/train_interrupt_test.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
+set_tests_properties(distributed.train_interrupted PROPERTIES FIXTURES_REQUIRED basin_model
+                     TIMEOUT 200)

@@ -2,7 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <csignal>
+#include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "common/errors.h"
@@ -38,17 +42,49 @@ TEST(RunMain, FirstSignalSetsTheStopFlag) {
   InstallStopHandlers();
   std::raise(SIGINT);
   EXPECT_TRUE(StopFlag().load());
+  ClearStopFlag();  // and its shutdown alarm
 }
 
-// A second one exits at once with 130.
-TEST(RunMainDeathTest, SecondSignalExits130) {
+// A stop signal sets the flag; a second one only says the run is still being
+// saved (a terminal's Ctrl-C and then deploy/train's SIGTERM must not cut the
+// writes short); a third exits 130 at once; so does the shutdown alarm.
+TEST(RunMainDeathTest, SecondSignalKeepsSavingThirdExits) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
   EXPECT_EXIT(
       {
         InstallStopHandlers();
-        std::raise(SIGTERM);
-        std::raise(SIGTERM);
+        std::raise(SIGINT);
+        if (!StopFlag().load()) std::_Exit(3);
+        std::raise(SIGTERM);  // still here: saving goes on
+        std::fprintf(stderr, "saved\n");
+        std::raise(SIGINT);
+        std::_Exit(4);  // not reached
       },
-      ::testing::ExitedWithCode(130), "");
+      ::testing::ExitedWithCode(kExitInterrupted),
+      "still saving the run; a third signal exits at once(.|\n)*saved");
+  EXPECT_EXIT(
+      {
+        InstallStopHandlers();
+        std::raise(SIGINT);
+        std::raise(SIGALRM);  // what kShutdownSeconds later brings
+        std::_Exit(4);
+      },
+      ::testing::ExitedWithCode(kExitInterrupted), "saving took over the shutdown limit");
+}
+
+TEST(RunMain, ClearStopFlagStartsAfresh) {
+  InstallStopHandlers();
+  std::raise(SIGINT);
+  EXPECT_TRUE(StopFlag().load());
+  ClearStopFlag();
+  EXPECT_FALSE(StopFlag().load());
+  EXPECT_EQ(::alarm(0), 0u);  // no shutdown alarm left armed
+  std::raise(SIGINT);         // a first signal again: the process lives on
+  EXPECT_TRUE(StopFlag().load());
+  ClearStopFlag();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  std::signal(SIGALRM, SIG_DFL);
 }
 
 }  // namespace
