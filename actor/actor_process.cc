@@ -20,7 +20,7 @@ bool SameEpisode(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b) {
   return a.bound() == b.bound() && a.dt() == b.dt() && a.t1() == b.t1() && a.t2() == b.t2() &&
          a.success_reward() == b.success_reward() && a.from_attractor() == b.from_attractor() &&
          a.to_attractor() == b.to_attractor() && a.reward() == b.reward() &&
-         SameConstraints(a, b);
+         SameConstraints(a, b) && SameRandomization(a, b);
 }
 
 class Actor {
@@ -129,6 +129,7 @@ class Actor {
     if (new_stage) {
       const AttractorSet& attractors = basins_.classifier->attractors();
       EpisodeConfig ep = FromProto(s.episode(), attractors, domain);
+      ep.randomization.labeler = basins_.labeler;  // the ground truth the learner checks with
       Validate(ep, *system_, attractors);
       RolloutConfig rc;
       rc.envs = options_.envs;

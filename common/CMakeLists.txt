@@ -11,6 +11,7 @@ add_library(attractor_common STATIC
   integrator.cc
   labeler.cc
   proto_convert.cc
+  randomization.cc
   system_file.cc
   systems.cc
 )

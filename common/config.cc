@@ -135,8 +135,8 @@ SystemConfig LoadConfigFile(const std::string& path) {
   // Only the known sections: a misspelt one would otherwise be ignored. A
   // run's config.toml (common/run/run_dir.h) also holds [run], [noise], [cem]
   // and [constraints]: read elsewhere, ignored here.
-  const std::vector<std::string> known = {"system", "integrator", "domain", "run",
-                                          "noise",  "cem",        "constraints"};
+  const std::vector<std::string> known = {"system", "integrator", "domain",      "run",
+                                          "noise",  "cem",        "constraints", "randomize"};
   if (root.empty())
     throw InputError("config file '" + path + "' is empty (expected [system], [integrator] or "
                      "[domain])");
@@ -146,7 +146,7 @@ SystemConfig LoadConfigFile(const std::string& path) {
     const std::string near = ClosestName(k, known);
     throw InputError(Where(path, node) + "unknown section [" + k + "]" +
                      (near.empty() ? " (known: [system], [integrator], [domain], and a run's "
-                                     "[run], [noise], [cem], [constraints])"
+                                     "[run], [noise], [cem], [constraints], [randomize])"
                                    : " (did you mean [" + near + "]?)"));
   }
   if (const toml::table* system = Section(path, root, "system")) {

@@ -42,6 +42,14 @@ void Validate(const EpisodeConfig& c, const DynamicalSystem& system,
   }
   Validate(c.constraints, system);
   Validate(c.perturbation);
+  for (const ParamRange& r : c.randomization.ranges) {
+    bool known = false;
+    for (const Param& p : system.Params()) known = known || p.name == r.name;
+    if (!known) throw InputError("episode randomize: unknown parameter '" + r.name + "'");
+    if (!std::isfinite(r.lo) || !std::isfinite(r.hi) || r.lo > r.hi)
+      throw InputError("episode randomize " + r.name + ": needs finite LO <= HI");
+  }
+  if (c.randomization.Any()) Validate(c.randomization.labeler);
 }
 
 int MaxControlSteps(const EpisodeConfig& c) {
@@ -86,6 +94,53 @@ EnvBatch::EnvBatch(SystemPtr system, std::shared_ptr<BasinClassifier> basins,
   }
   delay_line_.assign(static_cast<size_t>(n_) * p.action_delay, 0.0);
   delay_head_.assign(n_, 0);
+  if (randomized()) {
+    drawn_.resize(n_);
+    env_integrator_.resize(n_);
+  }
+}
+
+const std::vector<Param>& EnvBatch::drawn_params(int i) const {
+  static const std::vector<Param> kNone;
+  return randomized() ? drawn_.at(i).params : kNone;
+}
+
+const DynamicalSystem& EnvBatch::SystemOf(int e) const {
+  return randomized() && drawn_[e].system ? *drawn_[e].system : *system_;
+}
+
+void EnvBatch::AdvanceEnvs(std::span<const int> envs, std::span<double> x,
+                           std::span<const double> phase, std::span<const double> u,
+                           std::span<const double> durations, double duration) {
+  if (!randomized()) {
+    if (durations.empty())
+      integrator_.Advance(x, phase, u, duration);
+    else
+      integrator_.Advance(x, phase, u, durations);
+    return;
+  }
+  const size_t d = static_cast<size_t>(dim_);
+  for (size_t k = 0; k < envs.size(); ++k) {
+    BatchIntegrator& in = *env_integrator_[envs[k]];
+    if (durations.empty())
+      in.Advance(x.subspan(k * d, d), phase.subspan(k, 1), u.subspan(k, 1), duration);
+    else
+      in.Advance(x.subspan(k * d, d), phase.subspan(k, 1), u.subspan(k, 1),
+                 durations.subspan(k, 1));
+  }
+}
+
+void EnvBatch::ClassifyEnvs(std::span<const int> envs, std::span<const double> next,
+                            std::span<int> labels) {
+  if (!randomized()) return basins_->Classify(next, labels);
+  const size_t od = static_cast<size_t>(od_);
+  for (size_t k = 0; k < envs.size(); ++k)
+    drawn_[envs[k]].truth->Classify(next.subspan(k * od, od), labels.subspan(k, 1));
+}
+
+void EnvBatch::Draw(int e, uint64_t seed) {
+  drawn_[e] = MakeDrawnSystem(system_, basins_->attractors(), config_.randomization, seed);
+  env_integrator_[e] = std::make_unique<BatchIntegrator>(drawn_[e].system, integrator_.options());
 }
 
 void EnvBatch::StartPerturbation(int e, uint64_t seed) {
@@ -114,6 +169,8 @@ void EnvBatch::Reset(std::span<const int> envs, std::span<const uint64_t> seeds)
   if (envs.size() != seeds.size()) throw std::invalid_argument("EnvBatch::Reset: sizes differ");
   for (int e : envs)
     if (e < 0 || e >= n_) throw std::invalid_argument("EnvBatch::Reset: env out of range");
+  if (randomized())
+    for (size_t k = 0; k < envs.size(); ++k) Draw(envs[k], seeds[k]);
   SampleInitialStates(envs, seeds);
   for (size_t k = 0; k < envs.size(); ++k) StartPerturbation(envs[k], seeds[k]);
   RunPhase1(envs);
@@ -128,6 +185,7 @@ void EnvBatch::ResetFrom(int env, std::span<const double> s0, double phase1_dura
   std::copy(s0.begin(), s0.end(), &s0_[env * od_]);
   t1_[env] = phase1_duration;
   StartPerturbation(env, 0x7265706c6179ULL + static_cast<uint64_t>(env));  // "replay"
+  if (randomized()) Draw(env, 0x7265706c6179ULL + static_cast<uint64_t>(env));
   const int e[1] = {env};
   RunPhase1(e);
 }
@@ -136,12 +194,11 @@ void EnvBatch::ResetFrom(int env, std::span<const double> s0, double phase1_dura
 // own stream, and all proposals are classified together.
 void EnvBatch::SampleInitialStates(std::span<const int> envs, std::span<const uint64_t> seeds) {
   const int od = od_;
-  const double jitter = system_->SamplingPeriod();
   std::vector<Rng> rngs;
   rngs.reserve(envs.size());
   for (size_t k = 0; k < envs.size(); ++k) {
     rngs.emplace_back(seeds[k]);
-    t1_[envs[k]] = config_.t1 + rngs.back().Uniform(0.0, jitter);
+    t1_[envs[k]] = config_.t1 + rngs.back().Uniform(0.0, SystemOf(envs[k]).SamplingPeriod());
   }
   if (!config_.fixed_start.empty()) {
     for (int e : envs) std::copy_n(config_.fixed_start.data(), od, &s0_[e * od]);
@@ -157,8 +214,9 @@ void EnvBatch::SampleInitialStates(std::span<const int> envs, std::span<const ui
     std::vector<double> prop(pending.size() * od);
     for (size_t p = 0; p < pending.size(); ++p)
       for (int j = 0; j < od; ++j) prop[p * od + j] = rngs[pending[p]].Uniform(domain_[j].lo, domain_[j].hi);
-    std::vector<int> labels(pending.size());
-    basins_->Classify(prop, labels);
+    std::vector<int> labels(pending.size()), who(pending.size());
+    for (size_t p = 0; p < pending.size(); ++p) who[p] = envs[pending[p]];
+    ClassifyEnvs(who, prop, labels);
     std::vector<size_t> still;
     for (size_t p = 0; p < pending.size(); ++p) {
       if (labels[p] == config_.from)
@@ -180,12 +238,12 @@ void EnvBatch::RunPhase1(std::span<const int> envs) {
     phase[k] = ObsPhase(*system_, &s0_[e * od]);
     d[k] = t1_[e];
   }
-  integrator_.Advance(x, phase, u, d);
-  const double omega = system_->ForcingFrequency();
+  AdvanceEnvs(envs, x, phase, u, d);
   for (size_t k = 0; k < m; ++k) {
     const int e = envs[k];
     std::copy_n(&x[k * dim_], dim_, &obs_[e * od]);
-    if (od > dim_) obs_[e * od + dim_] = AdvancePhase(phase[k], omega, d[k]);
+    if (od > dim_)
+      obs_[e * od + dim_] = AdvancePhase(phase[k], SystemOf(e).ForcingFrequency(), d[k]);
     reward_[e] = action_[e] = return_[e] = impulse_[e] = 0.0;
     done_[e] = reached_[e] = violated_[e] = 0;
     steps_[e] = 0;
@@ -224,18 +282,19 @@ void EnvBatch::Step(std::span<const double> actions) {
   if (p.actuator_gain != 1.0) {
     std::vector<double> plant(u);
     for (double& v : plant) v *= p.actuator_gain;
-    integrator_.Advance(x, phase, plant, config_.dt);
+    AdvanceEnvs(active, x, phase, plant, {}, config_.dt);
   } else {
-    integrator_.Advance(x, phase, u, config_.dt);
+    AdvanceEnvs(active, x, phase, u, {}, config_.dt);
   }
-  const double omega = system_->ForcingFrequency();
   std::vector<double> next(m * od);
   for (size_t k = 0; k < m; ++k) {
     std::copy_n(&x[k * dim_], dim_, &next[k * od]);
-    if (od > dim_) next[k * od + dim_] = AdvancePhase(phase[k], omega, config_.dt);
+    if (od > dim_)
+      next[k * od + dim_] =
+          AdvancePhase(phase[k], SystemOf(active[k]).ForcingFrequency(), config_.dt);
   }
   std::vector<int> labels(m);
-  basins_->Classify(next, labels);
+  ClassifyEnvs(active, next, labels);
   for (size_t k = 0; k < m; ++k) {
     const int e = active[k];
     std::copy_n(&next[k * od], od, &obs_[e * od]);

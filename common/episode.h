@@ -28,6 +28,7 @@
 #include "common/basins/basin_classifier.h"
 #include "common/constraints.h"
 #include "common/integrator.h"
+#include "common/randomization.h"
 #include "common/rng.h"
 
 namespace attractor {
@@ -80,6 +81,15 @@ struct EpisodeConfig {
   Constraints constraints;
   // Sensor and actuator mismatch; none by default.
   Perturbation perturbation;
+  // Domain randomization (common/randomization.h); none by default. Each
+  // episode draws its parameters from its seed and runs on that system: s0
+  // is sampled in the drawn system's basin and the reward and the episode's
+  // end use the drawn system's ground truth (the basin classifier given to
+  // EnvBatch is then only the source of the attractors). The ranges travel
+  // to actors in the episode's protobuf; the labeler settings are the
+  // loaded basin model's. Evaluation (common/rollout/evaluation.h) ignores
+  // it: policies are evaluated on the nominal system.
+  Randomization randomization;
 };
 
 // Throws InputError naming the offending field (constraints: the flag).
@@ -139,6 +149,9 @@ class EnvBatch {
   }
   double phase1_duration(int i) const { return t1_[i]; }
   const BatchIntegrator& integrator() const { return integrator_; }
+  // Randomized episodes: the parameters env i's episode drew (empty
+  // otherwise).
+  const std::vector<Param>& drawn_params(int i) const;
 
  private:
   void RunPhase1(std::span<const int> envs);
@@ -149,6 +162,20 @@ class EnvBatch {
   // seed, empty delay line) and the noisy observation of env e now.
   void StartPerturbation(int e, uint64_t seed);
   void ObserveWithNoise(int e);
+  bool randomized() const { return config_.randomization.Any(); }
+  // Draws env e's system for an episode with this seed.
+  void Draw(int e, uint64_t seed);
+  // The system env e runs on (its drawn one when randomized) and its omega.
+  const DynamicalSystem& SystemOf(int e) const;
+  // Advances env e's states (randomized: one env per call, its own
+  // integrator; else the whole list in one batch).
+  // A duration per state, or (durations empty) `duration` for all.
+  void AdvanceEnvs(std::span<const int> envs, std::span<double> x, std::span<const double> phase,
+                   std::span<const double> u, std::span<const double> durations,
+                   double duration = 0.0);
+  // Labels of the states next (one per env of envs): the drawn systems'
+  // ground truth when randomized, else the batch's classifier.
+  void ClassifyEnvs(std::span<const int> envs, std::span<const double> next, std::span<int> labels);
 
   SystemPtr system_;
   std::shared_ptr<BasinClassifier> basins_;
@@ -167,6 +194,10 @@ class EnvBatch {
   std::vector<double> noisy_obs_;
   std::vector<double> delay_line_;
   std::vector<int> delay_head_;
+  // Randomization: each env's drawn system (its ground truth) and
+  // integrator, for the episode it runs.
+  std::vector<DrawnSystem> drawn_;
+  std::vector<std::unique_ptr<BatchIntegrator>> env_integrator_;
 };
 
 // One environment: the batch of size 1.

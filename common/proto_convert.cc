@@ -93,6 +93,12 @@ pb::EpisodeConfig ToProto(const EpisodeConfig& c, const AttractorSet& attractors
     q->set_time(b.time);
     q->set_bound(b.bound);
   }
+  for (const ParamRange& r : c.randomization.ranges) {
+    auto* q = e.add_randomize();
+    q->set_name(r.name);
+    q->set_lo(r.lo);
+    q->set_hi(r.hi);
+  }
   return e;
 }
 
@@ -109,6 +115,7 @@ EpisodeConfig FromProto(const pb::EpisodeConfig& e, const AttractorSet& attracto
   c.reward = e.reward();
   c.domain = domain;
   c.constraints = ConstraintsFromProto(e);
+  c.randomization.ranges = RangesFromProto(e);
   if (c.from < 0 || c.to < 0)
     throw InputError("episode for attractors " + e.from_attractor() + "->" + e.to_attractor() +
                      " unknown to this basin model (known: " + attractors.Names() + ")");
@@ -123,6 +130,16 @@ Constraints ConstraintsFromProto(const pb::EpisodeConfig& e) {
   if (e.has_limit_penalty()) k.limit_penalty = e.limit_penalty();
   for (const auto& b : e.bound_schedule()) k.bound_schedule.push_back({b.time(), b.bound()});
   return k;
+}
+
+std::vector<ParamRange> RangesFromProto(const pb::EpisodeConfig& e) {
+  std::vector<ParamRange> out;
+  for (const auto& r : e.randomize()) out.push_back({r.name(), r.lo(), r.hi()});
+  return out;
+}
+
+bool SameRandomization(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b) {
+  return RangesFromProto(a) == RangesFromProto(b);
 }
 
 bool SameConstraints(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b) {
@@ -153,6 +170,11 @@ void TrajectoryRecorder::Begin(const EnvBatch& envs, int i, uint64_t seed) {
   t_.set_seed(seed);
   for (double v : envs.initial_state(i)) t_.add_initial_state(v);
   t_.set_phase1_duration(envs.phase1_duration(i));
+  for (const Param& p : envs.drawn_params(i)) {
+    auto* q = t_.add_drawn_params();
+    q->set_name(p.name);
+    q->set_value(p.value);
+  }
 }
 
 void TrajectoryRecorder::Add(std::span<const double> observation, const EnvBatch& envs, int i,

@@ -35,6 +35,10 @@ EpisodeConfig FromProto(const pb::EpisodeConfig& episode, const AttractorSet& at
 
 // The constraints of an episode config (unchecked: Validate(Constraints)).
 Constraints ConstraintsFromProto(const pb::EpisodeConfig& episode);
+// The randomized parameter ranges of an episode config (unchecked).
+std::vector<ParamRange> RangesFromProto(const pb::EpisodeConfig& e);
+// Whether two episode configs randomize the same ranges.
+bool SameRandomization(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b);
 // Whether two episode configs carry the same constraints (the actor's and
 // the learner's test for "same stage" beyond bound, direction and reward).
 bool SameConstraints(const pb::EpisodeConfig& a, const pb::EpisodeConfig& b);

@@ -6,6 +6,8 @@
 
 #include "common/constraints.h"
 #include "common/errors.h"
+#include "common/proto_convert.h"
+#include "common/randomization.h"
 
 namespace attractor::learner {
 
@@ -66,7 +68,8 @@ std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim) {
   return "";
 }
 
-std::string CheckRewards(const pb::Trajectory& t, BasinClassifier& reward_classifier, int target) {
+std::string CheckRewards(const pb::Trajectory& t, BasinClassifier& reward_classifier, int target,
+                         const NominalSystem* nominal) {
   const auto& e = t.episode();
   const double penalty = e.has_limit_penalty() ? e.limit_penalty() : Constraints{}.limit_penalty;
   auto same = [](double got, double want) {
@@ -85,7 +88,33 @@ std::string CheckRewards(const pb::Trajectory& t, BasinClassifier& reward_classi
     total += s.reward();
   }
   if (!same(t.total_reward(), total)) return "return is not the sum of the rewards";
-  if (t.reached_target()) {
+  const std::vector<ParamRange> ranges = RangesFromProto(e);
+  if (ranges.empty() && t.drawn_params_size() > 0) return "drawn parameters without randomization";
+  std::vector<Param> drawn;
+  if (!ranges.empty()) {
+    if (!nominal) return "randomized trajectory, this learner does not randomize";
+    drawn = DrawParams(ranges, t.seed());
+    bool same = t.drawn_params_size() == static_cast<int>(drawn.size());
+    for (int i = 0; same && i < t.drawn_params_size(); ++i)
+      same =
+          t.drawn_params(i).name() == drawn[i].name && t.drawn_params(i).value() == drawn[i].value;
+    if (!same) return "drawn parameters are not the draw of its seed";
+  }
+  if (t.reached_target() && !ranges.empty()) {
+    if (target == kUndecided) return "unknown target attractor '" + e.to_attractor() + "'";
+    int label = kUndecided;
+    try {
+      const DrawnSystem d =
+          MakeDrawnSystem(nominal->system, nominal->attractors, nominal->labeler, drawn);
+      d.truth->Classify(
+          std::span<const double>(t.final_observation().data(), t.final_observation_size()),
+          std::span<int>(&label, 1));
+    } catch (const std::exception& x) {
+      return std::string("drawn system: ") + x.what();
+    }
+    if (label != target)
+      return "claims the target basin, the drawn system's ground truth disagrees";
+  } else if (t.reached_target()) {
     if (target == kUndecided) return "unknown target attractor '" + e.to_attractor() + "'";
     int label = kUndecided;
     reward_classifier.Classify(

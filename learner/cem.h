@@ -17,6 +17,7 @@
 
 #include "attractor.pb.h"
 #include "common/basins/basin_classifier.h"
+#include "common/labeler.h"
 #include "common/policy/mlp.h"
 #include "common/policy/mlp_policy.h"
 #include "common/rng.h"
@@ -91,8 +92,20 @@ std::string CheckTrajectory(const pb::Trajectory& t, int obs_dim);
 // reached the target must end in it by reward_classifier (the learner's
 // own), target the index of the episode's to_attractor in its attractors
 // (kUndecided: the name is unknown, rejected). Tolerance: 1e-9 relative.
+// A randomized trajectory (its episode has ranges, common/randomization.h)
+// is checked against its drawn system instead: its drawn_params must be the
+// draw of its seed (exactly), and a claimed target must be the drawn
+// system's ground truth (nominal: the learner's nominal system, attractors
+// and labeler settings; null: randomized trajectories are rejected). A
+// trajectory with drawn parameters but no ranges is rejected.
 // REQUIRES: CheckTrajectory(t, ...) is "".
-std::string CheckRewards(const pb::Trajectory& t, BasinClassifier& reward_classifier, int target);
+struct NominalSystem {
+  SystemPtr system;
+  AttractorSet attractors;
+  LabelerOptions labeler;
+};
+std::string CheckRewards(const pb::Trajectory& t, BasinClassifier& reward_classifier, int target,
+                         const NominalSystem* nominal = nullptr);
 // The fit target of a step under a bound: for target "unclipped" the step's
 // unclipped_action / F if it has one, else (and for "clipped" / "action")
 // a / F.

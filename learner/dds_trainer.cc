@@ -151,12 +151,13 @@ class ChannelSource final : public ExperienceSource {
   // cannot be learned from, or with rewards their own episode does not pay
   // (by the learner's reward classifier: the hook runs on the thread that
   // pops, the learner's), are rejected (and counted) by the reader.
-  static dds::ReaderOptions ReaderOptionsFor(const pb::SystemSpec& system, int obs_dim,
-                                             std::shared_ptr<BasinClassifier> reward) {
+  static dds::ReaderOptions ReaderOptionsFor(
+      const pb::SystemSpec& system, int obs_dim, std::shared_ptr<BasinClassifier> reward,
+      std::shared_ptr<const NominalSystem> nominal = nullptr) {
     dds::ReaderOptions o;
-    o.validate = [system, obs_dim, reward](const dds::Envelope&,
-                                           const google::protobuf::Message& body,
-                                           std::string* why) {
+    o.validate = [system, obs_dim, reward, nominal](const dds::Envelope&,
+                                                    const google::protobuf::Message& body,
+                                                    std::string* why) {
       const auto& t = static_cast<const pb::Trajectory&>(body);
       try {
         CheckSameSystem(system, t.system());
@@ -166,7 +167,8 @@ class ChannelSource final : public ExperienceSource {
       }
       std::string bad = CheckTrajectory(t, obs_dim);
       if (bad.empty())
-        bad = CheckRewards(t, *reward, reward->attractors().Find(t.episode().to_attractor()));
+        bad = CheckRewards(t, *reward, reward->attractors().Find(t.episode().to_attractor()),
+                           nominal.get());
       if (!bad.empty() && why) *why = "trajectory: " + bad;
       return bad.empty();
     };
@@ -270,7 +272,8 @@ class ChannelSource final : public ExperienceSource {
     return t.episode().bound() == episode_.bound() &&
            t.episode().from_attractor() == episode_.from_attractor() &&
            t.episode().to_attractor() == episode_.to_attractor() &&
-           t.episode().reward() == episode_.reward() && SameConstraints(t.episode(), episode_);
+           t.episode().reward() == episode_.reward() && SameConstraints(t.episode(), episode_) &&
+           SameRandomization(t.episode(), episode_);
   }
 
   long CemEpisode(CemLearner& cem) {
@@ -473,7 +476,10 @@ DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> r
   DdsOutbox<pb::EvalReport> reports(participant, pb::PAYLOAD_KIND_EVAL_REPORT);
   DdsInbox<pb::Trajectory> trajectories(
       participant, pb::PAYLOAD_KIND_TRAJECTORY,
-      ChannelSource::ReaderOptionsFor(ToProto(*system, domain), system->ObsDim(), reward_basins));
+      ChannelSource::ReaderOptionsFor(
+          ToProto(*system, domain), system->ObsDim(), reward_basins,
+          std::make_shared<const NominalSystem>(NominalSystem{
+              system, reward_basins->attractors(), config.episode.randomization.labeler})));
   DdsInbox<pb::PolicySnapshot> other_learners(participant, pb::PAYLOAD_KIND_POLICY);
   const SteadyClock clock;
   const LearnerChannels channels{

@@ -76,6 +76,8 @@ struct LearnerCommand {
   // The constraints' text flags (common/constraints.h), parsed in Resolve.
   std::vector<std::string> state_limits;
   std::string bound_schedule;
+  // --randomize items (common/randomization.h), parsed in Resolve.
+  std::vector<std::string> randomize;
 };
 
 // The episode constraints (common/constraints.h): the actors and the
@@ -103,6 +105,14 @@ void AddConstraintFlags(CLI::App& app, LearnerCommand& command) {
                  "T1:F1,T2:F2,...: the bound F1 from control time T1 = 0, F2 from T2, ...; the "
                  "effective bound is min(stage bound, schedule bound)")
       ->type_name("T:F,...");
+  app.add_option(
+         "--randomize", command.randomize,
+         "NAME=LO:HI or NAME=*LO:HI (repeatable): domain randomization, each episode "
+         "draws the system parameter NAME uniformly from [LO, HI] (absolute) or from LO..HI "
+         "times its nominal value (*), from the episode's seed; reward and s0 by the drawn "
+         "system's ground truth; evaluation stays on the nominal system")
+      ->type_name("NAME=LO:HI")
+      ->allow_extra_args(false);
   app.add_flag("--record-trajectories", command.record_trajectories,
                "write every training trajectory (the ones learned from) to "
                "<run dir>/trajectories.pb (length-delimited Trajectory records)");
@@ -272,6 +282,27 @@ void Resolve(LearnerCommand& c, const attractor::DynamicalSystem& system,
     constraints.state_limits.push_back(ParseStateLimit(text));
   if (!c.bound_schedule.empty()) constraints.bound_schedule = ParseBoundSchedule(c.bound_schedule);
   Validate(constraints, system);
+  std::vector<ParamRange>& ranges = c.config.episode.randomization.ranges;
+  for (const std::string& text : c.randomize) ranges.push_back(ParseParamRange(text, system));
+  if (!ranges.empty() && !c.config.episode.reward.empty() && c.config.episode.reward != "model")
+    throw InputError("--randomize: the reward is the drawn system's ground truth; --reward " +
+                     c.config.episode.reward + " does not apply");
+  if (!ranges.empty() && c.config.algo == "cem" && c.config.cem.start != "basin")
+    throw InputError("--randomize needs --cem-start basin (s0 in the drawn system's basin)");
+  for (size_t i = 0; i < ranges.size(); ++i) {
+    for (size_t j = 0; j < i; ++j)
+      if (ranges[j].name == ranges[i].name)
+        throw InputError("--randomize '" + c.randomize[i] + "': '" + ranges[i].name +
+                         "' given twice");
+    for (double v : {ranges[i].lo, ranges[i].hi}) {
+      try {
+        WithParams(system, {{ranges[i].name, v, ""}});
+      } catch (const InputError& e) {
+        throw InputError("--randomize '" + c.randomize[i] + "': the system refuses " +
+                         ranges[i].name + "=" + ShortestNumber(v) + ": " + e.what());
+      }
+    }
+  }
   if (c.run_dir.empty())
     c.run_dir = "runs/" + c.config.algo + "-" + c.config.from + "-" + c.config.to + "-seed" +
                 std::to_string(c.config.seed);
@@ -375,6 +406,10 @@ int attractor::learner::RunLearnerCommandLine(int argc, const char* const* argv)
     RewardBasins basins = PrepareRewardBasins(system_config, command.basin_model);
     learner::Validate(command.config, basins.classifier->attractors());
     if (command.config.episode.reward == "model") command.config.episode.reward.clear();
+    Randomization& randomization = command.config.episode.randomization;
+    randomization.labeler = basins.labeler;
+    if (randomization.Any())  // the attractors persist at every corner of the ranges
+      Validate(randomization.ranges, system, basins.classifier->attractors(), basins.labeler);
     return command.in_process ? RunInProcess(command, system, basins)
                               : RunDistributed(command, system, basins);
   });

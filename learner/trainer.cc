@@ -388,6 +388,7 @@ RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {
                            c.cem.no_success,     c.cem.start};
   r.system_name = system_name;
   r.constraints = c.episode.constraints;
+  r.randomize = c.episode.randomization.ranges;
   return r;
 }
 

@@ -17,7 +17,11 @@ EvalResult Evaluate(const Policy& policy, SystemPtr system,
   rc.envs = config.rollouts;
   rc.noise.kind = "none";
   rc.seed = config.seed;
-  RolloutWorker worker(system, reward_basins, episode, rc, integrator);
+  // Policies are evaluated on the nominal system (DESIGN.md §2): a
+  // randomized training episode's ranges do not apply here.
+  EpisodeConfig nominal = episode;
+  nominal.randomization = {};
+  RolloutWorker worker(system, reward_basins, nominal, rc, integrator);
   const auto trajectories = worker.RunEpisodes(policy, 0);
 
   // Ground truth for the episodes the classifier counted as successes.

@@ -189,6 +189,13 @@ std::string ConfigTomlText(const RunConfig& c) {
     if (c.cem->start != d.start) cfg << "start = " << TomlString(c.cem->start) << "\n";
   }
   if (c.constraints.Any()) cfg << ConstraintsToml(c.constraints);
+  if (!c.randomize.empty()) {
+    cfg << "[randomize]\n# each episode draws these parameters uniformly from LO:HI (absolute)\n"
+        << "ranges = [";
+    for (size_t i = 0; i < c.randomize.size(); ++i)
+      cfg << (i ? ", " : "") << TomlString(FormatParamRange(c.randomize[i]));
+    cfg << "]\n";
+  }
   cfg << "[system]\nname = " << TomlString(c.system_name) << "\n";
   return cfg.str();
 }
@@ -250,6 +257,17 @@ RunConfig ReadRunConfig(const std::string& path) {
   if (run["eval_rollouts"]) c.eval_rollouts = static_cast<int>(integer("eval_rollouts"));
   if (auto name = file["system"]["name"].value<std::string>()) c.system_name = *name;
   c.constraints = ReadConstraints(file, path);
+  if (const auto t = file["randomize"]; t) {
+    const toml::array* a = t["ranges"].as_array();
+    if (!a)
+      throw InputError("'" + path + "': [randomize] ranges is not an array of \"NAME=LO:HI\"");
+    for (const auto& v : *a) {
+      const auto text = v.value<std::string>();
+      if (!text)
+        throw InputError("'" + path + "': [randomize] ranges holds a value that is not a string");
+      c.randomize.push_back(ParseAbsoluteParamRange(*text));
+    }
+  }
   return c;
 }
 

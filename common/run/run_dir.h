@@ -81,6 +81,9 @@ struct RunConfig {
   // The episode constraints (common/constraints.h): a [constraints] table,
   // written only when one is set (a run without keeps its config.toml).
   Constraints constraints;
+  // Domain randomization (common/randomization.h): a [randomize] table with
+  // the absolute ranges, written only when set.
+  std::vector<ParamRange> randomize;
 
   // variant, or "paper" when empty.
   std::string VariantName() const { return variant.empty() ? "paper" : variant; }

@@ -1,6 +1,6 @@
 # Unit tests of the simulation core, a file per source file.
 foreach(name rng duffing integrator attractors labeler episode proto_convert config expression
-             system_file constraints)
+             system_file constraints randomization)
   add_executable(${name}_test ${name}_test.cc)
   target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name}_test PRIVATE attractor_common GTest::gtest_main attractor_warnings)

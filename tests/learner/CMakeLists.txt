@@ -31,7 +31,7 @@ set(learner_cli_cases
   bound_hex bound_tiny bound_huge seed_too_large seed_negative unknown_algo
   unknown_attractor episodes_zero unknown_noise unknown_cem_target cem_ablation_flags model_other_parameters
   model_corrupted run_dir_taken check_run_dir preact_negative preact_config episode_length json_summary report resume_in_process
-  dds_run_dir evaluator_bad_input constraint_flags record_trajectories init_policy help)
+  dds_run_dir evaluator_bad_input constraint_flags randomize_flags record_trajectories init_policy help)
 foreach(case IN LISTS learner_cli_cases)
   add_test(NAME learner.cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/learner_cli_test.sh
@@ -59,4 +59,17 @@ foreach(algo cem ddpg)
                    $<TARGET_FILE:constraint_check> ${algo})
   set_tests_properties(learner.constraints.${algo}
                        PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 300)
+endforeach()
+
+# Domain randomization (issue #17 item 3): a short in-process run with
+# --randomize; randomize_check reads its trajectories.pb.
+add_executable(randomize_check randomize_check.cc)
+target_link_libraries(randomize_check PRIVATE attractor_run attractor_warnings)
+foreach(algo cem ddpg)
+  add_test(NAME learner.randomize.${algo}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/randomize_test.sh
+                   $<TARGET_FILE:attractor-learner> ${CMAKE_CURRENT_BINARY_DIR}/basins.pb
+                   $<TARGET_FILE:randomize_check> ${algo})
+  set_tests_properties(learner.randomize.${algo}
+                       PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 600)
 endforeach()

@@ -5,6 +5,8 @@
 #include <cmath>
 
 #include "common/errors.h"
+#include "common/policy/policy.h"
+#include "common/rollout/rollout.h"
 #include "common/systems.h"
 #include "fakes/fake_classifiers.h"
 
@@ -340,6 +342,66 @@ TEST(Cem, RestartOptimizerForgetsTheMoments) {
   EXPECT_EQ(cem.optimizer().v().squaredNorm(), 0.0f);
   EXPECT_EQ(cem.optimizer().options().lr, 1e-3);
   EXPECT_EQ(cem.policy().params(), params) << "the policy is kept";
+}
+
+}  // namespace
+}  // namespace attractor::learner
+
+namespace attractor::learner {
+namespace {
+
+// Randomized trajectories (common/randomization.h) as an actor sends them:
+// real episodes of Duffing with gamma drawn per episode, a constant push.
+TEST(Cem, RandomizedTrajectoriesAreCheckedAgainstTheirDrawnSystem) {
+  const SystemPtr system = MakeSystem("duffing");
+  NominalSystem nominal{system, DiscoverAttractors(system), LabelerOptions{}};
+  auto never = std::make_shared<testing::FunctionClassifier>(
+      nominal.attractors, [](std::span<const double>) -> int { throw std::logic_error("model"); },
+      3);
+  EpisodeConfig ep;
+  ep.randomization.ranges = {{"gamma", 0.9, 1.1}};
+  RolloutConfig rc;
+  rc.envs = 8;
+  rc.noise.kind = "none";
+  rc.seed = 5;
+  RolloutWorker worker(system, never, ep, rc);
+  const std::vector<pb::Trajectory> ts = worker.RunEpisodes(ConstantPolicy(4.0), 0);
+  int reached = 0;
+  for (const pb::Trajectory& t : ts) {
+    ASSERT_EQ(t.drawn_params_size(), 1);
+    EXPECT_EQ(CheckRewards(t, *never, 1, &nominal), "");  // honest: accepted
+    reached += t.reached_target();
+    // A draw that is not the seed's.
+    pb::Trajectory other = t;
+    other.mutable_drawn_params(0)->set_value(t.drawn_params(0).value() + 1e-9);
+    EXPECT_EQ(CheckRewards(other, *never, 1, &nominal),
+              "drawn parameters are not the draw of its seed");
+    other = t;
+    other.set_seed(t.seed() + 1);
+    EXPECT_EQ(CheckRewards(other, *never, 1, &nominal),
+              "drawn parameters are not the draw of its seed");
+    other = t;
+    other.clear_drawn_params();
+    EXPECT_EQ(CheckRewards(other, *never, 1, &nominal),
+              "drawn parameters are not the draw of its seed");
+    // A learner that does not randomize refuses them.
+    EXPECT_EQ(CheckRewards(t, *never, 1), "randomized trajectory, this learner does not randomize");
+    // Drawn parameters without ranges.
+    other = t;
+    other.mutable_episode()->clear_randomize();
+    EXPECT_EQ(CheckRewards(other, *never, 1, &nominal), "drawn parameters without randomization");
+    if (t.reached_target()) {
+      // A claimed success that ends at SA's point of the drawn system.
+      other = t;
+      const auto& sa = nominal.attractors.attractors[0].points[0];
+      other.set_final_observation(0, sa[0]);
+      other.set_final_observation(1, sa[1]);
+      other.set_final_observation(2, 0.0);
+      EXPECT_EQ(CheckRewards(other, *never, 1, &nominal),
+                "claims the target basin, the drawn system's ground truth disagrees");
+    }
+  }
+  EXPECT_GT(reached, 0);  // the claim check ran
 }
 
 }  // namespace

@@ -187,6 +187,32 @@ attractor-learner: --bound-schedule '0:4,2:nan': 'nan' is not a finite number|--
 attractor-learner: --bound-schedule drops from 4 to 1 at t=5, more than --slew-limit 1 allows|--bound-schedule 0:4,5:1 --slew-limit 1
 EOF
     ;;
+  randomize_flags)
+    # Each bad --randomize: one line naming it, exit 2, before any training
+    # (the attractors' persistence after the basin model is loaded, still
+    # before the run directory exists).
+    while IFS='|' read -r pattern args; do
+      read -ra a <<<"$args"
+      expect_error "$pattern" "${quick[@]}" "${a[@]}"
+      [[ ! -e $tmp/run ]] || fail "a refused --randomize left a run directory ($args)"
+    done <<'EOF'
+attractor-learner: --randomize 'gama=\*0.9:1.1': unknown parameter 'gama' \(did you mean 'gamma'\?\)$|--randomize gama=*0.9:1.1
+attractor-learner: --randomize 'gamma=1.2:0.8': LO > HI$|--randomize gamma=1.2:0.8
+attractor-learner: --randomize 'gamma=\*1.1:0.9': LO > HI$|--randomize gamma=*1.1:0.9
+attractor-learner: --randomize 'gamma=nan:1': 'nan' is not a finite number$|--randomize gamma=nan:1
+attractor-learner: --randomize 'delta=0:inf': 'inf' is not a finite number$|--randomize delta=0:inf
+attractor-learner: --randomize 'gamma=x:1': 'x' is not a number$|--randomize gamma=x:1
+attractor-learner: --randomize 'gamma': expected NAME=LO:HI|--randomize gamma
+attractor-learner: --randomize 'gamma=1': expected NAME=LO:HI|--randomize gamma=1
+attractor-learner: --randomize 'gamma=1:1.1': 'gamma' given twice$|--randomize gamma=*0.9:1.1 --randomize gamma=1:1.1
+attractor-learner: --randomize 'omega=\*-1:1': the system refuses omega=-1.4: |--randomize omega=*-1:1
+attractor-learner: --randomize: at omega=.* do not persist as two|--randomize omega=*0.9:1.2
+attractor-learner: --randomize: the reward is the drawn system's ground truth; --reward boundary-truth does not apply$|--randomize gamma=*0.9:1.1 --reward boundary-truth
+EOF
+    expect_error "attractor-learner: --randomize: an empty item \(expected NAME=LO:HI\)$" \
+      "${quick[@]}" --randomize ""
+    [[ ! -e $tmp/run ]] || fail "an empty --randomize left a run directory"
+    "$bin" --help | grep -q -- '--randomize' || fail "--randomize not in --help" ;;
   record_trajectories)
     # trajectories.pb: one record per training trajectory; a second run never
     # overwrites it.
