@@ -6,7 +6,7 @@
 #
 #   deploy/randomization.sh [--out DIR] [--seed 1] [--algo ddpg] [--from SA --to LA]
 #                           [--bounds 4,2] [--episodes 100] [--rollouts 200]
-#                           [--randomize "delta=*0.9:1.1 alpha=*0.9:1.1 beta=*0.9:1.1 gamma=*0.9:1.1"]
+#                           [--randomize "delta=*0.93:1.07 alpha=*0.93:1.07 beta=*0.93:1.07 gamma=*0.93:1.07"]
 #                           [--no-control] [--build DIR]
 #   deploy/randomization.sh --table [--out DIR] [--csv FILE] [--figure PNG]
 #
@@ -28,7 +28,7 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 out=runs/randomization
 seed=1 algo=ddpg from=SA to=LA bounds=4,2 episodes=100 rollouts=200
-ranges="delta=*0.9:1.1 alpha=*0.9:1.1 beta=*0.9:1.1 gamma=*0.9:1.1"
+ranges="delta=*0.93:1.07 alpha=*0.93:1.07 beta=*0.93:1.07 gamma=*0.93:1.07"
 control=1 table=0 csv_file= figure=
 build=$here/build
 while (($#)); do
@@ -152,6 +152,7 @@ PY
     echo "set terminal pngcairo size 1100,$((300 * n + 60)) font 'sans,9'"
     echo "set output '$png'"
     echo "set multiplot layout $n,1 title '$algo $from -> $to, seed $seed: verified success under model mismatch, nominal vs randomized ($rollouts rollouts each)'"
+    echo "set termoption noenhanced; set offsets 0.7, 0.7, 0, 0"
     echo "set grid ytics; set yrange [0:1.05]; set xtics rotate by -40 left; set ylabel 'verified'; set key below horizontal; set bmargin 7"
     for b in $bounds; do
       echo "set title 'F = $b'"

@@ -14,6 +14,7 @@
 #include "common/basins/fast_classifier.h"
 #include "common/basins/reward_basins.h"
 #include "common/episode.h"
+#include "common/randomization.h"
 #include "common/integrator.h"
 #include "common/labeler.h"
 #include "common/rng.h"
@@ -146,6 +147,53 @@ void BM_VectorEnvStep(benchmark::State& state) {
   state.SetLabel(basins.path);
 }
 BENCHMARK(BM_VectorEnvStep)->Arg(1024)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+
+// Domain randomization's cost (README "Domain randomization"): whole SA ->
+// LA episodes of 30 environments under F = 4 (a constant push of 4, the
+// CEM batch size) with the basin model's reward (arg 0) against episodes
+// that each draw delta, alpha, beta, gamma within +-7% and run on the drawn
+// system with its ground truth (arg 1: the draw, the continuation of the
+// attractors, s0 sampling and every step's label by the drawn system's
+// labeler). Items: control steps.
+void BM_RandomizedEpisodes(benchmark::State& state) {
+  const char* path = std::getenv("ATTRACTOR_BENCH_BASINS");
+  RewardBasins basins;
+  try {
+    basins = LoadRewardBasins(SystemConfig{}, path ? path : "");
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  const SystemPtr system = MakeSystem("duffing");
+  EpisodeConfig ep;
+  ep.from = basins.classifier->attractors().Find("SA");
+  ep.to = basins.classifier->attractors().Find("LA");
+  if (state.range(0) == 1) {
+    for (const char* name : {"delta", "alpha", "beta", "gamma"})
+      ep.randomization.ranges.push_back(ParseParamRange(std::string(name) + "=*0.93:1.07", *system));
+    ep.randomization.labeler = basins.labeler;
+  }
+  const int n = 30;
+  EnvBatch envs(system, basins.classifier, ep, n);
+  std::vector<uint64_t> seeds(n);
+  const std::vector<double> push(n, 4.0);
+  uint64_t next = 1;
+  long steps = 0;
+  for (auto _ : state) {
+    for (auto& s : seeds) s = next++;
+    envs.Reset(seeds);
+    for (bool any = true; any;) {
+      envs.Step(push);
+      any = false;
+      for (int i = 0; i < n; ++i) any = any || !envs.done(i);
+    }
+    for (int i = 0; i < n; ++i) steps += envs.steps(i);
+  }
+  state.SetItemsProcessed(steps);
+  state.counters["episodes_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * n), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_RandomizedEpisodes)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 // The same with the built-in Duffing as a system file (the batched expression
 // bytecode, common/expression.h). Counter max_diff_builtin: the largest state

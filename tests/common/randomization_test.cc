@@ -134,12 +134,15 @@ TEST_F(RandomizedSystem, ValidateRefusesRangesTheSystemOrItsAttractorsDoNotSurvi
                InputError);
   EXPECT_THROW(Validate({{"omega", -1.0, 1.0}}, system_, *set_, labeler), InputError);
   EXPECT_THROW(Validate({{"gama", 0.9, 1.1}}, system_, *set_, labeler), InputError);
-  // omega x 1.2 keeps only the small orbit (README "Robustness").
+  // omega x 0.9 keeps both attractors, x 1.1 and more only the small orbit
+  // (README "Robustness"): the upper corner is refused.
   try {
-    Validate({{"omega", 1.2, 1.5}}, system_, *set_, labeler);
-    ADD_FAILURE() << "omega up to 1.5 accepted";
+    Validate({{"omega", 1.26, 1.7}}, system_, *set_, labeler);
+    ADD_FAILURE() << "omega up to 1.7 accepted";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("omega=1.5"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("at omega=1.7 attractors SA and LA do not persist"),
+              std::string::npos)
+        << e.what();
   }
 }
 
