@@ -113,7 +113,8 @@ class EnvBatch {
   // Starts episodes in the listed environments only.
   void Reset(std::span<const int> envs, std::span<const uint64_t> seeds);
   // Starts an episode in env i from the given s0 = [x..., phi] and Phase 1
-  // duration (>= 0); for tests and replays.
+  // duration (>= 0); for tests and replays. Randomized: the system is drawn
+  // from a fixed seed of env (as the sensor noise's stream).
   void ResetFrom(int env, std::span<const double> s0, double phase1_duration);
 
   // One control step in every environment that is not done (actions[i] is
