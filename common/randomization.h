@@ -6,8 +6,10 @@
 // the drawn system's ground truth (common/labeler.h), with the model's
 // attractors carried to the drawn parameters by continuation (free
 // simulation from each attractor's points; no discovery, no basin model per
-// draw). Measured (README): a ground-truth query costs ~0.1-1 ms, a basin
-// model per drawn value ~30 s, so the ground truth is the affordable choice.
+// draw). Measured (README "Domain randomization"): ~1.1 ms per randomized
+// control step (labeling, with the episode's continuation and s0 sampling)
+// against ~100 s per basin model, so the ground truth is the affordable
+// choice.
 #pragma once
 
 #include <cstdint>
