@@ -14,9 +14,9 @@
 #include "common/basins/fast_classifier.h"
 #include "common/basins/reward_basins.h"
 #include "common/episode.h"
-#include "common/randomization.h"
 #include "common/integrator.h"
 #include "common/labeler.h"
+#include "common/randomization.h"
 #include "common/rng.h"
 #include "common/rollout/vector_env.h"
 #include "common/system_file.h"
@@ -170,7 +170,8 @@ void BM_RandomizedEpisodes(benchmark::State& state) {
   ep.to = basins.classifier->attractors().Find("LA");
   if (state.range(0) == 1) {
     for (const char* name : {"delta", "alpha", "beta", "gamma"})
-      ep.randomization.ranges.push_back(ParseParamRange(std::string(name) + "=*0.93:1.07", *system));
+      ep.randomization.ranges.push_back(
+          ParseParamRange(std::string(name) + "=*0.93:1.07", *system));
     ep.randomization.labeler = basins.labeler;
   }
   const int n = 30;
