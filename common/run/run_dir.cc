@@ -713,6 +713,24 @@ std::string DdsJson(const DdsRunStats& s) {
   return Dump(more);
 }
 
+namespace {
+
+// An optional {"name": count >= 0, ...} object of a JSON file; empty when absent.
+std::map<std::string, int64_t> OptionalCounts(const JsonFile& f, const char* key) {
+  std::map<std::string, int64_t> out;
+  if (!f.json.contains(key)) return out;
+  const Json& by = f.json[key];
+  if (!by.is_object()) throw f.Bad(key, "is not an object");
+  for (const auto& [name, n] : by.items()) {
+    if (!n.is_number_integer() || n.get<int64_t>() < 0)
+      throw f.Bad(key, "has a bad entry '" + name + "'");
+    out[name] = n.get<int64_t>();
+  }
+  return out;
+}
+
+}  // namespace
+
 DdsRunStats ReadDdsJson(const std::string& path) {
   const JsonFile f = ReadJsonFile(path);
   DdsRunStats s;
@@ -731,15 +749,7 @@ DdsRunStats ReadDdsJson(const std::string& path) {
   if (f.json.contains("max_foreign_writers"))
     s.max_foreign_writers = f.Get<int>("max_foreign_writers");
   if (f.json.contains("lost")) s.lost = f.Get<int64_t>("lost");
-  if (f.json.contains("foreign_writers")) {
-    const Json& by = f.json["foreign_writers"];
-    if (!by.is_object()) throw f.Bad("foreign_writers", "is not an object");
-    for (const auto& [name, n] : by.items()) {
-      if (!n.is_number_integer() || n.get<int64_t>() < 0)
-        throw f.Bad("foreign_writers", "has a bad entry '" + name + "'");
-      s.foreign_writers[name] = n.get<int64_t>();
-    }
-  }
+  s.foreign_writers = OptionalCounts(f, "foreign_writers");
   s.go_on = f.Get<int64_t>("go_on");
   s.used_other_actors = f.Get<int64_t>("used_other_actors");
   s.running = f.json.contains("running") && f.Get<bool>("running");
@@ -753,15 +763,7 @@ DdsRunStats ReadDdsJson(const std::string& path) {
       throw f.Bad("used_per_actor", "has a bad entry '" + id + "'");
     s.used_per_actor[actor] = n.get<int64_t>();
   }
-  if (f.json.contains("rejected_by_reason")) {
-    const Json& by = f.json["rejected_by_reason"];
-    if (!by.is_object()) throw f.Bad("rejected_by_reason", "is not an object");
-    for (const auto& [reason, n] : by.items()) {
-      if (!n.is_number_integer() || n.get<int64_t>() < 0)
-        throw f.Bad("rejected_by_reason", "has a bad entry '" + reason + "'");
-      s.rejected_by_reason[reason] = n.get<int64_t>();
-    }
-  }
+  s.rejected_by_reason = OptionalCounts(f, "rejected_by_reason");
   return s;
 }
 
