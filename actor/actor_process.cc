@@ -185,7 +185,9 @@ class Actor {
 }  // namespace
 
 void Validate(const ActorOptions& options) {
-  if (options.envs < 1) throw InputError("--envs must be >= 1");
+  if (options.envs < 1 || options.envs > kMaxEnvs)
+    throw InputError("--envs must be in [1, " + std::to_string(kMaxEnvs) + "], got " +
+                     std::to_string(options.envs));
   if (!(options.idle_timeout > 0.0) || !std::isfinite(options.idle_timeout))
     throw InputError("--idle-timeout must be > 0 seconds");
   Validate(options.noise);

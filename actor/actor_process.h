@@ -33,10 +33,14 @@
 
 namespace attractor {
 
+// Environments of one actor step as one batch: limited (memory; deploy/train
+// with --envs 100000000 restarted its actors 259 times).
+inline constexpr int kMaxEnvs = 100000;
+
 struct ActorOptions {
   dds::ParticipantOptions participant;  // domain, run id, profile
   uint32_t actor_id = 0;
-  int envs = 1;       // environments stepped together, > 0
+  int envs = 1;       // environments stepped together, 1..kMaxEnvs
   uint64_t seed = 1;  // base seed; episode seeds use seed + actor_id
   NoiseConfig noise;  // exploration
   IntegratorOptions integrator;

@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
       ->check(cli::kNonNegative)
       ->capture_default_str();
   app.add_option("--envs", options.envs, "environments stepped together in this process")
-      ->check(CLI::Range(1, 100000))
+      ->check(CLI::Range(1, attractor::kMaxEnvs))
       ->capture_default_str();
   app.add_option("--seed", options.seed, "base seed; episode seeds use seed + actor id")
       ->check(cli::kNonNegative)

@@ -387,7 +387,7 @@ void Evaluator::WriteReport() {
 
 void Validate(const EvaluatorOptions& o) {
   if (o.run_dir.empty()) throw InputError("the evaluator needs a run directory");
-  if (o.eval.rollouts < 1) throw InputError("evaluation rollouts must be >= 1");
+  Validate(o.eval);
   if (!(o.idle_timeout > 0.0) || !std::isfinite(o.idle_timeout))
     throw InputError("idle timeout must be > 0 seconds");
   if (o.participant.run_id.empty()) throw InputError("the evaluator needs a --run-id");

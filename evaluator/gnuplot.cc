@@ -1,27 +1,24 @@
 #include "evaluator/gnuplot.h"
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <csignal>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "common/atomic_file.h"
 #include "common/errors.h"
 
 namespace attractor {
-namespace {
-
-// A shell single-quoted word.
-std::string ShellWord(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
-}  // namespace
-
 TempDir::TempDir() {
   std::string pattern = (std::filesystem::temp_directory_path() / "attractor-plot-XXXXXX").string();
   if (!mkdtemp(pattern.data())) throw std::runtime_error("cannot create a temporary directory");
@@ -58,13 +55,50 @@ std::string FindGnuplot(const std::string& program) {
   return found;
 }
 
+namespace {
+
+// Runs argv[0] with stdout and stderr into log, in a process group of its
+// own: a terminal's Ctrl-C (SIGINT to the foreground group) stops this
+// process cleanly, which still draws its report, and must not kill the
+// plotter under it. The exit status, or 128 + the signal that ended it.
+int RunInOwnGroup(const std::vector<std::string>& args, const std::string& log) {
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                   0644);
+  posix_spawn_file_actions_adddup2(&files, STDOUT_FILENO, STDERR_FILENO);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  sigset_t defaults;
+  sigemptyset(&defaults);
+  sigaddset(&defaults, SIGINT);
+  sigaddset(&defaults, SIGTERM);
+  sigaddset(&defaults, SIGALRM);
+  posix_spawnattr_setsigdefault(&attr, &defaults);
+  posix_spawnattr_setpgroup(&attr, 0);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGDEF);
+  std::vector<char*> argv;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int err = posix_spawn(&pid, args[0].c_str(), &files, &attr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&files);
+  posix_spawnattr_destroy(&attr);
+  if (err != 0) throw std::runtime_error("cannot start '" + args[0] + "': " + std::strerror(err));
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) throw std::runtime_error("waiting for '" + args[0] + "' failed");
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+}  // namespace
+
 void RunGnuplot(const std::string& gnuplot, const std::string& script, const TempDir& tmp,
                 const std::string& png_tmp, const std::string& out_path) {
   const std::string script_path = tmp / "plot.gp";
   WriteFileAtomically(script_path, script);
   const std::string log = tmp / "gnuplot.log";
-  const int rc = std::system(
-      (ShellWord(gnuplot) + " " + ShellWord(script_path) + " >" + ShellWord(log) + " 2>&1").c_str());
+  const int rc = RunInOwnGroup({gnuplot, script_path}, log);
   std::error_code ec;
   if (rc != 0 || !std::filesystem::exists(png_tmp)) {
     std::filesystem::remove(png_tmp, ec);

@@ -331,7 +331,7 @@ void AddRobustnessCommand(CLI::App& app, Commands& c) {
                   "basin model of the run (default: the cached model of the system)")
       ->type_name("FILE");
   cmd->add_option("--rollouts", o.rollouts, "rollouts per stage and perturbation (>= 1)")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1, attractor::kMaxEvalRollouts))
       ->capture_default_str();
   cmd->add_option("--seed", o.seed,
                   "base seed of the initial states (default: the runs' evaluation seed, so the "
@@ -380,7 +380,7 @@ void AddRunCommand(CLI::App& app, Commands& c) {
   cmd->add_option("--run-dir", o.run_dir, "where eval.csv, summary.json and the report go")
       ->required();
   cmd->add_option("--eval-rollouts", o.eval.rollouts, "evaluation rollouts per policy")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1, attractor::kMaxEvalRollouts))
       ->capture_default_str();
   cmd->add_option("--idle-timeout", o.idle_timeout,
                   "fail after this many seconds without a policy from the learner")

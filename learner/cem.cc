@@ -12,7 +12,10 @@
 namespace attractor::learner {
 
 void Validate(const CemOptions& o) {
-  if (o.trajectories < 1) throw InputError("cem trajectories per episode must be >= 1");
+  if (o.trajectories < 1 || o.trajectories > kMaxCemTrajectories)
+    throw InputError("--cem-trajectories (per episode) must be in [1, " +
+                     std::to_string(kMaxCemTrajectories) + "], got " +
+                     std::to_string(o.trajectories));
   if (!(o.elite_fraction > 0.0 && o.elite_fraction <= 1.0))
     throw InputError("cem elite_fraction must be in (0, 1]");
   if (o.fit.epochs < 1) throw InputError("cem fit epochs must be >= 1");
@@ -133,15 +136,14 @@ double CemTarget(const pb::Step& step, double bound, const std::string& target) 
 std::vector<size_t> SelectElite(const std::vector<EliteCandidate>& candidates,
                                 const std::string& elite, double fraction, double rho) {
   auto keep = [fraction](size_t n) {
-    return std::min(n, std::max<size_t>(1, static_cast<size_t>(
-                                               std::ceil(fraction * static_cast<double>(n)))));
+    return std::min(
+        n, std::max<size_t>(1, static_cast<size_t>(std::ceil(fraction * static_cast<double>(n)))));
   };
   std::vector<size_t> order(candidates.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   // Stable: ties keep arrival order.
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return candidates[a].ret > candidates[b].ret;
-  });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return candidates[a].ret > candidates[b].ret; });
   if (elite == "pairs") {
     order.resize(candidates.empty() ? 0 : keep(candidates.size()));
     return order;

@@ -26,8 +26,11 @@
 
 namespace attractor::learner {
 
+// Trajectories of one CEM episode are held together: limited (memory).
+inline constexpr int kMaxCemTrajectories = 100000;
+
 struct CemOptions {
-  int trajectories = 30;        // N per episode, > 0
+  int trajectories = 30;        // N per episode, 1..kMaxCemTrajectories
   double elite_fraction = 0.8;  // p in (0, 1]
   // Variant (not the paper's: 1): the elite is chosen from the successful
   // pairs of the last archive_episodes episodes, this one included. Older
@@ -74,7 +77,7 @@ struct CemEpisodeResult {
   int used = 0;        // trajectories of the current version
   int successful = 0;  // of which reached the target basin
   int elite_pairs = 0;
-  bool fitted = false;  // false when no trajectory qualified (no_success "skip")
+  bool fitted = false;    // false when no trajectory qualified (no_success "skip")
   bool fallback = false;  // no_success "fit": fitted to the best of the failed ones
   CemFitResult fit;
 };

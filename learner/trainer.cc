@@ -10,6 +10,7 @@
 
 #include "common/atomic_file.h"
 #include "common/errors.h"
+#include "common/format.h"
 #include "common/policy/mlp_policy.h"
 #include "common/proto_convert.h"
 #include "common/rollout/rollout.h"
@@ -46,13 +47,16 @@ void Validate(const TrainerConfig& c, const AttractorSet& attractors) {
   for (double b : c.bounds)
     if (!(b > 0.0) || !std::isfinite(b))
       throw InputError("bound " + std::to_string(b) + " must be a finite number > 0");
-  if (c.episodes < 1) throw InputError("episodes per bound must be >= 1");
+  if (c.episodes < 1 || c.episodes > kMaxEpisodes)
+    throw InputError("--episodes (per bound) must be in [1, " + std::to_string(kMaxEpisodes) +
+                     "], got " + std::to_string(c.episodes));
   attractors.Require(c.from, "initial");
   attractors.Require(c.to, "target");
   if (c.from == c.to) throw InputError("initial and target attractor are the same");
-  if (!(c.updates_per_step > 0.0) || !std::isfinite(c.updates_per_step))
-    throw InputError("updates_per_step must be > 0");
-  if (c.eval.rollouts < 1) throw InputError("evaluation rollouts must be >= 1");
+  if (!(c.updates_per_step > 0.0) || !(c.updates_per_step <= kMaxUpdatesPerStep))
+    throw InputError(Printf("--updates-per-step must be in (0, %g], got %g", kMaxUpdatesPerStep,
+                            c.updates_per_step));
+  Validate(c.eval);
   if (c.eval_start != "basin" && c.eval_start != "attractor")
     throw InputError("eval_start must be 'basin' or 'attractor', not '" + c.eval_start + "'");
   if (c.checkpoint_every < 1) throw InputError("checkpoint_every must be >= 1 episode");

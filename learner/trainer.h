@@ -42,6 +42,11 @@
 
 namespace attractor::learner {
 
+// Upper limits of the run's size flags, protecting memory and time (README
+// "Bad input"): --updates-per-step 1e9 made one 3-step episode take 12 s.
+inline constexpr int kMaxEpisodes = 1000000;          // per bound
+inline constexpr double kMaxUpdatesPerStep = 1000.0;  // ddpg
+
 struct TrainerConfig {
   std::string algo = "ddpg";  // cem or ddpg
   std::string from = "SA";

@@ -8,11 +8,17 @@
 
 namespace attractor {
 
+void Validate(const EvalConfig& config) {
+  if (config.rollouts < 1 || config.rollouts > kMaxEvalRollouts)
+    throw InputError("--eval-rollouts must be in [1, " + std::to_string(kMaxEvalRollouts) +
+                     "], got " + std::to_string(config.rollouts));
+}
+
 EvalResult Evaluate(const Policy& policy, SystemPtr system,
                     std::shared_ptr<BasinClassifier> reward_basins, GroundTruthLabeler& truth,
                     const EpisodeConfig& episode, const EvalConfig& config,
                     IntegratorOptions integrator) {
-  if (config.rollouts < 1) throw InputError("evaluation rollouts must be >= 1");
+  Validate(config);
   RolloutConfig rc;
   rc.envs = config.rollouts;
   rc.noise.kind = "none";

@@ -21,8 +21,12 @@
 
 namespace attractor {
 
+// Rollouts of one evaluation run as one batch, so their number is limited:
+// 10^8 exhausted this machine's 24 GiB after 21 s.
+inline constexpr int kMaxEvalRollouts = 100000;
+
 struct EvalConfig {
-  int rollouts = 100;      // > 0
+  int rollouts = 100;      // 1..kMaxEvalRollouts
   uint64_t seed = 424242;  // base seed of the initial states
   // The truth labeler's index of the target attractor, when the labeler is
   // of another system than the reward classifier (a perturbed plant, whose
@@ -38,19 +42,22 @@ struct EvalResult {
   double verified_success = 0.0;  // fraction, confirmed by ground truth
   double mean_return = 0.0;
   double std_return = 0.0;
-  double mean_control_time = 0.0;  // Phase 2 time used, time units
-  double mean_impulse = 0.0;       // integral of |a| dt over Phase 2
-  double max_impulse = 0.0;        // the largest of one rollout
+  double mean_control_time = 0.0;         // Phase 2 time used, time units
+  double mean_impulse = 0.0;              // integral of |a| dt over Phase 2
+  double max_impulse = 0.0;               // the largest of one rollout
   double limit_violation_fraction = 0.0;  // rollouts ended by leaving a state limit
   // The episode's state-limited variables, in its order, and for each the
   // largest |value| over the rollouts' Phase 2 states (observations and final).
   std::vector<std::string> limited_variables;
   std::vector<double> max_abs;
-  long env_steps = 0;              // control steps taken by the rollouts
-  pb::Trajectory example;          // the first rollout (for time-series figures)
+  long env_steps = 0;      // control steps taken by the rollouts
+  pb::Trajectory example;  // the first rollout (for time-series figures)
 };
 
 // truth is used for verification only; reward_basins gives the reward.
+// Throws InputError unless 1 <= rollouts <= kMaxEvalRollouts (naming --eval-rollouts).
+void Validate(const EvalConfig& config);
+
 EvalResult Evaluate(const Policy& policy, SystemPtr system,
                     std::shared_ptr<BasinClassifier> reward_basins, GroundTruthLabeler& truth,
                     const EpisodeConfig& episode, const EvalConfig& config,

@@ -26,3 +26,11 @@ add_test(NAME distributed.train_interrupted
                  ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
 set_tests_properties(distributed.train_interrupted PROPERTIES FIXTURES_REQUIRED basin_model
                      TIMEOUT 200)
+
+# deploy/train with actors that cannot start (--envs over the limit): not
+# restarted forever; the actor's own error is printed.
+add_test(NAME distributed.train_actor_fails_twice
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/train_actor_fails_test.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
+set_tests_properties(distributed.train_actor_fails_twice PROPERTIES FIXTURES_REQUIRED basin_model
+                     TIMEOUT 120)

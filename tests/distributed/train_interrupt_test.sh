@@ -4,8 +4,9 @@
 # actors), and deploy/train then stops its children in order with SIGTERM, a
 # second signal each.
 #   train_interrupt_test.sh REPO BUILD_DIR MODEL
-# A DDPG run (F = 4, 2) in its own process group gets SIGINT to the group once
-# the evaluator has evaluated a few F = 2 episodes. Asserted:
+# A DDPG run (F = 4, 2) in its own process group gets SIGINT to the group
+# twice, 0.1 s apart, once the evaluator has evaluated a few F = 2 episodes.
+# Asserted:
 # - deploy/train exits 130 and says the run is interrupted;
 # - checkpoint.pb, dds.json (the end-of-run file: no "running"), eval.csv,
 #   summary.json, report.md and a policy per stage in summary.json exist;
@@ -35,6 +36,9 @@ until [[ -f $run/eval.csv ]] && (($(awk -F, 'NR > 1 && $1 == 1' "$run/eval.csv" 
   ((SECONDS < deadline)) || fail "no F = 2 evaluation in 150 s"
   sleep 0.2
 done
+# Ctrl-C twice, as an impatient user does: the second must not cut the saving short.
+kill -INT -- -"$train_pid"
+sleep 0.1
 kill -INT -- -"$train_pid"
 start=$SECONDS
 rc=0
@@ -43,7 +47,7 @@ while kill -0 "$train_pid" 2>/dev/null; do
   sleep 0.1
 done
 wait "$train_pid" || rc=$?
-echo "deploy/train exited $rc $((SECONDS - start)) s after SIGINT to its process group"
+echo "deploy/train exited $rc $((SECONDS - start)) s after two SIGINTs to its process group"
 ((rc == 130)) || fail "deploy/train exited $rc after SIGINT, expected 130"
 grep -q 'deploy/train: run interrupted' "$tmp/train.log" || fail "deploy/train did not say the run was interrupted"
 

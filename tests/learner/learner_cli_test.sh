@@ -28,6 +28,21 @@ case $case_name in
   unknown_algo) expect_error "ppo" "${quick[@]}" --algo ppo ;;
   unknown_attractor) expect_error "'XX'.*SA, LA" "${quick[@]}" --to XX ;;
   episodes_zero) expect_error "episodes" "${quick[@]}" --episodes 0 ;;
+  size_limits)
+    # Upper limits that protect memory and time, each named with its range.
+    bare=(--in-process --basin-model "$model" --run-dir "$tmp/run")
+    expect_error "^attractor-learner: --episodes \(per bound\) must be in \[1, 1000000\], got 2000000$" \
+      "${bare[@]}" --episodes 2000000
+    expect_error "^attractor-learner: --eval-rollouts must be in \[1, 100000\], got 100000000$" \
+      "${bare[@]}" --eval-rollouts 100000000
+    expect_error "^attractor-learner: --eval-rollouts must be in \[1, 100000\], got 0$" \
+      "${bare[@]}" --eval-rollouts 0
+    expect_error "^attractor-learner: --updates-per-step must be in \(0, 1000\], got 1e\+09$" \
+      "${quick[@]}" --updates-per-step 1e9
+    expect_error "updates-per-step must be in \\(0, 1000\\], got nan" "${quick[@]}" --updates-per-step nan
+    expect_error "cem-trajectories \(per episode\) must be in \[1, 100000\], got 1000000" \
+      "${quick[@]}" --algo cem --cem-trajectories 1000000
+    [[ ! -e $tmp/run ]] || fail "a refused run made its run directory" ;;
   unknown_noise) expect_error "pink" "${quick[@]}" --noise pink ;;
   unknown_cem_target) expect_error "cem target.*'sign'" "${quick[@]}" --algo cem --cem-target sign ;;
   cem_ablation_flags)
