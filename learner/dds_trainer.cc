@@ -246,6 +246,7 @@ class ChannelSource final : public ExperienceSource {
   void Publish(Learners l, bool final) {
     pb::PolicySnapshot s = Snapshot(l, final);
     if (l.cem) {
+      CountWriters();  // the actors matched now, as the quota is sent
       const int actors = std::max(1, actors_now_);
       s.set_max_trajectories_per_version(
           static_cast<uint32_t>((config_.cem.trajectories + actors - 1) / actors));
