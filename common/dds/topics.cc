@@ -287,19 +287,22 @@ std::optional<Received> EnvelopeReader::Check(Pending&& pending) {
       if (!why.empty()) detail = ": " + why;
     }
   }
-  const std::string peer = PeerLabel(pending.writer);
+  {
+    // Counted by writer (named only when asked: ReceivedPeers), off the
+    // per-sample path's string work.
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++received_writers_[pending.writer];
+  }
   if (reason == RejectReason::kCount) {
     accepted_.fetch_add(1);
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++received_peers_[peer];
     return Received{std::move(env), std::move(body)};
   }
   rejected_[static_cast<int>(reason)].fetch_add(1);
 
+  const std::string peer = PeerLabel(pending.writer);
   bool first = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    ++received_peers_[peer];
     last_rejection_ = "from '" + peer + "': " + what + on + spec_.name + detail;
     ++rejected_peers_[peer];
     first = logged_.emplace(peer, reason).second;
@@ -374,8 +377,14 @@ std::map<std::string, std::uint64_t> EnvelopeReader::RejectedPeers() const {
 }
 
 std::map<std::string, std::uint64_t> EnvelopeReader::ReceivedPeers() const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return received_peers_;
+  std::map<GuidPrefix, std::uint64_t> by_writer;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    by_writer = received_writers_;
+  }
+  std::map<std::string, std::uint64_t> by_name;
+  for (const auto& [writer, n] : by_writer) by_name[PeerLabel(writer)] += n;
+  return by_name;
 }
 
 std::map<std::string, int> EnvelopeReader::MatchedWritersByName() const {

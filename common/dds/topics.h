@@ -209,14 +209,14 @@ class EnvelopeReader {
   std::atomic<std::uint64_t> accepted_{0};
   std::atomic<std::uint64_t> lost_{0};
   std::array<std::atomic<std::uint64_t>, static_cast<int>(RejectReason::kCount)> rejected_{};
-  // Guards queue_, last_rejection_, rejected_peers_, received_peers_,
+  // Guards queue_, last_rejection_, rejected_peers_, received_writers_,
   // matched_writers_ and logged_.
   mutable std::mutex mutex_;
   mutable std::condition_variable cv_;  // queue_ grew or matched_ changed
   std::deque<Pending> queue_;
   std::string last_rejection_;
   std::map<std::string, std::uint64_t> rejected_peers_;    // by peer name (or GUID prefix)
-  std::map<std::string, std::uint64_t> received_peers_;    // by peer name (or GUID prefix)
+  std::map<GuidPrefix, std::uint64_t> received_writers_;   // by writer's participant
   std::multiset<GuidPrefix> matched_writers_;              // their participants' GUID prefixes
   std::set<std::pair<std::string, RejectReason>> logged_;  // (peer, reason) already logged
   std::unique_ptr<Listener> listener_;

@@ -116,6 +116,20 @@ void RunEnvSteps(benchmark::State& state, int n, const IntegratorOptions& opts,
 void BM_EnvStep(benchmark::State& state) { RunEnvSteps(state, state.range(0), {}); }
 BENCHMARK(BM_EnvStep)->Arg(1)->Arg(1000)->Unit(benchmark::kMicrosecond);
 
+// The Duffing basin model of the benchmarks that use the real classifier
+// (ATTRACTOR_BENCH_BASINS, else the cached default); false, and the
+// benchmark skipped with the reason, when it cannot be loaded.
+bool LoadBenchBasins(benchmark::State& state, RewardBasins* basins) {
+  const char* path = std::getenv("ATTRACTOR_BENCH_BASINS");
+  try {
+    *basins = LoadRewardBasins(SystemConfig{}, path ? path : "");
+    return true;
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return false;
+  }
+}
+
 // The vector environment of the Python module (common/rollout/vector_env.h)
 // as the Python benchmark drives it (tests/bench/python_vector_env.py): n
 // environments, SA -> LA under F = 4 with the real reward classifier of the
@@ -123,14 +137,8 @@ BENCHMARK(BM_EnvStep)->Arg(1)->Arg(1000)->Unit(benchmark::kMicrosecond);
 // next-step autoreset (resets inside the timed steps), actions Action(i, k).
 void BM_VectorEnvStep(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
-  const char* path = std::getenv("ATTRACTOR_BENCH_BASINS");
   RewardBasins basins;
-  try {
-    basins = LoadRewardBasins(SystemConfig{}, path ? path : "");
-  } catch (const std::exception& e) {
-    state.SkipWithError(e.what());
-    return;
-  }
+  if (!LoadBenchBasins(state, &basins)) return;
   EpisodeConfig ep;
   ep.from = basins.classifier->attractors().Find("SA");
   ep.to = basins.classifier->attractors().Find("LA");
@@ -156,14 +164,8 @@ BENCHMARK(BM_VectorEnvStep)->Arg(1024)->Unit(benchmark::kMillisecond)->MinTime(3
 // attractors, s0 sampling and every step's label by the drawn system's
 // labeler). Items: control steps.
 void BM_RandomizedEpisodes(benchmark::State& state) {
-  const char* path = std::getenv("ATTRACTOR_BENCH_BASINS");
   RewardBasins basins;
-  try {
-    basins = LoadRewardBasins(SystemConfig{}, path ? path : "");
-  } catch (const std::exception& e) {
-    state.SkipWithError(e.what());
-    return;
-  }
+  if (!LoadBenchBasins(state, &basins)) return;
   const SystemPtr system = MakeSystem("duffing");
   EpisodeConfig ep;
   ep.from = basins.classifier->attractors().Find("SA");
