@@ -262,3 +262,30 @@ start_hosts() {
   done
   sleep 1
 }
+
+# The actor links' impairment (the kernel has no sch_netem): HOST's veth end
+# p-HOST leaves the bridge and tests/multihost/linkem.py (in the hub
+# namespace, seeded, bounded to SECONDS) forwards its frames to and from a TAP
+# device t-HOST on the bridge, each direction with LOSS, DELAY ms +- JITTER ms
+# (uniform; reorders). Its counters go to $tmp/linkem-HOST.json when it stops
+# (stop_links, or its own deadline); the TAP goes with the process.
+linkem_pids=()
+emulate_link() {  # HOST SEED SECONDS [LOSS DELAY JITTER]
+  local h=$1
+  rm -f "$tmp/linkem-$h.ready"
+  ip -n "$hub" link set "p-$h" nomaster
+  ip -n "$hub" link set "p-$h" promisc on
+  ip netns exec "$hub" /usr/bin/python3 "$(dirname "${BASH_SOURCE[0]}")/linkem.py" --port "p-$h" --tap "t-$h" \
+    --seed "$2" --duration "$3" --loss "${4:-0.10}" --delay "${5:-50}" --jitter "${6:-20}" \
+    --stats "$tmp/linkem-$h.json" --ready "$tmp/linkem-$h.ready" >"$tmp/linkem-$h.out" 2>"$tmp/linkem-$h.err" &
+  pids+=($!)
+  linkem_pids+=($!)
+  wait_for 10 test -e "$tmp/linkem-$h.ready" || fail "linkem on p-$h did not start: $(cat "$tmp/linkem-$h.err")"
+  ip -n "$hub" link set "t-$h" master br0 up
+}
+stop_links() {  # SIGTERM the emulators; they write their counters
+  local p
+  for p in "${linkem_pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  for p in "${linkem_pids[@]}"; do wait "$p" 2>/dev/null || true; done
+  linkem_pids=()
+}
