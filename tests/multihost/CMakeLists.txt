@@ -32,3 +32,22 @@ endforeach()
 add_test(NAME multihost.systemd_units
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/systemd_units_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(multihost.systemd_units PROPERTIES TIMEOUT 60 LABELS "multihost;security")
+
+# The link emulator's self-test (linkem.py: loss, delay, reordering measured
+# with a UDP echo through it; root, namespaces) and the chaos soak (README
+# "Chaos soak": 4 actors on emulated lossy links, actor/learner/evaluator/
+# discovery-server kills; DDPG and CEM, a few minutes each).
+add_test(NAME soak.link_emulator
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/linkem_test.sh ${PROJECT_SOURCE_DIR}
+                 $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                 $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
+set_tests_properties(soak.link_emulator PROPERTIES TIMEOUT 90 SKIP_RETURN_CODE 77
+                     LABELS "soak;multihost" RUN_SERIAL TRUE)
+foreach(algo ddpg cem)
+  add_test(NAME soak.chaos_${algo}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/soak_test.sh ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
+                   $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${algo})
+  set_tests_properties(soak.chaos_${algo} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 600
+                       SKIP_RETURN_CODE 77 LABELS soak RUN_SERIAL TRUE)
+endforeach()

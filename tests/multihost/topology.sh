@@ -179,11 +179,13 @@ start_run() {  # EVAL_ROLLOUTS LEARNER_FLAGS...: evaluator, then learner (ns lea
   start_evaluator "$rollouts"
   start_learner learner
 }
-start_evaluator() {  # EVAL_ROLLOUTS: the evaluator in ns learner
+evaluator_flags=()  # more flags of start_evaluator's evaluator
+start_evaluator() {  # EVAL_ROLLOUTS [LOGNAME [MORE FLAGS...]]: the evaluator in ns learner (log: evaluator)
+  local log=${2:-evaluator}
   unit_vars attractor-evaluator.service ""
   ip netns exec "$(ns learner)" env "${uenv[@]}" "$repo/deploy/evaluator" "${role[@]}" --interface "${addr[learner]}" \
-    --basin-model "$model" --idle-timeout 30 --eval-rollouts "$1" --run-dir "$tmp/run" \
-    >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
+    --basin-model "$model" --idle-timeout 30 --eval-rollouts "$1" --run-dir "$tmp/run" "${evaluator_flags[@]}" \
+    "${@:3}" >"$tmp/$log.out" 2>"$tmp/$log.log" &
   evaluator_pid=$!
   pids+=("$evaluator_pid")
 }
