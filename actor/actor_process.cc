@@ -76,6 +76,9 @@ class Actor {
       for (const auto& t : done) {
         if (writer_.Publish(static_cast<uint64_t>(stats_->trajectories), t)) {
           ++stats_->trajectories;
+          if (options_.log_published)
+            Log("published trajectory " + std::to_string(stats_->trajectories - 1) + " (" +
+                std::to_string(stats_->trajectories) + " in all)");
         } else {
           ++stats_->publish_failures;
         }

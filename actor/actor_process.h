@@ -46,6 +46,10 @@ struct ActorOptions {
   IntegratorOptions integrator;
   double idle_timeout = 30.0;  // seconds without a new policy version: exit
   double throttle_wait = 1.0;  // seconds, see the rate limit above
+  // Log "published trajectory N (N+1 in all)" after each trajectory DDS
+  // accepted (N: its envelope sequence number): what a SIGKILLed actor had
+  // published is then in its log (the chaos soak's accounting).
+  bool log_published = false;
 };
 
 // kIdle: no new version for idle_timeout after at least one; kNoLearner: no

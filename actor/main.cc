@@ -43,6 +43,9 @@ int main(int argc, char** argv) {
   app.add_option("--idle-timeout", options.idle_timeout,
                  "exit after this many seconds without a new policy version")
       ->capture_default_str();
+  app.add_flag("--log-published", options.log_published,
+               "log a line after each trajectory published (its sequence number; for "
+               "accounting when the actor may be killed)");
   app.add_option("--basin-model", basin_model,
                  "basin model for the reward (default: the cached model of this system)")
       ->type_name("FILE");

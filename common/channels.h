@@ -10,6 +10,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace attractor {
 
@@ -27,6 +28,19 @@ class SteadyClock final : public Clock {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
         .count();
   }
+};
+
+// What one writer (one process incarnation: its DDS participant) sent that
+// was taken so far, valid or rejected: with its header's sender id and the
+// lowest and highest sequence numbers seen (a writer numbering its messages
+// 0, 1, ... lets a reader tell what it never got).
+struct WriterSequences {
+  std::string writer;  // the writer's participant GUID prefix (text)
+  std::string name;    // its participant name, else the GUID prefix
+  std::uint32_t sender_id = 0;
+  std::uint64_t received = 0;
+  std::uint64_t first_sequence = 0;
+  std::uint64_t last_sequence = 0;
 };
 
 // Messages of one kind arriving from peers, already validated (rejected ones
@@ -56,6 +70,9 @@ class Inbox {
   virtual std::map<std::string, std::uint64_t> RejectedByReason() const = 0;
   // How discovery stands, for error messages ("3 participants, ...").
   virtual std::string Status() const = 0;
+  // Per writer, what was taken (valid or rejected); empty where the
+  // transport does not tell writers apart.
+  virtual std::vector<WriterSequences> SequencesByWriter() const { return {}; }
 };
 
 // Messages of one kind to peers.

@@ -172,6 +172,12 @@ class ChannelSource final : public ExperienceSource {
     for (const auto& [name, n] : reader_.ReceivedByPeer())
       if (!dds::IsActorParticipantName(name)) s.foreign_writers[name] = static_cast<int64_t>(n);
     s.lost = static_cast<int64_t>(reader_.Lost());
+    s.queued = static_cast<int64_t>(reader_.Queued());
+    for (const WriterSequences& w : reader_.SequencesByWriter()) {
+      if (s.writers.size() >= DdsRunStats::kMaxTrackedWriters) break;
+      s.writers.push_back({w.writer, w.name, w.sender_id, static_cast<int64_t>(w.received),
+                           w.first_sequence, w.last_sequence});
+    }
     s.rejected = static_cast<int64_t>(reader_.Rejected());
     if (s.rejected > 0) s.last_rejection = reader_.LastRejection();
     for (const auto& [reason, n] : reader_.RejectedByReason())

@@ -35,6 +35,7 @@ class DdsInbox final : public Inbox<Message> {
     return reader_.ReceivedPeers();
   }
   std::uint64_t Lost() const override { return reader_.Lost(); }
+  std::vector<WriterSequences> SequencesByWriter() const override { return reader_.Writers(); }
   std::uint64_t Rejected() const override { return reader_.RejectedTotal(); }
   std::string LastRejection() const override { return reader_.LastRejection(); }
   std::map<std::string, std::uint64_t> RejectedByReason() const override {

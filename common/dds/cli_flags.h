@@ -70,6 +70,19 @@ inline CLI::Option* AddParticipantFlags(CLI::App* app, ParticipantOptions& p,
                   "with --dds-security: the identity in DIR to use (default: this process's "
                   "role: learner, evaluator, actor-<id>)")
       ->needs(security);
+  app->add_option("--dds-max-message", p.max_message_bytes,
+                  "with --dds-discovery-server or --dds-peers: the largest UDP datagram (default "
+                  "65500); larger samples go as fragments of this size (lossy links: 1472, one "
+                  "frame each)")
+      ->type_name("BYTES")
+      ->check(CLI::Range(1024, 65500))
+      ->needs(iface);
+  app->add_option("--dds-heartbeat", p.heartbeat_seconds,
+                  "with --dds-discovery-server or --dds-peers: reliable writers' heartbeat "
+                  "period (default 3 s); shorter repairs lost fragments sooner on lossy links")
+      ->type_name("SECONDS")
+      ->check(CLI::Range(0.01, 60.0))
+      ->needs(iface);
   app->add_flag("--dds-insecure", p.insecure,
                 "multi-host without credentials: accept that anyone who reaches these hosts can "
                 "read and write the run (refused otherwise)")

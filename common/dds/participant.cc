@@ -148,6 +148,7 @@ fdds::DomainParticipantQos MultiHostQos(const ParticipantOptions& o,
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = {o.interface_address};
   udp->maxInitialPeersRange = o.max_local_participants;
+  if (o.max_message_bytes > 0) udp->maxMessageSize = o.max_message_bytes;
   qos.transport().user_transports.push_back(udp);
 
   auto& builtin = qos.wire_protocol().builtin;
@@ -579,6 +580,7 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
   p->domain_id_ = options.domain_id;
   p->name_ = qos.name().to_string();
   p->discovery_ = DescribeDiscovery(options);
+  p->heartbeat_seconds_ = options.heartbeat_seconds;
   p->servers_ = std::move(servers);
   p->participant_ = fdds::DomainParticipantFactory::get_instance()->create_participant(
       options.domain_id, qos, p->listener_.get(), fdds::StatusMask::none());

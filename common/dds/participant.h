@@ -100,6 +100,14 @@ struct ParticipantOptions {
   // security.
   std::string security_dir;
   std::string identity;  // with security_dir: learner, evaluator, actor-K
+  // Multi-host only (discovery_servers or peers), for lossy links: the UDPv4
+  // transport's largest datagram (0: Fast DDS's 65500; a sample larger than
+  // it goes as RTPS fragments of this size, so 1472 keeps each one frame on
+  // a 1500-byte MTU: one lost frame costs one fragment, not a whole 64 KB
+  // datagram), and the reliable writers' heartbeat period in seconds (0:
+  // Fast DDS's 3 s; a shorter one repairs a lost last fragment sooner).
+  std::uint32_t max_message_bytes = 0;
+  double heartbeat_seconds = 0.0;
 };
 
 // Every check MakeParticipant makes before it creates anything: the run id,
@@ -179,6 +187,8 @@ class Participant {
   std::uint32_t domain_id() const { return domain_id_; }
   const std::string& name() const { return name_; }                // as peers see it
   const std::string& guid_prefix() const { return guid_prefix_; }  // text (GuidPrefixText)
+  // ParticipantOptions::heartbeat_seconds (0: Fast DDS's default), for its writers.
+  double heartbeat_seconds() const { return heartbeat_seconds_; }
   // Every participant discovery has reported so far (latest state each).
   std::vector<DiscoveredPeer> Peers() const;
   // The name of the participant with this GUID prefix (text form): the one
@@ -208,6 +218,7 @@ class Participant {
   std::string name_;
   std::string guid_prefix_;
   std::string discovery_;
+  double heartbeat_seconds_ = 0.0;
   std::vector<DiscoveryServer> servers_;  // empty unless a discovery-server client
   std::unique_ptr<Listener> listener_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;

@@ -1,6 +1,7 @@
 #include "common/dds/topics.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iterator>
 #include <stdexcept>
@@ -133,6 +134,11 @@ EnvelopeWriter::EnvelopeWriter(std::shared_ptr<Participant> participant, pb::Pay
   if (publisher_ == nullptr) throw std::runtime_error("DDS: cannot create publisher");
   fdds::DataWriterQos qos;
   SetCommonQos(kind, &qos);
+  if (const double hb = participant_->heartbeat_seconds(); hb > 0.0) {
+    const auto sec = static_cast<std::int32_t>(hb);
+    qos.reliable_writer_qos().times.heartbeatPeriod = {
+        sec, static_cast<std::uint32_t>(std::lround((hb - sec) * 1e9))};
+  }
   writer_ = publisher_->create_datawriter(topic, qos, listener_.get(),
                                           fdds::StatusMask::publication_matched());
   if (writer_ == nullptr) {
@@ -291,7 +297,12 @@ std::optional<Received> EnvelopeReader::Check(Pending&& pending) {
     // Counted by writer (named only when asked: ReceivedPeers), off the
     // per-sample path's string work.
     std::lock_guard<std::mutex> lock(mutex_);
-    ++received_writers_[pending.writer];
+    Tally& t = received_writers_[pending.writer];
+    const std::uint64_t seq = h.sequence_number();
+    if (t.received == 0 || seq < t.first) t.first = seq;
+    if (t.received == 0 || seq > t.last) t.last = seq;
+    t.sender_id = h.sender_id();
+    ++t.received;
   }
   if (reason == RejectReason::kCount) {
     accepted_.fetch_add(1);
@@ -377,14 +388,28 @@ std::map<std::string, std::uint64_t> EnvelopeReader::RejectedPeers() const {
 }
 
 std::map<std::string, std::uint64_t> EnvelopeReader::ReceivedPeers() const {
-  std::map<GuidPrefix, std::uint64_t> by_writer;
+  std::map<GuidPrefix, Tally> by_writer;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     by_writer = received_writers_;
   }
   std::map<std::string, std::uint64_t> by_name;
-  for (const auto& [writer, n] : by_writer) by_name[PeerLabel(writer)] += n;
+  for (const auto& [writer, t] : by_writer) by_name[PeerLabel(writer)] += t.received;
   return by_name;
+}
+
+std::vector<WriterSequences> EnvelopeReader::Writers() const {
+  std::map<GuidPrefix, Tally> by_writer;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    by_writer = received_writers_;
+  }
+  std::vector<WriterSequences> out;
+  out.reserve(by_writer.size());
+  for (const auto& [writer, t] : by_writer)
+    out.push_back({GuidPrefixText(writer), PeerLabel(writer), t.sender_id, t.received, t.first,
+                   t.last});
+  return out;
 }
 
 std::map<std::string, int> EnvelopeReader::MatchedWritersByName() const {

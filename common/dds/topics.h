@@ -49,11 +49,13 @@
 #include <set>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <google/protobuf/message.h>
 
 #include "attractor.h"  // attractor::dds::Envelope (fastddsgen)
 #include "attractor.pb.h"
+#include "common/channels.h"
 #include "common/dds/participant.h"
 
 namespace eprosima::fastdds::dds {
@@ -174,6 +176,9 @@ class EnvelopeReader {
   std::map<std::string, int> MatchedWritersByName() const;
   // Samples received so far (accepted or rejected) by sending peer.
   std::map<std::string, std::uint64_t> ReceivedPeers() const;
+  // Samples taken so far (accepted or rejected) by writer's participant, with
+  // the header's sender id and lowest / highest sequence number.
+  std::vector<WriterSequences> Writers() const;
   // Samples DDS reports lost: a writer dropped them before this reader had
   // them (SampleLostStatus).
   std::uint64_t Lost() const { return lost_.load(); }
@@ -216,7 +221,12 @@ class EnvelopeReader {
   std::deque<Pending> queue_;
   std::string last_rejection_;
   std::map<std::string, std::uint64_t> rejected_peers_;    // by peer name (or GUID prefix)
-  std::map<GuidPrefix, std::uint64_t> received_writers_;   // by writer's participant
+  struct Tally {
+    std::uint64_t received = 0;
+    std::uint32_t sender_id = 0;
+    std::uint64_t first = 0, last = 0;
+  };
+  std::map<GuidPrefix, Tally> received_writers_;           // by writer's participant
   std::multiset<GuidPrefix> matched_writers_;              // their participants' GUID prefixes
   std::set<std::pair<std::string, RejectReason>> logged_;  // (peer, reason) already logged
   std::unique_ptr<Listener> listener_;

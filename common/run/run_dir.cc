@@ -704,9 +704,22 @@ std::string DdsJson(const DdsRunStats& s) {
                    {"lost", s.lost},
                    {"go_on", s.go_on},
                    {"used_per_actor", per_actor},
-                   {"used_other_actors", s.used_other_actors}};
-  if (!s.running && s.last_rejection.empty() && s.rejected_by_reason.empty()) return Dump(js);
+                   {"used_other_actors", s.used_other_actors},
+                   {"queued", s.queued}};
+  if (!s.running && s.last_rejection.empty() && s.rejected_by_reason.empty() && s.writers.empty())
+    return Dump(js);
   Json more = js;
+  if (!s.writers.empty()) {
+    Json w = Json::array();
+    for (const auto& x : s.writers)
+      w.push_back({{"writer", x.writer},
+                   {"name", x.name},
+                   {"sender_id", x.sender_id},
+                   {"received", x.received},
+                   {"first_sequence", x.first_sequence},
+                   {"last_sequence", x.last_sequence}});
+    more["writers"] = std::move(w);
+  }
   if (!s.last_rejection.empty()) more["last_rejection"] = s.last_rejection;
   if (!s.rejected_by_reason.empty()) more["rejected_by_reason"] = s.rejected_by_reason;
   if (s.running) more["running"] = true;
@@ -749,6 +762,7 @@ DdsRunStats ReadDdsJson(const std::string& path) {
   if (f.json.contains("max_foreign_writers"))
     s.max_foreign_writers = f.Get<int>("max_foreign_writers");
   if (f.json.contains("lost")) s.lost = f.Get<int64_t>("lost");
+  if (f.json.contains("queued")) s.queued = f.Get<int64_t>("queued");
   s.foreign_writers = OptionalCounts(f, "foreign_writers");
   s.go_on = f.Get<int64_t>("go_on");
   s.used_other_actors = f.Get<int64_t>("used_other_actors");

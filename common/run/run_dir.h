@@ -319,6 +319,25 @@ struct DdsRunStats {
   int max_foreign_writers = 0;
   std::map<std::string, int64_t> foreign_writers;
   int64_t lost = 0;   // trajectories the transport reports lost on the way
+  // Received by DDS but not yet taken when written (at the end: never
+  // looked at; neither used, stale nor rejected).
+  int64_t queued = 0;
+  // Every Trajectory writer's taken samples (one entry per writer process:
+  // an actor restarted is another), valid or rejected, with the lowest and
+  // highest envelope sequence number seen: an actor numbers its trajectories
+  // 0, 1, ..., so last - first + 1 - received were never taken, and first
+  // (> 0) were published before this learner took any (README "Chaos soak").
+  // They add up to used + stale + rejected (+ the foreign writers'). At most
+  // kMaxTrackedWriters (the first ones).
+  struct Writer {
+    std::string writer;  // participant GUID prefix
+    std::string name;    // participant name
+    uint32_t sender_id = 0;
+    int64_t received = 0;
+    uint64_t first_sequence = 0, last_sequence = 0;
+  };
+  std::vector<Writer> writers;
+  static constexpr std::size_t kMaxTrackedWriters = 1024;
   int64_t go_on = 0;  // ddpg: same version published again (actors go on)
   // Used trajectories per actor id (the id an actor puts in its trajectories;
   // at most kMaxTrackedActors ids, later ones are counted under "other").

@@ -45,6 +45,11 @@ stages=3
 rollouts=100
 # shellcheck source=tests/multihost/topology.sh
 source "$(dirname "${BASH_SOURCE[0]}")/topology.sh"
+# SOAK_KEEP=DIR: the logs and the run directory are copied there on exit.
+if [[ -n ${SOAK_KEEP:-} ]]; then
+  keep() { mkdir -p "$SOAK_KEEP" && cp -r "$tmp"/. "$SOAK_KEEP"/ 2>/dev/null || true; }
+  trap 'keep; cleanup' EXIT
+fi
 # Two more actor hosts: one actor host per actor, each with its own link.
 hosts+=(actor3 actor4)
 addr[actor3]=10.77.0.6
@@ -54,6 +59,12 @@ RANDOM=$seed
 t_start=$(now)
 at() { seconds_between "$t_start" "${1:-$(now)}"; }  # seconds since the start
 
+# Lossy links: every DDS process sends datagrams of at most one frame (1472
+# bytes of UDP payload on the 1500-byte MTU; larger samples go as RTPS
+# fragments, so a lost frame costs one fragment instead of a whole 64 KB
+# datagram), and reliable writers heartbeat every 0.1 s (Fast DDS: 3 s), so a
+# lost last fragment is repaired soon.
+role+=(--dds-max-message 1472 --dds-heartbeat 0.1)
 topology_up
 i=0
 for h in "${actor_hosts[@]}"; do

@@ -243,7 +243,7 @@ kill_host() {  # HOST: SIGKILL every process in HOST's namespace (prints their p
   victims=$(ip netns pids "$(ns "$1")" | paste -sd' ')
   [[ -n $victims ]] || fail "no process runs in $1"
   # shellcheck disable=SC2086
-  kill -KILL $victims
+  kill -KILL $victims 2>/dev/null || true  # one may have exited since (a helper of the role script)
   wait_for 5 bash -c "[[ -z \$(ip netns pids $(ns "$1")) ]]" || fail "processes survive SIGKILL in $1"
   echo "$victims"
 }
