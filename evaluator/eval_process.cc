@@ -1,5 +1,6 @@
 #include "evaluator/eval_process.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include "common/atomic_file.h"
 #include "common/dds/channels.h"
 #include "common/errors.h"
+#include "common/format.h"
 #include "common/policy/mlp_policy.h"
 #include "common/policy/network_proto.h"
 #include "common/proto_convert.h"
@@ -59,22 +61,95 @@ struct StageTrack {
   long start_steps = -1;  // env steps when the stage began
 };
 
+constexpr int kIncarnationShift = 40;  // of published versions (learner/dds_trainer.cc)
+
+std::string Quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+
+// What a resumed evaluator starts from (CheckResumableEvaluations' reading).
+struct ResumeState {
+  std::vector<EvalRow> rows;             // eval.csv
+  std::optional<EvaluatorCounts> counts; // evaluator.json
+  std::optional<RunConfig> config;       // config.toml (the learner's, same host)
+  std::vector<pb::PolicySnapshot> pending;  // pending-policies.pb
+  int cut_pending = 0;                      // its cut last record
+};
+
+ResumeState ReadResumeState(const EvaluatorOptions& o) {
+  const fs::path dir(o.run_dir);
+  ResumeState st;
+  const auto fail = [&](const std::string& what) { return InputError("--resume: " + what); };
+  if (!fs::exists(dir / "eval.csv"))
+    throw fail("run directory " + Quoted(dir) + " has no eval.csv (nothing to resume)");
+  try {
+    if (fs::exists(dir / "summary.json") &&
+        ReadSummary((dir / "summary.json").string()).status == RunResult::kCompleted)
+      throw fail("run directory " + Quoted(dir) +
+                 " holds a completed run (summary.json status completed); nothing to resume");
+    st.rows = ReadEvalRows((dir / "eval.csv").string());
+    if (fs::exists(dir / "evaluator.json"))
+      st.counts = ReadEvaluatorJson((dir / "evaluator.json").string());
+    if (fs::exists(dir / "config.toml")) st.config = ReadRunConfig((dir / "config.toml").string());
+    st.pending = ReadPendingPolicies((dir / "pending-policies.pb").string(), &st.cut_pending);
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    if (what.rfind("--resume", 0) == 0) throw;
+    throw fail(what);
+  }
+  if (const auto& c = st.counts) {
+    if (!c->run_id.empty() && c->run_id != o.participant.run_id)
+      throw fail(Quoted(dir / "eval.csv") + " is of run '" + c->run_id + "' (evaluator.json), not --run-id '" +
+                 o.participant.run_id + "'");
+    if (c->eval_rollouts > 0 && c->eval_rollouts != o.eval.rollouts)
+      throw fail(Quoted(dir / "eval.csv") + " was evaluated with " +
+                 std::to_string(c->eval_rollouts) + " rollouts (evaluator.json), not --eval-rollouts " +
+                 std::to_string(o.eval.rollouts));
+    if (st.config && !c->algo.empty() && c->algo != st.config->algo)
+      throw fail(Quoted(dir / "evaluator.json") + " is of algo " + c->algo + ", config.toml of " +
+                 st.config->algo);
+  }
+  if (const auto& c = st.config)
+    for (const EvalRow& r : st.rows) {
+      const size_t stage = static_cast<size_t>(r.stage);
+      if (stage >= c->bounds.size() || c->bounds[stage] != r.bound || r.episode > c->episodes)
+        throw fail(Quoted(dir / "eval.csv") + " global episode " +
+                   std::to_string(r.global_episode) + " (stage " + std::to_string(r.stage) +
+                   ", bound " + ShortestNumber(r.bound) + ", episode " + std::to_string(r.episode) +
+                   ") is not of config.toml's run (" + std::to_string(c->bounds.size()) +
+                   " bounds, " + std::to_string(c->episodes) + " episodes each)");
+    }
+  return st;
+}
+
 // One evaluator run: the DDS endpoints, the evaluated curve, the stage results
 // and the files of the run directory (which must exist).
 class Evaluator {
  public:
   // Reads snapshots from snapshots, publishes reports, starts eval.csv.
+  // resume (options.resume): the run so far, from the run directory.
   Evaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
             Inbox<pb::PolicySnapshot>& snapshots, Outbox<pb::EvalReport>& reports,
-            const Clock& clock, std::ostream* progress);
+            const Clock& clock, std::ostream* progress, ResumeState* resume);
 
   // Evaluates snapshots until the final one, *stop or the idle timeout; then Finish().
   EvaluatorResult Run(const std::atomic<bool>* stop);
 
  private:
   double Since(double t0) const { return clock_.Now() - t0; }
-  // Queues one arrived snapshot.
-  void Queue(pb::PolicySnapshot s);
+  // Continues the run of resume: curve, stages, counts, the last evaluation.
+  void Restore(ResumeState& resume);
+  // Queues one arrived snapshot (persist: to pending-policies.pb), unless it
+  // was evaluated already or is pending already.
+  void Queue(pb::PolicySnapshot s, bool persist = true);
+  // A snapshot this evaluator has evaluated (or an older learner's, dead).
+  bool AlreadyEvaluated(const pb::PolicySnapshot& s) const;
+  // Throws InputError if s is not of the run the evaluator's files are of.
+  void CheckSameRun(const pb::PolicySnapshot& s) const;
+  // Stopped: waits up to stop_grace for the learner's final snapshot.
+  void AwaitFinal();
+  // pending-policies.pb rewritten with what is pending, when it grew.
+  void CompactPending(bool always = false);
+  // evaluator.json while the run goes.
+  void WriteCounts();
   // Throws the idle-timeout error, after writing what was evaluated.
   [[noreturn]] void FailIdle();
   // Evaluates the next pending snapshot (NextToEvaluate) and records the ones skipped.
@@ -113,6 +188,8 @@ class Evaluator {
   std::map<uint32_t, StageTrack> stages_;
   std::deque<pb::PolicySnapshot> pending_;
   const std::string csv_path_;
+  const std::string pending_path_;
+  size_t pending_records_ = 0;  // in pending-policies.pb
   std::ofstream csv_;
   double t0_;  // clock_ times
   double last_arrival_;
@@ -120,11 +197,12 @@ class Evaluator {
   long first_eval_steps_ = 0;
   std::optional<pb::PolicySnapshot> last_;  // the last evaluated snapshot
   size_t skipped_reported_ = 0;
+  int64_t prior_rejected_ = 0;  // by the evaluator before a resume
 };
 
 Evaluator::Evaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
                      Inbox<pb::PolicySnapshot>& snapshots, Outbox<pb::EvalReport>& reports,
-                     const Clock& clock, std::ostream* progress)
+                     const Clock& clock, std::ostream* progress, ResumeState* resume)
     : o_(o),
       system_(std::move(system)),
       basins_(basins),
@@ -136,11 +214,90 @@ Evaluator::Evaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOpti
       reader_(snapshots),
       reports_(reports),
       clock_(clock),
-      csv_path_((dir_ / "eval.csv").string()) {
-  WriteFileAtomically(csv_path_, EvalCsvHeader());
-  csv_.open(csv_path_, std::ios::app);
+      csv_path_((dir_ / "eval.csv").string()),
+      pending_path_((dir_ / "pending-policies.pb").string()) {
   t0_ = clock_.Now();
   last_arrival_ = clock_.Now();
+  out_.run_id = o.participant.run_id;
+  out_.eval_rollouts = o.eval.rollouts;
+  out_.every_episode = o.every_episode;
+  if (resume) {
+    Restore(*resume);
+  } else {
+    WriteFileAtomically(csv_path_, EvalCsvHeader());
+  }
+  csv_.open(csv_path_, std::ios::app);
+}
+
+void Evaluator::Restore(ResumeState& st) {
+  if (st.counts) {
+    EvaluatorCounts& c = out_;
+    const EvaluatorCounts& was = *st.counts;
+    c.received = was.received;
+    c.evaluated = was.evaluated;
+    c.skipped_versions = was.skipped_versions;
+    c.rewinds = was.rewinds;
+    c.rewound_rows = was.rewound_rows;
+    c.resumes = was.resumes;
+    c.already_evaluated = was.already_evaluated;
+    c.missed_episodes = was.missed_episodes;
+    c.rejected = was.rejected;
+    c.algo = was.algo, c.from = was.from, c.to = was.to;
+    c.seed = was.seed;
+    c.episodes = was.episodes;
+  } else {
+    out_.evaluated = static_cast<int64_t>(st.rows.size());
+  }
+  if (st.config && out_.algo.empty()) {
+    out_.algo = st.config->algo, out_.from = st.config->from, out_.to = st.config->to;
+    out_.seed = st.config->seed;
+    out_.episodes = st.config->episodes;
+  }
+  prior_rejected_ = out_.rejected;
+  ++out_.resumes;
+  out_.run.algo = out_.algo, out_.run.from = out_.from, out_.run.to = out_.to;
+  out_.run.seed = out_.seed;
+  out_.run.episodes = out_.episodes;
+  if (st.config) out_.run.reward = st.config->reward;
+  // Each finished stage's policy from its file; the current stage's comes
+  // with its next evaluation (or the learner's history sending the last one again).
+  std::map<int, pb::NetworkParams> policies;
+  for (const EvalRow& row : st.rows) {
+    if (policies.count(row.stage) || row.episode < out_.episodes) continue;
+    pb::NetworkParams p;
+    const fs::path file = dir_ / PolicyFileName(row.bound);
+    if (fs::exists(file) && p.ParseFromString(ReadWholeFile(file.string())))
+      policies[row.stage] = std::move(p);
+  }
+  for (EvalRow& row : st.rows) {
+    row.eval.rollouts = o_.eval.rollouts;
+    out_.result.curve.push_back(row);
+    Track(row, policies.count(row.stage) ? policies[row.stage] : pb::NetworkParams{});
+  }
+  if (!st.rows.empty()) {
+    const EvalRow& r = st.rows.back();
+    pb::PolicySnapshot last;  // what Evaluate() compares the next snapshots with
+    last.set_version(r.policy_version);
+    last.set_incarnation(static_cast<uint32_t>(r.policy_version >> kIncarnationShift));
+    last.set_stage(static_cast<uint32_t>(r.stage));
+    last.set_stage_episode(static_cast<uint32_t>(r.episode));
+    last.set_global_episode(static_cast<uint32_t>(r.global_episode));
+    last_ = last;
+    t0_ = clock_.Now() - r.wall_seconds;  // wall_seconds go on from the last row
+  }
+  if (progress_)
+    *progress_ << "[evaluator] resumed " << dir_.string() << ": " << st.rows.size()
+               << " evaluations in eval.csv"
+               << (st.rows.empty() ? std::string()
+                                   : " (last: global episode " +
+                                         std::to_string(st.rows.back().global_episode) + ")")
+               << ", " << st.pending.size() << " policies received before and not evaluated"
+               << (st.cut_pending ? " (a cut last one dropped)" : "") << "\n";
+  // The pending ones, minus a stopped learner's final: a resumed learner goes on.
+  for (auto& s : st.pending)
+    if (!s.final() || s.end_status() == pb::RUN_STATUS_COMPLETED) Queue(std::move(s), false);
+  pending_records_ = pending_.size();
+  CompactPending(/*always=*/true);
 }
 
 EvaluatorResult Evaluator::Run(const std::atomic<bool>* stop) {
@@ -153,15 +310,92 @@ EvaluatorResult Evaluator::Run(const std::atomic<bool>* stop) {
       continue;
     }
     EvaluateNext();
+    CompactPending();
   }
+  if (!out_.finished) AwaitFinal();
   Finish();
   return std::move(out_);
 }
 
-void Evaluator::Queue(pb::PolicySnapshot s) {
+void Evaluator::AwaitFinal() {
+  const double t0 = clock_.Now();
+  const auto has_final = [this] {
+    return std::any_of(pending_.begin(), pending_.end(),
+                       [](const pb::PolicySnapshot& s) { return s.final(); });
+  };
+  while (!has_final() && reader_.Peers() > 0 && Since(t0) < o_.stop_grace) {
+    while (auto r = reader_.TryPop()) Queue(std::move(*r));
+    if (has_final()) break;
+    if (auto r = reader_.WaitPop(0.1)) Queue(std::move(*r));
+  }
+  while (auto r = reader_.TryPop()) Queue(std::move(*r));
+}
+
+bool Evaluator::AlreadyEvaluated(const pb::PolicySnapshot& s) const {
+  if (!last_) return false;
+  if (s.incarnation() != last_->incarnation()) return s.incarnation() < last_->incarnation();
+  // (The final snapshot repeats the last episode's: EvaluateNext.)
+  return !s.final() && s.global_episode() <= last_->global_episode();
+}
+
+void Evaluator::CheckSameRun(const pb::PolicySnapshot& s) const {
+  if (out_.algo.empty()) return;  // nothing known yet
+  const auto differs = [&](const std::string& what, const std::string& ours,
+                           const std::string& theirs) {
+    throw InputError("the learner's run (" + what + " " + theirs + ") is not the one in " +
+                     csv_path_ + " (" + what + " " + ours + ")");
+  };
+  if (s.algorithm() != out_.algo) differs("algo", out_.algo, s.algorithm());
+  if (s.episode().from_attractor() != out_.from || s.episode().to_attractor() != out_.to)
+    differs("direction", out_.from + "->" + out_.to,
+            s.episode().from_attractor() + "->" + s.episode().to_attractor());
+  if (s.seed() != out_.seed) differs("seed", std::to_string(out_.seed), std::to_string(s.seed()));
+  if (out_.episodes > 0 && static_cast<int>(s.episodes_per_stage()) != out_.episodes)
+    differs("episodes", std::to_string(out_.episodes), std::to_string(s.episodes_per_stage()));
+  if (auto t = stages_.find(s.stage()); t != stages_.end() && t->second.summary.bound != s.episode().bound())
+    differs("bound of stage " + std::to_string(s.stage()), ShortestNumber(t->second.summary.bound),
+            ShortestNumber(s.episode().bound()));
+}
+
+void Evaluator::Queue(pb::PolicySnapshot s, bool persist) {
+  if (o_.resume) CheckSameRun(s);
+  // Sent again (a resumed evaluator joins the learner's transient-local
+  // history): already evaluated, or pending already.
+  const bool pending_already =
+      std::any_of(pending_.begin(), pending_.end(), [&](const pb::PolicySnapshot& p) {
+        return p.incarnation() == s.incarnation() && p.global_episode() == s.global_episode() &&
+               p.final() == s.final();
+      });
+  if (AlreadyEvaluated(s) || pending_already) {
+    ++out_.already_evaluated;
+    // The current stage's policy after a resume: the last evaluated episode's.
+    if (last_ && s.incarnation() == last_->incarnation() &&
+        s.global_episode() == last_->global_episode())
+      if (auto t = stages_.find(s.stage());
+          t != stages_.end() && t->second.summary.policy.layer_sizes_size() == 0)
+        t->second.summary.policy = s.actor();
+    last_arrival_ = clock_.Now();
+    return;
+  }
+  if (persist) {
+    AppendPendingPolicy(pending_path_, s);
+    ++pending_records_;
+  }
   pending_.push_back(std::move(s));
-  ++out_.received;
+  if (persist) ++out_.received;  // (the restored ones were counted before)
   last_arrival_ = clock_.Now();
+}
+
+void Evaluator::CompactPending(bool always) {
+  if (!always && pending_records_ <= 2 * pending_.size() + 32 && !pending_.empty()) return;
+  if (!always && pending_records_ == 0) return;
+  WritePendingPolicies(pending_path_, {pending_.begin(), pending_.end()});
+  pending_records_ = pending_.size();
+}
+
+void Evaluator::WriteCounts() {
+  out_.rejected = prior_rejected_ + static_cast<int64_t>(reader_.Rejected());
+  WriteFileAtomically((dir_ / "evaluator.json").string(), EvaluatorJson(out_));
 }
 
 void Evaluator::FailIdle() {
@@ -274,9 +508,25 @@ void Evaluator::RewindTo(const pb::PolicySnapshot& s) {
 void Evaluator::Evaluate(const pb::PolicySnapshot& s) {
   // A snapshot of a newer incarnation whose episode is not after the last
   // evaluated one: the learner resumed from a checkpoint.
+  bool rewound = false;
   if (last_ && s.incarnation() > last_->incarnation() &&
-      s.global_episode() <= last_->global_episode())
+      s.global_episode() <= last_->global_episode()) {
     RewindTo(s);
+    rewound = true;
+  } else if (last_ && s.incarnation() <= last_->incarnation() &&
+             s.global_episode() <= last_->global_episode()) {
+    return;  // evaluated already: never twice (Queue drops these)
+  }
+  // Every episode, yet some never came (the learner's history no longer had them).
+  if (o_.every_episode && last_ && !rewound &&
+      s.global_episode() > last_->global_episode() + 1) {
+    const uint32_t missed = s.global_episode() - last_->global_episode() - 1;
+    out_.missed_episodes += missed;
+    if (progress_)
+      *progress_ << "[evaluator] " << missed << " episodes after global episode "
+                 << last_->global_episode()
+                 << " were never received (the learner no longer had them); eval.csv has a gap\n";
+  }
   const MlpPolicy policy(MlpFromProto(s.actor()), scaler_);
   const EpisodeConfig ep = FromProto(s.episode(), attractors_, domain_);
   EvalRow row;
@@ -297,6 +547,10 @@ void Evaluator::Evaluate(const pb::PolicySnapshot& s) {
     WriteFileAtomically(csv_path_, EvalCsvHeader(row.eval.limited_variables));
     csv_.open(csv_path_, std::ios::app);
   }
+  // A stage's last episode: its policy file first, so that a resumed
+  // evaluator finds it for every finished stage of eval.csv.
+  if (s.episodes_per_stage() > 0 && s.stage_episode() == s.episodes_per_stage())
+    WriteFileAtomically((dir_ / PolicyFileName(row.bound)).string(), s.actor().SerializeAsString());
   csv_ << EvalCsvLine(row) << std::flush;
   out_.result.curve.push_back(row);
   ++out_.evaluated;
@@ -305,6 +559,7 @@ void Evaluator::Evaluate(const pb::PolicySnapshot& s) {
   Publish(s, row);
   PrintProgress(row);
   Remember(s);
+  WriteCounts();
 }
 
 void Evaluator::Publish(const pb::PolicySnapshot& s, const EvalRow& row) {
@@ -344,6 +599,9 @@ void Evaluator::Remember(const pb::PolicySnapshot& s) {
   out_.run.seed = s.seed();
   out_.run.episodes = static_cast<int>(s.episodes_per_stage());
   out_.run.reward = s.episode().reward();
+  out_.algo = out_.run.algo, out_.from = out_.run.from, out_.to = out_.run.to;
+  out_.seed = out_.run.seed;
+  out_.episodes = out_.run.episodes;
 }
 
 void Evaluator::Finish() {
@@ -360,10 +618,10 @@ void Evaluator::Finish() {
     out_.run.bounds.push_back(t.summary.bound);
   }
   result.wall_seconds = Since(t0_);
-  out_.rejected = static_cast<int64_t>(reader_.Rejected());
   out_.run.eval_rollouts = o_.eval.rollouts;
+  CompactPending(/*always=*/true);
   if (!result.curve.empty()) WriteResults(o_.run_dir, out_.run, result);
-  WriteFileAtomically((dir_ / "evaluator.json").string(), EvaluatorJson(out_));
+  WriteCounts();
   if (o_.report && !result.curve.empty()) WriteReport();
 }
 
@@ -394,11 +652,26 @@ void Validate(const EvaluatorOptions& o) {
 }
 
 size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_episode) {
+  if (every_episode) {
+    // Dead: a later pending snapshot of a newer incarnation resumed at or
+    // before this episode (or this is an older incarnation's final).
+    std::map<uint32_t, uint32_t> first_episode;  // incarnation -> least episode, of those after i
+    size_t live = pending.size() - 1;
+    for (size_t i = pending.size(); i-- > 0;) {
+      const auto& s = pending[i];
+      bool dead = false;
+      for (auto it = first_episode.upper_bound(s.incarnation()); it != first_episode.end(); ++it)
+        dead = dead || s.final() || s.global_episode() >= it->second;
+      if (!dead) live = i;
+      auto [it, fresh] = first_episode.emplace(s.incarnation(), s.global_episode());
+      if (!fresh) it->second = std::min(it->second, s.global_episode());
+    }
+    return live;
+  }
   uint32_t newest_incarnation = 0;
   for (const auto& s : pending) newest_incarnation = std::max(newest_incarnation, s.incarnation());
   size_t first = 0;  // the first snapshot of the newest incarnation
   while (pending[first].incarnation() < newest_incarnation) ++first;
-  if (every_episode) return first;
   size_t i = first;
   while (i + 1 < pending.size() && pending[i + 1].stage() == pending[first].stage() &&
          !pending[i].final())
@@ -411,15 +684,26 @@ EvaluatorResult RunEvaluatorLoop(SystemPtr system, RewardBasins& basins, const E
                                  Outbox<pb::EvalReport>& reports, const Clock& clock,
                                  std::ostream* progress, const std::atomic<bool>* stop) {
   Validate(o);
-  CreateRunDirectory(o.run_dir, RunWriter::kEvaluator);
-  Evaluator evaluator(std::move(system), basins, o, snapshots, reports, clock, progress);
+  std::optional<ResumeState> resume;
+  if (o.resume)
+    resume = ReadResumeState(o);
+  else
+    CreateRunDirectory(o.run_dir, RunWriter::kEvaluator);
+  Evaluator evaluator(std::move(system), basins, o, snapshots, reports, clock, progress,
+                      resume ? &*resume : nullptr);
   return evaluator.Run(stop);
 }
+
+void CheckResumableEvaluations(const EvaluatorOptions& o) { ReadResumeState(o); }
 
 EvaluatorResult RunEvaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
                              std::ostream* progress, const std::atomic<bool>* stop) {
   Validate(o);
-  CreateRunDirectory(o.run_dir, RunWriter::kEvaluator);  // refused before any DDS entity
+  // Refused before any DDS entity.
+  if (o.resume)
+    CheckResumableEvaluations(o);
+  else
+    CreateRunDirectory(o.run_dir, RunWriter::kEvaluator);
   auto participant = dds::MakeParticipant(o.participant);
   if (progress)
     *progress << "evaluator: run '" << o.participant.run_id << "' on DDS domain "

@@ -14,6 +14,15 @@
 // its checkpoint: the evaluations of the lost episodes move from eval.csv to
 // eval-rewound.csv and the curve continues from the checkpoint.
 //
+// Every received snapshot is appended to pending-policies.pb until it is
+// evaluated (or skipped). A stopped evaluator first waits (stop_grace) for the
+// learner's final snapshot, which follows every episode's on the reliable
+// topic. EvaluatorOptions::resume (`run --resume`) reopens the run directory:
+// eval.csv's rows (and evaluator.json's counts) are the start, eval.csv is
+// appended to, pending-policies.pb is evaluated first, and snapshots already
+// evaluated (the learner's transient-local history sends them again) are
+// dropped, so no episode is written twice.
+//
 // Thread safety: RunEvaluator runs on the calling thread; DDS threads only
 // queue samples (common/dds/topics.h).
 #pragma once
@@ -48,6 +57,10 @@ struct EvaluatorOptions {
   std::string gnuplot = "gnuplot";
   SystemConfig system;      // the system (for the report's replayed switches)
   std::string basin_model;  // the reward basin model file (report); empty: cached
+  // Continue the run of run_dir (its eval.csv) instead of starting one.
+  bool resume = false;
+  // Seconds a stopped evaluator waits for the learner's final snapshot.
+  double stop_grace = 10.0;
 };
 
 // Throws InputError naming the field.
@@ -65,8 +78,17 @@ struct EvaluatorResult : EvaluatorCounts {
 // Snapshots of an older incarnation than a later pending one are dead (the
 // learner was restarted): the result then skips all of them. pending must be
 // non-empty. every_episode: the oldest live one instead (nothing is skipped
-// but dead snapshots).
+// but dead snapshots: with every_episode an older incarnation's snapshot is
+// dead only from the episode the newer one resumed at, and its final, so the
+// episodes before the checkpoint are all evaluated).
 size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_episode = false);
+
+// --resume's checks of run_dir, before any DDS entity exists: eval.csv is
+// there and reads, summary.json (if any) is not of a completed run,
+// evaluator.json (if any) is of this --run-id and --eval-rollouts,
+// config.toml (if any) has eval.csv's bounds and episodes. Throws InputError
+// (one line, naming the file).
+void CheckResumableEvaluations(const EvaluatorOptions& options);
 
 // Runs until the learner's final snapshot has been evaluated, *stop (may be
 // null) is set, or idle_timeout passes without a snapshot (std::runtime_error,

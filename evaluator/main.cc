@@ -393,6 +393,10 @@ void AddRunCommand(CLI::App& app, Commands& c) {
                 "evaluate every episode's policy, never skip when behind (complete learning "
                 "curves; the evaluator may finish well after the learner)");
   cmd->add_option("--gnuplot", o.gnuplot, "gnuplot program")->capture_default_str();
+  cmd->add_flag("--resume", o.resume,
+                "rejoin the run of --run-dir after this evaluator stopped or was killed: "
+                "continue its eval.csv (episodes already evaluated are not repeated), the "
+                "policies it had received first (README 'Distributed runtime')");
 }
 
 // `export`: a policy file as an ONNX model or a C header.

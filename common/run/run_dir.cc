@@ -8,8 +8,11 @@
 #include <iomanip>
 #include <sstream>
 #include <tuple>
+#include <type_traits>
 
+#include <google/protobuf/io/coded_stream.h>
 #include <google/protobuf/io/zero_copy_stream_impl.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 #include <google/protobuf/util/delimited_message_util.h>
 #include <toml++/toml.h>
 #include <nlohmann/json.hpp>
@@ -319,7 +322,9 @@ std::string EvalCsvText(const std::vector<EvalRow>& rows) {
   return csv;
 }
 
-std::vector<CurveRow> ReadCurve(const std::string& path) {
+namespace {
+
+std::vector<CurveRow> ReadCurveRows(const std::string& path, bool allow_empty) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError("cannot read '" + path + "'");
   std::stringstream whole;
@@ -378,13 +383,62 @@ std::vector<CurveRow> ReadCurve(const std::string& path) {
     r.limit_violation_fraction = optional("limit_violation_fraction");
     for (size_t i = 0; i < names.size(); ++i)
       if (names[i].rfind("max_abs_", 0) == 0) r.max_abs.emplace_back(names[i].substr(8), v[i]);
+    {  // exact: versions carry the learner's incarnation in bits 40 and up
+      std::stringstream cells(line);
+      std::string cell;
+      for (size_t i = 0; i <= column.at("policy_version"); ++i) std::getline(cells, cell, ',');
+      const auto res = std::from_chars(cell.data(), cell.data() + cell.size(), r.policy_version);
+      if (res.ec != std::errc() || res.ptr != cell.data() + cell.size())
+        throw InputError(where + ": policy_version '" + cell + "' is not a whole number");
+    }
     r.line = n;
     if (r.stage < 0 || r.episode < 1 || r.global_episode < 1 || r.bound <= 0)
       throw InputError(where + ": stage, episode or bound out of range");
     rows.push_back(r);
   }
-  if (rows.empty()) throw InputError("'" + path + "' has no episodes");
+  if (rows.empty() && !allow_empty) throw InputError("'" + path + "' has no episodes");
   return rows;
+}
+
+}  // namespace
+
+std::vector<CurveRow> ReadCurve(const std::string& path) {
+  return ReadCurveRows(path, /*allow_empty=*/false);
+}
+
+std::vector<EvalRow> ReadEvalRows(const std::string& path) {
+  std::vector<EvalRow> out;
+  for (const CurveRow& c : ReadCurveRows(path, /*allow_empty=*/true)) {
+    if (!out.empty() && (c.global_episode <= out.back().global_episode ||
+                         c.stage < out.back().stage))
+      throw InputError("'" + path + "' line " + std::to_string(c.line) +
+                       ": episode out of order (global episode " +
+                       std::to_string(c.global_episode) + " after " +
+                       std::to_string(out.back().global_episode) + ")");
+    EvalRow r;
+    r.stage = c.stage;
+    r.bound = c.bound;
+    r.episode = c.episode;
+    r.global_episode = c.global_episode;
+    r.env_steps = static_cast<long>(c.env_steps);
+    r.policy_version = c.policy_version;
+    r.evaluated = true;
+    r.wall_seconds = c.wall;
+    r.eval.success = c.success;
+    r.eval.verified_success = c.verified;
+    r.eval.mean_return = c.ret;
+    r.eval.std_return = c.ret_std;
+    r.eval.mean_control_time = c.time;
+    r.eval.mean_impulse = c.impulse;
+    r.eval.max_impulse = c.max_impulse;
+    r.eval.limit_violation_fraction = c.limit_violation_fraction;
+    for (const auto& [name, value] : c.max_abs) {
+      r.eval.limited_variables.push_back(name);
+      r.eval.max_abs.push_back(value);
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
 }
 
 namespace {
@@ -602,7 +656,8 @@ void WriteRobustness(const std::string& dir, const RobustnessReport& report) {
 void WriteResults(const std::string& dir, const RunConfig& c, const RunResult& r) {
   WriteFileAtomically(RunFile(dir, "eval.csv"), EvalCsvText(r.curve));
   for (const auto& s : r.stages)
-    WriteFileAtomically(RunFile(dir, PolicyFileName(s.bound)), s.policy.SerializeAsString());
+    if (s.policy.layer_sizes_size() > 0)
+      WriteFileAtomically(RunFile(dir, PolicyFileName(s.bound)), s.policy.SerializeAsString());
   WriteFileAtomically(RunFile(dir, "summary.json"), SummaryJson(c, r));
 }
 
@@ -678,6 +733,58 @@ std::vector<pb::Trajectory> ReadTrajectories(const std::string& path) {
                        " does not parse (truncated or not a trajectories.pb)");
     }
     out.push_back(std::move(t));
+  }
+  return out;
+}
+
+// ---- pending-policies.pb ----------------------------------------------------
+
+void AppendPendingPolicy(const std::string& path, const pb::PolicySnapshot& snapshot) {
+  std::ofstream out(path, std::ios::binary | std::ios::app);
+  if (!out || !google::protobuf::util::SerializeDelimitedToOstream(snapshot, &out) ||
+      !out.flush())
+    throw std::runtime_error("cannot write '" + path + "'");
+}
+
+void WritePendingPolicies(const std::string& path, const std::vector<pb::PolicySnapshot>& pending) {
+  if (pending.empty()) {
+    std::error_code ec;
+    fs::remove(path, ec);
+    return;
+  }
+  std::ostringstream text;
+  for (const auto& s : pending)
+    if (!google::protobuf::util::SerializeDelimitedToOstream(s, &text))
+      throw std::runtime_error("cannot serialize a pending policy for '" + path + "'");
+  WriteFileAtomically(path, text.str());
+}
+
+std::vector<pb::PolicySnapshot> ReadPendingPolicies(const std::string& path, int* cut) {
+  std::vector<pb::PolicySnapshot> out;
+  if (!fs::exists(path)) return out;
+  const std::string text = ReadWholeFile(path);
+  google::protobuf::io::ArrayInputStream stream(text.data(), static_cast<int>(text.size()));
+  for (;;) {
+    pb::PolicySnapshot s;
+    bool clean_eof = false;
+    const int64_t at = stream.ByteCount();
+    if (!google::protobuf::util::ParseDelimitedFromZeroCopyStream(&s, &stream, &clean_eof)) {
+      if (clean_eof) break;
+      // A record cut by the end of the file: the last append did not finish.
+      google::protobuf::io::ArrayInputStream probe(text.data() + at,
+                                                   static_cast<int>(text.size() - at));
+      google::protobuf::io::CodedInputStream coded(&probe);
+      uint32_t size = 0;
+      if (!coded.ReadVarint32(&size) ||
+          static_cast<uint64_t>(coded.CurrentPosition()) + size >
+              static_cast<uint64_t>(text.size() - at)) {
+        if (cut) ++*cut;
+        break;
+      }
+      throw InputError("'" + path + "': record " + std::to_string(out.size() + 1) +
+                       " does not parse (not a pending-policies.pb)");
+    }
+    out.push_back(std::move(s));
   }
   return out;
 }
@@ -775,7 +882,18 @@ std::string EvaluatorJson(const EvaluatorCounts& r) {
                    {"rewinds", r.rewinds},
                    {"rewound_rows", r.rewound_rows},
                    {"finished", r.finished},
-                   {"skipped_versions", r.skipped_versions}};
+                   {"skipped_versions", r.skipped_versions},
+                   {"resumes", r.resumes},
+                   {"already_evaluated", r.already_evaluated},
+                   {"missed_episodes", r.missed_episodes},
+                   {"run_id", r.run_id},
+                   {"algo", r.algo},
+                   {"from", r.from},
+                   {"to", r.to},
+                   {"seed", r.seed},
+                   {"episodes", r.episodes},
+                   {"eval_rollouts", r.eval_rollouts},
+                   {"every_episode", r.every_episode}};
   return Dump(js);
 }
 
@@ -789,6 +907,20 @@ EvaluatorCounts ReadEvaluatorJson(const std::string& path) {
   c.rewound_rows = f.Get<int64_t>("rewound_rows");
   c.finished = f.Get<bool>("finished");
   c.skipped_versions = f.Get<std::vector<uint64_t>>("skipped_versions");
+  auto optional = [&f](const char* key, auto& into) {
+    if (f.json.contains(key)) into = f.Get<std::decay_t<decltype(into)>>(key);
+  };
+  optional("resumes", c.resumes);
+  optional("already_evaluated", c.already_evaluated);
+  optional("missed_episodes", c.missed_episodes);
+  optional("run_id", c.run_id);
+  optional("algo", c.algo);
+  optional("from", c.from);
+  optional("to", c.to);
+  optional("seed", c.seed);
+  optional("episodes", c.episodes);
+  optional("eval_rollouts", c.eval_rollouts);
+  optional("every_episode", c.every_episode);
   return c;
 }
 

@@ -7,6 +7,7 @@
 //   dds.json           the distributed learner's figures (DdsRunStats)
 //   evaluator.json     the evaluator process's counters (EvaluatorCounts)
 //   eval-rewound.csv   evaluations of episodes a resumed learner redid
+//   pending-policies.pb episode policies the evaluator received, not yet evaluated
 //   checkpoint.pb      the learner's checkpoint (learner/checkpoint.h owns its format)
 //   trajectories.pb    the training trajectories (--record-trajectories; TrajectoryLog)
 //
@@ -160,6 +161,7 @@ struct CurveRow {
          impulse = 0, wall = 0;
   double max_impulse = 0, limit_violation_fraction = 0;  // 0 in files without the columns
   std::vector<std::pair<std::string, double>> max_abs;   // (variable, max |value|)
+  uint64_t policy_version = 0;                           // exact (a whole number in the file)
   int line = 0;                                          // line number in the file (header = 1)
 };
 // Reads an eval.csv, columns by name: the header must hold the first 13
@@ -168,6 +170,12 @@ struct CurveRow {
 // a newline (a cut last line is truncation). Throws InputError naming the
 // file and line; an empty curve is refused.
 std::vector<CurveRow> ReadCurve(const std::string& path);
+// eval.csv read back as the evaluator wrote it, for a resumed evaluator: as
+// ReadCurve (the same errors), but a header without rows is zero rows, and the
+// rows must be in the order they were written (global_episode increasing,
+// stage never decreasing; InputError naming the line otherwise). eval.rollouts
+// is not in the file (0).
+std::vector<EvalRow> ReadEvalRows(const std::string& path);
 
 // summary.json's text.
 std::string SummaryJson(const RunConfig& config, const RunResult& result);
@@ -212,7 +220,8 @@ MlpPolicy LoadPolicy(const std::string& path, const Domain& domain);
 // network's input width differs from system.ObsDim(); and as LoadPolicy.
 MlpPolicy LoadPolicyFor(const std::string& path, const DynamicalSystem& system,
                         const Domain& domain);
-// eval.csv, summary.json and the stage policies of result into dir.
+// eval.csv, summary.json and the stage policies of result into dir (a stage
+// whose policy is not known, no layer sizes, gets no policy file).
 void WriteResults(const std::string& dir, const RunConfig& config, const RunResult& result);
 
 // The progress line of an episode (no newline): "[F=4 episode 12] success
@@ -297,6 +306,19 @@ void CheckNoTrajectoryLog(const std::string& path);
 // and the record that does not parse (a cut last record too).
 std::vector<pb::Trajectory> ReadTrajectories(const std::string& path);
 
+// ---- pending-policies.pb ----------------------------------------------------
+
+// The episode policies the evaluator process received and has not evaluated
+// yet, as length-delimited pb::PolicySnapshot records: appended as they
+// arrive, rewritten with what is still pending (atomically), removed when
+// nothing is; a resumed evaluator evaluates them first.
+void AppendPendingPolicy(const std::string& path, const pb::PolicySnapshot& snapshot);
+void WritePendingPolicies(const std::string& path, const std::vector<pb::PolicySnapshot>& pending);
+// The records of path (none when it does not exist). A cut last record (the
+// evaluator was killed while appending it) is dropped and counted in *cut.
+// Throws InputError naming the file and the record for any other damage.
+std::vector<pb::PolicySnapshot> ReadPendingPolicies(const std::string& path, int* cut = nullptr);
+
 // ---- dds.json, evaluator.json ---------------------------------------------
 
 // The distributed learner's figures, measured over the whole run.
@@ -353,9 +375,23 @@ struct EvaluatorCounts {
   int rewinds = 0;                         // learner restarts seen
   int64_t rewound_rows = 0;                // evaluations moved to eval-rewound.csv
   bool finished = false;                   // the learner's final snapshot arrived
+  // Evaluator restarts (--resume), snapshots received again that were
+  // already evaluated (dropped), and episodes never received with
+  // --every-episode (gaps: the learner's history no longer held them).
+  int resumes = 0;
+  int64_t already_evaluated = 0;
+  int64_t missed_episodes = 0;
+  // The run these counts are of, as the evaluator learned it (a resumed
+  // evaluator checks its learner against it); empty/0 in older files.
+  std::string run_id, algo, from, to;
+  uint64_t seed = 0;
+  int episodes = 0;       // per stage
+  int eval_rollouts = 0;  // per evaluation
+  bool every_episode = false;
 };
 std::string EvaluatorJson(const EvaluatorCounts& counts);
-// Reads an evaluator.json. Throws InputError naming the file and the key.
+// Reads an evaluator.json (the keys after "finished" optional: older files).
+// Throws InputError naming the file and the key.
 EvaluatorCounts ReadEvaluatorJson(const std::string& path);
 
 // ---- the directory ----------------------------------------------------------

@@ -31,6 +31,16 @@ TEST(NextToEvaluate, EveryEpisodeTakesTheOldest) {
   EXPECT_EQ(NextToEvaluate({Snap(0, 50), Snap(0, 41, 1), Snap(0, 42, 1)}, true), 1u);
 }
 
+TEST(NextToEvaluate, EveryEpisodeKeepsAnOlderIncarnationsEpisodesBeforeTheCheckpoint) {
+  // Resumed from the episode-40 checkpoint: the old 38..40 are the run's
+  // history, its 41 and later and its final are dead.
+  const std::deque<pb::PolicySnapshot> p = {Snap(0, 38), Snap(0, 42), Snap(0, 41, 1)};
+  EXPECT_EQ(NextToEvaluate(p, true), 0u);
+  EXPECT_EQ(NextToEvaluate({Snap(0, 40), Snap(0, 41, 1)}, true), 0u);
+  EXPECT_EQ(NextToEvaluate({Snap(0, 42), Snap(0, 41, 1)}, true), 1u);
+  EXPECT_EQ(NextToEvaluate({Snap(0, 39, 0, true), Snap(0, 40, 1)}, true), 1u);
+}
+
 TEST(NextToEvaluate, NeverSkipsTheLastPolicyOfAStage) {
   const std::deque<pb::PolicySnapshot> p = {Snap(0, 98), Snap(0, 99), Snap(0, 100), Snap(1, 1),
                                             Snap(1, 2)};

@@ -4,12 +4,17 @@
 // Duffing evaluations (2 rollouts), a fake reward classifier, no DDS.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <filesystem>
+#include <functional>
+#include <map>
+#include <sstream>
 #include <memory>
 
 #include <nlohmann/json.hpp>
 
 #include "common/atomic_file.h"
+#include "common/errors.h"
 #include "common/policy/mlp.h"
 #include "common/policy/network_proto.h"
 #include "common/proto_convert.h"
@@ -156,6 +161,136 @@ TEST_F(EvaluatorLoop, ResumedLearnerRewindsTheCurve) {
   ASSERT_EQ(rewound.size(), 2u);
   EXPECT_EQ(rewound[0].global_episode, 3);
   EXPECT_EQ(rewound[1].global_episode, 4);
+}
+
+// A stopped evaluator (every episode) that rejoins with --resume: the
+// learner's history sends episodes 1..5 again; 1 and 2 were evaluated and are
+// not repeated, 3 and 4 (received before the stop, pending-policies.pb) and 5
+// are: eval.csv holds 1..5 once each, in order.
+TEST_F(EvaluatorLoop, ResumedEvaluatorContinuesWithoutRepeats) {
+  options_.every_episode = true;
+  std::atomic<bool> stop{false};
+  snapshots_.Push(Snapshot(0, 1));
+  snapshots_.Push(Snapshot(0, 2));
+  // 1 and 2 evaluated, then 3 and 4 arrive together with the stop.
+  snapshots_.on_empty = [&] {
+    if (stop) return;
+    snapshots_.Push(Snapshot(0, 3));
+    snapshots_.Push(Snapshot(0, 4));
+    stop = true;
+  };
+  snapshots_.peers = 0;  // no learner to wait for at the stop
+  RunEvaluatorLoop(system_, basins_, options_, snapshots_, reports_, clock_, nullptr, &stop);
+  snapshots_.on_empty = nullptr;
+  ASSERT_EQ(ReadCurve((dir_ / "eval.csv").string()).size(), 2u);
+  ASSERT_TRUE(fs::exists(dir_ / "pending-policies.pb"));
+  EXPECT_EQ(ReadPendingPolicies((dir_ / "pending-policies.pb").string()).size(), 2u);
+
+  options_.resume = true;
+  snapshots_.peers = 1;
+  for (uint32_t e = 1; e <= 5; ++e) snapshots_.Push(Snapshot(0, e));
+  snapshots_.Push(Final(Snapshot(0, 5)));
+  const EvaluatorResult r = Run();
+  EXPECT_TRUE(r.finished);
+  const auto rows = ReadCurve((dir_ / "eval.csv").string());
+  ASSERT_EQ(rows.size(), 5u);
+  for (size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(rows[i].global_episode, int(i) + 1);
+  // Episodes 3..5 evaluated now (reports), 1..4 received again (dropped).
+  ASSERT_GE(ReportedVersions().size(), 3u);
+  EXPECT_EQ(ReportedVersions().back(), 5u);
+  const auto ev = ReadJson("evaluator.json");
+  EXPECT_EQ(ev["resumes"], 1);
+  EXPECT_EQ(ev["already_evaluated"], 4);
+  EXPECT_EQ(ev["evaluated"], 5);
+  EXPECT_EQ(ev["missed_episodes"], 0);
+  EXPECT_FALSE(fs::exists(dir_ / "pending-policies.pb"));  // nothing pending at the end
+  EXPECT_EQ(ReadJson("summary.json")["status"], "completed");
+}
+
+// The whole run restarted: the evaluator had evaluated episode 2 and
+// received 3..4; the learner resumed from its episode-4 checkpoint
+// (incarnation 1). The pending old-incarnation episodes come first (they are
+// before the checkpoint, not dead), then 5, 6: no gap, no repeat.
+TEST_F(EvaluatorLoop, ResumedRunFillsTheEpisodesBeforeTheCheckpoint) {
+  options_.every_episode = true;
+  std::atomic<bool> stop{false};
+  snapshots_.Push(Snapshot(0, 1));
+  snapshots_.Push(Snapshot(0, 2));
+  snapshots_.on_empty = [&] { stop = true; };
+  snapshots_.peers = 0;
+  // Stopped while 3 and 4 are still pending: pushed after the first evaluation.
+  RunEvaluatorLoop(system_, basins_, options_, snapshots_, reports_, clock_, nullptr, &stop);
+  ASSERT_EQ(ReadCurve((dir_ / "eval.csv").string()).size(), 2u);
+  {  // what a stop left pending
+    WritePendingPolicies((dir_ / "pending-policies.pb").string(),
+                         {Snapshot(0, 3), Snapshot(0, 4), Final(Snapshot(0, 4))});
+  }
+  options_.resume = true;
+  snapshots_.on_empty = nullptr;
+  snapshots_.peers = 1;
+  for (uint32_t e = 5; e <= 6; ++e) snapshots_.Push(Snapshot(0, e, /*incarnation=*/1));
+  snapshots_.Push(Final(Snapshot(0, 6, 1)));
+  const EvaluatorResult r = Run();
+  EXPECT_TRUE(r.finished);
+  EXPECT_EQ(r.rewinds, 0);
+  const auto rows = ReadCurve((dir_ / "eval.csv").string());
+  ASSERT_EQ(rows.size(), 6u);
+  for (size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(rows[i].global_episode, int(i) + 1);
+  EXPECT_EQ(rows[3].policy_version, 4u);
+  EXPECT_EQ(rows[4].policy_version, (uint64_t{1} << 40) + 5);
+}
+
+// --resume refuses, one line, and changes no file: no eval.csv, a completed
+// run, a cut last line, another run's evaluator.json.
+TEST_F(EvaluatorLoop, ResumeRefusesBadRunDirectories) {
+  options_.resume = true;
+  auto refused = [&](const std::string& expected) {
+    std::map<std::string, std::string> before;
+    if (fs::exists(dir_))
+      for (const auto& f : fs::directory_iterator(dir_))
+        before[f.path().filename().string()] = ReadWholeFile(f.path().string());
+    try {
+      Run();
+      ADD_FAILURE() << "no error, expected " << expected;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
+    }
+    std::map<std::string, std::string> after;
+    if (fs::exists(dir_))
+      for (const auto& f : fs::directory_iterator(dir_))
+        after[f.path().filename().string()] = ReadWholeFile(f.path().string());
+    EXPECT_EQ(before, after);
+  };
+  fs::create_directories(dir_);
+  refused("has no eval.csv");
+  const std::string header = EvalCsvHeader();
+  WriteFileAtomically((dir_ / "eval.csv").string(),
+                      header + "0,4,1,1,100,1,1,1,1,0,1,1,0.5,0,0\n0,4,2,2,200,2,1,1,1,0,1,1,0.6,0");
+  refused("line 3: truncated");
+  WriteFileAtomically((dir_ / "eval.csv").string(),
+                      header + "0,4,2,2,200,2,1,1,1,0,1,1,0.6,0,0\n0,4,1,1,100,1,1,1,1,0,1,1,0.5,0,0\n");
+  refused("line 3: episode out of order");
+  WriteFileAtomically((dir_ / "eval.csv").string(), header + "0,4,1,1,100,1,1,1,1,0,1,1,0.5,0,0\n");
+  EvaluatorCounts other;
+  other.run_id = "another-run";
+  WriteFileAtomically((dir_ / "evaluator.json").string(), EvaluatorJson(other));
+  refused("is of run 'another-run'");
+  other.run_id = "test";
+  other.eval_rollouts = 7;
+  WriteFileAtomically((dir_ / "evaluator.json").string(), EvaluatorJson(other));
+  refused("evaluated with 7 rollouts");
+  fs::remove(dir_ / "evaluator.json");
+  RunConfig cem;
+  cem.algo = "cem";
+  cem.bounds = {2.0};
+  WriteFileAtomically((dir_ / "config.toml").string(), ConfigTomlText(cem));
+  refused("is not of config.toml's run");
+  fs::remove(dir_ / "config.toml");
+  RunResult done;
+  done.status = RunResult::kCompleted;
+  WriteFileAtomically((dir_ / "summary.json").string(), SummaryJson(RunConfig{}, done));
+  refused("holds a completed run");
 }
 
 // No learner: after idle_timeout (fake time) it fails, naming the cause, and

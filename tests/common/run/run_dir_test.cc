@@ -454,5 +454,38 @@ TEST(RunDir, RobustnessFilesHoldEveryRowAndAreNeverReplaced) {
   std::filesystem::remove_all(dir);
 }
 
+// pending-policies.pb: records read back in order; a cut last record (a
+// killed append) is dropped and counted; other damage is refused.
+TEST(RunDir, PendingPoliciesReadBackAndACutLastRecordIsDropped) {
+  const std::string dir = TempDir("pending");
+  fs::create_directories(dir);
+  const std::string path = RunFile(dir, "pending-policies.pb");
+  EXPECT_TRUE(ReadPendingPolicies(path).empty());  // no file: none
+  std::vector<pb::PolicySnapshot> in(3);
+  for (uint32_t i = 0; i < 3; ++i) {
+    in[i].set_global_episode(i + 1);
+    in[i].set_algorithm(std::string(100, 'x'));
+  }
+  AppendPendingPolicy(path, in[0]);
+  AppendPendingPolicy(path, in[1]);
+  const std::string two = ReadWholeFile(path);
+  AppendPendingPolicy(path, in[2]);
+  const std::string three = ReadWholeFile(path);
+  int cut = 0;
+  EXPECT_EQ(ReadPendingPolicies(path, &cut).size(), 3u);
+  EXPECT_EQ(cut, 0);
+  WriteFileAtomically(path, three.substr(0, three.size() - 10));
+  const auto read = ReadPendingPolicies(path, &cut);
+  ASSERT_EQ(read.size(), 2u);
+  EXPECT_EQ(read[1].global_episode(), 2u);
+  EXPECT_EQ(cut, 1);
+  WriteFileAtomically(path, two + std::string("\x05\xff\xff\xff\xff\xff", 6));
+  EXPECT_THROW(ReadPendingPolicies(path), InputError);
+  WritePendingPolicies(path, {in[2]});
+  ASSERT_EQ(ReadPendingPolicies(path).size(), 1u);
+  WritePendingPolicies(path, {});
+  EXPECT_FALSE(fs::exists(path));
+}
+
 }  // namespace
 }  // namespace attractor
