@@ -245,9 +245,10 @@ void Evaluator::Restore(ResumeState& st) {
     c.algo = was.algo, c.from = was.from, c.to = was.to;
     c.seed = was.seed;
     c.episodes = was.episodes;
-  } else {
-    out_.evaluated = static_cast<int64_t>(st.rows.size());
   }
+  // Every evaluation is a row of eval.csv or eval-rewound.csv (evaluator.json
+  // may be one evaluation behind: a kill between the two writes).
+  out_.evaluated = static_cast<int64_t>(st.rows.size()) + out_.rewound_rows;
   if (st.config && out_.algo.empty()) {
     out_.algo = st.config->algo, out_.from = st.config->from, out_.to = st.config->to;
     out_.seed = st.config->seed;

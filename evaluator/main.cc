@@ -59,6 +59,7 @@ struct Commands {
   Command<attractor::RobustnessCommand> robustness;
   Command<attractor::EvaluatorOptions> run;
   bool run_no_report = false;
+  bool run_check_only = false;
   Command<attractor::ExportCommand> export_;
   Command<attractor::dashboard::ServeOptions> serve;
   double export_bound = 0.0;
@@ -393,6 +394,9 @@ void AddRunCommand(CLI::App& app, Commands& c) {
                 "evaluate every episode's policy, never skip when behind (complete learning "
                 "curves; the evaluator may finish well after the learner)");
   cmd->add_option("--gnuplot", o.gnuplot, "gnuplot program")->capture_default_str();
+  cmd->add_flag("--check-only", c.run_check_only,
+                "only check the flags and --run-dir (no evaluations in it; with --resume: one "
+                "to continue), then exit 0 (deploy/train, before it starts any process)");
   cmd->add_flag("--resume", o.resume,
                 "rejoin the run of --run-dir after this evaluator stopped or was killed: "
                 "continue its eval.csv (episodes already evaluated are not repeated), the "
@@ -479,8 +483,17 @@ int RunEvaluatorProcess(Commands& c) {
   o.report = !c.run_no_report;
   o.participant.name = "attractor-evaluator";
   if (o.participant.identity.empty()) o.participant.identity = "evaluator";
-  attractor::dds::CheckParticipantOptions(o.participant);
+  if (!c.run_check_only) attractor::dds::CheckParticipantOptions(o.participant);
   attractor::Validate(o);
+  if (c.run_check_only) {
+    if (o.resume)
+      attractor::CheckResumableEvaluations(o);
+    else
+      attractor::CheckNoRun(o.run_dir, attractor::RunWriter::kEvaluator);
+    return attractor::cli::kExitOk;
+  }
+  // A --resume that cannot continue is refused before the basin model loads.
+  if (o.resume) attractor::CheckResumableEvaluations(o);
   attractor::SystemPtr system = attractor::BuildSystem(o.system);
   attractor::RewardBasins basins = attractor::PrepareRewardBasins(o.system, o.basin_model);
   attractor::cli::InstallStopHandlers();

@@ -1,7 +1,8 @@
 # Multi-process tests of the distributed runtime: the real attractor-learner
 # attractor-actor and attractor-evaluator executables on local DDS (default loopback-only
 # participants), against the basin model of learner.basin_model_fixture.
-foreach(case cem ddpg late_actor killed_actor killed_learner two_learners rogue no_learner)
+foreach(case cem ddpg late_actor killed_actor killed_learner two_learners rogue no_learner
+             evaluator_rejoin)
   add_test(NAME distributed.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/distributed_test.sh
                    $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>

@@ -23,6 +23,13 @@
 #                run while the first still runs: the first exits 1 naming the
 #                resumed one, the actors go on with the second, which finishes
 #   no_learner   an actor alone exits 1 after its idle timeout, naming its discovery
+#   evaluator_rejoin DDPG, F = 4 then 2, --every-episode; the evaluator is
+#                SIGKILLed after episode 20 and restarted with --resume while
+#                the learner goes on: eval.csv has every (stage, episode) once,
+#                in order (the episodes published while it was down come from
+#                the learner's transient-local EpisodePolicy history), and
+#                evaluator.json counts the resume, the episodes received again
+#                and no missed ones
 # Every case but no_learner runs learner, actors and evaluator as separate processes; the
 # evaluator's eval.csv must reach >= 90% verified success (verified_success) at F = 4.
 # Outcomes come from the run files (eval.csv by column name, dds.json through
@@ -53,9 +60,9 @@ start_learner() {  # ALGO EPISODES [BOUNDS [MORE FLAGS...]]
   pids+=("$learner_pid")
 }
 
-start_evaluator() {
-  "$evaluator" run "${common[@]}" --eval-rollouts 30 --run-dir "$tmp/run" \
-    >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
+start_evaluator() {  # [MORE FLAGS...]
+  "$evaluator" run "${common[@]}" --eval-rollouts 30 --run-dir "$tmp/run" "$@" \
+    >"$tmp/evaluator.out" 2>>"$tmp/evaluator.log" &
   evaluator_pid=$!
   pids+=("$evaluator_pid")
 }
@@ -275,6 +282,32 @@ case "$case" in
       grep -q "ignoring samples from peer 'rogue-publisher'.*$reason" "$tmp/learner.log" ||
         fail "no '$reason' rejection of rogue-publisher in the learner's log"
     done
+    ;;
+  evaluator_rejoin)
+    start_evaluator --every-episode
+    start_learner ddpg 100 4,2
+    start_actor 0 1
+    start_actor 1 1
+    wait_for_episode 20 || fail "the evaluator did not reach episode 20"
+    kill -KILL "$evaluator_pid"
+    wait "$evaluator_pid" 2>/dev/null || true
+    before=$(($(wc -l <"$tmp/run/eval.csv") - 1))
+    sleep 2  # the learner goes on without it
+    echo "killed the evaluator after $before evaluations"
+    start_evaluator --every-episode --resume
+    check_run
+    grep -m1 '^\[evaluator\] resumed' "$tmp/evaluator.log" || fail "the evaluator did not say it resumed"
+    # Every episode once, in order: global_episode is the row number, and the
+    # (stage, episode) pairs follow 100 per stage.
+    csv_awk "$tmp/run/eval.csv" stage episode global_episode -- '
+      NR > 1 { n++; if ($global_episode != n || $stage * 100 + $episode != n) { print "row " n ": stage " $stage " episode " $episode " global " $global_episode; bad = 1 } }
+      END { printf "%d rows\n", n; exit bad || n != 200 }' || fail "eval.csv is not every episode once, in order"
+    jq -e '.resumes == 1 and .missed_episodes == 0 and .already_evaluated > 0 and .evaluated == 200' \
+      "$tmp/run/evaluator.json" >/dev/null || fail "evaluator.json: $(jq -c '{resumes, missed_episodes, already_evaluated, evaluated}' "$tmp/run/evaluator.json")"
+    jq -c '{resumes, already_evaluated, missed_episodes, evaluated, received}' "$tmp/run/evaluator.json"
+    jq -e '.status == "completed"' "$tmp/run/summary.json" >/dev/null || fail "summary.json: $(jq -c '{status, reason}' "$tmp/run/summary.json")"
+    for b in 4 2; do [[ -s $tmp/run/policy-F$b.pb ]] || fail "policy-F$b.pb is missing"; done
+    [[ ! -e $tmp/run/pending-policies.pb ]] || fail "pending-policies.pb left at the end"
     ;;
   no_learner)
     # An actor that never hears from a learner: exit 1 after its idle timeout,
