@@ -35,3 +35,11 @@ add_test(NAME distributed.train_actor_fails_twice
                  ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
 set_tests_properties(distributed.train_actor_fails_twice PROPERTIES FIXTURES_REQUIRED basin_model
                      TIMEOUT 120)
+
+# deploy/train --resume RUN_DIR: a run stopped by SIGINT mid-stage (and one
+# SIGKILLed as a whole) continues to completion; bad --resume input refused.
+add_test(NAME distributed.train_resume
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/train_resume_test.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
+set_tests_properties(distributed.train_resume PROPERTIES FIXTURES_REQUIRED basin_model
+                     TIMEOUT 300)
