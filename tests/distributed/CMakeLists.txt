@@ -1,7 +1,8 @@
 # Multi-process tests of the distributed runtime: the real attractor-learner
 # attractor-actor and attractor-evaluator executables on local DDS (default loopback-only
 # participants), against the basin model of learner.basin_model_fixture.
-foreach(case cem ddpg late_actor killed_actor killed_learner two_learners rogue no_learner)
+foreach(case cem ddpg late_actor killed_actor killed_learner two_learners rogue no_learner
+             evaluator_rejoin)
   add_test(NAME distributed.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/distributed_test.sh
                    $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
@@ -34,3 +35,11 @@ add_test(NAME distributed.train_actor_fails_twice
                  ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
 set_tests_properties(distributed.train_actor_fails_twice PROPERTIES FIXTURES_REQUIRED basin_model
                      TIMEOUT 120)
+
+# deploy/train --resume RUN_DIR: a run stopped by SIGINT mid-stage (and one
+# SIGKILLed as a whole) continues to completion; bad --resume input refused.
+add_test(NAME distributed.train_resume
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/train_resume_test.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
+set_tests_properties(distributed.train_resume PROPERTIES FIXTURES_REQUIRED basin_model
+                     TIMEOUT 300)
