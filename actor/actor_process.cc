@@ -56,7 +56,10 @@ class Actor {
             policy_reader_.Status() + rejected + ")");
         return policy_ ? ActorExit::kIdle : ActorExit::kNoLearner;
       }
-      if (!policy_ || AtLimit()) {
+      // No Trajectory reader matched (the learner is not discovered yet, or
+      // gone): a trajectory published now would reach nobody (the topic is
+      // volatile), so wait as for a policy.
+      if (!policy_ || AtLimit() || writer_.Peers() == 0) {
         // Wait for a (newer) policy without spinning.
         if (auto r = policy_reader_.WaitPop(0.1)) {
           if (Apply(*r)) return ActorExit::kFinal;

@@ -11,6 +11,10 @@
 //   one version the actor waits for a newer one, at most throttle_wait
 //   seconds, then goes on (a learner that waits for more never deadlocks);
 //   the same version published again also lets it go on.
+// - Publishes only while a Trajectory reader is matched (Outbox::Peers): the
+//   topic is volatile, so a trajectory written with none would reach nobody
+//   (a new actor whose writer the learner has not matched yet, a learner
+//   gone); it waits as for a policy meanwhile.
 // - Ends on a snapshot flagged final, on *stop, or after idle_timeout seconds
 //   without a new policy version.
 //

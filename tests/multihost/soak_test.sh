@@ -47,7 +47,7 @@ rollouts=100
 source "$(dirname "${BASH_SOURCE[0]}")/topology.sh"
 # SOAK_KEEP=DIR: the logs and the run directory are copied there on exit.
 if [[ -n ${SOAK_KEEP:-} ]]; then
-  keep() { mkdir -p "$SOAK_KEEP" && cp -r "$tmp"/. "$SOAK_KEEP"/ 2>/dev/null || true; }
+  keep() { mkdir -p "$SOAK_KEEP" && { cp -r "$tmp"/. "$SOAK_KEEP"/ 2>/dev/null || true; }; }
   trap 'keep; cleanup' EXIT
 fi
 # Two more actor hosts: one actor host per actor, each with its own link.
@@ -78,12 +78,15 @@ start_ds ds "${ds_flags[@]}"
 declare -A on_host=()   # actor host -> LOGNAME of its current actor
 declare -A actor_id=()  # LOGNAME -> actor id
 declare -A first_policy_at=()
+declare -A after_resume=()  # LOGNAME -> 1: started after the learner's restart
 killed=()               # LOGNAMEs of SIGKILLed actors
+learner_restarted=0
 new_actor() {  # HOST ID
   local log="actor-$2"
   start_actor "$1" "$2" "$log" --log-published
   on_host[$1]=$log
   actor_id[$log]=$2
+  if ((learner_restarted)); then after_resume[$log]=1; fi
 
 }
 i=0
@@ -134,7 +137,8 @@ kill_learner() {
   cp "$tmp/run/dds.json" "$tmp/dds-killed-learner.json"
   sleep 1
   start_learner learner-resumed --resume
-  wait_for 60 grep -q "first trajectory used" "$tmp/learner-resumed.log" ||
+  learner_restarted=1
+  wait_for 60 grep -qs "first trajectory used" "$tmp/learner-resumed.log" ||
     fail "the resumed learner used no trajectory within 60 s"
   t_used=$(now)
   line=$(grep -m1 '^resumed from' "$tmp/learner-resumed.log") || fail "the learner did not resume"
@@ -202,6 +206,7 @@ while kill -0 "$learner_pid" 2>/dev/null; do
 done
 t_end=$(now)
 wait_run
+t_done=$(now)
 ((stage == 3)) || fail "the run ended before every fault was injected (at stage $stage of the schedule; make it longer)"
 for h in "${actor_hosts[@]}"; do actor_exit "${on_host[$h]}"; done
 stop_links
@@ -258,6 +263,11 @@ for log in "${!actor_id[@]}"; do
     head=$p gap=0 tail=0
   fi
   ((rk <= head)) || fail "actor $id: the killed learner took $rk, more than the $head before the final learner"
+  # An actor publishes only with a Trajectory reader matched: one started
+  # after the restart can have published nothing the resumed learner missed
+  # at the start of its sequence.
+  [[ -z ${after_resume[$log]:-} ]] || ((head == 0)) ||
+    fail "actor $id (started after the learner's restart): its first $head trajectories never reached the learner"
   la=0 ae=0
   if [[ $fate == exited ]]; then
     ((gap == 0)) || fail "actor $id (exited normally): $gap trajectories missing inside its sequence range at the learner"
@@ -283,14 +293,19 @@ if [[ -e $old ]]; then
 fi
 total_acc=$((used + stale + rejected + sum_rk + lost_learner + lost_actor + after_end))
 echo "trajectories published by ${#actor_id[@]} actor processes: $sum_p = used $used + stale $stale + rejected $rejected" \
-  "(final learner) + $old_line + lost with the killed learner $lost_learner + lost with a killed actor $lost_actor" \
+  "(final learner) + $old_line + lost with the killed learner $lost_learner (taken after its last dds.json, in flight, or" \
+  "sent to it dead before its lease ran out) + lost with a killed actor $lost_actor (in flight at its kill)" \
   "+ after the learner's end $after_end (of them queued unread at its end: $queued) = $total_acc; DDS-reported lost: $lost"
 ((total_acc == sum_p)) || fail "the counts do not add up: $total_acc != $sum_p"
 
 # ---- the fault table ----------------------------------------------------------
 echo "linkem: $(for h in "${actor_hosts[@]}"; do jq -r --arg h "$h" '"\($h) \(.host_to_bridge.frames + .bridge_to_host.frames) frames, \(.host_to_bridge.dropped + .bridge_to_host.dropped) dropped, \(.host_to_bridge.reordered + .bridge_to_host.reordered) reordered, mean delay \(.host_to_bridge.mean_delay_ms)/\(.bridge_to_host.mean_delay_ms) ms"' "$tmp/linkem-$h.json"; done | paste -sd';')"
-echo "faults injected ($algo, $bounds x $episodes episodes, run $(seconds_between "$(plus "$t_start" 0)" "$t_end") s from the start):"
-printf '  %-38s %7s %5s  %-26s %s\n' fault "at s" "%" "cost" detail
+echo "faults injected ($algo, $bounds x $episodes episodes; the learner ended $(at "$t_end") s after the start, the evaluator $(at "$t_done") s):"
+# For scale: the learner's median time between episodes (new episode lines).
+median_gap=$(awk '{ if (n == "") { n = $2; t = $1 } else if ($2 != n) { printf "%.3f\n", $1 - t; t = $1; n = $2 } }' \
+  "$tmp/progress.txt" | sort -n | awk '{ a[NR] = $1 } END { print (NR ? a[int((NR + 1) / 2)] : "?") }')
+echo "  (the learner's median time between episode lines: $median_gap s; 'pause': its longest time without one in the 5 s after the fault)"
+printf '  %-38s %7s %5s  %s\n' fault "at s" "%" "cost; detail"
 for i in "${!faults[@]}"; do
   IFS='|' read -r kind t_at prog detail <<<"${faults[$i]}"
   t=${fault_t[$i]}
