@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <memory>
+#include <sstream>
 
 #include "common/policy/mlp.h"
 #include "common/policy/network_proto.h"
@@ -123,6 +124,27 @@ TEST_F(ActorLoop, ThrottleWaitThenGoesOn) {
   EXPECT_EQ(Versions(), (std::vector<uint64_t>{5, 5}));
   EXPECT_GT(clock_.Now() - start, options_.throttle_wait);  // it waited for the second
   EXPECT_LT(clock_.Now() - start, options_.idle_timeout);
+}
+
+// No Trajectory reader matched: nothing is published (it would reach
+// nobody); once one matches, the actor goes on. --log-published logs each.
+TEST_F(ActorLoop, PublishesOnlyWithAMatchedReader) {
+  trajectories_.peers = 0;
+  options_.log_published = true;
+  policies_.Push(Snapshot(5));
+  int waits = 0;
+  policies_.on_empty = [&] {
+    EXPECT_TRUE(trajectories_.sent.empty() || trajectories_.peers == 1);
+    if (++waits == 3) trajectories_.peers = 1;  // the learner's reader matched
+    if (trajectories_.sent.size() >= 1) policies_.Push(Final());
+  };
+  std::ostringstream log;
+  EXPECT_EQ(RunActorLoop(system_, basins_, options_, policies_, trajectories_, clock_, &log,
+                         &stats_, nullptr),
+            ActorExit::kFinal);
+  EXPECT_GE(waits, 3);
+  ASSERT_FALSE(trajectories_.sent.empty());
+  EXPECT_NE(log.str().find("published trajectory 0 (1 in all)"), std::string::npos) << log.str();
 }
 
 // Another episode config is a new stage: the worker is rebuilt, and the new

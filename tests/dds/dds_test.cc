@@ -234,6 +234,17 @@ TEST(Topics, MatchedWritersAndReceivedSamplesByPeerName) {
                                                          {"third-party-client", 2}};
   EXPECT_EQ(reader.ReceivedPeers(), received);
   EXPECT_EQ(reader.Lost(), 0u);
+  // Per writer: what was taken and the sequence range (the soak's accounting).
+  ASSERT_TRUE(actor.Publish(5, MakeTrajectory(3, 10)));  // 2..4 never sent
+  Drain(reader, 1);
+  std::map<std::uint32_t, WriterSequences> by_sender;
+  for (const WriterSequences& w : reader.Writers()) by_sender[w.sender_id] = w;
+  ASSERT_EQ(by_sender.count(3), 1u);
+  EXPECT_EQ(by_sender[3].name, "attractor-actor-3");
+  EXPECT_EQ(by_sender[3].received, 3u);
+  EXPECT_EQ(by_sender[3].first_sequence, 0u);
+  EXPECT_EQ(by_sender[3].last_sequence, 5u);
+  EXPECT_EQ(by_sender[3].writer, ap->guid_prefix());
 }
 
 // Another run id is another partition: not even matched.

@@ -42,7 +42,7 @@ add_test(NAME soak.link_emulator
                  $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
                  $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
 set_tests_properties(soak.link_emulator PROPERTIES TIMEOUT 90 SKIP_RETURN_CODE 77
-                     LABELS "soak;multihost" RUN_SERIAL TRUE)
+                     LABELS multihost RUN_SERIAL TRUE)
 foreach(algo ddpg cem)
   add_test(NAME soak.chaos_${algo}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/soak_test.sh ${PROJECT_SOURCE_DIR}

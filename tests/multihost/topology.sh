@@ -18,9 +18,10 @@
 # or 2), budget (seconds: the deadline). Gives: topology_up, in_ns, start_ds,
 # start_actor, start_run, restart_learner, wait_for, wait_pid, wait_run,
 # actor_exit, rx_tx, learner_episodes, monitor_progress, longest_pause, fail,
-# now, plus, seconds_between, kill_host, and csv_col, csv_awk
-# (tests/run_files.sh); variables tmp, hub, addr, pids, actor_pid,
-# learner_pid, evaluator_pid.
+# now, plus, seconds_between, kill_host, emulate_link and stop_links (the
+# userspace link emulator on an actor host's link, tests/multihost/linkem.py),
+# and csv_col, csv_awk (tests/run_files.sh); variables tmp, hub, addr, pids,
+# actor_pid, learner_pid, evaluator_pid, evaluator_flags.
 
 # shellcheck source=tests/run_files.sh
 source "$(dirname "${BASH_SOURCE[0]}")/../run_files.sh"

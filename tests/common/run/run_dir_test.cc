@@ -69,6 +69,16 @@ TEST(RunDir, DdsAndEvaluatorJsonParse) {
   EXPECT_TRUE(dds["foreign_writers"].is_object());  // {} when there is none
   EXPECT_TRUE(dds["foreign_writers"].empty());
   EXPECT_EQ(dds["lost"], 0);
+  EXPECT_EQ(dds["queued"], 0);
+  EXPECT_FALSE(dds.contains("writers"));  // none taken
+  s.queued = 2;
+  s.writers.push_back({"01.0f", "attractor-actor-12", 12, 4, 3, 9});
+  const auto w = nlohmann::json::parse(DdsJson(s));
+  EXPECT_EQ(w["queued"], 2);
+  EXPECT_EQ(w["writers"][0]["sender_id"], 12);
+  EXPECT_EQ(w["writers"][0]["received"], 4);
+  EXPECT_EQ(w["writers"][0]["first_sequence"], 3);
+  EXPECT_EQ(w["writers"][0]["last_sequence"], 9);
   EvaluatorCounts e;
   e.skipped_versions = {5, 1ull << 41};
   e.finished = true;
