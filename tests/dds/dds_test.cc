@@ -236,7 +236,7 @@ TEST(Topics, MatchedWritersAndReceivedSamplesByPeerName) {
   EXPECT_EQ(reader.Lost(), 0u);
   // Per writer: what was taken and the sequence range (the soak's accounting).
   ASSERT_TRUE(actor.Publish(5, MakeTrajectory(3, 10)));  // 2..4 never sent
-  Drain(reader, 1);
+  Drain(reader, 5);  // the total taken
   std::map<std::uint32_t, WriterSequences> by_sender;
   for (const WriterSequences& w : reader.Writers()) by_sender[w.sender_id] = w;
   ASSERT_EQ(by_sender.count(3), 1u);
