@@ -65,6 +65,10 @@ at() { seconds_between "$t_start" "${1:-$(now)}"; }  # seconds since the start
 # datagram), and reliable writers heartbeat every 0.1 s (Fast DDS: 3 s), so a
 # lost last fragment is repaired soon.
 role+=(--dds-max-message 1472 --dds-heartbeat 0.1)
+# A new actor started just before the discovery server's kill took 15-31 s
+# to its first policy in the first soaks (others 2-8 s), and one gave up
+# after the default 30 s: actors wait up to 90 s here (the cost is printed).
+actor_idle_timeout=90
 topology_up
 i=0
 for h in "${actor_hosts[@]}"; do

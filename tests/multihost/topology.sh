@@ -156,7 +156,7 @@ start_actor() {  # HOST ACTOR_ID LOGNAME [FLAGS...]: deploy/actor in HOST, stder
   shift 3
   unit_vars attractor-actor@.service "$aid"
   ip netns exec "$(ns "$h")" env "${uenv[@]}" "$repo/deploy/actor" "${role[@]}" --interface "${addr[$h]}" \
-    --basin-model "$model" --idle-timeout 30 --actor-id "$aid" --envs "${actor_envs:-1}" --seed 1 "$@" \
+    --basin-model "$model" --idle-timeout "${actor_idle_timeout:-30}" --actor-id "$aid" --envs "${actor_envs:-1}" --seed 1 "$@" \
     >"$tmp/$log.out" 2>"$tmp/$log.log" &
   actor_pid[$log]=$!
   pids+=($!)
