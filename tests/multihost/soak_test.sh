@@ -242,39 +242,39 @@ is_killed() { [[ " ${killed[*]} " == *" $1 "* ]]; }
 sum_p=0 sum_rf=0 sum_rk=0 lost_learner=0 lost_actor=0 after_end=0
 printf '%-9s %-7s %9s %9s %9s %9s %9s %9s\n' actor fate published final_lrn killed_lrn lost_lrn lost_act after_end >"$tmp/accounting.txt"
 for log in "${!actor_id[@]}"; do
-  id=${actor_id[$log]}
+  aid=${actor_id[$log]}
   p_log=$(sed -n 's/.*published trajectory [0-9]* (\([0-9]*\) in all).*/\1/p' "$tmp/$log.log" | tail -n 1)
   p_log=${p_log:-0}
-  read -r rf ff lf <<<"$(writer_of "$final" "$id")" || true
-  [[ $rf != many ]] || fail "several writers with sender id $id in dds.json"
+  read -r rf ff lf <<<"$(writer_of "$final" "$aid")" || true
+  [[ $rf != many ]] || fail "several writers with sender id $aid in dds.json"
   rk=0 lk=-1
-  [[ -e $old ]] && read -r rk _ lk <<<"$(writer_of "$old" "$id")"
+  [[ -e $old ]] && read -r rk _ lk <<<"$(writer_of "$old" "$aid")"
   seen=$((lf > lk ? lf + 1 : lk + 1))
   if is_killed "$log"; then
     fate=killed
-    ((seen <= p_log + 1)) || fail "actor $id: a learner saw sequence $((seen - 1)); its log says $p_log published"
+    ((seen <= p_log + 1)) || fail "actor $aid: a learner saw sequence $((seen - 1)); its log says $p_log published"
   else
     fate=exited
-    ((seen <= p_log)) || fail "actor $id: a learner saw sequence $((seen - 1)); its log says $p_log published"
+    ((seen <= p_log)) || fail "actor $aid: a learner saw sequence $((seen - 1)); its log says $p_log published"
     n_exit=$(sed -n 's/.*exiting after \([0-9]*\) trajectories.*/\1/p' "$tmp/$log.log" | tail -n 1)
-    ((n_exit == p_log)) || fail "actor $id: exited after ${n_exit:-?} trajectories, its published lines say $p_log"
+    ((n_exit == p_log)) || fail "actor $aid: exited after ${n_exit:-?} trajectories, its published lines say $p_log"
   fi
   p=$((seen > p_log ? seen : p_log))
   if ((rf > 0)); then
     head=$ff gap=$((lf - ff + 1 - rf)) tail=$((p - lf - 1))
-    ((lk < ff)) || fail "actor $id: the killed learner saw sequence $lk, the resumed one started at $ff"
+    ((lk < ff)) || fail "actor $aid: the killed learner saw sequence $lk, the resumed one started at $ff"
   else
     head=$p gap=0 tail=0
   fi
-  ((rk <= head)) || fail "actor $id: the killed learner took $rk, more than the $head before the final learner"
+  ((rk <= head)) || fail "actor $aid: the killed learner took $rk, more than the $head before the final learner"
   # An actor publishes only with a Trajectory reader matched: one started
   # after the restart can have published nothing the resumed learner missed
   # at the start of its sequence.
   [[ -z ${after_resume[$log]:-} ]] || ((head == 0)) ||
-    fail "actor $id (started after the learner's restart): its first $head trajectories never reached the learner"
+    fail "actor $aid (started after the learner's restart): its first $head trajectories never reached the learner"
   la=0 ae=0
   if [[ $fate == exited ]]; then
-    ((gap == 0)) || fail "actor $id (exited normally): $gap trajectories missing inside its sequence range at the learner"
+    ((gap == 0)) || fail "actor $aid (exited normally): $gap trajectories missing inside its sequence range at the learner"
     ae=$tail
   else
     la=$((gap + tail))
@@ -282,7 +282,7 @@ for log in "${!actor_id[@]}"; do
   after_end=$((after_end + ae)) lost_actor=$((lost_actor + la))
   lost_learner=$((lost_learner + head - rk))
   sum_p=$((sum_p + p)) sum_rf=$((sum_rf + rf)) sum_rk=$((sum_rk + rk))
-  printf '%-9s %-7s %9d %9d %9d %9d %9d %9d\n' "$id" "$fate" "$p" "$rf" "$rk" $((head - rk)) "$la" "$ae" >>"$tmp/accounting.body"
+  printf '%-9s %-7s %9d %9d %9d %9d %9d %9d\n' "$aid" "$fate" "$p" "$rf" "$rk" $((head - rk)) "$la" "$ae" >>"$tmp/accounting.body"
 done
 sort -n "$tmp/accounting.body" >>"$tmp/accounting.txt"
 cat "$tmp/accounting.txt"

@@ -34,13 +34,14 @@ for b in "$actor" "$evaluator"; do
 done
 
 id=$$
+readonly topo_id=$$  # the namespaces' suffix (a caller's own $id cannot change what cleanup removes)
 hosts=(ds learner actor1 actor2)
 ((servers == 2)) && hosts+=(ds2)
 declare -A addr=([ds]=10.77.0.1 [learner]=10.77.0.2 [actor1]=10.77.0.3 [actor2]=10.77.0.4 [ds2]=10.77.0.5)
-ns() { echo "attr-mh-$1-$id"; }
+ns() { echo "attr-mh-$1-$topo_id"; }
 hub=$(ns hub)
 port=11811
-run_id="multihost-$id"
+run_id="multihost-$topo_id"
 domain=$((id % 200 + 10))
 tmp=$(mktemp -d)
 pids=()
