@@ -65,10 +65,13 @@ at() { seconds_between "$t_start" "${1:-$(now)}"; }  # seconds since the start
 # datagram), and reliable writers heartbeat every 0.1 s (Fast DDS: 3 s), so a
 # lost last fragment is repaired soon.
 role+=(--dds-max-message 1472 --dds-heartbeat 0.1)
-# A new actor started just before the discovery server's kill took 15-31 s
-# to its first policy in the first soaks (others 2-8 s), and one gave up
-# after the default 30 s: actors wait up to 90 s here (the cost is printed).
+# After the discovery server's restart a new participant sometimes takes
+# 15-31 s to meet the others (new actors in the first soaks; others 2-8 s),
+# and one actor, and once the restarted evaluator (on the learner's unimpaired
+# host), gave up after the default 30 s: actors and the evaluator wait up to
+# 90 s here (the cost is printed).
 actor_idle_timeout=90
+evaluator_idle_timeout=90
 topology_up
 i=0
 for h in "${actor_hosts[@]}"; do
@@ -177,8 +180,8 @@ kill_evaluator() {
   wait "$evaluator_pid" 2>/dev/null || true
   sleep 1
   start_evaluator "$rollouts" evaluator-resumed --resume
-  wait_for 60 bash -c "(( \$(wc -l <'$tmp/run/eval.csv') > $rows ))" ||
-    fail "the resumed evaluator wrote no eval.csv row within 60 s"
+  wait_for 100 bash -c "(( \$(wc -l <'$tmp/run/eval.csv') > $rows ))" ||
+    fail "the resumed evaluator wrote no eval.csv row within 100 s"
   t_row=$(now)
   evaluator_cost="$(seconds_between "$t" "$t_row") s to its next eval.csv row"
   record "evaluator SIGKILL, rejoin (--resume)" "$t" "restarted after 1 s"

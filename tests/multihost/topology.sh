@@ -186,7 +186,7 @@ start_evaluator() {  # EVAL_ROLLOUTS [LOGNAME [MORE FLAGS...]]: the evaluator in
   local log=${2:-evaluator}
   unit_vars attractor-evaluator.service ""
   ip netns exec "$(ns learner)" env "${uenv[@]}" "$repo/deploy/evaluator" "${role[@]}" --interface "${addr[learner]}" \
-    --basin-model "$model" --idle-timeout 30 --eval-rollouts "$1" --run-dir "$tmp/run" "${evaluator_flags[@]}" \
+    --basin-model "$model" --idle-timeout "${evaluator_idle_timeout:-30}" --eval-rollouts "$1" --run-dir "$tmp/run" "${evaluator_flags[@]}" \
     "${@:3}" >"$tmp/$log.out" 2>"$tmp/$log.log" &
   evaluator_pid=$!
   pids+=("$evaluator_pid")
