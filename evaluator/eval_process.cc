@@ -324,10 +324,19 @@ void Evaluator::AwaitFinal() {
     return std::any_of(pending_.begin(), pending_.end(),
                        [](const pb::PolicySnapshot& s) { return s.final(); });
   };
-  while (!has_final() && reader_.Peers() > 0 && Since(t0) < o_.stop_grace) {
-    while (auto r = reader_.TryPop()) Queue(std::move(*r));
+  // Until the final, no learner, 1 s without a policy (the learner's last
+  // episodes were sent before it stopped) or stop_grace.
+  double last = clock_.Now();
+  while (!has_final() && reader_.Peers() > 0 && Since(t0) < o_.stop_grace && Since(last) < 1.0) {
+    while (auto r = reader_.TryPop()) {
+      Queue(std::move(*r));
+      last = clock_.Now();
+    }
     if (has_final()) break;
-    if (auto r = reader_.WaitPop(0.1)) Queue(std::move(*r));
+    if (auto r = reader_.WaitPop(0.1)) {
+      Queue(std::move(*r));
+      last = clock_.Now();
+    }
   }
   while (auto r = reader_.TryPop()) Queue(std::move(*r));
 }
