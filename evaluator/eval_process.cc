@@ -65,6 +65,11 @@ constexpr int kIncarnationShift = 40;  // of published versions (learner/dds_tra
 
 std::string Quoted(const fs::path& p) { return "'" + p.string() + "'"; }
 
+// eval.csv's bounds have 10 significant digits.
+bool SameBound(double a, double b) {
+  return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(a));
+}
+
 // What a resumed evaluator starts from (CheckResumableEvaluations' reading).
 struct ResumeState {
   std::vector<EvalRow> rows;             // eval.csv
@@ -110,7 +115,7 @@ ResumeState ReadResumeState(const EvaluatorOptions& o) {
   if (const auto& c = st.config)
     for (const EvalRow& r : st.rows) {
       const size_t stage = static_cast<size_t>(r.stage);
-      if (stage >= c->bounds.size() || c->bounds[stage] != r.bound || r.episode > c->episodes)
+      if (stage >= c->bounds.size() || !SameBound(c->bounds[stage], r.bound) || r.episode > c->episodes)
         throw fail(Quoted(dir / "eval.csv") + " global episode " +
                    std::to_string(r.global_episode) + " (stage " + std::to_string(r.stage) +
                    ", bound " + ShortestNumber(r.bound) + ", episode " + std::to_string(r.episode) +
@@ -362,7 +367,7 @@ void Evaluator::CheckSameRun(const pb::PolicySnapshot& s) const {
   if (s.seed() != out_.seed) differs("seed", std::to_string(out_.seed), std::to_string(s.seed()));
   if (out_.episodes > 0 && static_cast<int>(s.episodes_per_stage()) != out_.episodes)
     differs("episodes", std::to_string(out_.episodes), std::to_string(s.episodes_per_stage()));
-  if (auto t = stages_.find(s.stage()); t != stages_.end() && t->second.summary.bound != s.episode().bound())
+  if (auto t = stages_.find(s.stage()); t != stages_.end() && !SameBound(t->second.summary.bound, s.episode().bound()))
     differs("bound of stage " + std::to_string(s.stage()), ShortestNumber(t->second.summary.bound),
             ShortestNumber(s.episode().bound()));
 }
