@@ -95,3 +95,9 @@ foreach(case IN LISTS export_cases)
   set_tests_properties(evaluator.export.${case} PROPERTIES TIMEOUT 60 LABELS export)
 endforeach()
 set_tests_properties(evaluator.export.trained PROPERTIES FIXTURES_REQUIRED basin_model)
+
+# `run --resume` refuses run directories it cannot continue (no DDS, no model).
+add_test(NAME evaluator.run_resume_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_resume_cli_test.sh
+                 $<TARGET_FILE:attractor-evaluator>)
+set_tests_properties(evaluator.run_resume_cli PROPERTIES TIMEOUT 60)

@@ -293,6 +293,34 @@ TEST_F(EvaluatorLoop, ResumeRefusesBadRunDirectories) {
   refused("holds a completed run");
 }
 
+// A resumed evaluator whose learner is of another run (algo): one line, and
+// nothing written, not even the received policy.
+TEST_F(EvaluatorLoop, ResumedEvaluatorRefusesALearnerOfAnotherAlgo) {
+  snapshots_.Push(Snapshot(0, 1));
+  snapshots_.Push(Final(Snapshot(0, 1)));
+  Run();  // a finished ddpg run ...
+  fs::remove(dir_ / "summary.json");  // ... as if stopped before its summary
+  std::map<std::string, std::string> before;
+  for (const auto& f : fs::directory_iterator(dir_))
+    before[f.path().filename().string()] = ReadWholeFile(f.path().string());
+  options_.resume = true;
+  pb::PolicySnapshot cem = Snapshot(0, 2);
+  cem.set_algorithm("cem");
+  snapshots_.Push(cem);
+  try {
+    Run();
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("the learner's run (algo cem) is not the one in"),
+              std::string::npos)
+        << e.what();
+  }
+  std::map<std::string, std::string> after;
+  for (const auto& f : fs::directory_iterator(dir_))
+    after[f.path().filename().string()] = ReadWholeFile(f.path().string());
+  EXPECT_EQ(before, after);
+}
+
 // No learner: after idle_timeout (fake time) it fails, naming the cause, and
 // still leaves its files.
 TEST_F(EvaluatorLoop, NoLearnerTimesOut) {
