@@ -667,31 +667,27 @@ void Validate(const EvaluatorOptions& o) {
 }
 
 size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_episode) {
-  if (every_episode) {
-    // Dead: a later pending snapshot of a newer incarnation resumed at or
-    // before this episode (or this is an older incarnation's final).
-    std::map<uint32_t, uint32_t> first_episode;  // incarnation -> least episode, of those after i
-    size_t live = pending.size() - 1;
-    for (size_t i = pending.size(); i-- > 0;) {
-      const auto& s = pending[i];
-      bool dead = false;
-      for (auto it = first_episode.upper_bound(s.incarnation()); it != first_episode.end(); ++it)
-        dead = dead || s.final() || s.global_episode() >= it->second;
-      if (!dead) live = i;
-      auto [it, fresh] = first_episode.emplace(s.incarnation(), s.global_episode());
-      if (!fresh) it->second = std::min(it->second, s.global_episode());
-    }
-    return live;
+  // Dead: a later pending snapshot of a newer incarnation resumed at or
+  // before this episode (or this is an older incarnation's final).
+  std::vector<size_t> live;  // indices, in reverse
+  std::map<uint32_t, uint32_t> first_episode;  // incarnation -> least episode, of those after i
+  for (size_t i = pending.size(); i-- > 0;) {
+    const auto& s = pending[i];
+    bool dead = false;
+    for (auto it = first_episode.upper_bound(s.incarnation()); it != first_episode.end(); ++it)
+      dead = dead || s.final() || s.global_episode() >= it->second;
+    if (!dead) live.push_back(i);
+    auto [it, fresh] = first_episode.emplace(s.incarnation(), s.global_episode());
+    if (!fresh) it->second = std::min(it->second, s.global_episode());
   }
-  uint32_t newest_incarnation = 0;
-  for (const auto& s : pending) newest_incarnation = std::max(newest_incarnation, s.incarnation());
-  size_t first = 0;  // the first snapshot of the newest incarnation
-  while (pending[first].incarnation() < newest_incarnation) ++first;
-  size_t i = first;
-  while (i + 1 < pending.size() && pending[i + 1].stage() == pending[first].stage() &&
-         !pending[i].final())
-    ++i;
-  return i;
+  std::reverse(live.begin(), live.end());  // (never empty: the last one is live)
+  if (every_episode) return live.front();
+  // The newest of the leading run of one stage: never past a stage's last policy.
+  size_t k = 0;
+  while (k + 1 < live.size() && pending[live[k + 1]].stage() == pending[live[0]].stage() &&
+         !pending[live[k]].final())
+    ++k;
+  return live[k];
 }
 
 EvaluatorResult RunEvaluatorLoop(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,

@@ -73,15 +73,14 @@ struct EvaluatorResult : EvaluatorCounts {
   RunResult result;  // the evaluated curve and the stage summaries
 };
 
-// Which of the pending snapshots (in arrival order) to evaluate next: the
-// newest of the leading run of the same incarnation and stage, so that
+// Which of the pending snapshots (in arrival order) to evaluate next: of the
+// live ones, the newest of the leading run of the same stage, so that
 // falling behind skips within a stage but never a stage's last policy.
-// Snapshots of an older incarnation than a later pending one are dead (the
-// learner was restarted): the result then skips all of them. pending must be
-// non-empty. every_episode: the oldest live one instead (nothing is skipped
-// but dead snapshots: with every_episode an older incarnation's snapshot is
-// dead only from the episode the newer one resumed at, and its final, so the
-// episodes before the checkpoint are all evaluated).
+// Snapshots of an older incarnation are dead from the episode a later pending
+// one of a newer incarnation resumed at (the learner restarted from its
+// checkpoint), and so is their final; the episodes before the checkpoint stay
+// live. pending must be non-empty. every_episode: the oldest live one
+// instead (nothing is skipped but dead snapshots).
 size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_episode = false);
 
 // --resume's checks of run_dir, before any DDS entity exists: eval.csv is

@@ -41,6 +41,13 @@ TEST(NextToEvaluate, EveryEpisodeKeepsAnOlderIncarnationsEpisodesBeforeTheCheckp
   EXPECT_EQ(NextToEvaluate({Snap(0, 39, 0, true), Snap(0, 40, 1)}, true), 1u);
 }
 
+TEST(NextToEvaluate, AnOlderIncarnationsLastPolicyOfAStageIsNotSkipped) {
+  // Stage 0 ended at episode 100 before the checkpoint (stage 1, episode 5):
+  // the old incarnation's episode 100 is the stage's result.
+  const std::deque<pb::PolicySnapshot> p = {Snap(0, 99), Snap(0, 100), Snap(1, 1), Snap(1, 6, 1)};
+  EXPECT_EQ(NextToEvaluate(p), 1u);
+}
+
 TEST(NextToEvaluate, NeverSkipsTheLastPolicyOfAStage) {
   const std::deque<pb::PolicySnapshot> p = {Snap(0, 98), Snap(0, 99), Snap(0, 100), Snap(1, 1),
                                             Snap(1, 2)};
