@@ -304,6 +304,10 @@ void Evaluator::Restore(ResumeState& st) {
     if (!s.final() || s.end_status() == pb::RUN_STATUS_COMPLETED) Queue(std::move(s), false);
   pending_records_ = pending_.size();
   CompactPending(/*always=*/true);
+  // (evaluator.json may be behind the policies received since its last write.)
+  out_.received = std::max<int64_t>(
+      out_.received, out_.evaluated + static_cast<int64_t>(out_.skipped_versions.size() +
+                                                           pending_.size()));
 }
 
 EvaluatorResult Evaluator::Run(const std::atomic<bool>* stop) {
@@ -318,7 +322,9 @@ EvaluatorResult Evaluator::Run(const std::atomic<bool>* stop) {
     EvaluateNext();
     CompactPending();
   }
-  if (!out_.finished) AwaitFinal();
+  // (Without --every-episode a policy still on the way may be skipped anyway.)
+  if (!out_.finished && o_.every_episode) AwaitFinal();
+  while (auto r = reader_.TryPop()) Queue(std::move(*r));
   Finish();
   return std::move(out_);
 }
@@ -329,16 +335,18 @@ void Evaluator::AwaitFinal() {
     return std::any_of(pending_.begin(), pending_.end(),
                        [](const pb::PolicySnapshot& s) { return s.final(); });
   };
-  // Until the final, no learner, 1 s without a policy (the learner's last
-  // episodes were sent before it stopped) or stop_grace.
+  // Until the final, no learner, 0.1 s without a policy (the learner's last
+  // episodes were sent before it stopped: only what is on the way) or
+  // stop_grace. Short: deploy/train's SIGTERM after the learner's exit may be
+  // a third signal, which ends the evaluator at once (common/cli/run_main.h).
   double last = clock_.Now();
-  while (!has_final() && reader_.Peers() > 0 && Since(t0) < o_.stop_grace && Since(last) < 1.0) {
+  while (!has_final() && reader_.Peers() > 0 && Since(t0) < o_.stop_grace && Since(last) < 0.1) {
     while (auto r = reader_.TryPop()) {
       Queue(std::move(*r));
       last = clock_.Now();
     }
     if (has_final()) break;
-    if (auto r = reader_.WaitPop(0.1)) {
+    if (auto r = reader_.WaitPop(0.02)) {
       Queue(std::move(*r));
       last = clock_.Now();
     }
@@ -634,7 +642,9 @@ void Evaluator::Finish() {
   }
   result.wall_seconds = Since(t0_);
   out_.run.eval_rollouts = o_.eval.rollouts;
-  CompactPending(/*always=*/true);
+  // Removed when nothing is pending; else left as it is (a resumed evaluator
+  // drops the records it evaluated): no large write while stopping.
+  if (pending_.empty()) CompactPending(/*always=*/true);
   if (!result.curve.empty()) WriteResults(o_.run_dir, out_.run, result);
   WriteCounts();
   if (o_.report && !result.curve.empty()) WriteReport();

@@ -15,9 +15,9 @@
 // eval-rewound.csv and the curve continues from the checkpoint.
 //
 // Every received snapshot is appended to pending-policies.pb until it is
-// evaluated (or skipped). A stopped evaluator first waits (stop_grace, or 1 s
-// without a policy) for the learner's final snapshot, which follows every
-// episode's on the reliable topic. EvaluatorOptions::resume (`run --resume`) reopens the run directory:
+// evaluated (or skipped). A stopped evaluator with every_episode first waits
+// (stop_grace, or 0.1 s without a policy) for the learner's final snapshot,
+// which follows every episode's on the reliable topic. EvaluatorOptions::resume (`run --resume`) reopens the run directory:
 // eval.csv's rows (and evaluator.json's counts) are the start, eval.csv is
 // appended to, pending-policies.pb is evaluated first, and snapshots already
 // evaluated (the learner's transient-local history sends them again) are
@@ -60,7 +60,7 @@ struct EvaluatorOptions {
   // Continue the run of run_dir (its eval.csv) instead of starting one.
   bool resume = false;
   // Seconds a stopped evaluator waits, at most, for the learner's final
-  // snapshot (it stops waiting after 1 s without a policy).
+  // snapshot (it stops waiting after 0.1 s without a policy).
   double stop_grace = 5.0;
 };
 
