@@ -23,8 +23,8 @@
 #                run while the first still runs: the first exits 1 naming the
 #                resumed one, the actors go on with the second, which finishes
 #   no_learner   an actor alone exits 1 after its idle timeout, naming its discovery
-#   evaluator_rejoin DDPG, F = 4 then 2, --every-episode; the evaluator is
-#                SIGKILLed after episode 20 and restarted with --resume while
+#   evaluator_rejoin DDPG, F = 4 then 2 (250 episodes each), --every-episode;
+#                the evaluator is SIGKILLed after episode 20 and restarted with --resume while
 #                the learner goes on: eval.csv has every (stage, episode) once,
 #                in order (the episodes published while it was down come from
 #                the learner's transient-local EpisodePolicy history), and
@@ -284,25 +284,34 @@ case "$case" in
     done
     ;;
   evaluator_rejoin)
+    # 250 episodes a stage: the learner must outlive the evaluator's restart
+    # (a finished learner's history is gone with it).
     start_evaluator --every-episode
-    start_learner ddpg 100 4,2
+    start_learner ddpg 250 4,2
     start_actor 0 1
     start_actor 1 1
     wait_for_episode 20 || fail "the evaluator did not reach episode 20"
     kill -KILL "$evaluator_pid"
     wait "$evaluator_pid" 2>/dev/null || true
     before=$(($(wc -l <"$tmp/run/eval.csv") - 1))
-    sleep 2  # the learner goes on without it
+    sleep 1  # the learner goes on without it
     echo "killed the evaluator after $before evaluations"
     start_evaluator --every-episode --resume
+    until grep -q '^\[evaluator\] resumed' "$tmp/evaluator.log"; do
+      kill -0 "$evaluator_pid" 2>/dev/null || fail "the resumed evaluator ended before it resumed"
+      ((SECONDS < deadline)) || fail "the evaluator did not resume"
+      sleep 0.1
+    done
+    kill -0 "$learner_pid" 2>/dev/null ||
+      fail "the learner ended before the evaluator rejoined; lengthen the run"
     check_run
     grep -m1 '^\[evaluator\] resumed' "$tmp/evaluator.log" || fail "the evaluator did not say it resumed"
     # Every episode once, in order: global_episode is the row number, and the
     # (stage, episode) pairs follow 100 per stage.
     csv_awk "$tmp/run/eval.csv" stage episode global_episode -- '
-      NR > 1 { n++; if ($global_episode != n || $stage * 100 + $episode != n) { print "row " n ": stage " $stage " episode " $episode " global " $global_episode; bad = 1 } }
-      END { printf "%d rows\n", n; exit bad || n != 200 }' || fail "eval.csv is not every episode once, in order"
-    jq -e '.resumes == 1 and .missed_episodes == 0 and .already_evaluated > 0 and .evaluated == 200' \
+      NR > 1 { n++; if ($global_episode != n || $stage * 250 + $episode != n) { print "row " n ": stage " $stage " episode " $episode " global " $global_episode; bad = 1 } }
+      END { printf "%d rows\n", n; exit bad || n != 500 }' || fail "eval.csv is not every episode once, in order"
+    jq -e '.resumes == 1 and .missed_episodes == 0 and .already_evaluated > 0 and .evaluated == 500' \
       "$tmp/run/evaluator.json" >/dev/null || fail "evaluator.json: $(jq -c '{resumes, missed_episodes, already_evaluated, evaluated}' "$tmp/run/evaluator.json")"
     jq -c '{resumes, already_evaluated, missed_episodes, evaluated, received}' "$tmp/run/evaluator.json"
     jq -e '.status == "completed"' "$tmp/run/summary.json" >/dev/null || fail "summary.json: $(jq -c '{status, reason}' "$tmp/run/summary.json")"
