@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <limits>
+#include <stdexcept>
 
 #include "common/errors.h"
+#include "common/format.h"
 #include "common/rng.h"
 
 namespace attractor {
@@ -30,15 +33,43 @@ int SettledPeriod(const std::deque<std::vector<double>>& h, int max_period, doub
   return 0;
 }
 
+// "delta=-1, alpha=-1, ..." (%g), for messages about a system that diverged.
+std::string ParamsText(const DynamicalSystem& sys) {
+  std::string out;
+  for (const Param& p : sys.Params()) {
+    char v[32];
+    std::snprintf(v, sizeof v, "%g", p.value);
+    out += (out.empty() ? "" : ", ") + p.name + "=" + v;
+  }
+  return out.empty() ? "none" : out;
+}
+
+// A state this far (in domain widths) from the domain's centre has escaped
+// (diverged): it has no bounded attractor. Checked once per period, so that a
+// divergence stops being integrated at once, before the integrator exhausts
+// max_steps on it.
+constexpr double kEscapeWidths = 100.0;
+
+bool Escaped(const Domain& domain, const double* x, int dim) {
+  for (int j = 0; j < dim; ++j) {
+    const double c = 0.5 * (domain[j].lo + domain[j].hi), w = domain[j].hi - domain[j].lo;
+    if (!(std::abs(x[j] - c) <= kEscapeWidths * w)) return true;
+  }
+  return false;
+}
+
 // Runs states period by period until each settles (returns its period and last
-// points) or the horizon passes (period 0). x: states at phase 0.
+// points), escapes the domain (period 0, diverged) or the horizon passes
+// (period 0). x: states at phase 0.
 struct Settled {
   int period = 0;
+  bool diverged = false;
   std::vector<std::vector<double>> points;
   std::vector<double> last;  // the state when it settled or the horizon passed
 };
-std::vector<Settled> RunUntilSettled(BatchIntegrator& integ, std::vector<double> x, int max_period,
-                                     double tol, double horizon) {
+std::vector<Settled> RunUntilSettled(BatchIntegrator& integ, const Domain& domain,
+                                     std::vector<double> x, int max_period, double tol,
+                                     double horizon) {
   const auto& sys = integ.system();
   const int dim = sys.Dim();
   const double period = sys.SamplingPeriod();
@@ -56,11 +87,21 @@ std::vector<Settled> RunUntilSettled(BatchIntegrator& integ, std::vector<double>
     for (int i = 0; i < m; ++i)
       std::copy(active[i].history.back().begin(), active[i].history.back().end(),
                 xs.begin() + i * dim);
-    integ.Advance(xs, zeros, zeros, period);
+    try {
+      integ.Advance(xs, zeros, zeros, period);
+    } catch (const std::runtime_error& e) {
+      throw std::runtime_error(std::string(e.what()) + " (system '" + sys.Name() +
+                               "' with parameters " + ParamsText(sys) + ")");
+    }
     std::vector<Tracked> still;
     for (int i = 0; i < m; ++i) {
       auto& t = active[i];
       t.history.emplace_back(xs.begin() + i * dim, xs.begin() + (i + 1) * dim);
+      if (Escaped(domain, xs.data() + static_cast<size_t>(i) * dim, dim)) {
+        out[t.sample].diverged = true;
+        out[t.sample].last = t.history.back();
+        continue;
+      }
       if (static_cast<int>(t.history.size()) > 2 * max_period + 2) t.history.pop_front();
       const int k = SettledPeriod(t.history, max_period, tol);
       out[t.sample].last = t.history.back();
@@ -259,6 +300,13 @@ std::string AttractorSet::Names() const {
   return s;
 }
 
+std::string AttractorSet::DivergedNote() const {
+  if (diverged_samples == 0) return "";
+  return "; " + std::to_string(diverged_samples) + " of " + std::to_string(discovery_samples) +
+         " samples diverged (no bounded attractor with the parameters " + parameters +
+         ": check --param and [system])";
+}
+
 void ValidateDomain(const Domain& d, const DynamicalSystem& sys) {
   if (static_cast<int>(d.size()) != sys.ObsDim())
     throw InputError("domain has " + std::to_string(d.size()) + " intervals; " + sys.Name() +
@@ -270,6 +318,14 @@ void ValidateDomain(const Domain& d, const DynamicalSystem& sys) {
     if (!(iv.hi > iv.lo))
       throw InputError("domain interval '" + iv.name + "' is empty or inverted: [" +
                        std::to_string(iv.lo) + ", " + std::to_string(iv.hi) + "]");
+    // The phase is taken mod 2 pi: a wider interval, or one outside [-2 pi, 2 pi],
+    // would sample (and label) the same states under other names.
+    constexpr double kTwoPi = 6.283185307179586;
+    if (iv.periodic && (iv.hi - iv.lo > kTwoPi * (1 + 1e-12) || iv.lo < -kTwoPi * (1 + 1e-12) ||
+                        iv.hi > kTwoPi * (1 + 1e-12)))
+      throw InputError("domain interval '" + iv.name + "' = [" + ShortestNumber(iv.lo) + ", " +
+                       ShortestNumber(iv.hi) +
+                       "] is a phase (mod 2 pi): it must be at most 2 pi wide, within [-2 pi, 2 pi]");
   }
 }
 
@@ -361,7 +417,7 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
     if (system->Forced()) phase[i] = rng.Uniform(domain[dim].lo, domain[dim].hi);
   }
   AdvanceToPhaseZero(integ, x, phase);
-  const auto settled = RunUntilSettled(integ, x, o.max_period, o.settle_tol, o.horizon);
+  const auto settled = RunUntilSettled(integ, domain, x, o.max_period, o.settle_tol, o.horizon);
 
   // Group coarse orbits; one representative per group. An autonomous
   // system's samples that the sampled map does not settle on one point are
@@ -372,8 +428,13 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
   };
   std::vector<Group> groups;
   std::vector<std::pair<std::vector<double>, int>> cycle_candidates;
-  int undecided = 0;
+  int undecided = 0, diverged = 0;
   for (const auto& s : settled) {
+    if (s.diverged) {
+      ++undecided;
+      ++diverged;
+      continue;
+    }
     if (!system->Forced() && s.period != 1) {
       cycle_candidates.push_back({s.last, 1});
       continue;
@@ -396,7 +457,7 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
   std::vector<double> reps;
   for (const auto& g : groups) reps.insert(reps.end(), g.rep.points.back().begin(),
                                            g.rep.points.back().end());
-  const auto refined = RunUntilSettled(integ, reps, o.max_period, o.refine_tol, o.horizon);
+  const auto refined = RunUntilSettled(integ, domain, reps, o.max_period, o.refine_tol, o.horizon);
 
   AttractorSet set;
   set.discovery_samples = o.samples;
@@ -481,6 +542,8 @@ AttractorSet DiscoverAttractors(SystemPtr system, const DiscoveryOptions& o) {
     set.attractors.push_back(std::move(a));
   }
   set.undecided_samples = undecided;
+  set.diverged_samples = diverged;
+  set.parameters = ParamsText(*system);
   OrderAndName(set, system->Forced());
   return set;
 }

@@ -57,6 +57,8 @@ struct AttractorSet {
   std::vector<Attractor> attractors;
   int discovery_samples = 0;   // random states simulated
   int undecided_samples = 0;   // of which did not settle within the horizon
+  int diverged_samples = 0;    // of those, escaped 100 domain widths from the domain (unbounded)
+  std::string parameters = {};  // the system's parameters, "delta=0.1, ..." (for messages)
   // Index of the attractor named name, or -1.
   int Find(const std::string& name) const;
   // Index of the attractor named name; throws InputError "unknown <role>
@@ -64,6 +66,10 @@ struct AttractorSet {
   int Require(const std::string& name, const std::string& role) const;
   // Names joined by ", " (for messages).
   std::string Names() const;
+  // For a message about too few attractors: "; N of M samples diverged (no
+  // bounded attractor with the parameters delta=-1, ...: check --param and
+  // [system])", or "" if none diverged.
+  std::string DivergedNote() const;
 };
 
 struct DiscoveryOptions {

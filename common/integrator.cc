@@ -28,6 +28,29 @@ sunrealtype MaxWeightedNorm(N_Vector e, N_Vector w) {
   return m;
 }
 
+// One line: why a SUNDIALS solver stopped (ARKODE and CVODE share these
+// flag values), naming the [integrator] setting that bears on it.
+std::string FailureCause(int flag, const IntegratorOptions& o) {
+  char tol[96];
+  std::snprintf(tol, sizeof tol, "[integrator] rtol = %g, atol = %g", o.rtol, o.atol);
+  switch (flag) {
+    case ARK_TOO_MUCH_WORK:
+      return "more than [integrator] max_steps = " + std::to_string(o.max_steps) +
+             " steps before the next sample: the state diverged, or the system is too stiff for " +
+             o.method;
+    case ARK_TOO_MUCH_ACC:
+      return std::string("too much accuracy requested: ") + tol +
+             " are below what double precision can resolve (raise them)";
+    case ARK_ERR_FAILURE:
+      return std::string("the error test failed repeatedly (step size at its minimum) with ") + tol +
+             ": the state diverged, or the tolerances are too tight";
+    case CV_CONV_FAILURE:
+      return "the corrector did not converge (" + o.method + "): the system may be stiff";
+    default:
+      return "state diverged or too many steps";
+  }
+}
+
 void Check(int flag, const char* what) {
   if (flag < 0) throw std::runtime_error(std::string("SUNDIALS: ") + what + " failed (flag " +
                                          std::to_string(flag) + ")");
@@ -88,6 +111,7 @@ struct BatchIntegrator::Impl {
   SUNNonlinearSolver nls = nullptr;
   int n = -1;  // batch size the solver memory is built for
   IntegratorStats stats;
+  IntegratorOptions options;  // for the failure messages
 
   // Per-call inputs read by the RHS callback.
   const DynamicalSystem* system = nullptr;
@@ -145,7 +169,7 @@ struct BatchIntegrator::Impl {
         throw std::runtime_error(nonfinite + " (integration failed, SUNDIALS flag " +
                                  std::to_string(flag) + ")");
       throw std::runtime_error("integration failed (SUNDIALS flag " + std::to_string(flag) +
-                               "): state diverged or too many steps");
+                               "): " + FailureCause(flag, options));
     }
     t = tout;
     std::copy(NV_DATA_S(y), NV_DATA_S(y) + NV_LENGTH_S(y), x.begin());
@@ -197,6 +221,7 @@ struct BatchIntegrator::Impl {
 
   void BuildSolver(int batch, int dim, const IntegratorOptions& o) {
     FreeSolver();
+    options = o;
     y = N_VNew_Serial(static_cast<sunindextype>(batch) * dim, ctx);
     if (!y) throw std::runtime_error("SUNDIALS: N_VNew_Serial failed");
     y->ops->nvwrmsnorm = MaxWeightedNorm;

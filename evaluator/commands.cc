@@ -367,6 +367,7 @@ void RunAttractors(const AttractorsCommand& command, std::ostream& out, std::ost
                  {"params", params},
                  {"attractors", attractors},
                  {"undecided", set.undecided_samples},
+                 {"diverged", set.diverged_samples},
                  {"samples", n},
                  {"wall_seconds", wall}});
     return;
@@ -376,7 +377,10 @@ void RunAttractors(const AttractorsCommand& command, std::ostream& out, std::ost
   for (const Param& p : system->Params()) out << " " << p.name << "=" << ShortestNumber(p.value);
   out << "\n"
       << set.attractors.size() << " attractor(s) from " << n << " samples (seed " << command.seed
-      << "), " << set.undecided_samples << " undecided, wall time " << Fmt("%.2f", wall) << " s\n";
+      << "), " << set.undecided_samples << " undecided";
+  if (set.diverged_samples > 0)
+    out << " (" << set.diverged_samples << " diverged: no bounded attractor with these parameters)";
+  out << ", wall time " << Fmt("%.2f", wall) << " s\n";
   // One row per point: name, period, the point (at phi = 0 if forced), then
   // on the first row max |value| per variable and the basin fraction.
   const std::vector<std::string> vars = system->Variables();

@@ -806,6 +806,7 @@ std::string ReportMd(const fs::path& dir, const std::vector<Run>& runs,
 void RunReproduction(const ReproductionCommand& command, std::ostream& out) {
   const fs::path dir = command.repro_dir;
   const std::vector<Run> runs = DiscoverRuns(dir);
+  CheckRunDirectoryWritable(command.repro_dir);  // table.csv, report.md and the figures go there
   const StagesByRun stages = StagesOfRuns(runs);
   const std::string gnuplot = FindGnuplot(command.gnuplot);
   SystemPtr system = BuildSystem(command.system);

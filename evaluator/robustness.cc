@@ -228,6 +228,7 @@ void RunRobustness(const RobustnessCommand& command, std::ostream& out, std::ost
   const std::string& dir = command.run_dir;
   if (!fs::is_directory(dir)) throw InputError("run directory '" + dir + "' does not exist");
   CheckNoRobustness(dir);
+  CheckRunDirectoryWritable(dir);  // before the measurement
   const std::string gnuplot = FindGnuplot(command.gnuplot);
   const RunConfig run = ReadRunConfig(RunFile(dir, "config.toml"));
   SystemPtr system = BuildSystem(command.system);

@@ -368,6 +368,7 @@ std::vector<SwitchSample> SimulateSwitch(SystemPtr system, BasinClassifier& basi
 void RunReport(const ReportCommand& command, std::ostream& out) {
   const fs::path dir = command.run_dir;
   if (!fs::is_directory(dir)) throw InputError("run directory '" + command.run_dir + "' not found");
+  CheckRunDirectoryWritable(command.run_dir);  // the figures and report.md go there
   const auto rows = ReadCurve((dir / "eval.csv").string());
   const RunIdentity id = IdentityOf(command, dir);
   const std::string gnuplot = FindGnuplot(command.gnuplot);

@@ -308,6 +308,15 @@ void Resolve(LearnerCommand& c, const attractor::DynamicalSystem& system,
   if (c.record_trajectories) c.config.trajectories_path = RunFile(c.run_dir, "trajectories.pb");
 }
 
+// The run directory can take this run's files: checked before any work (the
+// basin model's build, training), again when each mode prepares it.
+void CheckOutputs(const LearnerCommand& c) {
+  using namespace attractor;
+  if (!c.resume) CheckNoRun(c.run_dir, c.in_process ? RunWriter::kInProcessLearner : RunWriter::kLearner);
+  CheckRunDirectoryWritable(c.run_dir);
+  if (!c.config.trajectories_path.empty() && !c.resume) CheckNoTrajectoryLog(c.config.trajectories_path);
+}
+
 // --in-process: rollouts, learner and evaluation here; the run directory at the end.
 int RunInProcess(LearnerCommand& c, attractor::SystemPtr system, attractor::RewardBasins& basins) {
   using namespace attractor;
@@ -390,6 +399,7 @@ int attractor::learner::RunLearnerCommandLine(int argc, const char* const* argv)
     const SystemConfig system_config = cli::Resolve(command.flags);
     if (!command.check_run_dir.empty()) {
       CheckNoRun(command.check_run_dir, RunWriter::kInProcessLearner);  // every writer's files
+      CheckRunDirectoryWritable(command.check_run_dir);
       return cli::kExitOk;
     }
     if (command.prepare_basins) {
@@ -401,6 +411,7 @@ int attractor::learner::RunLearnerCommandLine(int argc, const char* const* argv)
     SystemPtr system = BuildSystem(system_config);
     command.system_source = system_config.name;
     Resolve(command, *system, system_config);
+    CheckOutputs(command);
     RewardBasins basins = PrepareRewardBasins(system_config, command.basin_model);
     learner::Validate(command.config, basins.classifier->attractors());
     if (command.config.episode.reward == "model") command.config.episode.reward.clear();

@@ -109,6 +109,18 @@ Domain DomainOf(const BasinBuildOptions& o, const DynamicalSystem& system) {
   return ResolveDomain(system, with_domain);
 }
 
+// DiscoverAttractors, refusing a system without any (a basin model needs one;
+// the message says how many samples diverged, with the parameters).
+AttractorSet DiscoveredAttractors(SystemPtr system, const DiscoveryOptions& o) {
+  AttractorSet set = DiscoverAttractors(system, o);
+  if (set.attractors.empty())
+    throw InputError("no attractor of '" + system->Name() + "' found from " +
+                     std::to_string(set.discovery_samples) + " samples of the domain (" +
+                     std::to_string(set.undecided_samples) + " did not settle)" +
+                     set.DivergedNote());
+  return set;
+}
+
 // The options both methods share: threads, accuracy samples, chunk and a
 // writable --out that is not a directory.
 void CheckSharedOptions(const BasinBuildOptions& o) {
@@ -164,12 +176,12 @@ struct Build {
   SystemPtr system;
   ClassifierKind kind;
   GridSpec grid;
-  DiscoveryOptions discovery;
-  LabelingOptions labeling;
-  pb::PartialGrid partial;
-  std::string partial_path;
+  DiscoveryOptions discovery = {};
+  LabelingOptions labeling = {};
+  pb::PartialGrid partial = {};
+  std::string partial_path = {};
   uint64_t total = 0;
-  std::vector<int8_t> labels;
+  std::vector<int8_t> labels = {};
   uint64_t resumed = 0;
 
   void Save(std::span<const int8_t> snapshot) {
@@ -411,7 +423,7 @@ int BuildAdaptiveModel(const BasinBuildOptions& o, std::ostream& out, std::ostre
     SavePartialGrid(partial_path, partial);
   };
 
-  const AttractorSet set = DiscoverAttractors(system, discovery);
+  const AttractorSet set = DiscoveredAttractors(system, discovery);
   const auto start = std::chrono::steady_clock::now();
   // The oracle: cached labels first (a rerun asks for the same states), then
   // the ground truth; the trajectories' states in both cases.
@@ -556,7 +568,7 @@ int BuildBasinModel(const BasinBuildOptions& o, std::ostream& out, std::ostream&
   Build b{o, system, kind, CheckedGrid(o, *system, kind)};
   Prepare(b, err);
 
-  const AttractorSet set = DiscoverAttractors(system, b.discovery);
+  const AttractorSet set = DiscoveredAttractors(system, b.discovery);
   const auto start = std::chrono::steady_clock::now();
   const bool complete = LabelTheGrid(b, set, err);
   const double wall = SecondsSince(start);
@@ -617,6 +629,7 @@ RewardBasins PrepareRewardBasins(const SystemConfig& system, const std::string& 
     std::error_code ec;
     std::filesystem::create_directories(std::filesystem::path(path).parent_path(), ec);
     if (ec) throw InputError("cannot create cache directory for '" + path + "': " + ec.message());
+    CheckWritableDirectory(path);  // before the build, not after it
     std::cerr << "building the basin model " << path << " (once per system)\n";
     BasinBuildOptions build;
     build.system = system;

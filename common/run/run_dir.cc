@@ -818,11 +818,27 @@ void CheckNoRun(const std::string& dir, RunWriter writer) {
   }
 }
 
+void CheckRunDirectoryWritable(const std::string& dir) {
+  fs::path existing = fs::absolute(fs::path(dir));
+  std::error_code ec;
+  while (!fs::exists(existing, ec) && existing.has_parent_path() && existing != existing.parent_path())
+    existing = existing.parent_path();
+  if (!fs::is_directory(existing, ec))
+    throw InputError("run directory '" + dir + "' is not writable: '" + existing.string() +
+                     "' is not a directory");
+  try {
+    CheckWritableDirectory((existing / "probe").string());
+  } catch (const InputError& e) {
+    throw InputError("run directory '" + dir + "' is not writable: " + e.what());
+  }
+}
+
 void CreateRunDirectory(const std::string& dir, RunWriter writer) {
   CheckNoRun(dir, writer);
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw InputError("cannot create run directory '" + dir + "': " + ec.message());
+  CheckRunDirectoryWritable(dir);
 }
 
 void CheckResumable(const std::string& dir, const std::string& config_toml) {
@@ -833,6 +849,7 @@ void CheckResumable(const std::string& dir, const std::string& config_toml) {
     throw InputError("--resume: run directory '" + dir +
                      "' holds a run with another configuration (config.toml differs from this "
                      "command's)");
+  CheckRunDirectoryWritable(dir);
 }
 
 std::string RunFile(const std::string& dir, const std::string& name) {

@@ -367,10 +367,16 @@ std::vector<std::string> OwnedFiles(RunWriter writer);
 // Throws InputError if dir holds one of writer's files ("already holds a run
 // (FILE); choose another --run-dir").
 void CheckNoRun(const std::string& dir, RunWriter writer);
-// CheckNoRun, then creates dir (and parents).
+// Throws InputError "run directory 'DIR' is not writable: cannot write to
+// directory 'D': reason" unless a file can be created in dir or, when dir does
+// not exist yet, in its nearest existing parent (D; checked by creating and
+// removing one; nothing else is created). For before any work starts.
+void CheckRunDirectoryWritable(const std::string& dir);
+// CheckNoRun, then creates dir (and parents) and checks that it is writable.
 void CreateRunDirectory(const std::string& dir, RunWriter writer);
 // --resume of the distributed learner: dir must hold config.toml and
-// checkpoint.pb, and config.toml must be config_toml exactly. Throws InputError.
+// checkpoint.pb, config.toml must be config_toml exactly, and dir writable.
+// Throws InputError.
 void CheckResumable(const std::string& dir, const std::string& config_toml);
 // dir / name.
 std::string RunFile(const std::string& dir, const std::string& name);

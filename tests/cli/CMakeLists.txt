@@ -6,7 +6,7 @@ set(cli_cases
   episode_unknown_attractor config_wrong_type config_syntax_error config_missing
   config_unknown_section config_empty config_unknown_integrator_key label_wrong_count label_nan attractors_json label_sa_la
   weak_forcing_one_attractor config_one_attractor param_overrides_config episode_no_action
-  attractors_domain_unknown attractors_domain_used
+  attractors_domain_unknown attractors_domain_used domain_phase_too_wide rtol_too_tight param_diverges
   help_main help_attractors help_label help_episode help_export)
 foreach(case IN LISTS cli_cases)
   add_test(NAME cli.${case}

@@ -80,6 +80,26 @@ case $case_name in
     rows=$(csv_awk "$tmp/out" step -- '$step ~ /^[1-9][0-9]*$/ { n++ } END { print n + 0 }')
     [[ $rows -eq 80 ]] || fail "$rows control-step rows, expected 80"
     tail -n 1 "$tmp/out" | grep -Eq '^# reached=0 steps=80 return=' || fail "bad summary line" ;;
+  domain_phase_too_wide)
+    # The phase is mod 2 pi: a wider interval would sample the same states twice.
+    expect_error "domain interval 'phi' = \[0, 100\] is a phase" attractors --domain phi=0:100
+    printf '[domain]\nphi = [0, 100]\n' >"$tmp/phi.toml"
+    expect_error "'phi' = \[0, 100\] is a phase" attractors --config "$tmp/phi.toml" ;;
+  param_diverges)
+    # Negative damping: no bounded attractor. Said at once (not after max_steps
+    # of integration), and a basin model is refused naming the parameters.
+    expect_ok attractors --param delta=-1
+    grep -q "^0 attractor(s) from 200 samples (seed 1), 200 undecided (200 diverged: no bounded attractor" "$tmp/out" ||
+      fail "the divergence is not said"
+    expect_error "no attractor of 'duffing' found .*200 of 200 samples diverged \(no bounded attractor with the parameters delta=-1, alpha=1" \
+      basins build --param delta=-1 --out "$tmp/m.pb" ;;
+  rtol_too_tight)
+    # SUNDIALS' own cause, in one line naming the settings (not "state diverged").
+    run attractors --rtol 1e-300 --atol 1e-300
+    [[ $status -ne 0 ]] || fail "rtol = atol = 1e-300 accepted"
+    [[ $(wc -l <"$tmp/err") -eq 1 ]] || fail "stderr is not exactly one line"
+    grep -q "too much accuracy requested: \[integrator\] rtol = 1e-300, atol = 1e-300" "$tmp/err" ||
+      fail "the error does not name the cause and the settings" ;;
   attractors_domain_unknown) expect_error "unknown domain coordinate 'q'.*x, v, phi" attractors --domain q=0:1 ;;
   attractors_domain_used)
     # Samples from a small box around SA (inside its basin): one attractor,

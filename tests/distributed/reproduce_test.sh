@@ -53,6 +53,11 @@ csv_awk "$tmp/repro/table.csv" variant algo from to bound seeds success_mean ver
   }
   END { if (rows != 2 || !seen["cem"] || !seen["ddpg"]) { print "expected a cem and a ddpg row"; exit 1 } }
 ' || fail "table.csv"
+# The reproduction runs the paper's exact settings (deploy/train --paper).
+for c in "$tmp"/repro/*/config.toml; do
+  grep -qx 'reward = ""' "$c" && ! grep -q '^ddpg_preact_penalty' "$c" ||
+    fail "$c is not the paper's settings: $(grep -E '^(reward|ddpg_)' "$c")"
+done
 grep -q '| paper | cem | SA->LA | 4 |' "$tmp/repro/report.md" || fail "no cem row in report.md"
 grep -q '| paper | ddpg | SA->LA | 4 |' "$tmp/repro/report.md" || fail "no ddpg row in report.md"
 echo "reduced reproduction: ok"

@@ -62,6 +62,10 @@ for b in $(jq -r '.stages[].bound' "$run/summary.json"); do
   [[ -s $run/policy-F$b.pb ]] || fail "policy-F$b.pb is missing"
 done
 
+# deploy/train's default settings (README "Reliability of the default run").
+grep -qx 'reward = "boundary-truth"' "$run/config.toml" && grep -qx 'ddpg_preact_penalty = 0.01' "$run/config.toml" ||
+  fail "config.toml does not hold the default run's settings: $(grep -E '^(reward|ddpg_)' "$run/config.toml")"
+
 # They agree.
 ckpt=$(protoc --decode=attractor.pb.Checkpoint -I"$repo/idl" "$repo/idl/attractor.proto" <"$run/checkpoint.pb" |
   grep -E '^(stage|episode|policy_version): ')

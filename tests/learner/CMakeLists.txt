@@ -30,14 +30,15 @@ set(learner_cli_cases
   not_in_process bound_zero bound_negative bound_not_number empty_curriculum bound_trailing_comma
   bound_hex bound_tiny bound_huge seed_too_large seed_negative unknown_algo
   unknown_attractor episodes_zero size_limits unknown_noise unknown_cem_target cem_ablation_flags model_other_parameters
-  model_corrupted run_dir_taken check_run_dir preact_negative preact_config episode_length json_summary report resume_in_process
+  model_corrupted run_dir_taken check_run_dir unwritable_outputs preact_negative preact_config episode_length json_summary report resume_in_process
   dds_run_dir evaluator_bad_input constraint_flags randomize_flags record_trajectories init_policy help)
 foreach(case IN LISTS learner_cli_cases)
   add_test(NAME learner.cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/learner_cli_test.sh
                    $<TARGET_FILE:attractor-learner> ${CMAKE_CURRENT_BINARY_DIR}/basins.pb ${case}
                    $<TARGET_FILE:attractor-evaluator>)
-  set_tests_properties(learner.cli.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 60)
+  set_tests_properties(learner.cli.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 60
+                                                      SKIP_RETURN_CODE 77)
 endforeach()
 
 # The distributed learner's loop on the fakes of tests/fakes (no DDS).

@@ -86,6 +86,40 @@ case $case_name in
     expect_error "already holds a run \(checkpoint.pb\)" --check-run-dir "$tmp/taken"
     rm "$tmp/taken/checkpoint.pb" && echo x >"$tmp/taken/summary.json"
     expect_error "already holds a run \(summary.json\)" --check-run-dir "$tmp/taken" ;;
+  unwritable_outputs)
+    # Every output is checked before any work (issue #16 item 3): a run
+    # directory, the basin-model cache and the figures on a read-only mount.
+    # The mount is in a mount namespace of each command's own (unshare), so
+    # nothing outside the test sees it.
+    [[ $EUID -eq 0 ]] && command -v unshare >/dev/null || { echo "SKIP: needs root and unshare"; exit 77; }
+    ro=$tmp/ro
+    mkdir -p "$ro/cache"
+    learner=$bin
+    one=(--in-process --basin-model "$model" --episodes 1 --eval-rollouts 2 --bounds 4)
+    run "${one[@]}" --run-dir "$ro/done"  # a finished run, for the evaluator's commands
+    [[ $status -eq 0 ]] || fail "the run for the evaluator's cases failed ($status)"
+    read_only() {  # BINARY ARGS...: BINARY with $ro read-only
+      unshare -m --propagation private bash -c 'mount --bind "$1" "$1" && mount -o remount,bind,ro "$1" && shift && exec "$@"' \
+        _ "$ro" "$@"
+    }
+    ro_learner() { read_only "$learner" "$@"; }
+    ro_evaluator() { read_only "$evaluator" "$@"; }
+    bin=ro_learner
+    not_writable="is not writable: cannot write to directory '.*': Read-only file system"
+    expect_error "run directory '$ro/run' $not_writable" "${one[@]}" --run-dir "$ro/run"
+    expect_error "run directory '$ro' $not_writable" "${one[@]}" --run-dir "$ro"
+    expect_error "run directory '$ro/run' $not_writable" --check-run-dir "$ro/run"
+    expect_error "run directory '$ro/run' $not_writable" --run-id "cli-$$" --dds-domain $(($$ % 200 + 10)) \
+      --basin-model "$model" --bounds 4 --run-dir "$ro/run"
+    # No model in a read-only cache: refused before the build (minutes), not after it.
+    ATTRACTOR_CACHE_DIR=$ro/cache expect_error "cannot write to directory '$ro/cache': Read-only" --prepare-basins
+    ATTRACTOR_CACHE_DIR=$ro/new expect_error "cannot create cache directory.*Read-only" --prepare-basins
+    bin=ro_evaluator
+    expect_error "run directory '$ro/done' $not_writable" report "$ro/done" --basin-model "$model"
+    expect_error "run directory '$ro/done' $not_writable" robustness "$ro/done" --basin-model "$model" --rollouts 2
+    [[ ! -e $ro/run && ! -e $ro/done/report.md && ! -e $ro/done/robustness.csv ]] || fail "a refused command wrote"
+    ls "$ro/cache" | grep -q . && fail "the refused build left files in the cache"
+    echo "every unwritable output refused before any work" ;;
   preact_negative) expect_error "pre-activation penalty" "${quick[@]}" --ddpg-preact-penalty -1 ;;
   preact_config)
     # The variant's value is in config.toml; the paper's settings leave the file as it was.
