@@ -65,6 +65,11 @@ constexpr int kIncarnationShift = 40;  // of published versions (learner/dds_tra
 
 std::string Quoted(const fs::path& p) { return "'" + p.string() + "'"; }
 
+// eval.csv's bounds have 10 significant digits.
+bool SameBound(double a, double b) {
+  return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(a));
+}
+
 // What a resumed evaluator starts from (CheckResumableEvaluations' reading).
 struct ResumeState {
   std::vector<EvalRow> rows;             // eval.csv
@@ -110,7 +115,7 @@ ResumeState ReadResumeState(const EvaluatorOptions& o) {
   if (const auto& c = st.config)
     for (const EvalRow& r : st.rows) {
       const size_t stage = static_cast<size_t>(r.stage);
-      if (stage >= c->bounds.size() || c->bounds[stage] != r.bound || r.episode > c->episodes)
+      if (stage >= c->bounds.size() || !SameBound(c->bounds[stage], r.bound) || r.episode > c->episodes)
         throw fail(Quoted(dir / "eval.csv") + " global episode " +
                    std::to_string(r.global_episode) + " (stage " + std::to_string(r.stage) +
                    ", bound " + ShortestNumber(r.bound) + ", episode " + std::to_string(r.episode) +
@@ -299,6 +304,10 @@ void Evaluator::Restore(ResumeState& st) {
     if (!s.final() || s.end_status() == pb::RUN_STATUS_COMPLETED) Queue(std::move(s), false);
   pending_records_ = pending_.size();
   CompactPending(/*always=*/true);
+  // (evaluator.json may be behind the policies received since its last write.)
+  out_.received = std::max<int64_t>(
+      out_.received, out_.evaluated + static_cast<int64_t>(out_.skipped_versions.size() +
+                                                           pending_.size()));
 }
 
 EvaluatorResult Evaluator::Run(const std::atomic<bool>* stop) {
@@ -313,7 +322,9 @@ EvaluatorResult Evaluator::Run(const std::atomic<bool>* stop) {
     EvaluateNext();
     CompactPending();
   }
-  if (!out_.finished) AwaitFinal();
+  // (Without --every-episode a policy still on the way may be skipped anyway.)
+  if (!out_.finished && o_.every_episode) AwaitFinal();
+  while (auto r = reader_.TryPop()) Queue(std::move(*r));
   Finish();
   return std::move(out_);
 }
@@ -324,10 +335,21 @@ void Evaluator::AwaitFinal() {
     return std::any_of(pending_.begin(), pending_.end(),
                        [](const pb::PolicySnapshot& s) { return s.final(); });
   };
-  while (!has_final() && reader_.Peers() > 0 && Since(t0) < o_.stop_grace) {
-    while (auto r = reader_.TryPop()) Queue(std::move(*r));
+  // Until the final, no learner, 0.1 s without a policy (the learner's last
+  // episodes were sent before it stopped: only what is on the way) or
+  // stop_grace. Short: deploy/train's SIGTERM after the learner's exit may be
+  // a third signal, which ends the evaluator at once (common/cli/run_main.h).
+  double last = clock_.Now();
+  while (!has_final() && reader_.Peers() > 0 && Since(t0) < o_.stop_grace && Since(last) < 0.1) {
+    while (auto r = reader_.TryPop()) {
+      Queue(std::move(*r));
+      last = clock_.Now();
+    }
     if (has_final()) break;
-    if (auto r = reader_.WaitPop(0.1)) Queue(std::move(*r));
+    if (auto r = reader_.WaitPop(0.02)) {
+      Queue(std::move(*r));
+      last = clock_.Now();
+    }
   }
   while (auto r = reader_.TryPop()) Queue(std::move(*r));
 }
@@ -353,7 +375,7 @@ void Evaluator::CheckSameRun(const pb::PolicySnapshot& s) const {
   if (s.seed() != out_.seed) differs("seed", std::to_string(out_.seed), std::to_string(s.seed()));
   if (out_.episodes > 0 && static_cast<int>(s.episodes_per_stage()) != out_.episodes)
     differs("episodes", std::to_string(out_.episodes), std::to_string(s.episodes_per_stage()));
-  if (auto t = stages_.find(s.stage()); t != stages_.end() && t->second.summary.bound != s.episode().bound())
+  if (auto t = stages_.find(s.stage()); t != stages_.end() && !SameBound(t->second.summary.bound, s.episode().bound()))
     differs("bound of stage " + std::to_string(s.stage()), ShortestNumber(t->second.summary.bound),
             ShortestNumber(s.episode().bound()));
 }
@@ -620,7 +642,9 @@ void Evaluator::Finish() {
   }
   result.wall_seconds = Since(t0_);
   out_.run.eval_rollouts = o_.eval.rollouts;
-  CompactPending(/*always=*/true);
+  // Removed when nothing is pending; else left as it is (a resumed evaluator
+  // drops the records it evaluated): no large write while stopping.
+  if (pending_.empty()) CompactPending(/*always=*/true);
   if (!result.curve.empty()) WriteResults(o_.run_dir, out_.run, result);
   WriteCounts();
   if (o_.report && !result.curve.empty()) WriteReport();
@@ -653,31 +677,27 @@ void Validate(const EvaluatorOptions& o) {
 }
 
 size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_episode) {
-  if (every_episode) {
-    // Dead: a later pending snapshot of a newer incarnation resumed at or
-    // before this episode (or this is an older incarnation's final).
-    std::map<uint32_t, uint32_t> first_episode;  // incarnation -> least episode, of those after i
-    size_t live = pending.size() - 1;
-    for (size_t i = pending.size(); i-- > 0;) {
-      const auto& s = pending[i];
-      bool dead = false;
-      for (auto it = first_episode.upper_bound(s.incarnation()); it != first_episode.end(); ++it)
-        dead = dead || s.final() || s.global_episode() >= it->second;
-      if (!dead) live = i;
-      auto [it, fresh] = first_episode.emplace(s.incarnation(), s.global_episode());
-      if (!fresh) it->second = std::min(it->second, s.global_episode());
-    }
-    return live;
+  // Dead: a later pending snapshot of a newer incarnation resumed at or
+  // before this episode (or this is an older incarnation's final).
+  std::vector<size_t> live;  // indices, in reverse
+  std::map<uint32_t, uint32_t> first_episode;  // incarnation -> least episode, of those after i
+  for (size_t i = pending.size(); i-- > 0;) {
+    const auto& s = pending[i];
+    bool dead = false;
+    for (auto it = first_episode.upper_bound(s.incarnation()); it != first_episode.end(); ++it)
+      dead = dead || s.final() || s.global_episode() >= it->second;
+    if (!dead) live.push_back(i);
+    auto [it, fresh] = first_episode.emplace(s.incarnation(), s.global_episode());
+    if (!fresh) it->second = std::min(it->second, s.global_episode());
   }
-  uint32_t newest_incarnation = 0;
-  for (const auto& s : pending) newest_incarnation = std::max(newest_incarnation, s.incarnation());
-  size_t first = 0;  // the first snapshot of the newest incarnation
-  while (pending[first].incarnation() < newest_incarnation) ++first;
-  size_t i = first;
-  while (i + 1 < pending.size() && pending[i + 1].stage() == pending[first].stage() &&
-         !pending[i].final())
-    ++i;
-  return i;
+  std::reverse(live.begin(), live.end());  // (never empty: the last one is live)
+  if (every_episode) return live.front();
+  // The newest of the leading run of one stage: never past a stage's last policy.
+  size_t k = 0;
+  while (k + 1 < live.size() && pending[live[k + 1]].stage() == pending[live[0]].stage() &&
+         !pending[live[k]].final())
+    ++k;
+  return live[k];
 }
 
 EvaluatorResult RunEvaluatorLoop(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,

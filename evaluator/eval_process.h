@@ -15,9 +15,9 @@
 // eval-rewound.csv and the curve continues from the checkpoint.
 //
 // Every received snapshot is appended to pending-policies.pb until it is
-// evaluated (or skipped). A stopped evaluator first waits (stop_grace) for the
-// learner's final snapshot, which follows every episode's on the reliable
-// topic. EvaluatorOptions::resume (`run --resume`) reopens the run directory:
+// evaluated (or skipped). A stopped evaluator with every_episode first waits
+// (stop_grace, or 0.1 s without a policy) for the learner's final snapshot,
+// which follows every episode's on the reliable topic. EvaluatorOptions::resume (`run --resume`) reopens the run directory:
 // eval.csv's rows (and evaluator.json's counts) are the start, eval.csv is
 // appended to, pending-policies.pb is evaluated first, and snapshots already
 // evaluated (the learner's transient-local history sends them again) are
@@ -59,8 +59,9 @@ struct EvaluatorOptions {
   std::string basin_model;  // the reward basin model file (report); empty: cached
   // Continue the run of run_dir (its eval.csv) instead of starting one.
   bool resume = false;
-  // Seconds a stopped evaluator waits for the learner's final snapshot.
-  double stop_grace = 10.0;
+  // Seconds a stopped evaluator waits, at most, for the learner's final
+  // snapshot (it stops waiting after 0.1 s without a policy).
+  double stop_grace = 5.0;
 };
 
 // Throws InputError naming the field.
@@ -72,15 +73,14 @@ struct EvaluatorResult : EvaluatorCounts {
   RunResult result;  // the evaluated curve and the stage summaries
 };
 
-// Which of the pending snapshots (in arrival order) to evaluate next: the
-// newest of the leading run of the same incarnation and stage, so that
+// Which of the pending snapshots (in arrival order) to evaluate next: of the
+// live ones, the newest of the leading run of the same stage, so that
 // falling behind skips within a stage but never a stage's last policy.
-// Snapshots of an older incarnation than a later pending one are dead (the
-// learner was restarted): the result then skips all of them. pending must be
-// non-empty. every_episode: the oldest live one instead (nothing is skipped
-// but dead snapshots: with every_episode an older incarnation's snapshot is
-// dead only from the episode the newer one resumed at, and its final, so the
-// episodes before the checkpoint are all evaluated).
+// Snapshots of an older incarnation are dead from the episode a later pending
+// one of a newer incarnation resumed at (the learner restarted from its
+// checkpoint), and so is their final; the episodes before the checkpoint stay
+// live. pending must be non-empty. every_episode: the oldest live one
+// instead (nothing is skipped but dead snapshots).
 size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_episode = false);
 
 // --resume's checks of run_dir, before any DDS entity exists: eval.csv is
