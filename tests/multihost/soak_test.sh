@@ -225,7 +225,7 @@ echo "summary.json: status $status; stages: $(jq -c '[.stages[] | {bound, verifi
 # Each stage reaches >= 0.9 verified (summary.json episodes_to_90: its first
 # evaluated episode with verified >= 0.9, -1 never), as the fault drills
 # require after the fault; the final evaluation is printed, not required (it
-# was below 0.9 in 2 of 12 soaks: DDPG F = 3 0.69, CEM F = 2 0.89).
+# was below 0.9 in 2 of ~20 soaks: DDPG F = 3 0.69, CEM F = 2 0.89).
 jq -e --argjson n "$stages" '(.stages | length) == $n and all(.stages[]; .episodes_to_90 >= 1)' \
   "$tmp/run/summary.json" >/dev/null || fail "a stage never reached verified success 0.9"
 # eval.csv: each (stage, episode) once, episodes 1..N of each stage.
