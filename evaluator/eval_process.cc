@@ -203,6 +203,7 @@ class Evaluator {
   std::optional<pb::PolicySnapshot> last_;  // the last evaluated snapshot
   size_t skipped_reported_ = 0;
   int64_t prior_rejected_ = 0;  // by the evaluator before a resume
+  std::optional<double> last_counts_write_;  // clock_ time
 };
 
 Evaluator::Evaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOptions& o,
@@ -582,7 +583,13 @@ void Evaluator::Evaluate(const pb::PolicySnapshot& s) {
   Publish(s, row);
   PrintProgress(row);
   Remember(s);
-  WriteCounts();
+  // evaluator.json (the run a resume checks against): at the first
+  // evaluation, at stage ends and at most every 5 s (each write is an fsync).
+  if (out_.evaluated == 1 || s.stage_episode() == s.episodes_per_stage() || !last_counts_write_ ||
+      Since(*last_counts_write_) >= 5.0) {
+    WriteCounts();
+    last_counts_write_ = clock_.Now();
+  }
 }
 
 void Evaluator::Publish(const pb::PolicySnapshot& s, const EvalRow& row) {
