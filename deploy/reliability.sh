@@ -126,17 +126,18 @@ if command -v gnuplot >/dev/null; then
   for s in "${setting_list[@]}"; do
     [[ -s $out/reliability-$s.xy ]] && plots+=("'$out/reliability-$s.xy' using 1:2 with points pt 7 ps 1.2 title '$s'")
   done
+  lo=$(awk -F, 'NR > 1 && (m == "" || $5 < m) { m = $5 } END { v = m - 0.05; print (v < 0.8 ? (v < 0 ? 0 : v) : 0.8) }' "$csv")
   gnuplot <<EOF
 set terminal pngcairo size 800,480
 set output '$out/reliability.png'
 set title 'deploy/train, one run per seed: final verified success per stage'
 set xtics ('F = 4' 0, 'F = 2' 1, 'F = 1' 2)
 set xrange [-0.6:2.6]
-set yrange [0:1.02]
+set yrange [$lo:1.02]
 set ylabel 'verified success'
 set grid ytics
 set arrow from -0.6,0.95 to 2.6,0.95 nohead dashtype 2 lc rgb 'gray40'
-set key bottom left
+set key bottom right
 plot $(IFS=,; echo "${plots[*]}")
 EOF
   rm -f "$out"/reliability-*.xy

@@ -777,6 +777,16 @@ TEST(Participant, ProfilesEnvironmentDoesNotChangeDefault) {
   ASSERT_EQ(setenv("FASTRTPS_DEFAULT_PROFILES_FILE", path.c_str(), 1), 0);
   ASSERT_EQ(setenv("FASTDDS_DEFAULT_PROFILES_FILE", path.c_str(), 1), 0);
   auto a = MakeParticipant(Options("env-observer"));
+  // Fast DDS read the file (it does when nothing created a participant before
+  // in this process; ctest runs each test in its own): its default
+  // participant QoS then has the multicast locator. Without that this test
+  // would prove nothing.
+  const bool read = !eprosima::fastdds::dds::DomainParticipantFactory::get_instance()
+                         ->get_default_participant_qos()
+                         .wire_protocol()
+                         .builtin.metatrafficMulticastLocatorList.empty();
+  ASSERT_TRUE(read) << "Fast DDS did not read FASTRTPS_DEFAULT_PROFILES_FILE: run this test in a "
+                       "process of its own (as ctest does)";
   auto b = MakeParticipant(Options("env-observed"));
   const auto locs = DiscoveredLocators(*a, "env-observed");
   ASSERT_FALSE(locs.empty());
@@ -786,13 +796,6 @@ TEST(Participant, ProfilesEnvironmentDoesNotChangeDefault) {
       EXPECT_EQ(l.address, "127.0.0.1") << Describe(locs);
     }
   }
-  // Whether Fast DDS read the file (it does when nothing created a participant
-  // before in this process): its default participant QoS then has the multicast locator.
-  const bool read = !eprosima::fastdds::dds::DomainParticipantFactory::get_instance()
-                         ->get_default_participant_qos()
-                         .wire_protocol()
-                         .builtin.metatrafficMulticastLocatorList.empty();
-  std::printf("Fast DDS read FASTRTPS_DEFAULT_PROFILES_FILE: %s\n", read ? "yes" : "no");
   unsetenv("FASTRTPS_DEFAULT_PROFILES_FILE");
   unsetenv("FASTDDS_DEFAULT_PROFILES_FILE");
   std::filesystem::remove(path);

@@ -17,7 +17,10 @@ if [[ $1 == -- ]]; then
   shift
   traffic=("$@")
 else
-  traffic=("$1" --gtest_filter='Topics.PolicyReachesReaderAndLateJoinerGetsLatest:Topics.ThousandTrajectoriesInOrderNoneLost:Participant.DefaultAnnouncesLoopbackAndShmOnly:Participant.ProfilesEnvironmentDoesNotChangeDefault')
+  traffic=("$1" --gtest_filter='Topics.PolicyReachesReaderAndLateJoinerGetsLatest:Topics.ThousandTrajectoriesInOrderNoneLost:Participant.DefaultAnnouncesLoopbackAndShmOnly')
+  # In a process of its own: Fast DDS reads the hostile profile only there
+  # (before any other participant), and the test asserts that it did.
+  profile_traffic=("$1" --gtest_filter='Participant.ProfilesEnvironmentDoesNotChangeDefault')
 fi
 [[ $EUID -eq 0 ]] || { echo "SKIP: needs root for ip netns"; exit 77; }
 command -v ip >/dev/null || { echo "SKIP: needs iproute2"; exit 77; }
@@ -62,6 +65,7 @@ control=$(rx)
 
 before=$(rx)
 ip netns exec "$ns" timeout 120 "${traffic[@]}"
+[[ -z ${profile_traffic+x} ]] || ip netns exec "$ns" timeout 120 "${profile_traffic[@]}"
 settle
 after=$(rx)
 echo "sink packets: control +$((control - base)), during DDS traffic +$((after - before))"
