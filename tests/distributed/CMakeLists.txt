@@ -34,3 +34,12 @@ add_test(NAME distributed.train_actor_fails_twice
                  ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
 set_tests_properties(distributed.train_actor_fails_twice PROPERTIES FIXTURES_REQUIRED basin_model
                      TIMEOUT 120)
+
+# A full disk (a 256 KiB tmpfs in the test's own mount namespace): the run is
+# reported failed, with the learner's reason, never completed.
+add_test(NAME distributed.full_disk
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/full_disk_test.sh $<TARGET_FILE:attractor-learner>
+                 $<TARGET_FILE:attractor-actor> $<TARGET_FILE:attractor-evaluator>
+                 ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
+set_tests_properties(distributed.full_disk PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 150
+                     SKIP_RETURN_CODE 77)

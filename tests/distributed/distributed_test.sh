@@ -8,15 +8,15 @@
 #   late_actor   CEM, F = 4, 2, 1; actor 1 starts after episode 10: it gets the
 #                current version (v > 0, from the durable history, not the next
 #                publication) and contributes trajectories; the time from
-#                joining to the weights is printed (a figure, not asserted
-#                beyond a functional 5 s: README "Distributed runtime figures")
+#                joining to the weights is printed (a figure, not asserted:
+#                README "Distributed runtime figures")
 #   killed_actor DDPG, 3 actors; actor 2 is SIGKILLed after episode 20
 #   killed_learner DDPG, F = 4 then 2; the learner is SIGKILLed after episode
 #                30 and restarted with --resume: it continues from its
 #                checkpoint (replay buffer restored), published versions keep
 #                increasing (eval.csv policy_version), the run completes
 #   rogue        DDPG, F = 4, 2, 1; attractor-rogue (ROGUE) publishes malformed
-#                trajectories of all seven kinds (200, for 2 s) during the run: every
+#                trajectories of all seven kinds (100) during the run: every
 #                one is rejected and counted (dds.json), the peer is named in
 #                the learner's log, training still succeeds
 #   two_learners DDPG, F = 4 then 2; at episode 30 a second learner resumes the
