@@ -153,6 +153,8 @@ class Evaluator {
   void AwaitFinal();
   // pending-policies.pb rewritten with what is pending, when it grew.
   void CompactPending(bool always = false);
+  // pending-policies.pb cannot be written (why): removed, no longer written.
+  void StopPersisting(const std::string& why);
   // evaluator.json while the run goes.
   void WriteCounts();
   // Throws the idle-timeout error, after writing what was evaluated.
@@ -195,6 +197,7 @@ class Evaluator {
   const std::string csv_path_;
   const std::string pending_path_;
   size_t pending_records_ = 0;  // in pending-policies.pb
+  bool persist_pending_ = true;  // false once it could not be written
   std::ofstream csv_;
   double t0_;  // clock_ times
   double last_arrival_;
@@ -401,9 +404,13 @@ void Evaluator::Queue(pb::PolicySnapshot s, bool persist) {
     last_arrival_ = clock_.Now();
     return;
   }
-  if (persist) {
-    AppendPendingPolicy(pending_path_, s);
-    ++pending_records_;
+  if (persist && persist_pending_) {
+    try {
+      AppendPendingPolicy(pending_path_, s);
+      ++pending_records_;
+    } catch (const std::exception& e) {
+      StopPersisting(e.what());
+    }
   }
   pending_.push_back(std::move(s));
   if (persist) ++out_.received;  // (the restored ones were counted before)
@@ -411,10 +418,27 @@ void Evaluator::Queue(pb::PolicySnapshot s, bool persist) {
 }
 
 void Evaluator::CompactPending(bool always) {
+  if (!persist_pending_) return;
   if (!always && pending_records_ <= 2 * pending_.size() + 32 && !pending_.empty()) return;
   if (!always && pending_records_ == 0) return;
-  WritePendingPolicies(pending_path_, {pending_.begin(), pending_.end()});
-  pending_records_ = pending_.size();
+  try {
+    WritePendingPolicies(pending_path_, {pending_.begin(), pending_.end()});
+    pending_records_ = pending_.size();
+  } catch (const std::exception& e) {
+    StopPersisting(e.what());
+  }
+}
+
+void Evaluator::StopPersisting(const std::string& why) {
+  // Best effort: a full disk must not stop the evaluations (nor take the
+  // space summary.json needs).
+  persist_pending_ = false;
+  std::error_code ec;
+  fs::remove(pending_path_, ec);
+  if (progress_)
+    *progress_ << "[evaluator] " << why
+               << "; received policies are no longer saved for a --resume (pending-policies.pb "
+                  "removed)\n";
 }
 
 void Evaluator::WriteCounts() {
