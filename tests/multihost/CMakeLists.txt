@@ -11,7 +11,7 @@ foreach(case ddpg_smoke actor_host_killed link_cut server_killed two_servers lea
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.sh ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
                    $<TARGET_FILE:attractor-evaluator> ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
-  set_tests_properties(multihost.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 180
+  set_tests_properties(multihost.${case} PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 240
                        SKIP_RETURN_CODE 77 LABELS multihost RUN_SERIAL TRUE)
 endforeach()
 

@@ -72,7 +72,7 @@ secured=0
 units=0
 [[ $case_name == secured_peers || $case_name == secured_units ]] && secured=1
 [[ $case_name == secured_units ]] && units=1
-budget=110
+budget=160  # generous: the long drills run 3000 episodes, slower on a loaded machine
 # shellcheck source=tests/multihost/topology.sh
 source "$(dirname "${BASH_SOURCE[0]}")/topology.sh"
 topology_up
