@@ -89,7 +89,9 @@ std::vector<Settled> RunUntilSettled(BatchIntegrator& integ, const Domain& domai
                 xs.begin() + i * dim);
     try {
       integ.Advance(xs, zeros, zeros, period);
-    } catch (const std::runtime_error& e) {
+    } catch (const InputError&) {
+      throw;
+    } catch (const std::runtime_error& e) {  // a failed integration: which system, which parameters
       throw std::runtime_error(std::string(e.what()) + " (system '" + sys.Name() +
                                "' with parameters " + ParamsText(sys) + ")");
     }
