@@ -15,7 +15,7 @@ namespace attractor::cli {
 namespace {
 
 std::atomic<bool> g_stop{false};
-std::atomic<int> g_signals{0};
+std::atomic<int> g_interrupts{0};  // SIGINTs (Ctrl-C) since the stop began
 
 // Async-signal-safe: write(2) of a constant line.
 void SayOnSignal(const char* line) {
@@ -23,16 +23,15 @@ void SayOnSignal(const char* line) {
   (void)ignored;
 }
 
-extern "C" void OnStopSignal(int) {
-  const int n = g_signals.fetch_add(1) + 1;
-  g_stop.store(true);
-  if (n == 1) {
-    ::alarm(kShutdownSeconds);  // a shutdown that hangs still ends
-  } else if (n == 2) {
-    SayOnSignal("stopping: still saving the run; a third signal exits at once without saving\n");
-  } else {
-    std::_Exit(kExitInterrupted);
-  }
+extern "C" void OnStopSignal(int sig) {
+  const bool first = !g_stop.exchange(true);
+  if (first) ::alarm(kShutdownSeconds);  // a shutdown that hangs still ends
+  // Only Ctrl-Cs count toward exiting at once: SIGTERM is how a supervisor
+  // (deploy/train, systemd) asks for the same orderly stop, so it never cuts
+  // the saving short, even after the terminal's Ctrl-C reached the process.
+  const int n = sig == SIGINT ? g_interrupts.fetch_add(1) + 1 : 0;
+  if (n >= 3) std::_Exit(kExitInterrupted);
+  if (!first) SayOnSignal("stopping: still saving the run; a third Ctrl-C exits at once without saving\n");
 }
 
 extern "C" void OnShutdownTimeout(int) {
@@ -46,7 +45,7 @@ const std::atomic<bool>& StopFlag() { return g_stop; }
 
 void ClearStopFlag() {
   ::alarm(0);
-  g_signals = 0;
+  g_interrupts = 0;
   g_stop = false;
 }
 

@@ -6,12 +6,12 @@
 //   130  interrupted (SIGINT or SIGTERM)
 //
 // InstallStopHandlers() makes SIGINT and SIGTERM set StopFlag(): long work
-// checks it and ends cleanly, saving what it has. A second signal (a
+// checks it and ends cleanly, saving what it has. Further signals (a
 // terminal's Ctrl-C reaches every process of the group, then deploy/train
-// stops its children) does not cut the saving short: it only says so. A
-// third exits 130 at once, and so does a shutdown still running
-// kShutdownSeconds after the first signal (SIGALRM). Files are written
-// atomically, so none is left torn either way.
+// stops its children with SIGTERM) do not cut the saving short: they only say
+// so. A third SIGINT (Ctrl-C) exits 130 at once (SIGTERMs never do), and so
+// does a shutdown still running kShutdownSeconds after the first signal
+// (SIGALRM). Files are written atomically, so none is left torn either way.
 #pragma once
 
 #include <atomic>

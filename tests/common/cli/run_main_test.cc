@@ -45,9 +45,10 @@ TEST(RunMain, FirstSignalSetsTheStopFlag) {
   ClearStopFlag();  // and its shutdown alarm
 }
 
-// A stop signal sets the flag; a second one only says the run is still being
-// saved (a terminal's Ctrl-C and then deploy/train's SIGTERM must not cut the
-// writes short); a third exits 130 at once; so does the shutdown alarm.
+// A stop signal sets the flag; further ones only say the run is still being
+// saved (a terminal's two Ctrl-Cs and then deploy/train's SIGTERM must not cut
+// the writes short); a third SIGINT exits 130 at once, SIGTERMs never do; so
+// does the shutdown alarm.
 TEST(RunMainDeathTest, SecondSignalKeepsSavingThirdExits) {
   GTEST_FLAG_SET(death_test_style, "threadsafe");
   EXPECT_EXIT(
@@ -55,13 +56,24 @@ TEST(RunMainDeathTest, SecondSignalKeepsSavingThirdExits) {
         InstallStopHandlers();
         std::raise(SIGINT);
         if (!StopFlag().load()) std::_Exit(3);
-        std::raise(SIGTERM);  // still here: saving goes on
+        std::raise(SIGINT);   // still here: saving goes on
+        std::raise(SIGTERM);  // the third signal, but not a Ctrl-C: saving goes on
+        std::raise(SIGTERM);
         std::fprintf(stderr, "saved\n");
         std::raise(SIGINT);
         std::_Exit(4);  // not reached
       },
       ::testing::ExitedWithCode(kExitInterrupted),
-      "still saving the run; a third signal exits at once(.|\n)*saved");
+      "still saving the run; a third Ctrl-C exits at once(.|\n)*saved");
+  EXPECT_EXIT(
+      {
+        InstallStopHandlers();
+        std::raise(SIGTERM);  // a supervisor's stop
+        for (int i = 0; i < 5; ++i) std::raise(SIGTERM);
+        std::fprintf(stderr, "saved\n");
+        std::_Exit(5);
+      },
+      ::testing::ExitedWithCode(5), "saved");
   EXPECT_EXIT(
       {
         InstallStopHandlers();
