@@ -240,20 +240,15 @@ Evaluator::Evaluator(SystemPtr system, RewardBasins& basins, const EvaluatorOpti
 
 void Evaluator::Restore(ResumeState& st) {
   if (st.counts) {
+    // Everything counted before, but what this process knows itself: whether
+    // the final arrived, and the run and settings it was started with.
     EvaluatorCounts& c = out_;
-    const EvaluatorCounts& was = *st.counts;
-    c.received = was.received;
-    c.evaluated = was.evaluated;
-    c.skipped_versions = was.skipped_versions;
-    c.rewinds = was.rewinds;
-    c.rewound_rows = was.rewound_rows;
-    c.resumes = was.resumes;
-    c.already_evaluated = was.already_evaluated;
-    c.missed_episodes = was.missed_episodes;
-    c.rejected = was.rejected;
-    c.algo = was.algo, c.from = was.from, c.to = was.to;
-    c.seed = was.seed;
-    c.episodes = was.episodes;
+    const EvaluatorCounts now = c;
+    c = *st.counts;
+    c.finished = now.finished;
+    c.run_id = now.run_id;
+    c.eval_rollouts = now.eval_rollouts;
+    c.every_episode = now.every_episode;
   }
   // Every evaluation is a row of eval.csv or eval-rewound.csv (evaluator.json
   // may be one evaluation behind: a kill between the two writes).
