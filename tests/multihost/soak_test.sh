@@ -14,7 +14,7 @@
 #     (only if this attractor-evaluator has --resume; otherwise the table says
 #     "not injected" and the soak does not pretend it was).
 # Requires: learner and evaluator exit 0, summary.json status "completed",
-# every stage reaches verified success >= 0.9 (its final one is printed), eval.csv has every episode of
+# every stage's final verified success >= 0.9 (deploy/train's default settings: --reward boundary-truth, DDPG also --ddpg-preact-penalty 0.01), eval.csv has every episode of
 # every stage exactly once, and every trajectory each actor incarnation
 # published is accounted for (README "Chaos soak"): from its log (actors run
 # with --log-published) and the envelope sequence numbers the learners saw
@@ -108,7 +108,12 @@ done
 sleep 1
 monitor_progress
 evaluator_flags=(--every-episode)
-start_run "$rollouts" --algo "$algo" --bounds "$bounds" --episodes "$episodes" --seed 1 --checkpoint-every 5
+# deploy/train's default settings (README "Reliability of the default run"),
+# not the paper's exact ones.
+settings=(--reward boundary-truth)
+[[ $algo == ddpg ]] && settings+=(--ddpg-preact-penalty 0.01)
+start_run "$rollouts" --algo "$algo" --bounds "$bounds" --episodes "$episodes" --seed 1 --checkpoint-every 5 \
+  "${settings[@]}"
 total=$((stages * episodes))
 pct() { echo $(($(learner_episodes) * 100 / total)); }
 
@@ -222,12 +227,9 @@ stop_links
 status=$(jq -r .status "$tmp/run/summary.json")
 echo "summary.json: status $status; stages: $(jq -c '[.stages[] | {bound, verified_success, episodes_to_90}]' "$tmp/run/summary.json")"
 [[ $status == completed ]] || fail "summary.json status is '$status', not completed"
-# Each stage reaches >= 0.9 verified (summary.json episodes_to_90: its first
-# evaluated episode with verified >= 0.9, -1 never), as the fault drills
-# require after the fault; the final evaluation is printed, not required (it
-# was below 0.9 in 2 of ~20 soaks: DDPG F = 3 0.69, CEM F = 2 0.89).
-jq -e --argjson n "$stages" '(.stages | length) == $n and all(.stages[]; .episodes_to_90 >= 1)' \
-  "$tmp/run/summary.json" >/dev/null || fail "a stage never reached verified success 0.9"
+# Each stage's final evaluation >= 0.9 verified.
+jq -e --argjson n "$stages" '(.stages | length) == $n and all(.stages[]; .verified_success >= 0.9)' \
+  "$tmp/run/summary.json" >/dev/null || fail "a stage's final verified success is below 0.9"
 # eval.csv: each (stage, episode) once, episodes 1..N of each stage.
 csv_awk "$tmp/run/eval.csv" stage episode -- -v n="$episodes" -v s="$stages" '
   NR > 1 { k = $stage "," $episode; if (seen[k]++) { print "twice: stage " $stage " episode " $episode; bad = 1 }
