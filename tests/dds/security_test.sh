@@ -382,7 +382,7 @@ case $case in
     done
     rc=0
     "$rogue" --run-id "$run_id" --dds-domain "$domain" "${secured[@]}" --dds-identity learner \
-      --kinds hijack,final,incarnation --count 3 --rate 1 --seconds 20 >"$tmp/rogue.out" \
+      --kinds hijack,final,incarnation --count 3 --rate 0.25 --seconds 40 >"$tmp/rogue.out" \
       2>"$tmp/rogue.log" || rc=$?
     ((rc == 0)) || fail "the rogue as learner exited $rc"
     cat "$tmp/rogue.out"

@@ -49,7 +49,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/../process_lib.sh"
 declare -A actor_pid=()  # actor id -> pid
 
 deadline=$((SECONDS + 100))
-common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 20)
+common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-timeout 60)
 
 start_learner() {  # ALGO EPISODES [BOUNDS [MORE FLAGS...]]
   local algo=$1 episodes=$2 bounds=${3:-4}
