@@ -1,6 +1,6 @@
 # shellcheck shell=bash disable=SC2154
 # Sourced (not run) by the multi-host role scripts deploy/actor, deploy/learner,
-# deploy/evaluator (and, for need and role_print_exec, deploy/discovery-server),
+# deploy/evaluator (and, for need, deploy/discovery-server),
 # which document their flags and environment variables. The caller sets me (its
 # name in messages, e.g. deploy/actor) and runs under set -euo pipefail.
 #

@@ -15,15 +15,16 @@ foreach(case ddpg_smoke actor_host_killed link_cut server_killed two_servers lea
                        SKIP_RETURN_CODE 77 LABELS multihost RUN_SERIAL TRUE)
 endforeach()
 
-# deploy/discovery-server --backup restores its last complete database when a
-# kill cut the file (loopback only, no root needed).
-foreach(case restored control)
-  add_test(NAME multihost.server_backup_${case}
-           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/server_backup_test.sh ${PROJECT_SOURCE_DIR}
+# deploy/discovery-server restarted at once after a SIGKILL waits until its
+# clients have dropped the old server, and new peers meet the old ones
+# (loopback only, no root needed).
+foreach(case waits control)
+  add_test(NAME multihost.server_restart_${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/server_restart_test.sh ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:attractor-learner> $<TARGET_FILE:attractor-actor>
                    ${CMAKE_BINARY_DIR}/tests/learner/basins.pb ${case})
-  set_tests_properties(multihost.server_backup_${case} PROPERTIES FIXTURES_REQUIRED basin_model
-                       TIMEOUT 120 SKIP_RETURN_CODE 77 LABELS multihost)
+  set_tests_properties(multihost.server_restart_${case} PROPERTIES FIXTURES_REQUIRED basin_model
+                       TIMEOUT 150 SKIP_RETURN_CODE 77 LABELS multihost)
 endforeach()
 
 # The systemd unit templates and their secured drop-ins (deploy/systemd): the

@@ -27,9 +27,10 @@
 #                      episodes in the 5 s it is down; its longest pause in the
 #                      first 2 s is printed); an actor (id 2) started
 #                      2 s later, while it is down, must not find the learner;
-#                      after 5 s the server restarts from its backup file
-#                      (deploy/discovery-server --backup), the new actor must
-#                      join and contribute, and the run goes on throughout.
+#                      after 5 s the server restarts (deploy/discovery-server
+#                      waits until 6 s after the kill, when the clients have
+#                      dropped the old server), the new actor must join and
+#                      contribute, and the run goes on throughout.
 #   two_servers        two redundant servers (ds id 0, ds2 id 1); SIGKILL
 #                      server 0: the learner goes on (episodes in the 3 s
 #                      after the kill; its longest pause then and in the 3 s
@@ -196,7 +197,6 @@ case_link_cut() {
 }
 
 case_server_killed() {
-  ds_flags=(--backup "$tmp/ds-backup")
   drill_run 4 3000
   local kill_ep t_kill t_restart t_join pause
   kill_ep=$(learner_episode)
@@ -215,15 +215,12 @@ case_server_killed() {
   echo "server down 5 s: the learner's longest pause in its first 2 s $pause s; a new actor (id 2)" \
     "started after 2 s has not found the learner"
   t_restart=$(now)
-  start_ds ds "${ds_flags[@]}"
+  start_ds ds
   wait_for 20 grep -qs "first policy" "$tmp/actor-new.log" || fail "the new actor got no policy within 20 s of the server's restart"
   t_join=$(now)
   wait_for 10 learner_said "actor 2: first trajectory used" || fail "the new actor's trajectories were not used"
   still_running
   echo "server restarted: the new actor's first policy $(seconds_between "$t_restart" "$t_join") s later"
-  # Whether the server found its database cut by the kill: only its log says.
-  ! grep -q "restored the last complete copy" "$tmp/ds.log" ||
-    echo "the kill had cut the server's database file: deploy/discovery-server restored the last complete copy"
   wait_run
   check_after "$kill_ep"
   check_contributed 0 1 2

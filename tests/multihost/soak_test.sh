@@ -8,8 +8,9 @@
 #     its host at once, until 90% of the run's episodes;
 #   - at 25% of the episodes: the learner SIGKILLed, restarted with --resume
 #     1 s later (checkpoints every 5 episodes);
-#   - at 45%: the discovery server SIGKILLed, restarted from its backup 3 s
-#     later;
+#   - at 45%: the discovery server SIGKILLed and started again 3 s later
+#     (deploy/discovery-server then waits until 6 s after the kill, when its
+#     clients have dropped the old server);
 #   - at 65%: the evaluator SIGKILLed and restarted with --resume 1 s later
 #     (only if this attractor-evaluator has --resume; otherwise the table says
 #     "not injected" and the soak does not pretend it was).
@@ -65,11 +66,8 @@ at() { seconds_between "$t_start" "${1:-$(now)}"; }  # seconds since the start
 # datagram), and reliable writers heartbeat every 0.1 s (Fast DDS: 3 s), so a
 # lost last fragment is repaired soon.
 role+=(--dds-max-message 1472 --dds-heartbeat 0.1)
-# After the discovery server's restart a new participant sometimes takes
-# 15-31 s to meet the others (new actors in the first soaks; others 2-8 s),
-# and one actor, and once the restarted evaluator (on the learner's unimpaired
-# host), gave up after the default 30 s: actors and the evaluator wait up to
-# 90 s here (the cost is printed).
+# Generous on lossy links: actors and the evaluator wait up to 90 s for a
+# policy (default 30 s).
 actor_idle_timeout=90
 evaluator_idle_timeout=90
 topology_up
@@ -80,8 +78,7 @@ for h in "${actor_hosts[@]}"; do
 done
 echo "links: ${actor_hosts[*]} through linkem (10% loss, 50 +- 20 ms each way, reordering); seed $seed"
 
-ds_flags=(--backup "$tmp/ds-backup")
-start_ds ds "${ds_flags[@]}"
+start_ds ds
 declare -A on_host=()   # actor host -> LOGNAME of its current actor
 declare -A actor_id=()  # LOGNAME -> actor id
 declare -A first_policy_at=()
@@ -164,10 +161,12 @@ kill_ds() {
   t=$(now)
   kill_host ds >/dev/null
   sleep 3
+  start_ds ds
   t_up=$(now)
-  start_ds ds "${ds_flags[@]}"
+  grep -q "waiting .* until its clients have dropped it" "$tmp/ds.log" ||
+    fail "the restarted discovery server did not wait for its clients to drop the old one"
   ds_restart_cost="down $(seconds_between "$t" "$t_up") s"
-  record "discovery server SIGKILL, restart" "$t" "restarted from its backup after 3 s"
+  record "discovery server SIGKILL, restart" "$t" "started again after 3 s; it waited until its clients had dropped the old one"
 }
 
 evaluator_cost=""

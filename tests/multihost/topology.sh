@@ -143,14 +143,14 @@ wait_for() {  # SECONDS COMMAND...: until COMMAND succeeds, at most SECONDS
 listening() {  # HOST: a UDP socket on $port in HOST
   in_ns "$1" cat /proc/net/udp | awk -v p="$(printf ':%04X' "$port")" '$2 ~ p"$" { f = 1 } END { exit !f }'
 }
-start_ds() {  # HOST [FLAGS...]: deploy/discovery-server in HOST (ds: id 0, ds2: id 1), listening before it returns
+start_ds() {  # HOST: deploy/discovery-server in HOST (ds: id 0, ds2: id 1), listening before it returns
   local h=$1 sid=0
-  shift
   [[ $h == ds2 ]] && sid=1
-  ip netns exec "$(ns "$h")" "$repo/deploy/discovery-server" --id "$sid" --listen "${addr[$h]}" --port "$port" "$@" \
+  # XDG_RUNTIME_DIR: where it records its end (for a restart's wait), removed with $tmp
+  ip netns exec "$(ns "$h")" env XDG_RUNTIME_DIR="$tmp" "$repo/deploy/discovery-server" --id "$sid" --listen "${addr[$h]}" --port "$port" \
     >>"$tmp/$h.out" 2>>"$tmp/$h.log" &
   pids+=($!)
-  wait_for 10 listening "$h" || fail "fast-discovery-server does not listen on ${addr[$h]}:$port"
+  wait_for 20 listening "$h" || fail "fast-discovery-server does not listen on ${addr[$h]}:$port within 20 s"
 }
 start_actor() {  # HOST ACTOR_ID LOGNAME [FLAGS...]: deploy/actor in HOST, stderr to $tmp/LOGNAME.log
   local h=$1 aid=$2 log=$3
@@ -253,9 +253,8 @@ kill_host() {  # HOST: SIGKILL every process in HOST's namespace (prints their p
 # The discovery server(s) and one actor per actor host, all up (and met the
 # server) before the learner starts: a short run would finish before an actor
 # that joins late.
-ds_flags=()  # for the servers started by start_hosts
 start_hosts() {
-  start_ds ds "${ds_flags[@]}"
+  start_ds ds
   ((servers == 2)) && start_ds ds2
   start_actor actor1 0 actor1
   start_actor actor2 1 actor2
