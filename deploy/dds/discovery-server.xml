@@ -1,8 +1,8 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
   Fast DDS 2.9 profile that deploy/discovery-server passes to
-  fast-discovery-server (-x): only the server's lease. Its id, address, port
-  and backup come from the command line, which wins over this file.
+  fast-discovery-server (-x): the server's kind and lease. Its id, address
+  and port come from the command line, which wins over this file.
 
   The clients hold the server's lease: 5 s, renewed every second. A server
   that dies without saying goodbye (SIGKILL, power loss) is dropped by every

@@ -16,7 +16,8 @@
 #            the old server's lease, ignores what it relays and uses none of
 #            the new actor's trajectories in 20 s (so the wait is what makes
 #            the difference)
-# Every process started here is killed on exit; bounded (120 s).
+# Every process started here is killed on exit; every wait is bounded
+# (CTest TIMEOUT 150).
 set -euo pipefail
 repo=$1 learner=$2 actor=$3 model=$4 case=$5
 [[ $case == waits || $case == control ]] || { echo "FAIL: unknown case '$case'"; exit 1; }
