@@ -69,3 +69,16 @@ add_test(NAME bench.python_vector_env_smoke
                  --basins ${CMAKE_BINARY_DIR}/tests/learner/basins.pb)
 set_tests_properties(bench.python_vector_env_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 120
                      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
+
+# Smoke run of the paper-stack benchmark (tests/bench/paper_stack_bench.py,
+# README "Against the paper's software stack"): --quick sizes (~15 s), checks
+# that it runs and prints its table (no speed thresholds; the figures of a
+# --quick run mean nothing). Skipped (77) without deploy/install-deps --bench.
+add_test(NAME bench.paper_stack_smoke
+         COMMAND bash -c [[out=$("$@") || exit $?; printf '%s\n' "$out"; grep -q '^DDPG update' <<<"$out" &&
+                           grep -q '^env control step' <<<"$out"]]
+                 smoke ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/paper_stack_bench.py
+                 --bench $<TARGET_FILE:attractor-bench> --learner $<TARGET_FILE:attractor-learner>
+                 --basin-model ${CMAKE_BINARY_DIR}/tests/learner/basins.pb --quick)
+set_tests_properties(bench.paper_stack_smoke PROPERTIES FIXTURES_REQUIRED basin_model TIMEOUT 120
+                     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

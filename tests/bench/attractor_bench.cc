@@ -370,6 +370,7 @@ BENCHMARK(BM_FastClassify)->Arg(20)->Arg(50);
 #include "common/policy/mlp.h"
 #include "learner/cem_fit.h"
 #include "learner/ddpg_update.h"
+#include "learner/replay_buffer.h"
 
 namespace attractor::learner {
 namespace {
@@ -439,6 +440,53 @@ void BM_ActorInference(benchmark::State& state) {
 }
 BENCHMARK_TEMPLATE(BM_ActorInference, float)->Arg(1)->Arg(64)->Arg(1024)->Arg(4096);
 BENCHMARK_TEMPLATE(BM_ActorInference, double)->Arg(1)->Arg(64)->Arg(1024)->Arg(4096);
+
+// Memory of the replay buffer at the paper's capacity (README "Memory"):
+// VmRSS (/proc/self/status) before the buffer exists, after construction and
+// after 10^6 transitions were added (every row written), in MB. The buffer is
+// preallocated, so construction already shows its resident size; the fill
+// shows whether anything grows beyond it. Items: transitions added per second.
+double VmRssMb() {
+  std::FILE* f = std::fopen("/proc/self/status", "r");
+  if (!f) return -1.0;
+  char line[256];
+  double kb = -1.0;
+  while (std::fgets(line, sizeof line, f))
+    if (std::sscanf(line, "VmRSS: %lf kB", &kb) == 1) break;
+  std::fclose(f);
+  return kb / 1024.0;
+}
+
+void BM_ReplayBufferFill(benchmark::State& state) {
+  const int64_t capacity = 1000000;
+  double before = 0, built = 0, filled = 0, row_bytes = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    before = VmRssMb();
+    {
+      ReplayBuffer buffer(3, capacity);
+      built = VmRssMb();
+      state.ResumeTiming();
+      Scalar s[3] = {0.1f, -0.2f, 0.3f}, s2[3] = {0.2f, -0.1f, 0.4f};
+      for (int64_t i = 0; i < capacity; ++i) {
+        s[0] = static_cast<Scalar>(i % 1000) * 1e-3f;
+        buffer.Add(s, 0.5f, -1.0f, s2, (i & 63) == 0);
+      }
+      benchmark::DoNotOptimize(buffer.size());
+      state.PauseTiming();
+      filled = VmRssMb();
+      if (buffer.size() != capacity) state.SkipWithError("buffer not full");
+      row_bytes = static_cast<double>(buffer.row_size() * sizeof(Scalar));
+    }
+    state.ResumeTiming();
+  }
+  state.SetItemsProcessed(state.iterations() * capacity);
+  state.counters["rss_before_MB"] = before;
+  state.counters["rss_built_MB"] = built;
+  state.counters["rss_full_MB"] = filled;
+  state.counters["row_bytes"] = row_bytes;
+}
+BENCHMARK(BM_ReplayBufferFill)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 }  // namespace attractor::learner

@@ -54,13 +54,31 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
-import scipy  # noqa: E402
-import sklearn  # noqa: E402
-import torch  # noqa: E402
-from scipy.integrate import odeint  # noqa: E402
-from sklearn.svm import SVC  # noqa: E402
+
+try:
+    import scipy
+    import sklearn
+    import torch
+    from scipy.integrate import odeint
+    from sklearn.svm import SVC
+except ImportError as e:  # exit 77: ctest's skip code (tests/bench/CMakeLists.txt)
+    print(f"paper_stack_bench: {e}; install the paper's stack with deploy/install-deps --bench "
+          "(Debian's python3-scipy, python3-sklearn, python3-torch)", file=sys.stderr)
+    sys.exit(77)
 
 torch.set_num_threads(1)
+
+
+def blas_in_use():
+    """The BLAS library this process loaded (torch's matrix products go through
+    it: Debian's libtorch1.13 is built with BLAS_INFO=generic)."""
+    libs = set()
+    with open("/proc/self/maps") as f:
+        for line in f:
+            path = line.split()[-1]
+            if "blas" in os.path.basename(path) or "blis" in path or "mkl" in path:
+                libs.add(os.path.realpath(path))
+    return ", ".join(sorted(libs)) or "none found"
 
 # ---- The paper's problem (DESIGN.md §1, §2).
 DELTA, ALPHA, BETA, GAMMA, OMEGA = 0.1, 1.0, 0.04, 1.0, 1.4
@@ -335,7 +353,13 @@ def main():
           f"sklearn {sklearn.__version__}, torch {torch.__version__} "
           f"({torch.get_num_threads()} thread), numpy {np.__version__}"
           + (" [--quick: figures meaningless]" if a.quick else ""))
-    res = {"core": CORE, "load_before": load, "quick": a.quick}
+    blas = blas_in_use()
+    print(f"BLAS: {blas}")
+    if "openblas" not in blas and "blis" not in blas and "mkl" not in blas:
+        print("  (the reference BLAS: torch's matrix products are ~10x slower than with OpenBLAS,"
+              " which libtorch1.13 recommends; deploy/install-deps --bench installs"
+              " libopenblas0-pthread)")
+    res = {"core": CORE, "load_before": load, "quick": a.quick, "blas": blas}
     rng = np.random.default_rng(1)
 
     # ---- Setup (untimed): attractors, the SVC's training set.
@@ -500,9 +524,8 @@ def main():
         load_after = f.read().split()[:3]
     res["load_after"] = load_after
     isa = ctx.get("isa") or ctx.get("arch") or ""
-    print(f"C++: {ctx.get('executable')}, {ctx.get('num_cpus')} CPUs at {ctx.get('mhz_per_cpu')} MHz,"
-          f" build {ctx.get('library_build_type')} (the benchmark library's){', ISA ' + isa if isa else ''};"
-          f" load average after: {' '.join(load_after)}")
+    print(f"C++: {ctx.get('executable')}, {ctx.get('num_cpus')} CPUs at {ctx.get('mhz_per_cpu')} MHz"
+          f"{', ISA ' + isa if isa else ''}; load average after: {' '.join(load_after)}")
     print()
     rows_out = []
 
