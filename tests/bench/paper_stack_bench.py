@@ -75,9 +75,9 @@ def blas_in_use():
     libs = set()
     with open("/proc/self/maps") as f:
         for line in f:
-            path = line.split()[-1]
-            if "blas" in os.path.basename(path) or "blis" in path or "mkl" in path:
-                libs.add(os.path.realpath(path))
+            name = os.path.basename(line.split()[-1])
+            if name.startswith(("libblas", "libopenblas", "libblis", "libmkl")):
+                libs.add(os.path.realpath(line.split()[-1]))
     return ", ".join(sorted(libs)) or "none found"
 
 # ---- The paper's problem (DESIGN.md §1, §2).
