@@ -53,7 +53,7 @@ report() {  # NAME FILE
 
 # 1. The replay buffer alone.
 "$bin/attractor-bench" --benchmark_filter='^BM_ReplayBufferFill' \
-  --benchmark_out="$out/replay.json" --benchmark_out_format=json >/dev/null
+  --benchmark_out="$out/replay.json" --benchmark_out_format=json >/dev/null 2>&1
 jq -r '.benchmarks[0] | "replay buffer, 10^6 transitions (BM_ReplayBufferFill): VmRSS before \(.rss_before_MB | . * 10 | round / 10) MB, after construction \(.rss_built_MB | . * 10 | round / 10) MB, full \(.rss_full_MB | . * 10 | round / 10) MB (\(.row_bytes) bytes per transition)"' \
   "$out/replay.json"
 
