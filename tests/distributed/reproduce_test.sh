@@ -5,7 +5,8 @@
 # seed, 30 episodes and 30 evaluation rollouts, over local DDS with the real
 # processes; then the report's table.csv must be well formed (19 columns,
 # read by name; finite numbers in range) and each algorithm must reach >= 90% verified
-# success at F = 4. Setup (install, build) is skipped: CTest built it.
+# success at F = 4. With --jobs 2 the two runs go at once: the second starts
+# before the first ends. Setup (install, build) is skipped: CTest built it.
 set -euo pipefail
 # shellcheck source=tests/run_files.sh
 source "$(dirname "${BASH_SOURCE[0]}")/../run_files.sh"
@@ -20,9 +21,11 @@ fail() {
 }
 
 ATTRACTOR_TRAIN_SET_UP=1 ATTRACTOR_BUILD_DIR="$build" timeout 300 "$repo/deploy/train" --reproduce \
-  --seeds 1 --algos cem,ddpg --directions SA-LA --bounds 4 --episodes 30 --eval-rollouts 30 \
+  --seeds 1 --algos cem,ddpg --directions SA-LA --bounds 4 --episodes 30 --eval-rollouts 30 --jobs 2 \
   --basin-model "$model" --run-dir "$tmp/repro" >"$tmp/out" 2>&1 || { cat "$tmp/out"; fail "deploy/train --reproduce failed"; }
 grep -E '^\[reproduce|done in|reproduction:' "$tmp/out"
+order=$(grep -E '^\[reproduce 2/2\]|done in' "$tmp/out" | head -n 1)
+[[ $order == "[reproduce 2/2]"* ]] || fail "with --jobs 2 the second run started only after the first ended"
 
 for f in table.csv report.md learning_curves.png learning_curves_samples.png switch_cem.png \
   switch_ddpg.png basins.png; do
