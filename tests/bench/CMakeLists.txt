@@ -3,7 +3,9 @@ target_include_directories(attractor-bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(attractor-bench PRIVATE attractor_common attractor_basins attractor_rollout attractor_learner attractor_dds benchmark::benchmark
                                               attractor_warnings)
 # BM_EnvStepFile reads deploy/systems/duffing.toml from the source tree.
-target_compile_definitions(attractor-bench PRIVATE ATTRACTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# ATTRACTOR_ARCH: the -march value, printed in every run's context.
+target_compile_definitions(attractor-bench PRIVATE ATTRACTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                   ATTRACTOR_ARCH="${ATTRACTOR_ARCH}")
 
 # attractor-dds-bench: actor throughput (1 and 2 attractor-actor processes)
 # and learner ingest over local DDS (default loopback-only participants).

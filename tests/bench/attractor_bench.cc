@@ -368,7 +368,11 @@ BENCHMARK(BM_FastClassify)->Arg(20)->Arg(50);
 // namespace. Each benchmark runs for float and double (common/policy/scalar.h picks
 // float from these figures). Eigen runs single-threaded.
 #include "common/policy/mlp.h"
+#include "common/policy/mlp_policy.h"
+#include "common/rollout/rollout.h"
+#include "learner/cem.h"
 #include "learner/cem_fit.h"
+#include "learner/ddpg.h"
 #include "learner/ddpg_update.h"
 
 namespace attractor::learner {
@@ -439,6 +443,175 @@ void BM_ActorInference(benchmark::State& state) {
 }
 BENCHMARK_TEMPLATE(BM_ActorInference, float)->Arg(1)->Arg(64)->Arg(1024)->Arg(4096);
 BENCHMARK_TEMPLATE(BM_ActorInference, double)->Arg(1)->Arg(64)->Arg(1024)->Arg(4096);
+
+// ---- End-to-end rollouts (issue #18, item 1): what an actor does. n
+// environments in one RolloutWorker (common/rollout/rollout.h), SA -> LA
+// under F = 4, with the reward classifier of a real basin model that must be
+// a `fast` one (ATTRACTOR_BENCH_BASINS, else the cached default; skipped with
+// the reason when it cannot be loaded or is not `fast`), the real policy of
+// either algorithm with weights from a fixed seed (the networks a run starts
+// from: DdpgLearner's actor 3-128-128-1, CemLearner's 3-64-64-1, both seed 1),
+// the default OU exploration noise and the default integrator. Timed: whole
+// episodes as the actor runs them, s0 sampling and Phase 1 included, with
+// trajectory recording: CEM one RunEpisodes (every env one episode) per
+// iteration, DDPG one continuous-mode Step (an env whose episode ended starts
+// its next one inside it) per iteration. Items: control steps (per core: one
+// thread). An untrained policy seldom reaches LA, so most episodes run all
+// their 80 steps.
+//
+// Counter max_err_episode: the integrator's error, the worst |x - x_ref| or
+// |v - v_ref| over every observation of the trajectories (each step's s and
+// the final one) of ceil(200 / n) rounds of RunEpisodes (at least 200
+// episodes: err_episodes; RunEpisodes for DDPG too) with the same batch size,
+// seeds, policy and noise, against the same episodes (seeds, s0, Phase 1 and
+// the recorded applied actions replayed) integrated at rtol = atol = 1e-12.
+// diverged_episodes: replayed episodes whose length or outcome differ (their
+// prefix still counts). max_err_closed_loop: the same against a 1e-12 worker
+// whose policy acts on its own states; it adds the policy's sensitivity (a
+// float network) to the integrator's error. The issue's target is
+// >= 1,000,000 control steps/s per core at max_err_episode < 1e-6; printed,
+// not asserted.
+std::unique_ptr<MlpPolicy> RolloutPolicy(const std::string& algo, const ObservationScaler& scaler) {
+  if (algo == "ddpg") {
+    DdpgLearnerOptions o;
+    o.seed = 1;
+    o.ddpg.seed = 1;
+    o.replay_capacity = o.min_replay;  // the buffer is not used here
+    const DdpgLearner learner(o, scaler);
+    return std::make_unique<MlpPolicy>(learner.policy(), scaler);
+  }
+  CemOptions o;
+  o.seed = 1;
+  const CemLearner learner(o, scaler);
+  return std::make_unique<MlpPolicy>(learner.policy(), scaler);
+}
+
+struct RolloutError {
+  double replay = 0.0, closed_loop = 0.0;
+  long diverged = 0, episodes = 0;
+};
+
+// The largest |a_j - b_j| over the state variables (not the phase).
+double StateDiff(const google::protobuf::RepeatedField<double>& a, std::span<const double> b,
+                 int dim) {
+  double m = 0.0;
+  for (int j = 0; j < dim; ++j) m = std::max(m, std::abs(a[j] - b[j]));
+  return m;
+}
+
+// Replays the applied actions of the trajectories t (one per env, a batch as
+// recorded) in a batch of the same size integrated with the options ref, from
+// the same seeds (s0 and Phase 1); returns the worst state difference over
+// every observation and counts the episodes whose length or outcome differ.
+double ReplayError(const SystemPtr& system, std::shared_ptr<BasinClassifier> basins,
+                   const EpisodeConfig& ep, const IntegratorOptions& ref,
+                   const std::vector<pb::Trajectory>& t, long* diverged) {
+  const int n = static_cast<int>(t.size()), dim = system->Dim();
+  EnvBatch envs(system, basins, ep, n, ref);
+  std::vector<uint64_t> seeds(n);
+  for (int i = 0; i < n; ++i) seeds[i] = t[i].seed();
+  envs.Reset(seeds);
+  std::vector<double> a(n, 0.0);
+  double m = 0.0;
+  for (int k = 0;; ++k) {
+    bool any = false;
+    for (int i = 0; i < n; ++i) {
+      if (envs.done(i) || k >= t[i].steps_size()) continue;
+      m = std::max(m, StateDiff(t[i].steps(k).observation(), envs.obs(i), dim));
+      a[i] = t[i].steps(k).action();
+      any = true;
+    }
+    if (!any) break;
+    envs.Step(a);
+  }
+  for (int i = 0; i < n; ++i) {
+    if (envs.steps(i) != t[i].steps_size() || envs.reached(i) != t[i].reached_target())
+      ++*diverged;
+    else
+      m = std::max(m, StateDiff(t[i].final_observation(), envs.obs(i), dim));
+  }
+  return m;
+}
+
+// ceil(200 / n) rounds of RunEpisodes (at least 200 episodes): the replay
+// error of each round, and its closed-loop error against a worker with the
+// same seeds whose policy acts on the reference's own states.
+RolloutError MeasureRolloutError(const SystemPtr& system, std::shared_ptr<BasinClassifier> basins,
+                                 const EpisodeConfig& ep, const RolloutConfig& rc,
+                                 const Policy& policy) {
+  IntegratorOptions tight;
+  tight.rtol = tight.atol = 1e-12;
+  RolloutWorker run(system, basins, ep, rc), closed(system, basins, ep, rc, tight);
+  const int dim = system->Dim();
+  RolloutError e;
+  for (int round = 0; round < (200 + rc.envs - 1) / rc.envs; ++round) {
+    const auto a = run.RunEpisodes(policy, 0), b = closed.RunEpisodes(policy, 0);
+    e.episodes += static_cast<long>(a.size());
+    e.replay = std::max(e.replay, ReplayError(system, basins, ep, tight, a, &e.diverged));
+    for (size_t i = 0; i < a.size(); ++i) {
+      const int k = std::min(a[i].steps_size(), b[i].steps_size());
+      for (int j = 0; j < k; ++j) {
+        const auto& o = b[i].steps(j).observation();
+        e.closed_loop = std::max(e.closed_loop, StateDiff(a[i].steps(j).observation(),
+                                                          {o.data(), size_t(o.size())}, dim));
+      }
+      if (k == a[i].steps_size() && k == b[i].steps_size()) {
+        const auto& o = b[i].final_observation();
+        e.closed_loop = std::max(
+            e.closed_loop, StateDiff(a[i].final_observation(), {o.data(), size_t(o.size())}, dim));
+      }
+    }
+  }
+  return e;
+}
+
+void BM_Rollout(benchmark::State& state, std::string algo) {
+  const int n = static_cast<int>(state.range(0));
+  RewardBasins basins;
+  if (!LoadBenchBasins(state, &basins)) return;
+  if (!std::dynamic_pointer_cast<FastClassifier>(basins.classifier)) {
+    state.SkipWithError(("not a `fast` basin model: " + basins.path).c_str());
+    return;
+  }
+  const SystemPtr system = MakeSystem("duffing");
+  EpisodeConfig ep;
+  ep.from = basins.classifier->attractors().Find("SA");
+  ep.to = basins.classifier->attractors().Find("LA");
+  RolloutConfig rc;
+  rc.envs = n;
+  rc.seed = 1;
+  const ObservationScaler scaler(system->DefaultDomain());
+  const auto policy = RolloutPolicy(algo, scaler);
+  RolloutWorker worker(system, basins.classifier, ep, rc);
+  long episodes = 0;
+  for (auto _ : state) {
+    if (algo == "cem") {
+      benchmark::DoNotOptimize(worker.RunEpisodes(*policy, 0));
+      episodes += n;
+    } else {
+      episodes += static_cast<long>(worker.Step(*policy, 0, nullptr).size());
+    }
+  }
+  state.SetItemsProcessed(worker.env_steps());
+  state.counters["episodes_per_s"] =
+      benchmark::Counter(static_cast<double>(episodes), benchmark::Counter::kIsRate);
+  const RolloutError e = MeasureRolloutError(system, basins.classifier, ep, rc, *policy);
+  state.counters["max_err_episode"] = e.replay;
+  state.counters["max_err_closed_loop"] = e.closed_loop;
+  state.counters["err_episodes"] = static_cast<double>(e.episodes);
+  state.counters["diverged_episodes"] = static_cast<double>(e.diverged);
+  state.SetLabel(basins.path);
+}
+BENCHMARK_CAPTURE(BM_Rollout, ddpg, std::string("ddpg"))
+    ->Arg(1)
+    ->Arg(30)
+    ->Arg(1024)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Rollout, cem, std::string("cem"))
+    ->Arg(1)
+    ->Arg(30)
+    ->Arg(1024)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace attractor::learner
@@ -515,6 +688,8 @@ BENCHMARK(BM_PolicyBroadcastLatency)->Unit(benchmark::kMicrosecond)->UseRealTime
 // --benchmark_enable_random_interleaving=true; the medians are compared).
 #include <unistd.h>
 
+#include <Eigen/Core>
+#include <fstream>
 #include <map>
 #include <set>
 #include <string>
@@ -559,9 +734,68 @@ class SummaryReporter : public benchmark::ConsoleReporter {
   std::set<std::string> medians_;
 };
 
+// The instruction set in every run's context: the -march value this binary
+// was built with (ATTRACTOR_ARCH; every target shares it), the vector
+// extensions the compiler could use (its predefined macros), what Eigen
+// vectorizes with, and the CPU it runs on (/proc/cpuinfo).
+void AddIsaContext() {
+  benchmark::AddCustomContext("march", ATTRACTOR_ARCH[0] ? ATTRACTOR_ARCH : "(compiler default)");
+  static const char* const kCompiled[] = {
+#ifdef __SSE4_2__
+      "sse4.2",
+#endif
+#ifdef __AVX__
+      "avx",
+#endif
+#ifdef __AVX2__
+      "avx2",
+#endif
+#ifdef __FMA__
+      "fma",
+#endif
+#ifdef __AVX512F__
+      "avx512f",
+#endif
+#ifdef __AVX512BW__
+      "avx512bw",
+#endif
+#ifdef __AVX512DQ__
+      "avx512dq",
+#endif
+#ifdef __AVX512VL__
+      "avx512vl",
+#endif
+#ifdef __AVX512VNNI__
+      "avx512vnni",
+#endif
+#ifdef __AVX512BF16__
+      "avx512bf16",
+#endif
+      nullptr};
+  std::string isa;
+  for (const char* const* f = kCompiled; *f; ++f) isa += (isa.empty() ? "" : " ") + std::string(*f);
+  benchmark::AddCustomContext("compiled_isa", isa.empty() ? "(none of the listed)" : isa);
+  benchmark::AddCustomContext("eigen_simd", Eigen::SimdInstructionSetsInUse());
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  std::string model = "(unknown)", avx512 = "no", line;
+  bool have_model = false;
+  while (std::getline(cpuinfo, line)) {
+    if (!have_model && line.rfind("model name", 0) == 0) {
+      model = line.substr(line.find(':') + 2);
+      have_model = true;
+    } else if (line.rfind("flags", 0) == 0) {
+      if ((line + " ").find(" avx512f ") != std::string::npos) avx512 = "yes";
+      break;
+    }
+  }
+  benchmark::AddCustomContext("cpu_model", model);
+  benchmark::AddCustomContext("cpu_has_avx512f", avx512);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  AddIsaContext();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   SummaryReporter reporter(isatty(STDOUT_FILENO) ? benchmark::ConsoleReporter::OO_ColorTabular
