@@ -25,9 +25,11 @@ if(ATTRACTOR_SANITIZER)
   add_link_options(-fsanitize=${_san})
 endif()
 
-# Target ISA (-march) for every target; the learner's networks need AVX2+FMA
-# (x86-64-v3) for their throughput targets. Empty: the compiler's default.
-set(ATTRACTOR_ARCH "x86-64-v3" CACHE STRING "Value of -march (empty: compiler default)")
+# Target ISA (-march) for every target. The default builds for the host
+# (AVX-512 where the CPU has it); portable builds pass e.g. x86-64-v3 (AVX2+FMA,
+# which the learner's networks need for their throughput targets). Empty: the
+# compiler's default.
+set(ATTRACTOR_ARCH "native" CACHE STRING "Value of -march (empty: compiler default)")
 if(ATTRACTOR_ARCH)
   add_compile_options(-march=${ATTRACTOR_ARCH})
 endif()
