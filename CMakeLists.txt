@@ -33,6 +33,25 @@ set(ATTRACTOR_ARCH "native" CACHE STRING "Value of -march (empty: compiler defau
 if(ATTRACTOR_ARCH)
   add_compile_options(-march=${ATTRACTOR_ARCH})
 endif()
+# GCC before 13 warns "'__Y' may be used uninitialized" (or "is used
+# uninitialized") inside its own avx512fintrin.h wherever Eigen's AVX-512
+# reductions inline (GCC bug 105593: the intrinsics' deliberately undefined
+# merge operand), hundreds of times; with -Werror that fails the build. Only
+# for such a compiler and an AVX-512 -march are both warnings off; a portable
+# (x86-64-v3) build keeps them.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  include(CheckCXXSourceCompiles)
+  set(CMAKE_REQUIRED_FLAGS "-march=${ATTRACTOR_ARCH}")
+  if(NOT ATTRACTOR_ARCH)
+    set(CMAKE_REQUIRED_FLAGS "")
+  endif()
+  check_cxx_source_compiles("#ifndef __AVX512F__\n#error no AVX-512\n#endif\nint main() {}"
+                            ATTRACTOR_ARCH_HAS_AVX512_${ATTRACTOR_ARCH})
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(ATTRACTOR_ARCH_HAS_AVX512_${ATTRACTOR_ARCH})
+    target_compile_options(attractor_warnings INTERFACE -Wno-maybe-uninitialized -Wno-uninitialized)
+  endif()
+endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 # Every library also links into the Python module (deploy/python), a shared object.
