@@ -9,12 +9,18 @@ add_library(attractor_common STATIC
   episode.cc
   expression.cc
   integrator.cc
+  per_state_dp5.cc
   labeler.cc
   proto_convert.cc
   randomization.cc
   system_file.cc
   systems.cc
 )
+# The per-state integrator's flat loops over states vectorize only with -O3's
+# cost model (GCC 12's -O2 refuses loops that need alias checks) and, for
+# floor(), without trapping math (no code here reads FP exception flags).
+set_source_files_properties(per_state_dp5.cc PROPERTIES COMPILE_OPTIONS
+                            "$<$<NOT:$<CONFIG:Debug>>:-O3>;-fno-trapping-math")
 target_include_directories(attractor_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attractor_common
   PUBLIC attractor_proto SUNDIALS::arkode_shared SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared

@@ -8,9 +8,9 @@
 //                           # (path ending in .toml or containing '/')
 //   gamma = 1.0             # parameters by name; integers are accepted
 //   [integrator]
-//   method = "dp5"          # see IntegratorOptions
-//   rtol = 2e-8
-//   atol = 2e-8
+//   method = "dp5-per-state" # see IntegratorOptions
+//   rtol = 1e-9
+//   atol = 1e-9
 //   initial_step = 0.05
 //   max_steps = 200000      # an integer
 //   [domain]                # sampling domain overrides, by coordinate name

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/errors.h"
+#include "common/per_state_dp5.h"
 
 namespace attractor {
 namespace {
@@ -28,9 +29,19 @@ sunrealtype MaxWeightedNorm(N_Vector e, N_Vector w) {
   return m;
 }
 
-// One line: why a SUNDIALS solver stopped (ARKODE and CVODE share these
-// flag values), naming the [integrator] setting that bears on it.
-std::string FailureCause(int flag, const IntegratorOptions& o) {
+void Check(int flag, const char* what) {
+  if (flag < 0) throw std::runtime_error(std::string("SUNDIALS: ") + what + " failed (flag " +
+                                         std::to_string(flag) + ")");
+}
+
+enum class Method { kErk, kCvodeAdams };
+
+}  // namespace
+
+// One line: why a solver stopped (ARKODE and CVODE share these flag values;
+// common/per_state_dp5.cc reports with them too), naming the [integrator]
+// setting that bears on it.
+std::string IntegrationFailureCause(int flag, const IntegratorOptions& o) {
   char tol[96];
   std::snprintf(tol, sizeof tol, "[integrator] rtol = %g, atol = %g", o.rtol, o.atol);
   switch (flag) {
@@ -50,15 +61,6 @@ std::string FailureCause(int flag, const IntegratorOptions& o) {
       return "state diverged or too many steps";
   }
 }
-
-void Check(int flag, const char* what) {
-  if (flag < 0) throw std::runtime_error(std::string("SUNDIALS: ") + what + " failed (flag " +
-                                         std::to_string(flag) + ")");
-}
-
-enum class Method { kErk, kCvodeAdams };
-
-}  // namespace
 
 std::string DescribeState(const DynamicalSystem& system, const double* x, double u, double phi) {
   const std::vector<std::string> names = system.Variables();
@@ -82,9 +84,10 @@ std::string DynamicalSystem::ExplainNonFinite(const double* x, double u, double 
 }
 
 void Validate(const IntegratorOptions& o) {
-  if (o.method != "dp5" && o.method != "fehlberg8" && o.method != "cvode-adams")
+  if (o.method != "dp5" && o.method != "dp5-per-state" && o.method != "fehlberg8" &&
+      o.method != "cvode-adams")
     throw InputError("unknown integrator method '" + o.method +
-                     "' (known: dp5, fehlberg8, cvode-adams)");
+                     "' (known: dp5, dp5-per-state, fehlberg8, cvode-adams)");
   if (!(o.rtol > 0.0) || !std::isfinite(o.rtol))
     throw InputError("integrator rtol must be a finite number > 0");
   if (!(o.atol > 0.0) || !std::isfinite(o.atol))
@@ -112,6 +115,8 @@ struct BatchIntegrator::Impl {
   int n = -1;  // batch size the solver memory is built for
   IntegratorStats stats;
   IntegratorOptions options;  // for the failure messages
+  // The dp5-per-state method (none of the SUNDIALS members are used then).
+  std::unique_ptr<PerStateDp5> per_state;
 
   // Per-call inputs read by the RHS callback.
   const DynamicalSystem* system = nullptr;
@@ -169,7 +174,7 @@ struct BatchIntegrator::Impl {
         throw std::runtime_error(nonfinite + " (integration failed, SUNDIALS flag " +
                                  std::to_string(flag) + ")");
       throw std::runtime_error("integration failed (SUNDIALS flag " + std::to_string(flag) +
-                               "): " + FailureCause(flag, options));
+                               "): " + IntegrationFailureCause(flag, options));
     }
     t = tout;
     std::copy(NV_DATA_S(y), NV_DATA_S(y) + NV_LENGTH_S(y), x.begin());
@@ -257,13 +262,17 @@ BatchIntegrator::BatchIntegrator(SystemPtr system, IntegratorOptions options)
   Check(SUNContext_Create(nullptr, &impl_->ctx), "SUNContext_Create");
   impl_->system = system_.get();
   impl_->omega = system_->ForcingFrequency();
-  if (options_.method == "cvode-adams") impl_->method = Method::kCvodeAdams;
+  if (options_.method == "dp5-per-state")
+    impl_->per_state = std::make_unique<PerStateDp5>(*system_, options_);
+  else if (options_.method == "cvode-adams") impl_->method = Method::kCvodeAdams;
   else if (options_.method == "fehlberg8") impl_->erk_table = ARKODE_FEHLBERG_13_7_8;
 }
 
 BatchIntegrator::~BatchIntegrator() = default;
 
-IntegratorStats BatchIntegrator::stats() const { return impl_->stats; }
+IntegratorStats BatchIntegrator::stats() const {
+  return impl_->per_state ? impl_->per_state->stats() : impl_->stats;
+}
 
 void BatchIntegrator::Advance(std::span<double> x, std::span<const double> phase0,
                               std::span<const double> u, double duration) {
@@ -287,6 +296,10 @@ void BatchIntegrator::Advance(std::span<double> x, std::span<const double> phase
   }
   if (dmax == 0.0) return;
   Impl& m = *impl_;
+  if (m.per_state) {
+    m.per_state->Advance(x, phase0, u, duration);
+    return;
+  }
   if (m.n != n) m.BuildSolver(n, dim, options_);
 
   m.cos0.resize(n);
@@ -320,11 +333,13 @@ void BatchIntegrator::Advance(std::span<double> x, std::span<const double> phase
 
 void BatchIntegrator::Continue(std::span<double> x, double duration) {
   Impl& m = *impl_;
-  if (m.n < 0 || static_cast<long>(x.size()) != static_cast<long>(m.n) * system_->Dim())
+  const long states = m.per_state ? (m.per_state->has_states() ? m.per_state->size() : -1) : m.n;
+  if (states < 0 || static_cast<long>(x.size()) != states * system_->Dim())
     throw std::invalid_argument("BatchIntegrator::Continue: no matching Advance before");
   if (!(duration > 0.0) || !std::isfinite(duration))
     throw std::invalid_argument("BatchIntegrator::Continue: duration must be finite and > 0");
-  m.Evolve(m.t + duration, x);
+  if (m.per_state) m.per_state->Continue(x, duration);
+  else m.Evolve(m.t + duration, x);
 }
 
 }  // namespace attractor

@@ -1,10 +1,15 @@
-// Batched integration of a DynamicalSystem through SUNDIALS.
+// Batched integration of a DynamicalSystem: many independent states at once.
 //
-// Many independent states share one N_Vector and one solver, so the solver's
-// per-step overhead is paid once per batch. Each state has its own start phase,
+// Two kinds of method. "dp5-per-state" (the default, common/per_state_dp5.h)
+// gives every state its own step size and controller, in SIMD lanes: a state's
+// result does not depend on its batch. The SUNDIALS methods ("dp5",
+// "fehlberg8", "cvode-adams") are the reference and the fallback: all states
+// share one N_Vector, one solver and one step size, so the solver's per-step
+// overhead is paid once per batch. Each state has its own start phase,
 // its own control input (held constant) and its own duration: durations that
-// differ are handled exactly by rescaling time per state (tau in [0, Dmax],
-// dx/dtau = (D_i / Dmax) f). The error test uses the max norm over the batch
+// differ are handled exactly: per state, or (SUNDIALS) by rescaling time per
+// state (tau in [0, Dmax], dx/dtau = (D_i / Dmax) f). The error test uses the
+// max norm over a state's components and, for SUNDIALS, over the batch
 // (instead of SUNDIALS' RMS norm), so every state in a batch is integrated at
 // least as accurately as it would be alone.
 //
@@ -22,21 +27,26 @@
 namespace attractor {
 
 struct IntegratorOptions {
-  // Solver: "dp5" (ARKODE ERK Dormand-Prince 5(4), 7 stages), "fehlberg8"
-  // (ARKODE ERK Fehlberg 8(7), 13 stages), or "cvode-adams" (CVODE
-  // Adams-Moulton, fixed-point iteration). The default is the one measured
-  // fastest at the default tolerance (README). ARKODE 6.4's Verner 6(5) table
-  // is not offered: it missed the closed-form tests by orders of magnitude.
-  std::string method = "dp5";
+  // Solver: "dp5-per-state" (Dormand-Prince 5(4) with a step size per state,
+  // vectorized across states), "dp5" (ARKODE ERK Dormand-Prince 5(4), 7
+  // stages, one step size per batch), "fehlberg8" (ARKODE ERK Fehlberg 8(7),
+  // 13 stages), or "cvode-adams" (CVODE Adams-Moulton, fixed-point
+  // iteration). The default is the one measured fastest at the default
+  // accuracy (README "Integration"). ARKODE 6.4's Verner 6(5) table is not
+  // offered: it missed the closed-form tests by orders of magnitude.
+  std::string method = "dp5-per-state";
   // Relative and absolute tolerances (> 0). Defaults measured against a
-  // rtol = atol = 1e-12 reference: state error below 1e-6 after a whole
-  // episode (Phase 1 and 80 control steps; attractor-bench BM_EnvStep).
-  double rtol = 2e-8;
-  double atol = 2e-8;
+  // rtol = atol = 1e-12 "dp5" reference: state error below 1e-6 after a whole
+  // episode (Phase 1 and 80 control steps; attractor-bench BM_EnvStep) for any
+  // batch. A state with a step size of its own takes larger steps than the
+  // batch's smallest, so "dp5-per-state" needs a tighter tolerance than "dp5"
+  // (2e-8 gives the same error there) for the same accuracy.
+  double rtol = 1e-9;
+  double atol = 1e-9;
   // Maximum internal steps per Advance call (> 0).
   long max_steps = 200000;
   // First internal step of every Advance call (capped at the call's
-  // duration); 0 lets SUNDIALS estimate it, at the price of extra right-hand
+  // duration); 0 lets the solver estimate it, at the price of extra right-hand
   // side evaluations per call. Never taken from earlier calls, so results do
   // not depend on call history. 0.05 measured best for the Duffing defaults.
   double initial_step = 0.05;

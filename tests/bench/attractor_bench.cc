@@ -26,7 +26,7 @@
 namespace attractor {
 namespace {
 
-const char* kMethods[] = {"dp5", "fehlberg8", "cvode-adams"};
+const char* kMethods[] = {"dp5", "fehlberg8", "cvode-adams", "dp5-per-state"};
 
 std::shared_ptr<testing::FunctionClassifier> NeverTarget() {
   return std::make_shared<testing::FunctionClassifier>(
@@ -63,6 +63,7 @@ std::vector<double> Episode(const IntegratorOptions& opts, int n,
 // Max state error of an episode against an rtol = atol = 1e-12 reference.
 double EpisodeError(const IntegratorOptions& opts, int n, SystemPtr sys) {
   IntegratorOptions ref;
+  ref.method = "dp5";  // SUNDIALS: the reference
   ref.rtol = ref.atol = 1e-12;
   const auto a = Episode(opts, n, sys), b = Episode(ref, n, sys);
   double m = 0.0;
@@ -273,7 +274,7 @@ void BM_RhsTreeWalk(benchmark::State& state) {
 BENCHMARK(BM_RhsTreeWalk)->Arg(1000);
 
 // The measurement behind the default method and tolerance, batch 1000.
-// Args: method index (dp5, fehlberg8, cvode-adams), tolerance in
+// Args: method index (dp5, fehlberg8, cvode-adams, dp5-per-state), tolerance in
 // units of 1e-9.
 void BM_EnvStepMethod(benchmark::State& state) {
   IntegratorOptions opts;
@@ -282,7 +283,7 @@ void BM_EnvStepMethod(benchmark::State& state) {
   RunEnvSteps(state, 1000, opts);
 }
 BENCHMARK(BM_EnvStepMethod)
-    ->ArgsProduct({{0, 1, 2}, {10, 20, 50, 100}})
+    ->ArgsProduct({{0, 1, 2, 3}, {1, 2, 5, 10, 20, 50, 100}})
     ->Unit(benchmark::kMicrosecond);
 
 // Ground-truth labeling: mean wall time per state over uniform random states
@@ -588,6 +589,7 @@ RolloutError MeasureRolloutError(const SystemPtr& system, std::shared_ptr<BasinC
                                  const EpisodeConfig& ep, const RolloutConfig& rc,
                                  const Policy& policy) {
   IntegratorOptions tight;
+  tight.method = "dp5";  // SUNDIALS: the reference
   tight.rtol = tight.atol = 1e-12;
   RolloutWorker run(system, basins, ep, rc), closed(system, basins, ep, rc, tight);
   const int dim = system->Dim();

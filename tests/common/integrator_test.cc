@@ -73,7 +73,7 @@ TEST_P(IntegratorMethods, UnforcedUndampedConservesEnergy) {
 }
 
 INSTANTIATE_TEST_SUITE_P(All, IntegratorMethods,
-                         ::testing::Values("dp5", "fehlberg8", "cvode-adams"));
+                         ::testing::Values("dp5", "dp5-per-state", "fehlberg8", "cvode-adams"));
 
 TEST(Integrator, BatchAgreesWithSingleStates) {
   auto sys = MakeSystem("duffing");

@@ -30,6 +30,7 @@ std::vector<int> ReferenceLabels(SystemPtr sys, const AttractorSet& set,
                                  const std::vector<double>& obs) {
   const int n = static_cast<int>(obs.size() / 3);
   IntegratorOptions o;
+  o.method = "dp5";  // SUNDIALS: the reference
   o.rtol = o.atol = 1e-10;
   BatchIntegrator integ(sys, o);
   std::vector<double> x(2 * n), phase(n), u(n, 0.0);
