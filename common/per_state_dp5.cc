@@ -244,9 +244,6 @@ void PerStateDp5::Run(std::span<double> x, bool fresh) {
       slast_[i] = last;
     }
     for (int i = 0; i < m; ++i)
-      if (!(sh_[i] > 4.0 * DBL_EPSILON * std::max(std::abs(st_[i]), std::abs(stend_[i]))))
-        Fail("integration failed: " + IntegrationFailureCause(ARK_ERR_FAILURE, options_));
-    for (int i = 0; i < m; ++i)
       for (int j = 0; j < d; ++j) shx_[i * d + j] = sh_[i];
 
     const double* h = shx_.data();
@@ -304,7 +301,18 @@ void PerStateDp5::Run(std::span<double> x, bool fresh) {
     stats_.steps += m;
     for (int i = 0; i < m; ++i) {
       snonfinite_[i] = err[i] <= DBL_MAX ? 0 : snonfinite_[i] + 1;
-      if (snonfinite_[i] >= kMaxNonFinite) FailNonFinite(i);
+      const bool accepted = saccept_[i] != 0.0;
+      // A state that is not done fails when its next step underflows or it
+      // ran out of steps; named by its non-finite derivative if its last
+      // attempt had one (the stage data are still this step's).
+      if (!(accepted && slast_[i])) {
+        const double t = accepted ? st_[i] + sh_[i] : st_[i];
+        const bool tiny = !(shnew_[i] > 4.0 * DBL_EPSILON * std::max(std::abs(t), std::abs(stend_[i])));
+        const bool out_of_steps = ssteps_[i] + 1 > options_.max_steps;
+        if (snonfinite_[i] >= kMaxNonFinite || (snonfinite_[i] > 0 && (tiny || out_of_steps)))
+          FailNonFinite(i);
+        if (tiny) Fail("integration failed: " + IntegrationFailureCause(ARK_ERR_FAILURE, options_));
+      }
       if (++ssteps_[i] > options_.max_steps)
         Fail("integration failed: " + IntegrationFailureCause(ARK_TOO_MUCH_WORK, options_));
       srejected_[i] = saccept_[i] != 0.0 ? 0.0 : 1.0;

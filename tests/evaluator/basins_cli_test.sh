@@ -17,8 +17,6 @@ build_small() {
   expect_ok basins build --grid 6 --check-samples 20 --no-progress --out "$tmp/m.pb" "$@"
 }
 
-# Starts a build of a 24^3 grid in chunks of 64 points (about 1.5 s on 2
-# cores) and interrupts it with SIGINT after 0.6 s.
 # Runs a build of "$@" (out: $tmp/m.pb), interrupts it with SIGINT once its
 # progress on stderr matches $progress (bounded at 30 s), and checks that it
 # exited 130 with a partial file and no model.
@@ -41,10 +39,10 @@ interrupt_build() {
   no_model
 }
 
-# A build of a 24^3 grid in chunks of 64 points (about 1.5 s on 2 cores),
-# interrupted once labeling has visibly started.
+# A build of a 40^3 grid in chunks of 64 points (its grid labeling takes about
+# 1.5 s on one core), interrupted once labeling has visibly started.
 build_interrupted() {
-  interrupt_build "labeling [0-9]" basins build --grid 24 --chunk 64 --check-samples 100 "$@"
+  interrupt_build "labeling [0-9]" basins build --grid 40 --chunk 64 --check-samples 100 "$@"
 }
 
 # A small adaptive build: 3000 labels in batches of 500.
@@ -160,16 +158,16 @@ case $case_name in
     [[ $(cat "$tmp/out") == $'SA\nLA' ]] || fail "truth classify did not print SA, LA" ;;
   interrupt_resume)
     build_interrupted
-    expect_ok basins build --grid 24 --chunk 64 --check-samples 100 --out "$tmp/m.pb"
+    expect_ok basins build --grid 40 --chunk 64 --check-samples 100 --out "$tmp/m.pb"
     grep -q "resuming from" "$tmp/err" || fail "did not resume"
     grep -Eq "\([0-9]+ resumed\)" "$tmp/out" || fail "no resumed count"
     [[ -f "$tmp/m.pb" ]] || fail "no model written"
     [[ ! -e "$tmp/m.pb.partial" ]] || fail "partial grid left behind" ;;
   partial_mismatch)
     build_interrupted
-    expect_error "partial.*gamma.*delete it" basins build --grid 24 --chunk 64 --param gamma=0.9 \
+    expect_error "partial.*gamma.*delete it" basins build --grid 40 --chunk 64 --param gamma=0.9 \
       --out "$tmp/m.pb"
-    expect_error "partial.*another grid" basins build --grid 25 --chunk 64 --out "$tmp/m.pb"
+    expect_error "partial.*another grid" basins build --grid 41 --chunk 64 --out "$tmp/m.pb"
     no_model ;;
   check_other_param)
     build_small

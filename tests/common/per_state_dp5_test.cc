@@ -1,0 +1,164 @@
+#include "common/per_state_dp5.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "common/integrator.h"
+#include "common/rng.h"
+#include "common/system_file.h"
+#include "common/systems.h"
+
+namespace attractor {
+namespace {
+
+IntegratorOptions PerState() {
+  IntegratorOptions o;
+  o.method = "dp5-per-state";
+  return o;
+}
+
+TEST(PerStateSinCos, AgreesWithLibm) {
+  // Random angles over the range the integrator meets (phases plus omega t
+  // for t up to a few thousand), and the quadrant boundaries k pi / 4.
+  Rng rng(7);
+  double worst_s = 0.0, worst_c = 0.0;
+  auto check = [&](double a) {
+    double s, c;
+    PerStateSinCos(a, &s, &c);
+    worst_s = std::max(worst_s, std::abs(s - std::sin(a)));
+    worst_c = std::max(worst_c, std::abs(c - std::cos(a)));
+  };
+  for (int i = 0; i < 1000000; ++i) check(rng.Uniform(-1e4, 1e4));
+  for (int k = -4000; k <= 4000; ++k)
+    for (double d : {-1e-9, 0.0, 1e-9}) check(k * M_PI / 4 + d);
+  std::printf("max |error| against libm: sin %.3g, cos %.3g\n", worst_s, worst_c);
+  EXPECT_LE(worst_s, 4.5e-16);
+  EXPECT_LE(worst_c, 4.5e-16);
+}
+
+TEST(PerStateDp5, AStateDoesNotDependOnItsBatch) {
+  // 64 states with their own durations and controls, then each alone: the
+  // per-state method gives the same bits.
+  auto sys = MakeSystem("duffing");
+  const int n = 64;
+  Rng rng(3);
+  std::vector<double> x(2 * n), phase(n), u(n), d(n);
+  for (int i = 0; i < n; ++i) {
+    x[2 * i] = rng.Uniform(-10, 10);
+    x[2 * i + 1] = rng.Uniform(-15, 15);
+    phase[i] = rng.Uniform(0, 2 * M_PI);
+    u[i] = rng.Uniform(-4, 4);
+    d[i] = i % 7 == 0 ? 0.0 : rng.Uniform(0.1, 20.0);
+  }
+  BatchIntegrator batch(sys, PerState()), single(sys, PerState());
+  std::vector<double> xb = x, xc = x;
+  batch.Advance(xb, phase, u, d);
+  for (int i = 0; i < n; ++i) {
+    std::vector<double> xi = {x[2 * i], x[2 * i + 1]};
+    single.Advance(xi, std::span(&phase[i], 1), std::span(&u[i], 1), std::span(&d[i], 1));
+    EXPECT_EQ(xb[2 * i], xi[0]) << "state " << i;
+    EXPECT_EQ(xb[2 * i + 1], xi[1]) << "state " << i;
+  }
+  // And continued, with one duration for all.
+  batch.Advance(xc, phase, u, 2.5);
+  batch.Continue(xc, 3.0);
+  for (int i = 0; i < n; ++i) {
+    std::vector<double> xi = {x[2 * i], x[2 * i + 1]};
+    single.Advance(xi, std::span(&phase[i], 1), std::span(&u[i], 1), 2.5);
+    single.Continue(xi, 3.0);
+    EXPECT_EQ(xc[2 * i], xi[0]) << "state " << i;
+    EXPECT_EQ(xc[2 * i + 1], xi[1]) << "state " << i;
+  }
+}
+
+TEST(PerStateDp5, MatchesTheSundialsReference) {
+  // Random states over a whole Phase 1 (15 to 19.5 time units) and 20
+  // control steps: the default per-state tolerance against dp5 at 1e-12.
+  auto sys = MakeSystem("duffing");
+  const int n = 200;
+  Rng rng(5);
+  std::vector<double> x(2 * n), phase(n), u(n, 0.0), d(n);
+  for (int i = 0; i < n; ++i) {
+    x[2 * i] = rng.Uniform(-10, 10);
+    x[2 * i + 1] = rng.Uniform(-15, 15);
+    phase[i] = rng.Uniform(0, 2 * M_PI);
+    d[i] = 15.0 + rng.Uniform(0, 2 * M_PI / 1.4);
+  }
+  IntegratorOptions ref;
+  ref.method = "dp5";
+  ref.rtol = ref.atol = 1e-12;
+  BatchIntegrator fast(sys, PerState()), tight(sys, ref);
+  std::vector<double> a = x, b = x;
+  fast.Advance(a, phase, u, d);
+  tight.Advance(b, phase, u, d);
+  for (int k = 0; k < 20; ++k) {
+    for (int i = 0; i < n; ++i) {
+      phase[i] = AdvancePhase(phase[i], 1.4, k == 0 ? d[i] : 0.25);
+      u[i] = 4.0 * std::sin(0.37 * k + i);
+    }
+    fast.Advance(a, phase, u, 0.25);
+    tight.Advance(b, phase, u, 0.25);
+  }
+  double worst = 0.0;
+  for (int i = 0; i < 2 * n; ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
+  std::printf("worst state error against dp5 at 1e-12: %.3g\n", worst);
+  EXPECT_LT(worst, 1e-6);
+}
+
+TEST(PerStateDp5, EstimatedFirstStepAgreesWithTheGivenOne) {
+  auto sys = MakeSystem("duffing");
+  IntegratorOptions given = PerState(), estimated = PerState();
+  given.rtol = given.atol = estimated.rtol = estimated.atol = 1e-11;
+  estimated.initial_step = 0.0;
+  BatchIntegrator g(sys, given), e(sys, estimated);
+  std::vector<double> a = {1.0, 2.0, -7.0, 3.0}, b = a;
+  std::vector<double> phase = {0.3, 4.0}, u = {1.0, -2.0};
+  g.Advance(a, phase, u, 9.0);
+  e.Advance(b, phase, u, 9.0);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(a[i], b[i], 1e-8) << i;
+}
+
+std::string FailureOf(SystemPtr sys, IntegratorOptions o, std::vector<double> x, double t) {
+  BatchIntegrator integ(sys, o);
+  std::vector<double> phase(x.size() / sys->Dim(), 0.0), u(phase.size(), 0.0);
+  try {
+    integ.Advance(x, phase, u, t);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(PerStateDp5, FailuresNameTheirCause) {
+  auto duffing = MakeSystem("duffing");
+  IntegratorOptions o = PerState();
+  o.rtol = o.atol = 1e-300;
+  EXPECT_NE(FailureOf(duffing, o, {1.0, 2.0}, 1.0).find("too much accuracy requested"),
+            std::string::npos);
+  o = PerState();
+  o.max_steps = 10;
+  EXPECT_NE(FailureOf(duffing, o, {1.0, 2.0}, 100.0).find("max_steps = 10"), std::string::npos);
+  // sqrt of a negative x: not finite once x crosses zero.
+  auto root = SystemFromDefinition(R"([system]
+name = "root"
+variables = ["x"]
+[equations]
+x = "-sqrt(x) - 1"
+[domain]
+x = [0, 4]
+)");
+  const std::string why = FailureOf(root, PerState(), {1.0}, 5.0);
+  EXPECT_NE(why.find("equation x = '-sqrt(x) - 1' is nan at x="), std::string::npos) << why;
+  EXPECT_EQ(why.find('\n'), std::string::npos) << why;
+  // After a failure there is nothing to continue.
+  BatchIntegrator integ(root, PerState());
+  std::vector<double> x = {1.0}, phase = {0.0}, u = {0.0};
+  EXPECT_THROW(integ.Advance(x, phase, u, 5.0), std::runtime_error);
+  EXPECT_THROW(integ.Continue(x, 1.0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace attractor
