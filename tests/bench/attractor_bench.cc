@@ -286,6 +286,17 @@ BENCHMARK(BM_EnvStepMethod)
     ->ArgsProduct({{0, 1, 2, 3}, {1, 2, 5, 10, 20, 50, 100}})
     ->Unit(benchmark::kMicrosecond);
 
+// The measurement behind the default first step of dp5-per-state, batch
+// 1000, default tolerance. Arg: initial_step in units of 1e-3 (0: estimated).
+void BM_EnvStepInitialStep(benchmark::State& state) {
+  IntegratorOptions opts;
+  opts.initial_step = 1e-3 * static_cast<double>(state.range(0));
+  RunEnvSteps(state, 1000, opts);
+}
+BENCHMARK(BM_EnvStepInitialStep)
+    ->Arg(0)->Arg(10)->Arg(25)->Arg(50)->Arg(100)->Arg(250)
+    ->Unit(benchmark::kMicrosecond);
+
 // Ground-truth labeling: mean wall time per state over uniform random states
 // of the paper's domain, with the default labeler (batched). Attractors are
 // discovered once, outside the timing.
