@@ -46,25 +46,29 @@ void FastClassifier::Smooth() {
   for (int d = -kRadius; d <= kRadius; ++d)
     kernel[d + kRadius] = std::exp(-0.5 * d * d / (sigma_ * sigma_));
   std::vector<double> line, out;
+  std::vector<int64_t> at;  // line index of i - kRadius (clamped or wrapped, as Offset)
   for (int a = 0; a < axes_; ++a) {
     const int64_t n = grid_.sizes[a], stride = stride_[a];
     line.resize(static_cast<size_t>(n) * k_);
     out.resize(line.size());
-    // Every line along axis a: starts p with index 0 on axis a.
-    for (int64_t p = 0; p < points; ++p) {
-      if ((p / stride) % n != 0) continue;
-      for (int64_t i = 0; i < n; ++i)
-        for (int l = 0; l < k_; ++l) line[i * k_ + l] = field[(p + i * stride) * k_ + l];
-      for (int64_t i = 0; i < n; ++i)
-        for (int l = 0; l < k_; ++l) {
-          double s = 0.0;
-          for (int d = -kRadius; d <= kRadius; ++d)
-            s += kernel[d + kRadius] * line[Offset(a, i + d) / stride * k_ + l];
-          out[i * k_ + l] = s;
-        }
-      for (int64_t i = 0; i < n; ++i)
-        for (int l = 0; l < k_; ++l) field[(p + i * stride) * k_ + l] = out[i * k_ + l];
-    }
+    at.resize(static_cast<size_t>(n) + 2 * kRadius);
+    for (int64_t i = -kRadius; i < n + kRadius; ++i) at[i + kRadius] = Offset(a, i) / stride;
+    // Every line along axis a: the points with index 0 on axis a, p = high *
+    // n * stride + low (low < stride).
+    for (int64_t high = 0; high < points / (n * stride); ++high)
+      for (int64_t low = 0; low < stride; ++low) {
+        const int64_t p = high * n * stride + low;
+        for (int64_t i = 0; i < n; ++i)
+          for (int l = 0; l < k_; ++l) line[i * k_ + l] = field[(p + i * stride) * k_ + l];
+        for (int64_t i = 0; i < n; ++i)
+          for (int l = 0; l < k_; ++l) {
+            double s = 0.0;
+            for (int d = 0; d <= 2 * kRadius; ++d) s += kernel[d] * line[at[i + d] * k_ + l];
+            out[i * k_ + l] = s;
+          }
+        for (int64_t i = 0; i < n; ++i)
+          for (int l = 0; l < k_; ++l) field[(p + i * stride) * k_ + l] = out[i * k_ + l];
+      }
   }
   field_.assign(field.begin(), field.end());
 }
