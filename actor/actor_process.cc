@@ -65,6 +65,7 @@ class Actor {
           if (Apply(*r)) return ActorExit::kFinal;
         } else if (policy_ && Since(limit_reached_) > options_.throttle_wait) {
           per_version_ = 0;  // the learner wants more of this version
+          producer_ = true;  // (its producers may be gone)
         }
         continue;
       }
@@ -101,7 +102,9 @@ class Actor {
 
  private:
   double Since(double t0) const { return clock_.Now() - t0; }
-  bool AtLimit() const { return limit_ > 0 && per_version_ >= limit_; }
+  // Waits for the next publication: its trajectories of this one are
+  // published, or it is not one of this publication's producers.
+  bool AtLimit() const { return !producer_ || (limit_ > 0 && per_version_ >= limit_); }
 
   void Log(const std::string& line) {
     if (log_) *log_ << "[actor " << options_.actor_id << "] " << line << std::endl;
@@ -117,6 +120,10 @@ class Actor {
     const bool new_stage = !policy_ || !SameEpisode(s.episode(), episode_);
     limit_ = static_cast<int64_t>(s.max_trajectories_per_version());
     if (!new_stage && s.version() < version_) return false;  // old
+    // One of this publication's producers (idl/attractor.proto, producers)?
+    producer_ = s.producers() == 0 || s.producers() >= s.actors() ||
+                (options_.actor_id + s.publication()) % s.actors() < s.producers();
+    if (!producer_) limit_reached_ = clock_.Now();
     if (!new_stage && s.version() == version_) {
       per_version_ = 0;  // republished: the learner wants more of this version
       return false;
@@ -183,6 +190,7 @@ class Actor {
   long steps_before_worker_ = 0;
   int64_t limit_ = 0;           // trajectories per version, 0 = none
   int64_t per_version_ = 0;     // published under version_
+  bool producer_ = true;        // one of the last publication's producers
   double limit_reached_ = 0.0;  // clock_ times
   double last_new_version_ = 0.0;
   double joined_ = 0.0;

@@ -10,7 +10,10 @@
 // - Rate limit: after snapshot.max_trajectories_per_version trajectories under
 //   one version the actor waits for a newer one, at most throttle_wait
 //   seconds, then goes on (a learner that waits for more never deadlocks);
-//   the same version published again also lets it go on.
+//   the same version published again also lets it go on. DDPG: an actor that
+//   is not one of a publication's producers (snapshot.producers of
+//   snapshot.actors, chosen by actor id and publication count) publishes
+//   nothing under it and waits the same way.
 // - Publishes only while a Trajectory reader is matched (Outbox::Peers): the
 //   topic is volatile, so a trajectory written with none would reach nobody
 //   (a new actor whose writer the learner has not matched yet, a learner

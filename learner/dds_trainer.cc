@@ -257,14 +257,43 @@ class ChannelSource final : public ExperienceSource {
       s.set_max_trajectories_per_version(
           static_cast<uint32_t>((config_.cem.trajectories + actors - 1) / actors));
     } else {
-      s.set_max_trajectories_per_version(
-          static_cast<uint32_t>(std::max(0, options_.max_trajectories_per_version)));
+      CountWriters();
+      const auto [producers, per_actor] = DdpgBudget();
+      s.set_max_trajectories_per_version(static_cast<uint32_t>(per_actor));
+      s.set_actors(static_cast<uint32_t>(std::max(0, actors_now_)));
+      s.set_producers(static_cast<uint32_t>(producers));
+      s.set_publication(static_cast<uint64_t>(stats_.publications));
     }
     policy_writer_.Publish(s.version(), s);
     if (published_.empty() || published_.back() != l.version()) published_.push_back(l.version());
     last_snapshot_ = std::move(s);
     ++stats_.publications;
   }
+
+  // The DDPG production budget of the next snapshot: how many actors
+  // publish under it (0: every one) and how many trajectories each. A
+  // feedback on the trajectories queued at publication sets the budget in
+  // trajectories per publication: none queued (the learner is about to wait)
+  // adds one, more than kQueueTarget takes one away. It starts at one per
+  // actor; it is spread over as few actors as it takes, each publishing at
+  // least max_trajectories_per_version. Fewer producers than actors keep the
+  // extra actors from producing what would only go stale; more than one
+  // trajectory each serves a learner that eats short episodes faster than
+  // one round trip per publication delivers them.
+  std::pair<int, int> DdpgBudget() {
+    const int per_actor = options_.max_trajectories_per_version;
+    if (per_actor <= 0) return {0, 0};
+    const int actors = std::max(1, actors_now_);
+    if (budget_ == 0) budget_ = actors * per_actor;
+    const int64_t queued = reader_.Queued();
+    if (queued == 0) ++budget_;
+    else if (queued > kQueueTarget) --budget_;
+    budget_ = std::clamp(budget_, 1, actors * kMaxPerActor);
+    const int producers = std::min(actors, (budget_ + per_actor - 1) / per_actor);
+    return {producers, std::max(per_actor, (budget_ + producers - 1) / producers)};
+  }
+  static constexpr int64_t kQueueTarget = 2;
+  static constexpr int kMaxPerActor = 16;
 
   bool Stopped() const { return stop_ && stop_->load(); }
 
@@ -449,6 +478,7 @@ class ChannelSource final : public ExperienceSource {
   pb::EpisodeConfig episode_;
   std::vector<uint64_t> published_;         // versions, ascending
   double credit_ = 0.0;                     // ddpg rate limiter: updates owed
+  int budget_ = 0;  // ddpg: trajectories per publication (DdpgBudget), 0 before one
   double last_arrival_;                     // clock_ times
   std::optional<double> last_stats_write_;  // clock_ time of the last live dds.json
   DdsRunStats stats_;

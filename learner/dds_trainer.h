@@ -25,7 +25,12 @@
 // updates_per_step updates per ingested environment step (credit carried
 // over); the actor is published every publish_every updates. Actors publish
 // at most max_trajectories_per_version trajectories per version before waiting
-// for a newer one, so production follows consumption: when an episode
+// for a newer one, and only some actors publish under a snapshot (rotating
+// with each publication). The budget, trajectories per publication, grows by
+// one when nothing is queued at a publication and shrinks by one when more
+// than 2 trajectories are; it is spread over as few actors as it takes (at
+// least max_trajectories_per_version each). So production follows
+// consumption whatever the number of actors: when an episode
 // published nothing and nothing is queued, or the learner finds nothing to
 // learn from, it publishes the same version again ("go on"). Staleness of a
 // trajectory = the number of publications newer than its policy version;
@@ -55,7 +60,7 @@ struct DdsRunOptions {
   double idle_timeout = 30.0;            // seconds without any trajectory: error
   int publish_every = 50;                // ddpg: updates between publications, > 0
   int max_staleness = 4;                 // ddpg: publications behind before a drop; < 0: never
-  int max_trajectories_per_version = 1;  // ddpg: sent to actors; 0 = no limit
+  int max_trajectories_per_version = 1;  // ddpg: per producing actor, at least; 0 = no limit
   // Not empty: dds.json written there while the run goes ("running": true),
   // at most once per stats_interval seconds, after an episode.
   std::string stats_path;
