@@ -126,6 +126,46 @@ TEST_F(ActorLoop, ThrottleWaitThenGoesOn) {
   EXPECT_LT(clock_.Now() - start, options_.idle_timeout);
 }
 
+// DDPG producers: of 3 actors, 1 produces per publication, the one with
+// (actor_id + publication) mod 3 < 1. Actor 1 produces under publications 2
+// and 5 only; under the others it waits for the next one (publications come
+// at once here, so it never reaches throttle_wait).
+TEST_F(ActorLoop, OnlyThePublicationsProducersPublish) {
+  options_.actor_id = 1;
+  uint64_t publication = 0;
+  auto next = [&] {
+    pb::PolicySnapshot s = Snapshot(10 + publication);
+    s.set_actors(3);
+    s.set_producers(1);
+    s.set_publication(publication++);
+    return s;
+  };
+  policies_.Push(next());
+  policies_.on_empty = [&] { policies_.Push(publication < 7 ? next() : Final()); };
+  const double start = clock_.Now();
+  EXPECT_EQ(Run(), ActorExit::kFinal);
+  EXPECT_EQ(Versions(), (std::vector<uint64_t>{12, 15}));
+  EXPECT_LT(clock_.Now() - start, options_.throttle_wait);
+}
+
+// A producer chosen by a publication that never comes back is not waited on
+// for long: after throttle_wait without a publication the actor goes on.
+TEST_F(ActorLoop, NotAProducerWaitsAtMostThrottleWait) {
+  options_.actor_id = 1;
+  pb::PolicySnapshot s = Snapshot(5);
+  s.set_actors(2);
+  s.set_producers(1);
+  s.set_publication(0);  // (1 + 0) mod 2 = 1, not < 1: not actor 1's turn
+  policies_.Push(s);
+  const double start = clock_.Now();
+  policies_.on_empty = [&] {
+    if (!trajectories_.sent.empty()) policies_.Push(Final());
+  };
+  EXPECT_EQ(Run(), ActorExit::kFinal);
+  EXPECT_EQ(Versions(), (std::vector<uint64_t>{5}));
+  EXPECT_GT(clock_.Now() - start, options_.throttle_wait);
+}
+
 // No Trajectory reader matched: nothing is published (it would reach
 // nobody); once one matches, the actor goes on. --log-published logs each.
 TEST_F(ActorLoop, PublishesOnlyWithAMatchedReader) {
