@@ -274,7 +274,10 @@ class ChannelSource final : public ExperienceSource {
   // publish under it (0: every one) and how many trajectories each. A
   // feedback on the trajectories queued at publication sets the budget in
   // trajectories per publication: none queued (the learner is about to wait)
-  // adds one, more than kQueueTarget takes one away. It starts at one per
+  // adds one, more than what the learner consumes between two publications
+  // (at least 2; publish_every / updates_per_step environment steps in
+  // trajectories of the mean length used so far) takes one away. It starts
+  // at one per
   // actor; it is spread over as few actors as it takes, each publishing at
   // least max_trajectories_per_version. Fewer producers than actors keep the
   // extra actors from producing what would only go stale; more than one
@@ -286,13 +289,19 @@ class ChannelSource final : public ExperienceSource {
     const int actors = std::max(1, actors_now_);
     if (budget_ == 0) budget_ = actors * per_actor;
     const int64_t queued = reader_.Queued();
+    int64_t target = 2;
+    if (stats_.used > 0 && config_.updates_per_step > 0.0) {
+      const double mean_steps =
+          static_cast<double>(stats_.used_env_steps) / static_cast<double>(stats_.used);
+      target = std::max<int64_t>(target, static_cast<int64_t>(std::ceil(
+          options_.publish_every / config_.updates_per_step / std::max(1.0, mean_steps))));
+    }
     if (queued == 0) ++budget_;
-    else if (queued > kQueueTarget) --budget_;
+    else if (queued > target) --budget_;
     budget_ = std::clamp(budget_, 1, actors * kMaxPerActor);
     const int producers = std::min(actors, (budget_ + per_actor - 1) / per_actor);
     return {producers, std::max(per_actor, (budget_ + producers - 1) / producers)};
   }
-  static constexpr int64_t kQueueTarget = 2;
   static constexpr int kMaxPerActor = 16;
 
   bool Stopped() const { return stop_ && stop_->load(); }
