@@ -11,6 +11,7 @@
 #include "common/policy/mlp_policy.h"
 #include "common/policy/network_proto.h"
 #include "common/proto_convert.h"
+#include "common/rng.h"
 #include "common/rollout/rollout.h"
 
 namespace attractor {
@@ -121,8 +122,7 @@ class Actor {
     limit_ = static_cast<int64_t>(s.max_trajectories_per_version());
     if (!new_stage && s.version() < version_) return false;  // old
     // One of this publication's producers (idl/attractor.proto, producers)?
-    producer_ = s.producers() == 0 || s.producers() >= s.actors() ||
-                (options_.actor_id + s.publication()) % s.actors() < s.producers();
+    producer_ = ProducesUnder(s, options_.actor_id);
     if (!producer_) limit_reached_ = clock_.Now();
     if (!new_stage && s.version() == version_) {
       per_version_ = 0;  // republished: the learner wants more of this version
@@ -197,6 +197,12 @@ class Actor {
 };
 
 }  // namespace
+
+bool ProducesUnder(const pb::PolicySnapshot& s, uint32_t actor_id) {
+  if (s.producers() == 0 || s.producers() >= s.actors()) return true;
+  Rng draw(s.publication() * 0x9e3779b97f4a7c15ULL + actor_id);
+  return draw.NextU64() % s.actors() < s.producers();
+}
 
 void Validate(const ActorOptions& options) {
   if (options.envs < 1 || options.envs > kMaxEnvs)

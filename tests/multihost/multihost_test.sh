@@ -171,7 +171,10 @@ case_actor_host_killed() {
 }
 
 case_link_cut() {
-  drill_run 4 3000
+  # 6000 episodes: the run must outlast the 10 s cut and the reuse after it;
+  # a learner that learns fast ends episodes in ~7 steps and did 3000 of them
+  # in 11 s.
+  drill_run 4 6000
   local cut_ep ep_cut t_up t_back back
   cut_ep=$(learner_episode)
   ep_cut=$(learner_episodes)
