@@ -41,18 +41,27 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
     const Policy& policy, uint64_t policy_version, std::vector<Transition>* transitions) {
   const int n = envs_.size(), od = envs_.obs_dim();
   const double bound = envs_.config().bound;
-  std::vector<double> pi(n), actions(n, 0.0), unclipped(n, 0.0);
+  std::vector<double> actions(n, 0.0), unclipped(n, 0.0);
   // What the policy sees (with the episode's sensor noise, if any).
   const std::span<const double> seen = envs_.policy_observations();
   const std::vector<double> before(seen.begin(), seen.end());
-  policy.Act(before, od, pi);
-  for (int i = 0; i < n; ++i)
-    if (!envs_.done(i)) {
-      unclipped[i] = bound * (pi[i] + noise_[i].Next());
-      actions[i] = std::clamp(unclipped[i], -bound, bound);
-    }
+  // The policy acts on the active environments only (a CEM batch's tail
+  // has few).
   std::vector<uint8_t> was_active(n);
-  for (int i = 0; i < n; ++i) was_active[i] = !envs_.done(i);
+  std::vector<int> active;
+  std::vector<double> active_obs;
+  for (int i = 0; i < n; ++i)
+    if ((was_active[i] = !envs_.done(i))) {
+      active.push_back(i);
+      active_obs.insert(active_obs.end(), before.begin() + i * od, before.begin() + (i + 1) * od);
+    }
+  std::vector<double> pi(active.size());
+  if (!active.empty()) policy.Act(active_obs, od, pi);
+  for (size_t k = 0; k < active.size(); ++k) {
+    const int i = active[k];
+    unclipped[i] = bound * (pi[k] + noise_[i].Next());
+    actions[i] = std::clamp(unclipped[i], -bound, bound);
+  }
   envs_.Step(actions);
   std::vector<std::pair<int, pb::Trajectory>> finished;
   for (int i = 0; i < n; ++i) {
