@@ -1,5 +1,6 @@
 #include "actor/actor_process.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -11,7 +12,6 @@
 #include "common/policy/mlp_policy.h"
 #include "common/policy/network_proto.h"
 #include "common/proto_convert.h"
-#include "common/rng.h"
 #include "common/rollout/rollout.h"
 
 namespace attractor {
@@ -66,7 +66,7 @@ class Actor {
           if (Apply(*r)) return ActorExit::kFinal;
         } else if (policy_ && Since(limit_reached_) > options_.throttle_wait) {
           per_version_ = 0;  // the learner wants more of this version
-          producer_ = true;  // (its producers may be gone)
+          producer_ = true;  // (the ones it waits for may be gone)
         }
         continue;
       }
@@ -121,8 +121,9 @@ class Actor {
     const bool new_stage = !policy_ || !SameEpisode(s.episode(), episode_);
     limit_ = static_cast<int64_t>(s.max_trajectories_per_version());
     if (!new_stage && s.version() < version_) return false;  // old
-    // One of this publication's producers (idl/attractor.proto, producers)?
-    producer_ = ProducesUnder(s, options_.actor_id);
+    // Paused by this publication (idl/attractor.proto, paused_actors)?
+    producer_ = std::find(s.paused_actors().begin(), s.paused_actors().end(), options_.actor_id) ==
+                s.paused_actors().end();
     if (!producer_) limit_reached_ = clock_.Now();
     if (!new_stage && s.version() == version_) {
       per_version_ = 0;  // republished: the learner wants more of this version
@@ -190,19 +191,13 @@ class Actor {
   long steps_before_worker_ = 0;
   int64_t limit_ = 0;           // trajectories per version, 0 = none
   int64_t per_version_ = 0;     // published under version_
-  bool producer_ = true;        // one of the last publication's producers
+  bool producer_ = true;        // not paused by the last publication
   double limit_reached_ = 0.0;  // clock_ times
   double last_new_version_ = 0.0;
   double joined_ = 0.0;
 };
 
 }  // namespace
-
-bool ProducesUnder(const pb::PolicySnapshot& s, uint32_t actor_id) {
-  if (s.producers() == 0 || s.producers() >= s.actors()) return true;
-  Rng draw(s.publication() * 0x9e3779b97f4a7c15ULL + actor_id);
-  return draw.NextU64() % s.actors() < s.producers();
-}
 
 void Validate(const ActorOptions& options) {
   if (options.envs < 1 || options.envs > kMaxEnvs)

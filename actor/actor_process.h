@@ -10,10 +10,9 @@
 // - Rate limit: after snapshot.max_trajectories_per_version trajectories under
 //   one version the actor waits for a newer one, at most throttle_wait
 //   seconds, then goes on (a learner that waits for more never deadlocks);
-//   the same version published again also lets it go on. DDPG: an actor that
-//   is not one of a publication's producers (snapshot.producers of
-//   snapshot.actors, chosen by actor id and publication count) publishes
-//   nothing under it and waits the same way.
+//   the same version published again also lets it go on. DDPG: an actor in
+//   a snapshot's paused_actors publishes nothing under it and waits the same
+//   way.
 // - Publishes only while a Trajectory reader is matched (Outbox::Peers): the
 //   topic is volatile, so a trajectory written with none would reach nobody
 //   (a new actor whose writer the learner has not matched yet, a learner
@@ -83,14 +82,7 @@ ActorExit RunActor(SystemPtr system, RewardBasins& basins, const ActorOptions& o
 // Throws InputError on bad options.
 void Validate(const ActorOptions& options);
 
-// Whether the actor actor_id is one of a DDPG snapshot's producers
-// (idl/attractor.proto, producers): every actor when producers is 0 or >=
-// actors, else the ones whose draw Rng(publication * 0x9e3779b97f4a7c15 +
-// actor_id).NextU64() mod actors is < producers: on average `producers`
-// actors per publication, independent from one publication to the next (a
-// rule by publication parity starved one actor of two whenever the learner
-// published in pairs: a new version, then "go on").
-bool ProducesUnder(const pb::PolicySnapshot& snapshot, uint32_t actor_id);
+
 // The actor's loop over any transport and clock: what RunActor runs over DDS
 // (options.participant unused here); unit tests run it on the fakes of
 // tests/fakes. The references must outlive the call.

@@ -38,9 +38,7 @@ enum class Method { kErk, kCvodeAdams };
 
 }  // namespace
 
-// One line: why a solver stopped (ARKODE and CVODE share these flag values;
-// common/per_state_dp5.cc reports with them too), naming the [integrator]
-// setting that bears on it.
+// ARKODE and CVODE share these flag values (declared in per_state_dp5.h).
 std::string IntegrationFailureCause(int flag, const IntegratorOptions& o) {
   char tol[96];
   std::snprintf(tol, sizeof tol, "[integrator] rtol = %g, atol = %g", o.rtol, o.atol);

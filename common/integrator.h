@@ -55,9 +55,11 @@ struct IntegratorOptions {
 // Throws InputError naming the offending field.
 void Validate(const IntegratorOptions& options);
 
+// For SUNDIALS, steps and evaluations of the whole batch (each evaluates
+// every state); for dp5-per-state, summed over the states.
 struct IntegratorStats {
-  long steps = 0;      // internal solver steps, summed over calls
-  long rhs_evals = 0;  // batched right-hand-side evaluations
+  long steps = 0;      // internal solver steps (accepted and rejected), summed over calls
+  long rhs_evals = 0;  // right-hand-side evaluations
   long calls = 0;      // Advance calls
 };
 

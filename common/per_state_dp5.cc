@@ -124,9 +124,6 @@ inline void SinCos(double a, double* s, double* c) {
 
 void PerStateSinCos(double a, double* s, double* c) { SinCos(a, s, c); }
 
-// Defined in integrator.cc: the one-line cause of a SUNDIALS-style failure flag.
-std::string IntegrationFailureCause(int flag, const IntegratorOptions& options);
-
 PerStateDp5::PerStateDp5(const DynamicalSystem& system, const IntegratorOptions& options)
     : system_(system), options_(options), dim_(system.Dim()), omega_(system.ForcingFrequency()) {}
 
@@ -229,7 +226,7 @@ void PerStateDp5::Run(std::span<double> x, bool fresh) {
     for (int i = 0; i < m; ++i)
       for (int j = 0; j < d; ++j)
         if (!std::isfinite(sk_[0][i * d + j]))
-          Fail(system_.ExplainNonFinite(&sy_[i * d], su_[i], 0.0) +
+          Fail(system_.ExplainNonFinite(&sy_[i * d], su_[i], omega_ > 0.0 ? sphase_[i] : 0.0) +
                " (integration failed at the start of the interval)");
     EstimateInitialSteps(m);
   }

@@ -28,10 +28,17 @@
 
 namespace attractor {
 
-// sin and cos of a (|a| < 1e5), within 2 ulp of std::sin/std::cos there:
-// Cody–Waite reduction by pi/2 and Taylor polynomials on [-pi/4, pi/4],
-// branch-free so that loops calling it vectorize.
+// sin and cos of a (|a| < 1e5): Cody–Waite reduction by pi/2 and Taylor
+// polynomials on [-pi/4, pi/4], branch-free so that loops calling it
+// vectorize. Within 2.3e-16 of std::sin/std::cos for |a| <= 1e4 (measured,
+// common.PerStateSinCos.AgreesWithLibm).
 void PerStateSinCos(double a, double* s, double* c);
+
+// The one-line cause of a solver failure with a SUNDIALS flag value
+// (ARK_TOO_MUCH_WORK, ARK_TOO_MUCH_ACC, ARK_ERR_FAILURE, ...), naming the
+// [integrator] setting it concerns. Defined in integrator.cc, which reports
+// SUNDIALS' failures with it too.
+std::string IntegrationFailureCause(int flag, const IntegratorOptions& options);
 
 class PerStateDp5 {
  public:

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <functional>
 #include <vector>
 
 #include "common/atomic_file.h"
@@ -258,11 +259,7 @@ class ChannelSource final : public ExperienceSource {
           static_cast<uint32_t>((config_.cem.trajectories + actors - 1) / actors));
     } else {
       CountWriters();
-      const auto [producers, per_actor] = DdpgBudget();
-      s.set_max_trajectories_per_version(static_cast<uint32_t>(per_actor));
-      s.set_actors(static_cast<uint32_t>(std::max(0, actors_now_)));
-      s.set_producers(static_cast<uint32_t>(producers));
-      s.set_publication(static_cast<uint64_t>(stats_.publications));
+      DdpgBudget(&s);
     }
     policy_writer_.Publish(s.version(), s);
     if (published_.empty() || published_.back() != l.version()) published_.push_back(l.version());
@@ -270,22 +267,24 @@ class ChannelSource final : public ExperienceSource {
     ++stats_.publications;
   }
 
-  // The DDPG production budget of the next snapshot: how many actors
-  // publish under it (0: every one) and how many trajectories each. A
+  // The DDPG production budget of the next snapshot: the actors paused
+  // under it and how many trajectories each other actor publishes. A
   // feedback on the trajectories queued at publication sets the budget in
   // trajectories per publication: none queued (the learner is about to wait)
-  // adds one, more than what the learner consumes between two publications
-  // (at least 2; publish_every / updates_per_step environment steps in
-  // trajectories of the mean length used so far) takes one away. It starts
-  // at one per
-  // actor; it is spread over as few actors as it takes, each publishing at
-  // least max_trajectories_per_version. Fewer producers than actors keep the
-  // extra actors from producing what would only go stale; more than one
-  // trajectory each serves a learner that eats short episodes faster than
-  // one round trip per publication delivers them.
-  std::pair<int, int> DdpgBudget() {
+  // adds one, more than it consumes between two publications (at least 2;
+  // publish_every / updates_per_step environment steps in trajectories of
+  // the mean length used so far) takes one away. It starts at one per actor
+  // and is spread over as few actors as it takes, each publishing at least
+  // max_trajectories_per_version: of the actors used in the last 10 s, the
+  // least recently used ones; the others are paused, so the producers
+  // rotate and a new actor (never used, not known yet) always produces.
+  // Pausing keeps the extra actors from producing what would only go stale;
+  // more than one trajectory each serves a learner that eats short episodes
+  // faster than one round trip per publication delivers them.
+  void DdpgBudget(pb::PolicySnapshot* s) {
     const int per_actor = options_.max_trajectories_per_version;
-    if (per_actor <= 0) return {0, 0};
+    s->set_max_trajectories_per_version(static_cast<uint32_t>(std::max(0, per_actor)));
+    if (per_actor <= 0) return;
     const int actors = std::max(1, actors_now_);
     if (budget_ == 0) budget_ = actors * per_actor;
     const int64_t queued = reader_.Queued();
@@ -300,9 +299,18 @@ class ChannelSource final : public ExperienceSource {
     else if (queued > target) --budget_;
     budget_ = std::clamp(budget_, 1, actors * kMaxPerActor);
     const int producers = std::min(actors, (budget_ + per_actor - 1) / per_actor);
-    return {producers, std::max(per_actor, (budget_ + producers - 1) / producers)};
+    s->set_max_trajectories_per_version(
+        static_cast<uint32_t>(std::max(per_actor, (budget_ + producers - 1) / producers)));
+    // Recently used actors, the most recent first: all but `producers` wait.
+    std::vector<std::pair<double, uint32_t>> recent;
+    for (const auto& [id, t] : last_used_)
+      if (Since(t) < kRecentSeconds) recent.emplace_back(t, id);
+    std::sort(recent.begin(), recent.end(), std::greater<>());
+    for (int k = 0; k + producers < static_cast<int>(recent.size()); ++k)
+      s->add_paused_actors(recent[k].second);
   }
   static constexpr int kMaxPerActor = 16;
+  static constexpr double kRecentSeconds = 10.0;
 
   bool Stopped() const { return stop_ && stop_->load(); }
 

@@ -25,11 +25,12 @@
 // updates_per_step updates per ingested environment step (credit carried
 // over); the actor is published every publish_every updates. Actors publish
 // at most max_trajectories_per_version trajectories per version before waiting
-// for a newer one, and only some actors publish under a snapshot (rotating
-// with each publication). The budget, trajectories per publication, grows by
-// one when nothing is queued at a publication and shrinks by one when more
-// than 2 trajectories are; it is spread over as few actors as it takes (at
-// least max_trajectories_per_version each). So production follows
+// for a newer one, and only some actors publish under a snapshot: the
+// budget, trajectories per publication, grows by one when nothing is queued
+// at a publication and shrinks by one when more is queued than the learner
+// consumes between two publications; it goes to as few actors as it takes
+// (at least max_trajectories_per_version each), the least recently used,
+// and the snapshot pauses the others (paused_actors). So production follows
 // consumption whatever the number of actors: when an episode
 // published nothing and nothing is queued, or the learner finds nothing to
 // learn from, it publishes the same version again ("go on"). Staleness of a

@@ -126,76 +126,38 @@ TEST_F(ActorLoop, ThrottleWaitThenGoesOn) {
   EXPECT_LT(clock_.Now() - start, options_.idle_timeout);
 }
 
-// DDPG producers: of 3 actors, 1 produces per publication (ProducesUnder).
-// Actor 1 publishes under exactly the publications that choose it; under the
-// others it waits for the next one (publications come at once here, so it
-// never reaches throttle_wait).
-TEST_F(ActorLoop, OnlyThePublicationsProducersPublish) {
+// DDPG: an actor that a publication pauses (paused_actors) publishes
+// nothing under it and waits for the next one; under the others it
+// publishes (publications come at once here, so it never reaches
+// throttle_wait).
+TEST_F(ActorLoop, PausedByAPublicationItWaitsForTheNext) {
   options_.actor_id = 1;
   uint64_t publication = 0;
-  auto make = [](uint64_t p) {
-    pb::PolicySnapshot s;
-    s.set_version(10 + p);
-    s.set_actors(3);
-    s.set_producers(1);
-    s.set_publication(p);
-    return s;
-  };
-  std::vector<uint64_t> chosen;
-  for (uint64_t p = 0; p < 30; ++p)
-    if (ProducesUnder(make(p), 1)) chosen.push_back(10 + p);
-  ASSERT_GE(chosen.size(), 3u);
-  ASSERT_LE(chosen.size(), 20u);
   auto next = [&] {
     pb::PolicySnapshot s = Snapshot(10 + publication);
-    s.set_actors(3);
-    s.set_producers(1);
-    s.set_publication(publication++);
+    if (publication % 3 != 0) {  // publications 0, 3, 6 leave actor 1 alone
+      s.add_paused_actors(0);
+      s.add_paused_actors(1);
+    } else {
+      s.add_paused_actors(2);
+    }
+    ++publication;
     return s;
   };
   policies_.Push(next());
-  policies_.on_empty = [&] { policies_.Push(publication < 30 ? next() : Final()); };
+  policies_.on_empty = [&] { policies_.Push(publication < 9 ? next() : Final()); };
   const double start = clock_.Now();
   EXPECT_EQ(Run(), ActorExit::kFinal);
-  EXPECT_EQ(Versions(), chosen);
+  EXPECT_EQ(Versions(), (std::vector<uint64_t>{10, 13, 16}));
   EXPECT_LT(clock_.Now() - start, options_.throttle_wait);
 }
 
-// The choice is fair whatever the pattern of publications: each of 4 actors
-// is chosen in about a quarter of 4000 publications, and in about a quarter
-// of the odd ones (the learner often publishes twice in a row: a rule by
-// parity starved an actor).
-TEST(ProducesUnder, ChoosesEveryActorAboutEquallyOften) {
-  for (uint32_t id = 0; id < 4; ++id) {
-    int all = 0, odd = 0;
-    for (uint64_t p = 0; p < 4000; ++p) {
-      pb::PolicySnapshot s;
-      s.set_actors(4);
-      s.set_producers(1);
-      s.set_publication(p);
-      if (ProducesUnder(s, id)) {
-        ++all;
-        odd += p % 2;
-      }
-    }
-    EXPECT_NEAR(all, 1000, 120) << "actor " << id;
-    EXPECT_NEAR(odd, 500, 90) << "actor " << id;
-  }
-  pb::PolicySnapshot every;  // producers 0: every actor
-  every.set_actors(4);
-  EXPECT_TRUE(ProducesUnder(every, 3));
-}
-
-// A producer chosen by a publication that never comes back is not waited on
-// for long: after throttle_wait without a publication the actor goes on.
-TEST_F(ActorLoop, NotAProducerWaitsAtMostThrottleWait) {
+// Paused, with no publication after it (the producers it waits for may be
+// gone): after throttle_wait the actor goes on.
+TEST_F(ActorLoop, PausedWaitsAtMostThrottleWait) {
   options_.actor_id = 1;
   pb::PolicySnapshot s = Snapshot(5);
-  s.set_actors(2);
-  s.set_producers(1);
-  uint64_t publication = 0;  // the first publication that does not choose actor 1
-  do s.set_publication(publication++);
-  while (ProducesUnder(s, 1));
+  s.add_paused_actors(1);
   policies_.Push(s);
   const double start = clock_.Now();
   policies_.on_empty = [&] {

@@ -279,8 +279,10 @@ case_secured_peers() {
   for h in actor1 actor2; do before[$h]=$(rx_tx "$h"); done
   # Secured participants that start in the same instant sometimes never
   # authenticate each other (Fast DDS 2.9, README "DDS Security"): the
-  # learner first, then the others a second apart.
-  learner_flags=(--algo ddpg --bounds 4 --episodes 200 --seed 1)
+  # learner first, then the others a second apart. 600 episodes: the run must
+  # outlast the second actor's start and authentication (200 took 5 s once
+  # the policy learned fast, and the second actor contributed nothing).
+  learner_flags=(--algo ddpg --bounds 4 --episodes 600 --seed 1)
   run_start=$SECONDS
   start_learner learner
   sleep 1

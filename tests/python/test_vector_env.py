@@ -165,14 +165,18 @@ def read_reference(text):
 def python_rollout(env, act):
     """One episode per environment (autoreset disabled), recorded as the
     rollout worker records: per env the observations before each step, the
-    applied actions, the rewards, the final observation."""
+    applied actions, the rewards, the final observation. Like the worker,
+    the policy acts on the live environments only (a network's output for a
+    row can differ in the last bits with the number of rows)."""
     obs, _ = env.reset()
     n = env.num_envs
     rec = {e: {"obs": [], "action": [], "reward": []} for e in range(n)}
     live = np.ones(n, dtype=bool)
     while live.any():
         before = obs
-        obs, reward, terminated, truncated, info = env.step(act(obs))
+        actions = np.zeros(n)
+        actions[live] = act(obs[live])
+        obs, reward, terminated, truncated, info = env.step(actions)
         for e in np.flatnonzero(live):
             rec[e]["obs"].append(before[e].tolist())
             rec[e]["action"].append(info["applied_action"][e])
