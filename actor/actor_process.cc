@@ -103,8 +103,8 @@ class Actor {
 
  private:
   double Since(double t0) const { return clock_.Now() - t0; }
-  // Waits for the next publication: its trajectories of this one are
-  // published, or it is not one of this publication's producers.
+  // Waits for the next publication: it has published its trajectories under
+  // this one, or this one paused it.
   bool AtLimit() const { return !producer_ || (limit_ > 0 && per_version_ >= limit_); }
 
   void Log(const std::string& line) {
