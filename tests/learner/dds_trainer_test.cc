@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <memory>
 #include <set>
 
@@ -149,6 +151,57 @@ TEST_F(LearnerLoop, DdpgDropsStaleTrajectories) {
   EXPECT_EQ(r.stats.used, 8);
   EXPECT_EQ(r.stats.trajectories, 11);
   EXPECT_LE(r.stats.max_staleness, 4);
+}
+
+// The DDPG production budget: six scripted actors answer each wait with one
+// trajectory each, except those the newest snapshot pauses. An 80-step
+// episode feeds 1.6 publications of 50 updates, so six at a time would mostly
+// go stale; the budget pauses the recently used actors instead. Against the
+// same run without a per-version limit (no budget, nobody paused): fewer
+// stale trajectories, a paused actor is always one used before, and the
+// producers rotate (every actor is used).
+TEST_F(LearnerLoop, DdpgBudgetPausesRecentlyUsedActors) {
+  config_.algo = "ddpg";
+  config_.episodes = 30;
+  trajectories_.peers = 6;
+  for (int id = 0; id < 6; ++id)
+    trajectories_.peers_by_name["attractor-actor-" + std::to_string(id)] = 1;
+  std::set<uint32_t> answered;
+  int paused_snapshots = 0;
+  bool paused_unused = false;
+  script_ = [&] {
+    const pb::PolicySnapshot& s = Newest();
+    if (s.paused_actors_size() > 0) ++paused_snapshots;
+    for (uint32_t id = 0; id < 6; ++id) {
+      const auto& p = s.paused_actors();
+      if (std::find(p.begin(), p.end(), id) != p.end()) {
+        paused_unused = paused_unused || !answered.count(id);
+        continue;
+      }
+      pb::Trajectory t = Rollout(s);
+      t.set_actor_id(id);
+      trajectories_.Push(t);
+      answered.insert(id);
+    }
+    return true;
+  };
+  options_.max_trajectories_per_version = 0;  // no limit: no budget
+  const DdsTrainResult unlimited = Run();
+  EXPECT_EQ(paused_snapshots, 0);
+  policies_.sent.clear();
+  answered.clear();
+  options_.max_trajectories_per_version = 1;
+  const DdsTrainResult budget = Run();
+  std::printf("stale: %lld of %lld without the budget, %lld of %lld with it (%d snapshots paused)\n",
+              static_cast<long long>(unlimited.stats.stale),
+              static_cast<long long>(unlimited.stats.trajectories),
+              static_cast<long long>(budget.stats.stale),
+              static_cast<long long>(budget.stats.trajectories), paused_snapshots);
+  EXPECT_GT(paused_snapshots, 0);
+  EXPECT_FALSE(paused_unused);
+  EXPECT_LT(budget.stats.stale * unlimited.stats.trajectories,
+            unlimited.stats.stale * budget.stats.trajectories);  // a smaller stale share
+  EXPECT_EQ(budget.stats.used_per_actor.size(), 6u);
 }
 
 // CEM: the episode's batch is the first N trajectories of the published
