@@ -12,7 +12,6 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
-#include <functional>
 #include <vector>
 
 #include "common/atomic_file.h"

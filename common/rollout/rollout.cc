@@ -42,21 +42,19 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
   const int n = envs_.size(), od = envs_.obs_dim();
   const double bound = envs_.config().bound;
   std::vector<double> actions(n, 0.0), unclipped(n, 0.0);
-  // What the policy sees (with the episode's sensor noise, if any).
+  // What the active environments' policy sees (with the episode's sensor
+  // noise, if any), env order: the policy acts on them only (a CEM batch's
+  // tail has few).
   const std::span<const double> seen = envs_.policy_observations();
-  const std::vector<double> before(seen.begin(), seen.end());
-  // The policy acts on the active environments only (a CEM batch's tail
-  // has few).
-  std::vector<uint8_t> was_active(n);
   std::vector<int> active;
-  std::vector<double> active_obs;
+  std::vector<double> before;
   for (int i = 0; i < n; ++i)
-    if ((was_active[i] = !envs_.done(i))) {
+    if (!envs_.done(i)) {
       active.push_back(i);
-      active_obs.insert(active_obs.end(), before.begin() + i * od, before.begin() + (i + 1) * od);
+      before.insert(before.end(), seen.begin() + i * od, seen.begin() + (i + 1) * od);
     }
   std::vector<double> pi(active.size());
-  if (!active.empty()) policy.Act(active_obs, od, pi);
+  if (!active.empty()) policy.Act(before, od, pi);
   for (size_t k = 0; k < active.size(); ++k) {
     const int i = active[k];
     unclipped[i] = bound * (pi[k] + noise_[i].Next());
@@ -64,10 +62,10 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
   }
   envs_.Step(actions);
   std::vector<std::pair<int, pb::Trajectory>> finished;
-  for (int i = 0; i < n; ++i) {
-    if (!was_active[i]) continue;
+  for (size_t k = 0; k < active.size(); ++k) {
+    const int i = active[k];
     ++env_steps_;
-    const std::span<const double> s(&before[i * od], od);
+    const std::span<const double> s(&before[k * od], od);
     recorders_[i].Add(s, envs_, i, unclipped[i]);
     if (transitions) {
       Transition t;

@@ -253,7 +253,7 @@ case $case in
     jump=1000000  # attractor-rogue's --version-jump: rogue versions are >= this
     "$security" init "$tmp/other" --actors 1 >/dev/null
     "$learner" "${common[@]}" "${secured[@]}" --idle-timeout 30 --algo cem --bounds 4 \
-      --episodes 1000 --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
+      --episodes 4000 --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
     learner_pid=$!
     pids+=("$learner_pid")
     sleep 1  # the learner first, the others a second apart (README "DDS Security")
@@ -269,8 +269,10 @@ case $case in
       actor_pid[$k]=$!
       pids+=($!)
     done
-    # ~35 s on a quiet machine (2 cores): long enough for every attack to meet a
-    # running learner even when load slows the attacks more than the run.
+    # 4000 episodes, ~35 s on a quiet machine (2 cores; 1000 took ~35 s until the
+    # per-state integrator made the actors 5x faster, and the run then ended
+    # before the attacks): long enough for every attack to meet a running
+    # learner even when load slows the attacks more than the run.
     deadline=$((SECONDS + 170))
     # Attack once both actors have a policy (the run is under way).
     for k in 0 1; do
