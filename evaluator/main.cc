@@ -189,7 +189,8 @@ void AddBasinsBuildCommand(CLI::App& basins, Commands& c) {
       ->check(CLI::Range(0, attractor::kMaxAdaptiveLabels))
       ->capture_default_str();
   cmd->add_option("--target-accuracy", o.adaptive.target_accuracy,
-                  "adaptive: stop once the held-out accuracy reaches this, in (0, 1)")
+                  "adaptive: stop once the lower end of the held-out accuracy's 95% interval "
+                  "reaches this, in (0, 1)")
       ->capture_default_str();
   cmd->add_option("--initial-labels", o.adaptive.initial, "adaptive: the space-filling sample")
       ->check(CLI::Range(1, attractor::kMaxAdaptiveLabels))
@@ -202,9 +203,9 @@ void AddBasinsBuildCommand(CLI::App& basins, Commands& c) {
       ->check(CLI::Range(1, attractor::kMaxAdaptiveLabels))
       ->capture_default_str();
   cmd->add_option("--path-samples", o.path_samples_per_period,
-                  "adaptive: states kept per period from each labeled trajectory (0: none)")
-      ->check(CLI::Range(0, 1000))
-      ->capture_default_str();
+                  "adaptive: states kept per period from each labeled trajectory (0: none; "
+                  "default 64 up to 3 observation dimensions, 4 beyond)")
+      ->check(CLI::Range(0, 1000));
   cmd->add_option("--path-periods", o.path_periods,
                   "adaptive: the periods of each labeled trajectory they are kept from")
       ->check(CLI::Range(0, 100))

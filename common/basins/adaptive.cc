@@ -17,7 +17,8 @@ void Validate(const AdaptiveOptions& o) {
   if (o.batch < 1) throw InputError("adaptive: the batch must be >= 1");
   if (o.held_out < 1) throw InputError("adaptive: the held-out sample must be >= 1");
   if (!(o.target_accuracy > 0.0 && o.target_accuracy < 1.0))
-    throw InputError("--target-accuracy must be in (0, 1), got " + ShortestNumber(o.target_accuracy));
+    throw InputError("--target-accuracy must be in (0, 1), got " +
+                     ShortestNumber(o.target_accuracy));
   if (static_cast<int64_t>(o.max_labels) < static_cast<int64_t>(o.initial) + o.held_out)
     throw InputError("--max-labels " + std::to_string(o.max_labels) +
                      " is below the initial sample plus the held-out states (" +
@@ -124,11 +125,9 @@ std::vector<double> NextBatch(const KnnClassifier& knn, size_t labeled, const Do
 
 KnnClassifier Classifier(const Domain& domain, const AttractorSet& attractors,
                          const AdaptiveSample& sample, int k) {
-  std::vector<double> states = sample.states;
-  states.insert(states.end(), sample.path_states.begin(), sample.path_states.end());
-  std::vector<int8_t> labels = sample.labels;
-  labels.insert(labels.end(), sample.path_labels.begin(), sample.path_labels.end());
-  return KnnClassifier(domain, states, labels, attractors, k);
+  const KnnClassifier::Labeled parts[] = {{sample.states, sample.labels},
+                                          {sample.path_states, sample.path_labels}};
+  return KnnClassifier(domain, parts, attractors, k);
 }
 
 void HaltonState(const Domain& domain, uint64_t seed, uint64_t i, double* state) {
@@ -174,13 +173,13 @@ AdaptiveSample SampleAdaptively(const Domain& domain, const AttractorSet& attrac
     const AdaptiveRound r = Estimate(knn, s, used);
     s.rounds.push_back(r);
     if (on_round) on_round(r);
-    if (r.estimated_accuracy >= o.target_accuracy) {
+    if (r.ci_lo >= o.target_accuracy) {
       s.reached_target = true;
       break;
     }
     if (used >= static_cast<uint64_t>(o.max_labels)) break;
-    const int size = static_cast<int>(
-        std::min<uint64_t>(static_cast<uint64_t>(o.batch), o.max_labels - used));
+    const int size =
+        static_cast<int>(std::min<uint64_t>(static_cast<uint64_t>(o.batch), o.max_labels - used));
     const size_t labeled = static_cast<size_t>(
         std::count_if(s.labels.begin(), s.labels.end(), [](int8_t l) { return l != kUndecided; }));
     const std::vector<double> batch = NextBatch(knn, labeled, domain, o, size, rng, &halton);

@@ -20,9 +20,11 @@
 //    vote is split. The longest pairs go first (the widest uncertain band),
 //    each pair once; a fraction explore of every batch is further Halton
 //    states instead, which find basin pieces no pair touches yet.
-// 4. Stop when the held-out accuracy reaches target_accuracy (after the
-//    initial sample at least) or the labels (held-out included) reach
-//    max_labels.
+// 4. Stop when the lower end of the held-out accuracy's 95% interval reaches
+//    target_accuracy (after the initial sample at least), or the labels
+//    (held-out included) reach max_labels. The lower end, not the estimate:
+//    with 1,000 held-out states the estimate is within about 0.4 points, and
+//    a build that stopped at an estimate of 0.997 measured 99.50% (Duffing).
 // Distances are those of the unit box (knn_classifier.h).
 //
 // Pure logic: the labels come from a callback (the ground truth in
@@ -40,13 +42,13 @@
 namespace attractor {
 
 struct AdaptiveOptions {
-  int initial = 2000;   // space-filling sample
-  int batch = 2000;     // labels per batch
-  int max_labels = 25000;  // all labels, held-out ones included
-  double target_accuracy = 0.997;  // in (0, 1)
+  int initial = 2000;              // space-filling sample
+  int batch = 2000;                // labels per batch
+  int max_labels = 25000;          // all labels, held-out ones included
+  double target_accuracy = 0.997;  // in (0, 1); of the interval's lower end
   int held_out = 1000;
-  int k = 1;                // neighbours voting in the classifier
-  double explore = 0.1;     // share of a batch drawn space-filling, in [0, 1]
+  int k = 1;             // neighbours voting in the classifier
+  double explore = 0.1;  // share of a batch drawn space-filling, in [0, 1]
   uint64_t seed = 1;
 };
 inline constexpr int kPairNeighbors = 8;

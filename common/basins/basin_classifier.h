@@ -1,6 +1,6 @@
 // The target-basin test behind the reward: which attractor's basin an
-// observation (ObsDim() values: [x..., phi], or [x...] if autonomous) lies in. Implementations: the ground-truth labeler
-// (common/labeler.h) and, later, trained classifiers.
+// observation (ObsDim() values: [x..., phi], or [x...] if autonomous) lies in. Implementations: the
+// ground-truth labeler (common/labeler.h) and, later, trained classifiers.
 #pragma once
 
 #include <span>

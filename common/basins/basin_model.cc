@@ -6,8 +6,8 @@
 
 #include "common/atomic_file.h"
 #include "common/basins/fast_classifier.h"
-#include "common/basins/knn_classifier.h"
 #include "common/basins/grid_refinement.h"
+#include "common/basins/knn_classifier.h"
 #include "common/basins/svm_classifier.h"
 #include "common/errors.h"
 #include "common/proto_convert.h"
@@ -98,8 +98,8 @@ AttractorSet AttractorsFromProto(const google::protobuf::RepeatedPtrField<pb::At
     // A period-k orbit has k points, a fixed point (period 0) one, a limit
     // cycle (cycle_time > 0) its samples.
     const bool cycle = p.cycle_time() > 0.0;
-    const int count = cycle ? p.points_size() / std::max(1, dim)
-                            : std::max<int>(1, static_cast<int>(p.period()));
+    const int count =
+        cycle ? p.points_size() / std::max(1, dim) : std::max<int>(1, static_cast<int>(p.period()));
     if (p.period() > 1000 || count < 1 || p.points_size() != count * dim ||
         (p.max_abs_size() != 0 && p.max_abs_size() != dim) || !std::isfinite(p.cycle_time()))
       throw InputError("attractor '" + p.name() + "' has " + std::to_string(p.points_size()) +
@@ -196,8 +196,8 @@ pb::BasinModel LoadBasinModel(const std::string& path, const pb::SystemSpec* exp
 std::string PartialSpecHash(const pb::PartialGrid& p) {
   std::string adaptive;
   if (p.has_adaptive()) adaptive = '\0' + p.adaptive().SerializeAsString();
-  return Fnv1a64Bytes(p.system().SerializeAsString() + '\0' + p.grid().SerializeAsString() +
-                      '\0' + p.labeler().SerializeAsString() + '\0' + std::to_string(p.chunk()) +
+  return Fnv1a64Bytes(p.system().SerializeAsString() + '\0' + p.grid().SerializeAsString() + '\0' +
+                      p.labeler().SerializeAsString() + '\0' + std::to_string(p.chunk()) +
                       adaptive);
 }
 

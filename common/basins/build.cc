@@ -313,10 +313,11 @@ GridSpec AdaptiveRaster(const Domain& domain) {
   grid.sizes.assign(domain.size(), n);
   return grid;
 }
-// Smoothing of the adaptive raster, grid steps (measured on Duffing, 25,000
-// labels, 150^3: 1.0 / 1.6 / 2.0 gave 99.50 / 99.70 / 99.74% random and
-// 97.2 / 97.5 / 97.6% near the boundary; README).
-constexpr double kAdaptiveRasterSigma = 1.6;
+// Smoothing of the adaptive raster, grid steps. Measured on Duffing, 25,000
+// labels, 150^3, 64 path samples per period, seeds 1 and 3, 4,000 states:
+// 1.2 / 1.6 / 2.0 / 2.5 / 3.0 gave 98.02-97.65 / 98.35-97.92 / 98.48-98.00 /
+// 98.50-98.05 / 98.42-97.95% near the boundary, 99.65-99.75% random.
+constexpr double kAdaptiveRasterSigma = 2.0;
 
 // The states on the trajectories of labeled states (build.h path_*): every
 // 1 / per_period of a period over the first periods periods, inside domain,
@@ -380,15 +381,17 @@ void AddPaths(SystemPtr system, const IntegratorOptions& integrator, const Domai
 }
 
 // `basins build --method adaptive` (build.h).
-int BuildAdaptiveModel(const BasinBuildOptions& o, std::ostream& out, std::ostream& err) {
-  SystemPtr system = BuildSystem(o.system);
-  Validate(o.system.integrator);
-  if (ParseClassifierKind(o.classifier) != ClassifierKind::kFast)
+int BuildAdaptiveModel(const BasinBuildOptions& given, std::ostream& out, std::ostream& err) {
+  SystemPtr system = BuildSystem(given.system);
+  Validate(given.system.integrator);
+  if (ParseClassifierKind(given.classifier) != ClassifierKind::kFast)
     throw InputError("--method adaptive makes its own classifier: leave --classifier out");
-  if (o.path_samples_per_period < 0 || o.path_samples_per_period > 1000 || o.path_periods < 0 ||
-      o.path_periods > 100)
+  if (given.path_samples_per_period < -1 || given.path_samples_per_period > 1000 ||
+      given.path_periods < 0 || given.path_periods > 100)
     throw InputError("path samples per period must be in [0, 1000] and path periods in [0, 100]");
-  const Domain domain = DomainOf(o, *system);
+  const Domain domain = DomainOf(given, *system);
+  BasinBuildOptions o = given;
+  if (o.path_samples_per_period < 0) o.path_samples_per_period = domain.size() <= 3 ? 64 : 4;
   const GridSpec raster = AdaptiveRaster(domain);
   Validate(raster, *system);
   const AdaptiveOptions a = AdaptiveOf(o, domain.size());
@@ -435,8 +438,7 @@ int BuildAdaptiveModel(const BasinBuildOptions& o, std::ostream& out, std::ostre
                       cached.begin() + static_cast<std::ptrdiff_t>(used + have));
     if (have < n) {
       std::vector<int8_t> fresh;
-      const bool complete =
-          LabelStates(system, set, states.subspan(have * od), labeling, fresh);
+      const bool complete = LabelStates(system, set, states.subspan(have * od), labeling, fresh);
       // Keep the finished prefix for a rerun.
       size_t finished = 0;
       while (finished < fresh.size() && fresh[finished] != kNotLabeled) ++finished;
@@ -454,8 +456,8 @@ int BuildAdaptiveModel(const BasinBuildOptions& o, std::ostream& out, std::ostre
       SampleAdaptively(domain, set, a, label, [&](const AdaptiveRound& r) {
         if (!o.progress) return;
         err << "adaptive: " << r.labels << "/" << a.max_labels << " labels, held-out accuracy "
-            << Fmt("%.4f", r.estimated_accuracy) << " (" << r.correct << "/" << r.held_out
-            << ")  " << Fmt("%.1f", SecondsSince(start)) << " s\n";
+            << Fmt("%.4f", r.estimated_accuracy) << " (" << r.correct << "/" << r.held_out << ")  "
+            << Fmt("%.1f", SecondsSince(start)) << " s\n";
       });
   if (!sample.complete) {
     err << "interrupted: " << cached.size() << " labels saved to '" << partial_path
@@ -525,7 +527,8 @@ int BuildAdaptiveModel(const BasinBuildOptions& o, std::ostream& out, std::ostre
   am.set_build_seconds(SecondsSince(start));
 
   // Seed + 1: other random states than the held-out ones.
-  const AccuracyReport r = MeasureAccuracy(model, *classifier, o.check_samples, o.seed + 1, o.threads);
+  const AccuracyReport r =
+      MeasureAccuracy(model, *classifier, o.check_samples, o.seed + 1, o.threads);
   SetAccuracy(r, &model);
   if (o.stop && o.stop->load()) {
     save();
@@ -537,19 +540,18 @@ int BuildAdaptiveModel(const BasinBuildOptions& o, std::ostream& out, std::ostre
   std::error_code ec;
   std::filesystem::remove(partial_path, ec);
 
-  out << "adaptive: " << am.labels_used() << " labeled simulations (" << a.held_out
-      << " held out";
+  out << "adaptive: " << am.labels_used() << " labeled simulations (" << a.held_out << " held out";
   if (resumed > 0) out << ", " << resumed << " resumed";
   out << ") and " << am.path_points() << " states on their trajectories in "
       << Fmt("%.1f", am.build_seconds()) << " s with " << o.threads << " thread(s); target "
       << ShortestNumber(a.target_accuracy) << (sample.reached_target ? " reached" : " not reached")
       << "\n"
-      << "estimated accuracy (held-out) " << Fmt("%.4f", am.estimated_accuracy()) << " ("
-      << correct << "/" << held << ", 95% CI [" << Fmt("%.4f", ci.lo) << ", "
-      << Fmt("%.4f", ci.hi) << "])\n"
-      << "classifier adaptive (" << (domain.size() <= 3 ? "raster " + SizesText(raster) : "nearest neighbours")
-      << "): accuracy random " << AccuracyText(r.random) << ", boundary " << AccuracyText(r.boundary)
-      << ", latency " << Fmt("%.1f", r.latency_ns) << " ns\n"
+      << "estimated accuracy (held-out) " << Fmt("%.4f", am.estimated_accuracy()) << " (" << correct
+      << "/" << held << ", 95% CI [" << Fmt("%.4f", ci.lo) << ", " << Fmt("%.4f", ci.hi) << "])\n"
+      << "classifier adaptive ("
+      << (domain.size() <= 3 ? "raster " + SizesText(raster) : "nearest neighbours")
+      << "): accuracy random " << AccuracyText(r.random) << ", boundary "
+      << AccuracyText(r.boundary) << ", latency " << Fmt("%.1f", r.latency_ns) << " ns\n"
       << "wrote '" << o.out_path << "'\n";
   return 0;
 }

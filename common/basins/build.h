@@ -40,8 +40,9 @@ struct BasinBuildOptions {
   AdaptiveOptions adaptive{.max_labels = 0};
   // States kept from each labeled trajectory: path_samples_per_period per
   // forcing (or sampling) period over its first path_periods periods, those
-  // inside the domain (0: none).
-  int path_samples_per_period = 32;
+  // inside the domain (0: none; -1: auto, 64 up to 3 observation dimensions,
+  // 4 beyond, where each state costs more memory and query time).
+  int path_samples_per_period = -1;
   int path_periods = 2;
   int threads = 2;
   int check_samples = 2000;  // random and near-boundary states in the accuracy check

@@ -20,6 +20,11 @@ void ToUnitBox(const Domain& domain, const double* obs, float* unit) {
   }
 }
 
+// Points per kd-tree leaf. Larger leaves build faster: a Duffing adaptive
+// build (25,000 labels, 2.5 million trajectory states, rebuilt each batch)
+// took 10.0 / 8.6 / 8.2 / 7.3 / 7.4 s with 8 / 16 / 32 / 64 / 128.
+constexpr int kLeafSize = 64;
+
 // The kd-tree over the stored points (nanoflann's dataset adaptor interface).
 struct KnnClassifier::Index {
   struct Cloud {
@@ -38,20 +43,35 @@ struct KnnClassifier::Index {
   std::unique_ptr<Tree> tree;
 };
 
-KnnClassifier::KnnClassifier(Domain domain, std::span<const double> states,
-                             std::span<const int8_t> labels, AttractorSet attractors, int k)
+KnnClassifier::KnnClassifier(Domain domain, std::span<const Labeled> parts, AttractorSet attractors,
+                             int k)
     : domain_(std::move(domain)),
       attractors_(std::move(attractors)),
       k_(k),
       index_(std::make_unique<Index>()) {
   const size_t dim = domain_.size();
-  if (states.size() != labels.size() * dim)
-    throw InputError("knn classifier: " + std::to_string(states.size()) + " values for " +
-                     std::to_string(labels.size()) + " states of " + std::to_string(dim));
-  std::vector<float> unit(states.size());
-  for (size_t i = 0; i < labels.size(); ++i) ToUnitBox(domain_, &states[i * dim], &unit[i * dim]);
+  size_t n = 0;
+  for (const Labeled& p : parts) {
+    if (p.states.size() != p.labels.size() * dim)
+      throw InputError("knn classifier: " + std::to_string(p.states.size()) + " values for " +
+                       std::to_string(p.labels.size()) + " states of " + std::to_string(dim));
+    n += p.labels.size();
+  }
+  std::vector<float> unit(n * dim);
+  std::vector<int8_t> labels;
+  labels.reserve(n);
+  for (const Labeled& p : parts) {
+    for (size_t i = 0; i < p.labels.size(); ++i)
+      ToUnitBox(domain_, &p.states[i * dim], &unit[(labels.size() + i) * dim]);
+    labels.insert(labels.end(), p.labels.begin(), p.labels.end());
+  }
   Store(std::move(unit), labels);
 }
+
+KnnClassifier::KnnClassifier(Domain domain, std::span<const double> states,
+                             std::span<const int8_t> labels, AttractorSet attractors, int k)
+    : KnnClassifier(std::move(domain), std::array{Labeled{states, labels}}, std::move(attractors),
+                    k) {}
 
 KnnClassifier::KnnClassifier(Domain domain, AttractorSet attractors, int k)
     : domain_(std::move(domain)),
@@ -82,23 +102,28 @@ void KnnClassifier::Store(std::vector<float> unit, std::span<const int8_t> label
     throw InputError("knn classifier: k must be in [1, " + std::to_string(kMaxNeighbors) + "]");
   if (classes < 1) throw InputError("knn classifier: no attractors");
 
-  // The decided states, then the ghosts of periodic axes.
-  Index::Cloud& cloud = index_->cloud;
-  cloud.dim = dim;
-  cloud.points.clear();
-  cloud.points.reserve(unit.size());
+  // The decided states (moved to the front of unit, in order), then the
+  // ghosts of periodic axes.
+  if (unit.size() != labels.size() * dim)
+    throw InputError("knn classifier: " + std::to_string(unit.size()) + " values for " +
+                     std::to_string(labels.size()) + " states of " + std::to_string(dim));
+  labels_.reserve(labels.size());
   for (size_t i = 0; i < labels.size(); ++i) {
     if (labels[i] == kUndecided) continue;
     if (labels[i] < 0 || labels[i] >= classes)
       throw InputError("knn classifier: label " + std::to_string(labels[i]) + " out of range");
+    const size_t to = labels_.size();
     for (size_t a = 0; a < dim; ++a) {
       const float u = unit[i * dim + a];
-      if (!(u >= 0.0f && u <= 1.0f))
-        throw InputError("knn classifier: a state outside the domain");
-      cloud.points.push_back(u);
+      if (!(u >= 0.0f && u <= 1.0f)) throw InputError("knn classifier: a state outside the domain");
+      unit[to * dim + a] = u;
     }
     labels_.push_back(labels[i]);
   }
+  Index::Cloud& cloud = index_->cloud;
+  cloud.dim = dim;
+  unit.resize(labels_.size() * dim);
+  cloud.points = std::move(unit);
   if (labels_.empty()) throw InputError("knn classifier: no decided state");
   decided_ = labels_.size();
   std::vector<float> u(dim);
@@ -118,7 +143,7 @@ void KnnClassifier::Store(std::vector<float> unit, std::span<const int8_t> label
     }
   }
   index_->tree = std::make_unique<Index::Tree>(
-      static_cast<int>(dim), cloud, nanoflann::KDTreeSingleIndexAdaptorParams(8));
+      static_cast<int>(dim), cloud, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize));
 }
 
 KnnClassifier::~KnnClassifier() = default;

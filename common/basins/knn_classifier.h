@@ -36,10 +36,17 @@ class KnnClassifier final : public BasinClassifier {
     double nearest = 0.0;    // unit-box distance to the nearest labeled state
   };
 
-  // states: labels.size() observations of domain.size() values each; labels:
-  // attractor indices (kUndecided states are left out). Throws InputError on
-  // a size mismatch, k outside [1, kMaxNeighbors], a label out of range, no
-  // decided state, or a bad domain.
+  // Labeled states: labels.size() observations of domain.size() values each
+  // in states; labels are attractor indices (kUndecided states are left out).
+  struct Labeled {
+    std::span<const double> states;
+    std::span<const int8_t> labels;
+  };
+  // The states of all parts, in order. Throws InputError on a size mismatch,
+  // k outside [1, kMaxNeighbors], a label out of range, no decided state, or
+  // a bad domain.
+  KnnClassifier(Domain domain, std::span<const Labeled> parts, AttractorSet attractors, int k);
+  // One part.
   KnnClassifier(Domain domain, std::span<const double> states, std::span<const int8_t> labels,
                 AttractorSet attractors, int k);
   // The same from unit-box coordinates (as UnitPoint gives them; every value

@@ -44,7 +44,8 @@ RewardBasins LoadRewardBasins(const SystemConfig& system, const std::string& mod
   if (!std::dynamic_pointer_cast<const FastClassifier>(r.classifier) &&
       ParseClassifierKind(model.classifier_kind()) == ClassifierKind::kAdaptive)
     r.cells = std::make_shared<const FastClassifier>(
-        GridFromProto(model.grid()), std::vector<int8_t>(model.labels().begin(), model.labels().end()),
+        GridFromProto(model.grid()),
+        std::vector<int8_t>(model.labels().begin(), model.labels().end()),
         AttractorsFromProto(model.attractors(), sys->Dim()));
   r.system = sys;
   r.labeler = LabelerFromProto(model.labeler());
@@ -69,9 +70,9 @@ std::shared_ptr<BasinClassifier> RewardBasins::For(const std::string& reward) {
                        " needs a grid (fast) or adaptive basin model; '" + path +
                        "' is another kind");
     auto truth = std::make_unique<GroundTruthLabeler>(system, classifier->attractors(), labeler);
-    boundary_truth_ = fast ? std::make_shared<BoundaryTruthClassifier>(fast, std::move(truth))
-                           : std::make_shared<BoundaryTruthClassifier>(cells, std::move(truth),
-                                                                       classifier);
+    boundary_truth_ =
+        fast ? std::make_shared<BoundaryTruthClassifier>(fast, std::move(truth))
+             : std::make_shared<BoundaryTruthClassifier>(cells, std::move(truth), classifier);
   }
   return boundary_truth_;
 }

@@ -64,7 +64,8 @@ int main(int argc, char** argv) {
   app.add_option("--budgets", budgets, "labeled-simulation budgets")->delimiter(',');
   app.add_option("--test-states", test_states, "test states of each kind")->capture_default_str();
   app.add_option("--threads", threads)->capture_default_str();
-  app.add_option("--path-samples", path_samples, "adaptive and uniform: as basins build")
+  app.add_option("--path-samples", path_samples,
+                 "adaptive and uniform: as basins build (-1: its default)")
       ->capture_default_str();
   app.add_option("--path-periods", path_periods, "adaptive and uniform: as basins build")
       ->capture_default_str();
@@ -89,8 +90,8 @@ int main(int argc, char** argv) {
     labeling.labeler = LabelerFromProto(ref.labeler());
 
     // The test set.
-    const FastClassifier cells(
-        ref_grid, std::vector<int8_t>(ref.labels().begin(), ref.labels().end()), set);
+    const FastClassifier cells(ref_grid,
+                               std::vector<int8_t>(ref.labels().begin(), ref.labels().end()), set);
     Rng rng(seed ^ 0x7e57ULL);
     const size_t n = static_cast<size_t>(test_states);
     std::vector<double> test(2 * n * axes);
@@ -178,8 +179,8 @@ int main(int argc, char** argv) {
     std::ofstream out(csv);
     out << "method,labels,accuracy_random,accuracy_boundary,build_seconds\n";
     for (const Row& r : rows)
-      out << r.method << "," << r.labels << "," << r.random << "," << r.boundary << ","
-          << r.seconds << "\n";
+      out << r.method << "," << r.labels << "," << r.random << "," << r.boundary << "," << r.seconds
+          << "\n";
     out.close();
     if (!out) throw InputError("cannot write '" + csv + "'");
 
@@ -195,8 +196,8 @@ int main(int argc, char** argv) {
     std::ostringstream gp;
     gp << "set terminal pngcairo size 1100,480 font 'sans,10'\nset output "
        << GnuplotQuoted(tmp_png) << "\nset multiplot layout 1,2 title "
-       << GnuplotQuoted("basin model accuracy against labeled simulations (" +
-                        ref.system().name() + ", independent ground truth)")
+       << GnuplotQuoted("basin model accuracy against labeled simulations (" + ref.system().name() +
+                        ", independent ground truth)")
        << "\nset logscale x\nset xlabel 'labeled simulations'\nset grid\nset key bottom right\n";
     const char* titles[2] = {"uniform random states", "states near the boundary"};
     for (int panel = 0; panel < 2; ++panel) {
@@ -204,8 +205,9 @@ int main(int argc, char** argv) {
          << "plot " << GnuplotQuoted(data) << " index 0 using 1:" << 2 + panel
          << " with linespoints lw 2 pt 7 title 'adaptive', '' index 1 using 1:" << 2 + panel
          << " with linespoints lw 2 pt 5 title 'uniform (space-filling)', '' index 2 using 1:"
-         << 2 + panel << " with linespoints lw 2 pt 9 title 'grid', '' index 3 using 1:"
-         << 2 + panel << " with points pt 3 ps 2 title 'grid + refinement (default fast)'\n";
+         << 2 + panel
+         << " with linespoints lw 2 pt 9 title 'grid', '' index 3 using 1:" << 2 + panel
+         << " with points pt 3 ps 2 title 'grid + refinement (default fast)'\n";
     }
     gp << "unset multiplot\nset output\n";
     RunGnuplot(FindGnuplot(), gp.str(), tmp, tmp_png, png);

@@ -108,6 +108,40 @@ TEST(PerStateDp5, MatchesTheSundialsReference) {
   EXPECT_LT(worst, 1e-6);
 }
 
+TEST(PerStateDp5, ShortContinuesMatchTheSundialsReference) {
+  // The basin builder's path sampling: one short Advance, then many short
+  // Continues (32 per forcing period over two periods), from states all over
+  // the domain; every sample against dp5 at 1e-12.
+  auto sys = MakeSystem("duffing");
+  const int n = 200;
+  Rng rng(11);
+  std::vector<double> x(2 * n), phase(n), u(n, 0.0);
+  for (int i = 0; i < n; ++i) {
+    x[2 * i] = rng.Uniform(-10, 10);
+    x[2 * i + 1] = rng.Uniform(-15, 15);
+    phase[i] = rng.Uniform(0, 2 * M_PI);
+  }
+  IntegratorOptions ref;
+  ref.method = "dp5";
+  ref.rtol = ref.atol = 1e-12;
+  BatchIntegrator fast(sys, PerState()), tight(sys, ref);
+  std::vector<double> a = x, b = x;
+  const double dt = 2 * M_PI / 1.4 / 32;
+  double worst = 0.0;
+  for (int step = 0; step < 64; ++step) {
+    if (step == 0) {
+      fast.Advance(a, phase, u, dt);
+      tight.Advance(b, phase, u, dt);
+    } else {
+      fast.Continue(a, dt);
+      tight.Continue(b, dt);
+    }
+    for (int i = 0; i < 2 * n; ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
+  }
+  std::printf("worst sample error against dp5 at 1e-12: %.3g\n", worst);
+  EXPECT_LT(worst, 1e-6);
+}
+
 TEST(PerStateDp5, EstimatedFirstStepAgreesWithTheGivenOne) {
   auto sys = MakeSystem("duffing");
   IntegratorOptions given = PerState(), estimated = PerState();

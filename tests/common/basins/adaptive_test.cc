@@ -79,7 +79,7 @@ TEST(SampleAdaptively, StopsAtTheTargetAccuracy) {
   o.max_labels = 20000;
   const AdaptiveSample s = SampleAdaptively(kBox, TwoAttractors(), o, a.Labeler());
   EXPECT_TRUE(s.reached_target);
-  EXPECT_GE(s.rounds.back().estimated_accuracy, 0.95);
+  EXPECT_GE(s.rounds.back().ci_lo, 0.95);
   EXPECT_LT(s.labels.size() + s.held_out_labels.size(), 20000u);
 }
 
