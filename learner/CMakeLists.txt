@@ -15,6 +15,9 @@ add_library(attractor_learner STATIC
 )
 target_link_libraries(attractor_learner PUBLIC attractor_policy attractor_rollout attractor_basins
                       attractor_run PRIVATE attractor_warnings)
+# -O3 for the network code, as common/policy/CMakeLists.txt says why.
+set_source_files_properties(adam.cc cem_fit.cc critic.cc ddpg_update.cc PROPERTIES COMPILE_OPTIONS
+                            "$<$<NOT:$<CONFIG:Debug>>:-O3>")
 
 # The distributed learner: the trainer's loop with actors over DDS.
 add_library(attractor_learner_dds STATIC dds_trainer.cc)

@@ -253,7 +253,7 @@ case $case in
     jump=1000000  # attractor-rogue's --version-jump: rogue versions are >= this
     "$security" init "$tmp/other" --actors 1 >/dev/null
     "$learner" "${common[@]}" "${secured[@]}" --idle-timeout 30 --algo cem --bounds 4 \
-      --episodes 4000 --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
+      --episodes 1000000 --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
     learner_pid=$!
     pids+=("$learner_pid")
     sleep 1  # the learner first, the others a second apart (README "DDS Security")
@@ -269,10 +269,9 @@ case $case in
       actor_pid[$k]=$!
       pids+=($!)
     done
-    # 4000 episodes, ~35 s on a quiet machine (2 cores; 1000 took ~35 s until the
-    # per-state integrator made the actors 5x faster, and the run then ended
-    # before the attacks): long enough for every attack to meet a running
-    # learner even when load slows the attacks more than the run.
+    # The run outlasts the attacks (a million episodes) and ends by SIGINT
+    # after them: a fixed episode count raced the attacks (4,000 episodes once
+    # ended first under load).
     deadline=$((SECONDS + 170))
     # Attack once both actors have a policy (the run is under way).
     for k in 0 1; do
@@ -334,11 +333,22 @@ case $case in
     rc=0
     wait "$rogue_pid" || rc=$?
     ((rc == 0)) || fail "the trajectory rogue exited $rc"
-    kill -0 "$learner_pid" 2>/dev/null || fail "the learner ended before the rogue did; lengthen the run"
+    kill -0 "$learner_pid" 2>/dev/null || fail "the learner ended before the rogue did"
     cat "$tmp/rogue-trajectories.out"
     sent=$(sed -n 's/.* total=\([0-9]*\).*/\1/p' "$tmp/rogue-trajectories.out")
     ((sent == 60)) || fail "the trajectory rogue sent ${sent:-nothing}, expected 60"
-    wait_exit learner "$learner_pid"
+    # Ctrl-C: the learner saves, publishes its final snapshot and exits 130;
+    # the evaluator and the actors end on that final.
+    kill -INT "$learner_pid"
+    while kill -0 "$learner_pid" 2>/dev/null; do
+      ((SECONDS < deadline)) || fail "the learner still runs at the deadline after SIGINT"
+      sleep 0.1
+    done
+    rc=0
+    wait "$learner_pid" || rc=$?
+    ((rc == 130)) || fail "the learner exited $rc after SIGINT, expected 130"
+    jq -e '.status == "interrupted"' "$tmp/run/summary.json" >/dev/null ||
+      fail "summary.json: $(jq -c '{status, reason}' "$tmp/run/summary.json")"
     wait_exit evaluator "$evaluator_pid"
     for k in 0 1; do wait_exit "actor $k" "${actor_pid[$k]}"; done
     # The learner counted every rogue trajectory as rejected by its validator.
