@@ -38,7 +38,8 @@
 #                    current version as 'actor' are rejected and counted by the
 #                    learner (dds.json rejected_by_reason); the actors never
 #                    adopt a rogue version nor take a rogue final, the learner is
-#                    not stopped, the run reaches >= 90% verified at F = 4
+#                    not stopped, the run reaches >= 90% verified at F = 4; it
+#                    then ends by SIGINT (exit 130, summary "interrupted")
 #   attacks_control  the same rogue holding the learner's identity (what access
 #                    control keeps from everyone else): the actor adopts its
 #                    hijack, its final ends the actor (exit 0 at a rogue
