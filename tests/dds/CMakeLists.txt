@@ -12,6 +12,12 @@ target_link_libraries(attractor-rogue PRIVATE attractor_dds attractor_proto attr
                       CLI11::CLI11 attractor_warnings)
 add_dependencies(dds_test attractor-rogue)
 target_compile_definitions(dds_test PRIVATE ATTRACTOR_ROGUE="$<TARGET_FILE:attractor-rogue>")
+# One test per process (as gtest_discover_tests runs them): Fast DDS 2.9 numbers
+# a process's participants without reusing ids, and a participant past id 31
+# is outside the loopback initial-peer range (ParticipantOptions::
+# max_local_participants, 32), so it discovers no one. Run as one process,
+# dds_test's later Topics tests fail for that alone (checked: with the range at
+# 120 they pass); the project's processes create one or two participants each.
 # Under AddressSanitizer, libfastrtps 2.9 itself deletes a StatisticsReaderImpl
 # through its base (new-delete-type-mismatch inside the library); that check
 # is off for these tests, every other ASan check stays on.
