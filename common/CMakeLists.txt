@@ -18,8 +18,11 @@ add_library(attractor_common STATIC
 )
 # The per-state integrator's flat loops over states vectorize only with -O3's
 # cost model (GCC 12's -O2 refuses loops that need alias checks) and, for
-# floor(), without trapping math (no code here reads FP exception flags).
-set_source_files_properties(per_state_dp5.cc PROPERTIES COMPILE_OPTIONS
+# floor(), without trapping math (no code here reads FP exception flags). The
+# right-hand sides it calls too, built-in Duffing and the file systems'
+# bytecode: BM_EnvStep/1000 2.23M -> 2.65M control steps/s, BM_EnvStepFile/1000
+# 2.0M -> 2.12M, the same results bit for bit.
+set_source_files_properties(per_state_dp5.cc duffing.cc expression.cc PROPERTIES COMPILE_OPTIONS
                             "$<$<NOT:$<CONFIG:Debug>>:-O3>;-fno-trapping-math")
 target_include_directories(attractor_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attractor_common
