@@ -7,8 +7,10 @@
 #                          SIGKILLed on exit, also on failure or interruption
 #   fail MESSAGE...        prints "FAIL: MESSAGE" and the last 20 lines of every
 #                          $tmp/*.log and $tmp/*.out, then exits 1
-#   wait_exit NAME PID     waits for PID; fails unless it exits 0 before the
-#                          caller's $deadline (a SECONDS value)
+#   wait_rc NAME PID       waits for PID, failing if it still runs at the
+#                          caller's $deadline (a SECONDS value); its exit
+#                          status in rc
+#   wait_exit NAME PID     wait_rc, and fails unless the status is 0
 tmp=$(mktemp -d)
 pids=()
 cleanup() {
@@ -25,12 +27,16 @@ fail() {
   exit 1
 }
 
-wait_exit() {
+wait_rc() {
   while kill -0 "$2" 2>/dev/null; do
     ((SECONDS < deadline)) || fail "the $1 still runs at the case's deadline"
     sleep 0.1
   done
-  local rc=0
+  rc=0
   wait "$2" || rc=$?
+}
+
+wait_exit() {
+  wait_rc "$1" "$2"
   ((rc == 0)) || fail "$1 exited with $rc"
 }

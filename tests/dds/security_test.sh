@@ -341,12 +341,7 @@ case $case in
     # Ctrl-C: the learner saves, publishes its final snapshot and exits 130;
     # the evaluator and the actors end on that final.
     kill -INT "$learner_pid"
-    while kill -0 "$learner_pid" 2>/dev/null; do
-      ((SECONDS < deadline)) || fail "the learner still runs at the deadline after SIGINT"
-      sleep 0.1
-    done
-    rc=0
-    wait "$learner_pid" || rc=$?
+    wait_rc learner "$learner_pid"
     ((rc == 130)) || fail "the learner exited $rc after SIGINT, expected 130"
     jq -e '.status == "interrupted"' "$tmp/run/summary.json" >/dev/null ||
       fail "summary.json: $(jq -c '{status, reason}' "$tmp/run/summary.json")"

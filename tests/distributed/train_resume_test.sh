@@ -37,14 +37,7 @@ train() {  # LOG ARGS...: deploy/train in its own process group, in the backgrou
   train_pid=$!
   groups+=("$train_pid")
 }
-wait_train() {  # rc: the exit status of deploy/train, within the deadline
-  while kill -0 "$train_pid" 2>/dev/null; do
-    ((SECONDS < deadline)) || fail "deploy/train still runs at the deadline"
-    sleep 0.2
-  done
-  rc=0
-  wait "$train_pid" || rc=$?
-}
+wait_train() { wait_rc deploy/train "$train_pid"; }  # rc: its exit status
 wait_rows() {  # DIR N: eval.csv has N rows
   until [[ -f $1/eval.csv ]] && (($(wc -l <"$1/eval.csv") - 1 >= $2)); do
     kill -0 "$train_pid" 2>/dev/null || fail "deploy/train ended before eval.csv had $2 rows"
