@@ -291,11 +291,14 @@ class ChannelSource final : public ExperienceSource {
     if (stats_.used > 0 && config_.updates_per_step > 0.0) {
       const double mean_steps =
           static_cast<double>(stats_.used_env_steps) / static_cast<double>(stats_.used);
-      target = std::max<int64_t>(target, static_cast<int64_t>(std::ceil(
-          options_.publish_every / config_.updates_per_step / std::max(1.0, mean_steps))));
+      target = std::max<int64_t>(
+          target, static_cast<int64_t>(std::ceil(options_.publish_every / config_.updates_per_step /
+                                                 std::max(1.0, mean_steps))));
     }
-    if (queued == 0) ++budget_;
-    else if (queued > target) --budget_;
+    if (queued == 0)
+      ++budget_;
+    else if (queued > target)
+      --budget_;
     budget_ = std::clamp(budget_, 1, actors * kMaxPerActor);
     const int producers = std::min(actors, (budget_ + per_actor - 1) / per_actor);
     s->set_max_trajectories_per_version(
@@ -369,6 +372,7 @@ class ChannelSource final : public ExperienceSource {
       const auto version = Internal(t->policy_version());
       if (!SameStage(*t) || version != cem.version()) {
         ++stats_.stale;
+        stats_.stale_other_stage += !SameStage(*t);
         continue;
       }
       t->set_policy_version(*version);
@@ -391,6 +395,7 @@ class ChannelSource final : public ExperienceSource {
       const auto version = Internal(t->policy_version());
       if (!SameStage(*t) || !version) {
         ++stats_.stale;
+        stats_.stale_other_stage += !SameStage(*t);
         continue;
       }
       // Publications newer than the trajectory's policy.
@@ -492,10 +497,10 @@ class ChannelSource final : public ExperienceSource {
   uint64_t instance_;                 // ours, in every snapshot
   std::set<uint64_t> others_warned_;  // older learners' instances
   pb::EpisodeConfig episode_;
-  std::vector<uint64_t> published_;         // versions, ascending
-  double credit_ = 0.0;                     // ddpg rate limiter: updates owed
-  int budget_ = 0;  // ddpg: trajectories per publication (DdpgBudget), 0 before one
-  double last_arrival_;                     // clock_ times
+  std::vector<uint64_t> published_;  // versions, ascending
+  double credit_ = 0.0;              // ddpg rate limiter: updates owed
+  int budget_ = 0;       // ddpg: trajectories per publication (DdpgBudget), 0 before one
+  double last_arrival_;  // clock_ times
   std::optional<double> last_stats_write_;  // clock_ time of the last live dds.json
   DdsRunStats stats_;
   int actors_now_ = 0;                    // actors' trajectory writers matched (CountWriters)
@@ -585,7 +590,7 @@ DdsTrainResult TrainOverDds(SystemPtr system, std::shared_ptr<BasinClassifier> r
 
 std::string LearnerTable(const TrainerConfig& c, const DdsTrainResult& r) {
   std::ostringstream out;
-  char line[256];
+  char line[320];
   std::snprintf(line, sizeof line, "learner %s %s->%s, %.1f s%s\n", c.algo.c_str(), c.from.c_str(),
                 c.to.c_str(), r.train.wall_seconds,
                 r.train.start.incarnation > 0
@@ -598,11 +603,13 @@ std::string LearnerTable(const TrainerConfig& c, const DdsTrainResult& r) {
   }
   const DdsRunStats& s = r.stats;
   std::snprintf(line, sizeof line,
-                "trajectories %lld (used %lld, stale %lld, rejected %lld), updates/env step %.3f, "
-                "staleness %.2f (max %d) publications, checkpoints %d\n",
+                "trajectories %lld (used %lld, stale %lld of which %lld of a past stage, rejected "
+                "%lld), updates/env step %.3f, staleness %.2f (max %d) publications, checkpoints "
+                "%d\n",
                 static_cast<long long>(s.trajectories), static_cast<long long>(s.used),
-                static_cast<long long>(s.stale), static_cast<long long>(s.rejected),
-                s.UpdatesPerEnvStep(), s.mean_staleness, s.max_staleness, r.train.checkpoints);
+                static_cast<long long>(s.stale), static_cast<long long>(s.stale_other_stage),
+                static_cast<long long>(s.rejected), s.UpdatesPerEnvStep(), s.mean_staleness,
+                s.max_staleness, r.train.checkpoints);
   out << line;
   return out.str();
 }

@@ -409,8 +409,8 @@ std::vector<CurveRow> ReadCurve(const std::string& path) {
 std::vector<EvalRow> ReadEvalRows(const std::string& path) {
   std::vector<EvalRow> out;
   for (const CurveRow& c : ReadCurveRows(path, /*allow_empty=*/true)) {
-    if (!out.empty() && (c.global_episode <= out.back().global_episode ||
-                         c.stage < out.back().stage))
+    if (!out.empty() &&
+        (c.global_episode <= out.back().global_episode || c.stage < out.back().stage))
       throw InputError("'" + path + "' line " + std::to_string(c.line) +
                        ": episode out of order (global episode " +
                        std::to_string(c.global_episode) + " after " +
@@ -741,8 +741,7 @@ std::vector<pb::Trajectory> ReadTrajectories(const std::string& path) {
 
 void AppendPendingPolicy(const std::string& path, const pb::PolicySnapshot& snapshot) {
   std::ofstream out(path, std::ios::binary | std::ios::app);
-  if (!out || !google::protobuf::util::SerializeDelimitedToOstream(snapshot, &out) ||
-      !out.flush())
+  if (!out || !google::protobuf::util::SerializeDelimitedToOstream(snapshot, &out) || !out.flush())
     throw std::runtime_error("cannot write '" + path + "'");
 }
 
@@ -775,9 +774,8 @@ std::vector<pb::PolicySnapshot> ReadPendingPolicies(const std::string& path, int
                                                    static_cast<int>(text.size() - at));
       google::protobuf::io::CodedInputStream coded(&probe);
       uint32_t size = 0;
-      if (!coded.ReadVarint32(&size) ||
-          static_cast<uint64_t>(coded.CurrentPosition()) + size >
-              static_cast<uint64_t>(text.size() - at)) {
+      if (!coded.ReadVarint32(&size) || static_cast<uint64_t>(coded.CurrentPosition()) + size >
+                                            static_cast<uint64_t>(text.size() - at)) {
         if (cut) ++*cut;
         break;
       }
@@ -797,6 +795,7 @@ std::string DdsJson(const DdsRunStats& s) {
   const Json js = {{"trajectories", s.trajectories},
                    {"used", s.used},
                    {"stale", s.stale},
+                   {"stale_other_stage", s.stale_other_stage},
                    {"rejected", s.rejected},
                    {"used_env_steps", s.used_env_steps},
                    {"updates", s.updates},
@@ -857,6 +856,9 @@ DdsRunStats ReadDdsJson(const std::string& path) {
   s.trajectories = f.Get<int64_t>("trajectories");
   s.used = f.Get<int64_t>("used");
   s.stale = f.Get<int64_t>("stale");
+  // Absent in dds.json files of runs made before it was written.
+  if (f.json.contains("stale_other_stage"))
+    s.stale_other_stage = f.Get<int64_t>("stale_other_stage");
   s.rejected = f.Get<int64_t>("rejected");
   s.used_env_steps = f.Get<int64_t>("used_env_steps");
   s.updates = f.Get<int64_t>("updates");
@@ -967,7 +969,8 @@ void CheckNoRun(const std::string& dir, RunWriter writer) {
 void CheckRunDirectoryWritable(const std::string& dir) {
   fs::path existing = fs::absolute(fs::path(dir));
   std::error_code ec;
-  while (!fs::exists(existing, ec) && existing.has_parent_path() && existing != existing.parent_path())
+  while (!fs::exists(existing, ec) && existing.has_parent_path() &&
+         existing != existing.parent_path())
     existing = existing.parent_path();
   if (!fs::is_directory(existing, ec))
     throw InputError("run directory '" + dir + "' is not writable: '" + existing.string() +

@@ -326,7 +326,10 @@ struct DdsRunStats {
   int64_t trajectories = 0;  // received and valid (used or stale)
   int64_t used = 0;          // learned from
   int64_t stale = 0;         // other version (cem), other stage, or too old (ddpg)
-  int64_t rejected = 0;      // refused by the reader (other run/system/schema, bad body)
+  // Of them: of another stage (produced before the learner's stage changed;
+  // the rest are of another version, or too many publications behind).
+  int64_t stale_other_stage = 0;
+  int64_t rejected = 0;  // refused by the reader (other run/system/schema, bad body)
   int64_t used_env_steps = 0;
   int64_t updates = 0;  // ddpg: applied updates
   int64_t publications = 0;
@@ -340,7 +343,7 @@ struct DdsRunStats {
   // writer that matched and sent nothing).
   int max_foreign_writers = 0;
   std::map<std::string, int64_t> foreign_writers;
-  int64_t lost = 0;   // trajectories the transport reports lost on the way
+  int64_t lost = 0;  // trajectories the transport reports lost on the way
   // Received by DDS but not yet taken when written (at the end: never
   // looked at; neither used, stale nor rejected).
   int64_t queued = 0;

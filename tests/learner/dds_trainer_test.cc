@@ -148,6 +148,7 @@ TEST_F(LearnerLoop, DdpgDropsStaleTrajectories) {
   const DdsTrainResult r = Run();
   ASSERT_TRUE(sent_old && sent_other);
   EXPECT_EQ(r.stats.stale, 3);
+  EXPECT_EQ(r.stats.stale_other_stage, 1);  // the one of another stage
   EXPECT_EQ(r.stats.used, 8);
   EXPECT_EQ(r.stats.trajectories, 11);
   EXPECT_LE(r.stats.max_staleness, 4);
@@ -226,6 +227,7 @@ TEST_F(LearnerLoop, CemBatchIsTheCurrentVersionOnly) {
   ASSERT_TRUE(sent_stale);
   EXPECT_EQ(r.stats.used, 8);
   EXPECT_EQ(r.stats.stale, 1);
+  EXPECT_EQ(r.stats.stale_other_stage, 0);  // of this stage, another version
   // Actors are asked for ceil(N / actors) = 4 trajectories per version (one actor).
   EXPECT_EQ(policies_.sent.front().max_trajectories_per_version(), 4u);
 }

@@ -94,6 +94,7 @@ TEST(RunDir, DdsEvaluatorAndSummaryJsonReadBack) {
   DdsRunStats s;
   s.used = 7;
   s.stale = 2;
+  s.stale_other_stage = 1;
   s.used_env_steps = 40;
   s.updates = 30;
   s.mean_staleness = 1.5;
@@ -115,6 +116,7 @@ TEST(RunDir, DdsEvaluatorAndSummaryJsonReadBack) {
   EXPECT_EQ(d.rejected_by_reason, s.rejected_by_reason);
   EXPECT_EQ(d.used, 7);
   EXPECT_EQ(d.stale, 2);
+  EXPECT_EQ(d.stale_other_stage, 1);
   EXPECT_EQ(d.used_per_actor, s.used_per_actor);
   EXPECT_DOUBLE_EQ(d.UpdatesPerEnvStep(), 0.75);
   EXPECT_TRUE(d.running);
