@@ -1015,6 +1015,7 @@ void RunChunk(const std::vector<Instr>& code, double* const* table, int m_runtim
 
 void ExprProgram::Run(int n, const double* x, const double* u, const double* cos_phi,
                       const double* sin_phi, const double* scale, double* dxdt) const {
+  if (n == 1) return RunOne(x, u, cos_phi, sin_phi, scale, dxdt);
   // Registers (on the stack when few), then the three inputs: a pointer per slot.
   constexpr int kStackRegisters = 32;
   alignas(64) double stack[kStackRegisters * kChunk];
@@ -1039,17 +1040,128 @@ void ExprProgram::Run(int n, const double* x, const double* u, const double* cos
     const double* xb = x + static_cast<size_t>(base) * dim;
     double* yb = dxdt + static_cast<size_t>(base) * dim;
     const double* sb = scale ? scale + base : nullptr;
-    // Full chunks, one state (a single environment), the rest.
+    // Full chunks, then the rest.
     if (m == kChunk)
       RunChunk<kChunk>(code_, table, m, dim, xb, sb, yb);
-    else if (m == 1)
-      RunChunk<1>(code_, table, m, dim, xb, sb, yb);
     else
       RunChunk<0>(code_, table, m, dim, xb, sb, yb);
   }
 }
 
 #undef ATTRACTOR_LOOP
+
+// One state (a single environment): the same operations, in the same order,
+// on scalar slots (the registers, then u, cos_phi, sin_phi), without the
+// chunk's pointer table and loops, which were 40% of a one-environment
+// control step.
+void ExprProgram::RunOne(const double* x, const double* u, const double* cos_phi,
+                         const double* sin_phi, const double* scale, double* dxdt) const {
+  constexpr int kStackSlots = 64;
+  double stack[kStackSlots];
+  thread_local std::vector<double> heap;
+  double* r = stack;
+  if (registers_ + 3 > kStackSlots) {
+    heap.resize(static_cast<size_t>(registers_) + 3);
+    r = heap.data();
+  }
+  r[registers_] = u[0];
+  r[registers_ + 1] = cos_phi ? cos_phi[0] : 0.0;
+  r[registers_ + 2] = sin_phi ? sin_phi[0] : 0.0;
+  for (const Instr& in : code_) {
+    const double c = in.c;
+    double v = 0.0;
+    switch (in.op) {
+      case Op::kGather:
+        r[in.dst] = x[in.a];
+        continue;
+      case Op::kStore:
+        dxdt[in.dst] = scale ? scale[0] * r[in.a] : r[in.a];
+        continue;
+      case Op::kPhi:
+        v = Phase(r[in.a], r[in.b]);
+        break;
+      case Op::kConst:
+        v = c;
+        break;
+      case Op::kNeg:
+        v = -r[in.a];
+        break;
+      case Op::kAdd:
+        v = r[in.a] + r[in.b];
+        break;
+      case Op::kSub:
+        v = r[in.a] - r[in.b];
+        break;
+      case Op::kMul:
+        v = r[in.a] * r[in.b];
+        break;
+      case Op::kDiv:
+        v = r[in.a] / r[in.b];
+        break;
+      case Op::kPow:
+        v = std::pow(r[in.a], r[in.b]);
+        break;
+      case Op::kMin:
+        v = Min(r[in.a], r[in.b]);
+        break;
+      case Op::kMax:
+        v = Max(r[in.a], r[in.b]);
+        break;
+      case Op::kAddC:
+        v = r[in.a] + c;
+        break;
+      case Op::kMulC:
+        v = r[in.a] * c;
+        break;
+      case Op::kDivRC:
+        v = r[in.a] / c;
+        break;
+      case Op::kPowRC:
+        v = std::pow(r[in.a], c);
+        break;
+      case Op::kMinC:
+        v = Min(r[in.a], c);
+        break;
+      case Op::kMaxC:
+        v = Max(r[in.a], c);
+        break;
+      case Op::kSubCR:
+        v = c - r[in.a];
+        break;
+      case Op::kDivCR:
+        v = c / r[in.a];
+        break;
+      case Op::kPowCR:
+        v = std::pow(c, r[in.a]);
+        break;
+      case Op::kSin:
+        v = std::sin(r[in.a]);
+        break;
+      case Op::kCos:
+        v = std::cos(r[in.a]);
+        break;
+      case Op::kTan:
+        v = std::tan(r[in.a]);
+        break;
+      case Op::kExp:
+        v = std::exp(r[in.a]);
+        break;
+      case Op::kLog:
+        v = std::log(r[in.a]);
+        break;
+      case Op::kSqrt:
+        v = std::sqrt(r[in.a]);
+        break;
+      case Op::kAbs:
+        v = std::abs(r[in.a]);
+        break;
+      case Op::kTanh:
+        v = std::tanh(r[in.a]);
+        break;
+    }
+    r[in.dst] = v;
+  }
+}
 
 std::string ExprProgram::Disassemble() const {
   static const char* const kNames[] = {

@@ -129,6 +129,11 @@ class ExprProgram {
   };
 
  private:
+  // Run with n == 1: code_ on scalar slots (the registers, then u, cos_phi,
+  // sin_phi).
+  void RunOne(const double* x, const double* u, const double* cos_phi, const double* sin_phi,
+              const double* scale, double* dxdt) const;
+
   int dim_ = 0;
   int registers_ = 0;  // scratch registers of kChunk doubles
   std::vector<Instr> code_;

@@ -206,18 +206,30 @@ TEST(Expression, FoldingAndStrengthReduction) {
 // Batched evaluation equals one-at-a-time evaluation bit for bit, and the
 // tree walk within rounding, for chunk-boundary batch sizes.
 TEST(Expression, BatchedEqualsScalar) {
-  const ExprSymbols sym{{"x", "v", "w"}, {"delta", "gamma"}, true};
+  // A single state takes its own scalar path (ExprProgram::Run with n = 1):
+  // bit for bit the chunks' result, for every instruction kind.
+  const ExprSymbols sym{{"x", "v", "w", "y", "z"}, {"delta", "gamma"}, true};
   const std::vector<double> params = {0.3, 0.2};
-  const std::vector<std::string> eqs = {"v*w - sin(x)^2 + a",
-                                        "-delta*v + x - x^3 + gamma*cos(phi) + a*sin(phi)",
-                                        "exp(-abs(w))*min(x, v) + max(phi, 1)/(1 + x^2) + tanh(v)"};
+  const std::vector<std::string> eqs = {
+      "v*w - sin(x)^2 + a", "-delta*v + x - x^3 + gamma*cos(phi) + a*sin(phi)",
+      "exp(-abs(w))*min(x, v) + max(phi, 1)/(1 + x^2) + tanh(v)",
+      "tan(x/4) + log(1 + v^2) + sqrt(abs(w)) + abs(x)^1.5 + 2^v - 3/(1 + w^2) + (2 - y)*0.5 + "
+      "max(x, 0.5) - min(v, -0.5) + pow(abs(v) + 1, w/3) + cos(y) - y/v + max(w, y)",
+      "1.5"};
   std::vector<Expression> parsed;
   for (const auto& e : eqs) parsed.push_back(Expression::Parse(e, sym));
   const ExprProgram prog(parsed, params);
+  const std::string code = prog.Disassemble();
+  for (const char* op :
+       {"gather", "store", "phi",  "const", "neg",   "add",   "sub",  "mul",  "div",   "pow",
+        "min",    "max",   "addc", "mulc",  "divrc", "powrc", "minc", "maxc", "subcr", "divcr",
+        "powcr",  "sin",   "cos",  "tan",   "exp",   "log",   "sqrt", "abs",  "tanh"})
+    EXPECT_NE(code.find(std::string("\n") + op + " "), std::string::npos) << op << "\n" << code;
+  const int dim = static_cast<int>(eqs.size());
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> U(-3.0, 3.0), P(0.0, 2.0 * std::numbers::pi);
   for (int n : {1, 63, 64, 65, 1000}) {
-    std::vector<double> x(3 * n), u(n), c(n), s(n), phi(n), scale(n), batch(3 * n), one(3);
+    std::vector<double> x(dim * n), u(n), c(n), s(n), phi(n), scale(n), batch(dim * n), one(dim);
     for (auto& v : x) v = U(rng);
     for (int i = 0; i < n; ++i) {
       u[i] = U(rng);
@@ -228,16 +240,16 @@ TEST(Expression, BatchedEqualsScalar) {
     }
     prog.Run(n, x.data(), u.data(), c.data(), s.data(), scale.data(), batch.data());
     for (int i = 0; i < n; ++i) {
-      prog.Run(1, &x[3 * i], &u[i], &c[i], &s[i], &scale[i], one.data());
-      for (int j = 0; j < 3; ++j) {
-        ASSERT_EQ(batch[3 * i + j], one[j]) << "n=" << n << " i=" << i << " j=" << j;
+      prog.Run(1, &x[dim * i], &u[i], &c[i], &s[i], &scale[i], one.data());
+      for (int j = 0; j < dim; ++j) {
+        ASSERT_EQ(batch[dim * i + j], one[j]) << "n=" << n << " i=" << i << " j=" << j;
         const double ref =
-            scale[i] * parsed[j].Evaluate(std::span<const double>(&x[3 * i], 3), u[i],
+            scale[i] * parsed[j].Evaluate(std::span<const double>(&x[dim * i], dim), u[i],
                                           std::atan2(s[i], c[i]) < 0
                                               ? std::atan2(s[i], c[i]) + 2 * std::numbers::pi
                                               : std::atan2(s[i], c[i]),
                                           params);
-        ASSERT_NEAR(batch[3 * i + j], ref, 1e-12 * (1.0 + std::abs(ref)))
+        ASSERT_NEAR(batch[dim * i + j], ref, 1e-12 * (1.0 + std::abs(ref)))
             << "n=" << n << " i=" << i << " j=" << j;
       }
     }
