@@ -288,10 +288,12 @@ case "$case" in
     done
     ;;
   evaluator_rejoin)
-    # 250 episodes a stage: the learner must outlive the evaluator's restart
-    # (a finished learner's history is gone with it).
+    # The learner must outlive the evaluator's restart (a finished learner's
+    # history is gone with it): 8 updates per environment step slow it ~8x.
+    # At the paper's one it ran 250 episodes a stage in ~2.5 s once the
+    # update reached 5,000/s, and a fresh-clone CI run lost that race.
     start_evaluator --every-episode
-    start_learner ddpg 250 4,2
+    start_learner ddpg 250 4,2 --updates-per-step 8
     start_actor 0 1
     start_actor 1 1
     wait_for_episode 20 || fail "the evaluator did not reach episode 20"
