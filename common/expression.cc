@@ -896,6 +896,44 @@ inline double Phase(double c, double s) {
   return p < 0.0 ? p + 2.0 * std::numbers::pi : p;
 }
 
+// Every instruction but gather and store: its value from the operands p
+// (slot a), q (slot b, for the binary ops and phi) and the constant c. One
+// table for the chunks' loops and the one-state path.
+#define ATTRACTOR_ARITHMETIC(X) \
+  X(kPhi, Phase(p, q))          \
+  X(kConst, c)                  \
+  X(kNeg, -p)                   \
+  X(kAdd, p + q)                \
+  X(kSub, p - q)                \
+  X(kMul, p* q)                 \
+  X(kDiv, p / q)                \
+  X(kPow, std::pow(p, q))       \
+  X(kMin, Min(p, q))            \
+  X(kMax, Max(p, q))            \
+  X(kAddC, p + c)               \
+  X(kMulC, p* c)                \
+  X(kDivRC, p / c)              \
+  X(kPowRC, std::pow(p, c))     \
+  X(kMinC, Min(p, c))           \
+  X(kMaxC, Max(p, c))           \
+  X(kSubCR, c - p)              \
+  X(kDivCR, c / p)              \
+  X(kPowCR, std::pow(c, p))     \
+  X(kSin, std::sin(p))          \
+  X(kCos, std::cos(p))          \
+  X(kTan, std::tan(p))          \
+  X(kExp, std::exp(p))          \
+  X(kLog, std::log(p))          \
+  X(kSqrt, std::sqrt(p))        \
+  X(kAbs, std::abs(p))          \
+  X(kTanh, std::tanh(p))
+
+// Whether an instruction reads slot b.
+inline bool TakesB(ExprProgram::Op op) {
+  using Op = ExprProgram::Op;
+  return op == Op::kPhi || (op >= Op::kAdd && op <= Op::kMax);
+}
+
 #define ATTRACTOR_LOOP(expr)                        \
   Map<kFixed>(m, d, a, b, [=](double p, double q) { \
     (void)p, (void)q;                               \
@@ -919,94 +957,18 @@ void RunChunk(const std::vector<Instr>& code, double* const* table, int m_runtim
     }
     double* d = table[in.dst];
     const double* a = table[in.a];
-    const double* b = in.op >= Op::kAdd && in.op <= Op::kMax ? table[in.b] : a;
+    const double* b = TakesB(in.op) ? table[in.b] : a;
     const double c = in.c;
     switch (in.op) {
       case Op::kGather:
       case Op::kStore:
         break;
-      case Op::kPhi:
-        b = table[in.b];
-        ATTRACTOR_LOOP(Phase(p, q));
-        break;
-      case Op::kConst:
-        ATTRACTOR_LOOP(c);
-        break;
-      case Op::kNeg:
-        ATTRACTOR_LOOP(-p);
-        break;
-      case Op::kAdd:
-        ATTRACTOR_LOOP(p + q);
-        break;
-      case Op::kSub:
-        ATTRACTOR_LOOP(p - q);
-        break;
-      case Op::kMul:
-        ATTRACTOR_LOOP(p * q);
-        break;
-      case Op::kDiv:
-        ATTRACTOR_LOOP(p / q);
-        break;
-      case Op::kPow:
-        ATTRACTOR_LOOP(std::pow(p, q));
-        break;
-      case Op::kMin:
-        ATTRACTOR_LOOP(Min(p, q));
-        break;
-      case Op::kMax:
-        ATTRACTOR_LOOP(Max(p, q));
-        break;
-      case Op::kAddC:
-        ATTRACTOR_LOOP(p + c);
-        break;
-      case Op::kMulC:
-        ATTRACTOR_LOOP(p * c);
-        break;
-      case Op::kDivRC:
-        ATTRACTOR_LOOP(p / c);
-        break;
-      case Op::kPowRC:
-        ATTRACTOR_LOOP(std::pow(p, c));
-        break;
-      case Op::kMinC:
-        ATTRACTOR_LOOP(Min(p, c));
-        break;
-      case Op::kMaxC:
-        ATTRACTOR_LOOP(Max(p, c));
-        break;
-      case Op::kSubCR:
-        ATTRACTOR_LOOP(c - p);
-        break;
-      case Op::kDivCR:
-        ATTRACTOR_LOOP(c / p);
-        break;
-      case Op::kPowCR:
-        ATTRACTOR_LOOP(std::pow(c, p));
-        break;
-      case Op::kSin:
-        ATTRACTOR_LOOP(std::sin(p));
-        break;
-      case Op::kCos:
-        ATTRACTOR_LOOP(std::cos(p));
-        break;
-      case Op::kTan:
-        ATTRACTOR_LOOP(std::tan(p));
-        break;
-      case Op::kExp:
-        ATTRACTOR_LOOP(std::exp(p));
-        break;
-      case Op::kLog:
-        ATTRACTOR_LOOP(std::log(p));
-        break;
-      case Op::kSqrt:
-        ATTRACTOR_LOOP(std::sqrt(p));
-        break;
-      case Op::kAbs:
-        ATTRACTOR_LOOP(std::abs(p));
-        break;
-      case Op::kTanh:
-        ATTRACTOR_LOOP(std::tanh(p));
-        break;
+#define ATTRACTOR_CASE(op, expr) \
+  case Op::op:                   \
+    ATTRACTOR_LOOP(expr);        \
+    break;
+        ATTRACTOR_ARITHMETIC(ATTRACTOR_CASE)
+#undef ATTRACTOR_CASE
     }
   }
 }
@@ -1068,100 +1030,33 @@ void ExprProgram::RunOne(const double* x, const double* u, const double* cos_phi
   r[registers_ + 1] = cos_phi ? cos_phi[0] : 0.0;
   r[registers_ + 2] = sin_phi ? sin_phi[0] : 0.0;
   for (const Instr& in : code_) {
+    if (in.op == Op::kGather) {
+      r[in.dst] = x[in.a];
+      continue;
+    }
+    if (in.op == Op::kStore) {
+      dxdt[in.dst] = scale ? scale[0] * r[in.a] : r[in.a];
+      continue;
+    }
+    const double p = r[in.a];
+    const double q = TakesB(in.op) ? r[in.b] : p;
     const double c = in.c;
-    double v = 0.0;
+    (void)q, (void)c;
     switch (in.op) {
       case Op::kGather:
-        r[in.dst] = x[in.a];
-        continue;
       case Op::kStore:
-        dxdt[in.dst] = scale ? scale[0] * r[in.a] : r[in.a];
-        continue;
-      case Op::kPhi:
-        v = Phase(r[in.a], r[in.b]);
         break;
-      case Op::kConst:
-        v = c;
-        break;
-      case Op::kNeg:
-        v = -r[in.a];
-        break;
-      case Op::kAdd:
-        v = r[in.a] + r[in.b];
-        break;
-      case Op::kSub:
-        v = r[in.a] - r[in.b];
-        break;
-      case Op::kMul:
-        v = r[in.a] * r[in.b];
-        break;
-      case Op::kDiv:
-        v = r[in.a] / r[in.b];
-        break;
-      case Op::kPow:
-        v = std::pow(r[in.a], r[in.b]);
-        break;
-      case Op::kMin:
-        v = Min(r[in.a], r[in.b]);
-        break;
-      case Op::kMax:
-        v = Max(r[in.a], r[in.b]);
-        break;
-      case Op::kAddC:
-        v = r[in.a] + c;
-        break;
-      case Op::kMulC:
-        v = r[in.a] * c;
-        break;
-      case Op::kDivRC:
-        v = r[in.a] / c;
-        break;
-      case Op::kPowRC:
-        v = std::pow(r[in.a], c);
-        break;
-      case Op::kMinC:
-        v = Min(r[in.a], c);
-        break;
-      case Op::kMaxC:
-        v = Max(r[in.a], c);
-        break;
-      case Op::kSubCR:
-        v = c - r[in.a];
-        break;
-      case Op::kDivCR:
-        v = c / r[in.a];
-        break;
-      case Op::kPowCR:
-        v = std::pow(c, r[in.a]);
-        break;
-      case Op::kSin:
-        v = std::sin(r[in.a]);
-        break;
-      case Op::kCos:
-        v = std::cos(r[in.a]);
-        break;
-      case Op::kTan:
-        v = std::tan(r[in.a]);
-        break;
-      case Op::kExp:
-        v = std::exp(r[in.a]);
-        break;
-      case Op::kLog:
-        v = std::log(r[in.a]);
-        break;
-      case Op::kSqrt:
-        v = std::sqrt(r[in.a]);
-        break;
-      case Op::kAbs:
-        v = std::abs(r[in.a]);
-        break;
-      case Op::kTanh:
-        v = std::tanh(r[in.a]);
-        break;
+#define ATTRACTOR_CASE(op, expr) \
+  case Op::op:                   \
+    r[in.dst] = (expr);          \
+    break;
+        ATTRACTOR_ARITHMETIC(ATTRACTOR_CASE)
+#undef ATTRACTOR_CASE
     }
-    r[in.dst] = v;
   }
 }
+
+#undef ATTRACTOR_ARITHMETIC
 
 std::string ExprProgram::Disassemble() const {
   static const char* const kNames[] = {
