@@ -82,7 +82,6 @@ ActorExit RunActor(SystemPtr system, RewardBasins& basins, const ActorOptions& o
 // Throws InputError on bad options.
 void Validate(const ActorOptions& options);
 
-
 // The actor's loop over any transport and clock: what RunActor runs over DDS
 // (options.participant unused here); unit tests run it on the fakes of
 // tests/fakes. The references must outlive the call.

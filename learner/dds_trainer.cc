@@ -370,9 +370,10 @@ class ChannelSource final : public ExperienceSource {
       auto t = Next();
       if (!t) return -1;
       const auto version = Internal(t->policy_version());
-      if (!SameStage(*t) || version != cem.version()) {
+      const bool same_stage = SameStage(*t);
+      if (!same_stage || version != cem.version()) {
         ++stats_.stale;
-        stats_.stale_other_stage += !SameStage(*t);
+        stats_.stale_other_stage += !same_stage;
         continue;
       }
       t->set_policy_version(*version);
@@ -393,9 +394,10 @@ class ChannelSource final : public ExperienceSource {
       auto t = Next(&l);
       if (!t) return -1;
       const auto version = Internal(t->policy_version());
-      if (!SameStage(*t) || !version) {
+      const bool same_stage = SameStage(*t);
+      if (!same_stage || !version) {
         ++stats_.stale;
-        stats_.stale_other_stage += !SameStage(*t);
+        stats_.stale_other_stage += !same_stage;
         continue;
       }
       // Publications newer than the trajectory's policy.

@@ -83,10 +83,6 @@ KnnClassifier KnnClassifier::FromUnitBox(Domain domain, std::span<const float> u
                                          std::span<const int8_t> labels, AttractorSet attractors,
                                          int k) {
   KnnClassifier c(std::move(domain), std::move(attractors), k);
-  if (unit.size() != labels.size() * c.domain_.size())
-    throw InputError("knn classifier: " + std::to_string(unit.size()) + " values for " +
-                     std::to_string(labels.size()) + " states of " +
-                     std::to_string(c.domain_.size()));
   c.Store(std::vector<float>(unit.begin(), unit.end()), labels);
   return c;
 }

@@ -81,6 +81,13 @@ TEST(KnnClassifier, RefusesBadInput) {
   EXPECT_THROW(KnnClassifier(kBox, states, none, TwoAttractors(), 1), InputError);
   const std::vector<float> outside = {1.5f, 0.5f};
   EXPECT_THROW(KnnClassifier::FromUnitBox(kBox, outside, one, TwoAttractors(), 1), InputError);
+  // Sizes that do not match: from the unit box, and in one part of several.
+  EXPECT_THROW(
+      KnnClassifier::FromUnitBox(kBox, outside, std::vector<int8_t>{0, 1}, TwoAttractors(), 1),
+      InputError);
+  const std::vector<int8_t> two = {0, 1};
+  const KnnClassifier::Labeled parts[] = {{states, one}, {states, two}};
+  EXPECT_THROW(KnnClassifier(kBox, parts, TwoAttractors(), 1), InputError);
 }
 
 }  // namespace
