@@ -89,6 +89,7 @@ class Actor {
         }
         ++per_version_;
       }
+      worker_->Recycle(std::move(done));
       if (!was_at_limit && AtLimit()) limit_reached_ = clock_.Now();
       if (Since(last_status) > 5.0) {
         last_status = clock_.Now();

@@ -9,7 +9,7 @@ add_library(attractor_common STATIC
   episode.cc
   expression.cc
   integrator.cc
-  per_state_dp5.cc
+  per_state_rk.cc
   labeler.cc
   proto_convert.cc
   randomization.cc
@@ -22,7 +22,7 @@ add_library(attractor_common STATIC
 # right-hand sides it calls too, built-in Duffing and the file systems'
 # bytecode: BM_EnvStep/1000 2.23M -> 2.65M control steps/s, BM_EnvStepFile/1000
 # 2.0M -> 2.12M, the same results bit for bit.
-set_source_files_properties(per_state_dp5.cc duffing.cc expression.cc PROPERTIES COMPILE_OPTIONS
+set_source_files_properties(per_state_rk.cc duffing.cc expression.cc PROPERTIES COMPILE_OPTIONS
                             "$<$<NOT:$<CONFIG:Debug>>:-O3>;-fno-trapping-math")
 target_include_directories(attractor_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attractor_common

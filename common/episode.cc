@@ -23,8 +23,10 @@ void Validate(const EpisodeConfig& c, const DynamicalSystem& system,
               const AttractorSet& attractors) {
   auto finite_positive = [](double v) { return std::isfinite(v) && v > 0.0; };
   if (!finite_positive(c.bound)) throw InputError("episode bound F must be a finite number > 0");
-  if (!finite_positive(c.dt)) throw InputError("episode control step dt must be a finite number > 0");
-  if (!std::isfinite(c.t1) || c.t1 < 0.0) throw InputError("episode t1 must be a finite number >= 0");
+  if (!finite_positive(c.dt))
+    throw InputError("episode control step dt must be a finite number > 0");
+  if (!std::isfinite(c.t1) || c.t1 < 0.0)
+    throw InputError("episode t1 must be a finite number >= 0");
   if (!finite_positive(c.t2)) throw InputError("episode t2 must be a finite number > 0");
   if (!std::isfinite(c.success_reward)) throw InputError("episode success_reward must be finite");
   const int k = static_cast<int>(attractors.attractors.size());
@@ -56,8 +58,8 @@ int MaxControlSteps(const EpisodeConfig& c) {
   return std::max(1, static_cast<int>(std::ceil(c.t2 / c.dt - 1e-9)));
 }
 
-EnvBatch::EnvBatch(SystemPtr system, std::shared_ptr<BasinClassifier> basins,
-                   EpisodeConfig config, int n, IntegratorOptions integrator)
+EnvBatch::EnvBatch(SystemPtr system, std::shared_ptr<BasinClassifier> basins, EpisodeConfig config,
+                   int n, IntegratorOptions integrator)
     : system_(system),
       basins_(std::move(basins)),
       config_(std::move(config)),
@@ -177,8 +179,8 @@ void EnvBatch::Reset(std::span<const int> envs, std::span<const uint64_t> seeds)
 }
 
 void EnvBatch::ResetFrom(int env, std::span<const double> s0, double phase1_duration) {
-  if (env < 0 || env >= n_ || static_cast<int>(s0.size()) != od_ ||
-      !(phase1_duration >= 0.0) || !std::isfinite(phase1_duration))
+  if (env < 0 || env >= n_ || static_cast<int>(s0.size()) != od_ || !(phase1_duration >= 0.0) ||
+      !std::isfinite(phase1_duration))
     throw std::invalid_argument("EnvBatch::ResetFrom: bad env, state or duration");
   for (double v : s0)
     if (!std::isfinite(v)) throw std::invalid_argument("EnvBatch::ResetFrom: non-finite state");
@@ -213,7 +215,8 @@ void EnvBatch::SampleInitialStates(std::span<const int> envs, std::span<const ui
                                std::to_string(config_.max_sample_tries) + " tries");
     std::vector<double> prop(pending.size() * od);
     for (size_t p = 0; p < pending.size(); ++p)
-      for (int j = 0; j < od; ++j) prop[p * od + j] = rngs[pending[p]].Uniform(domain_[j].lo, domain_[j].hi);
+      for (int j = 0; j < od; ++j)
+        prop[p * od + j] = rngs[pending[p]].Uniform(domain_[j].lo, domain_[j].hi);
     std::vector<int> labels(pending.size()), who(pending.size());
     for (size_t p = 0; p < pending.size(); ++p) who[p] = envs[pending[p]];
     ClassifyEnvs(who, prop, labels);
@@ -255,7 +258,8 @@ void EnvBatch::Step(std::span<const double> actions) {
   if (static_cast<int>(actions.size()) != n_)
     throw std::invalid_argument("EnvBatch::Step: one action per environment expected");
   const int od = od_;
-  std::vector<int> active;
+  std::vector<int>& active = step_active_;
+  active.clear();
   for (int i = 0; i < n_; ++i)
     if (!done_[i]) {
       if (!std::isfinite(actions[i]))
@@ -265,7 +269,10 @@ void EnvBatch::Step(std::span<const double> actions) {
     }
   if (active.empty()) return;
   const size_t m = active.size();
-  std::vector<double> x(m * dim_), phase(m), u(m);
+  std::vector<double>&x = step_x_, &phase = step_phase_, &u = step_u_;
+  x.resize(m * dim_);
+  phase.resize(m);
+  u.resize(m);
   const Perturbation& p = config_.perturbation;
   for (size_t k = 0; k < m; ++k) {
     const int e = active[k];
@@ -286,14 +293,16 @@ void EnvBatch::Step(std::span<const double> actions) {
   } else {
     AdvanceEnvs(active, x, phase, u, {}, config_.dt);
   }
-  std::vector<double> next(m * od);
+  std::vector<double>& next = step_next_;
+  next.resize(m * od);
   for (size_t k = 0; k < m; ++k) {
     std::copy_n(&x[k * dim_], dim_, &next[k * od]);
     if (od > dim_)
       next[k * od + dim_] =
           AdvancePhase(phase[k], SystemOf(active[k]).ForcingFrequency(), config_.dt);
   }
-  std::vector<int> labels(m);
+  std::vector<int>& labels = step_labels_;
+  labels.resize(m);
   ClassifyEnvs(active, next, labels);
   for (size_t k = 0; k < m; ++k) {
     const int e = active[k];

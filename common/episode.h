@@ -145,9 +145,7 @@ class EnvBatch {
   // The action step k of env i would apply for policy output u (the
   // projection; k = steps(i), the env's next step).
   double ProjectedAction(int i, double u) const;
-  std::span<const double> initial_state(int i) const {
-    return {&s0_[i * od_], size_t(od_)};
-  }
+  std::span<const double> initial_state(int i) const { return {&s0_[i * od_], size_t(od_)}; }
   double phase1_duration(int i) const { return t1_[i]; }
   const BatchIntegrator& integrator() const { return integrator_; }
   // Randomized episodes: the parameters env i's episode drew (empty
@@ -199,6 +197,9 @@ class EnvBatch {
   // integrator, for the episode it runs.
   std::vector<DrawnSystem> drawn_;
   std::vector<std::unique_ptr<BatchIntegrator>> env_integrator_;
+  // Step's buffers, kept so that a step does not allocate them.
+  std::vector<int> step_active_, step_labels_;
+  std::vector<double> step_x_, step_phase_, step_u_, step_next_;
 };
 
 // One environment: the batch of size 1.

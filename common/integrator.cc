@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "common/errors.h"
-#include "common/per_state_dp5.h"
+#include "common/per_state_rk.h"
 
 namespace attractor {
 namespace {
@@ -38,7 +38,7 @@ enum class Method { kErk, kCvodeAdams };
 
 }  // namespace
 
-// ARKODE and CVODE share these flag values (declared in per_state_dp5.h).
+// ARKODE and CVODE share these flag values (declared in per_state_rk.h).
 std::string IntegrationFailureCause(int flag, const IntegratorOptions& o) {
   char tol[96];
   std::snprintf(tol, sizeof tol, "[integrator] rtol = %g, atol = %g", o.rtol, o.atol);
@@ -82,10 +82,10 @@ std::string DynamicalSystem::ExplainNonFinite(const double* x, double u, double 
 }
 
 void Validate(const IntegratorOptions& o) {
-  if (o.method != "dp5" && o.method != "dp5-per-state" && o.method != "fehlberg8" &&
+  if (o.method != "dp5" && !IsPerStateMethod(o.method) && o.method != "fehlberg8" &&
       o.method != "cvode-adams")
     throw InputError("unknown integrator method '" + o.method +
-                     "' (known: dp5, dp5-per-state, fehlberg8, cvode-adams)");
+                     "' (known: dp5-per-state, dop853-per-state, dp5, fehlberg8, cvode-adams)");
   if (!(o.rtol > 0.0) || !std::isfinite(o.rtol))
     throw InputError("integrator rtol must be a finite number > 0");
   if (!(o.atol > 0.0) || !std::isfinite(o.atol))
@@ -113,8 +113,9 @@ struct BatchIntegrator::Impl {
   int n = -1;  // batch size the solver memory is built for
   IntegratorStats stats;
   IntegratorOptions options;  // for the failure messages
-  // The dp5-per-state method (none of the SUNDIALS members are used then).
-  std::unique_ptr<PerStateDp5> per_state;
+  // The per-state methods (none of the SUNDIALS members are used then).
+  std::unique_ptr<PerStateRk> per_state;
+  std::vector<double> durations;  // Advance's with one duration for all
 
   // Per-call inputs read by the RHS callback.
   const DynamicalSystem* system = nullptr;
@@ -260,8 +261,8 @@ BatchIntegrator::BatchIntegrator(SystemPtr system, IntegratorOptions options)
   Check(SUNContext_Create(nullptr, &impl_->ctx), "SUNContext_Create");
   impl_->system = system_.get();
   impl_->omega = system_->ForcingFrequency();
-  if (options_.method == "dp5-per-state")
-    impl_->per_state = std::make_unique<PerStateDp5>(*system_, options_);
+  if (IsPerStateMethod(options_.method))
+    impl_->per_state = std::make_unique<PerStateRk>(*system_, options_);
   else if (options_.method == "cvode-adams") impl_->method = Method::kCvodeAdams;
   else if (options_.method == "fehlberg8") impl_->erk_table = ARKODE_FEHLBERG_13_7_8;
 }
@@ -274,7 +275,8 @@ IntegratorStats BatchIntegrator::stats() const {
 
 void BatchIntegrator::Advance(std::span<double> x, std::span<const double> phase0,
                               std::span<const double> u, double duration) {
-  std::vector<double> d(phase0.size(), duration);
+  std::vector<double>& d = impl_->durations;  // kept: a control step does not allocate it
+  d.assign(phase0.size(), duration);
   Advance(x, phase0, u, d);
 }
 

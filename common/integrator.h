@@ -34,7 +34,7 @@ struct IntegratorOptions {
   // iteration). The default is the one measured fastest at the default
   // accuracy (README "Integration"). ARKODE 6.4's Verner 6(5) table is not
   // offered: it missed the closed-form tests by orders of magnitude.
-  std::string method = "dp5-per-state";
+  std::string method = "dop853-per-state";
   // Relative and absolute tolerances (> 0). Defaults measured against a
   // rtol = atol = 1e-12 "dp5" reference: state error below 1e-6 after a whole
   // episode (Phase 1 and 80 control steps; attractor-bench BM_EnvStep) for any

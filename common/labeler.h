@@ -23,7 +23,7 @@ struct LabelerOptions {
   // Labels need the basin, not a precise state: looser than the episode
   // default (measured: no label changes against a 1e-11 reference on 2000
   // random states, at 2.5x the speed; README).
-  IntegratorOptions integrator{.rtol = 1e-6, .atol = 1e-6};
+  IntegratorOptions integrator{.method = "dp5-per-state", .rtol = 1e-6, .atol = 1e-6};
 };
 
 void Validate(const LabelerOptions& options);

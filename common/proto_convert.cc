@@ -180,7 +180,7 @@ void TrajectoryRecorder::Begin(const EnvBatch& envs, int i, uint64_t seed) {
 void TrajectoryRecorder::Add(std::span<const double> observation, const EnvBatch& envs, int i,
                              double unclipped) {
   auto* s = t_.add_steps();
-  for (double v : observation) s->add_observation(v);
+  s->mutable_observation()->Add(observation.begin(), observation.end());  // one allocation
   s->set_action(envs.applied_action(i));
   if (std::isfinite(unclipped)) s->set_unclipped_action(unclipped);
   s->set_reward(envs.reward(i));

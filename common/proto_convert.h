@@ -55,6 +55,9 @@ class TrajectoryRecorder {
            double unclipped = std::numeric_limits<double>::quiet_NaN());
   // Returns the finished trajectory and starts afresh.
   pb::Trajectory End(const EnvBatch& envs, int i);
+  // A spent trajectory whose memory (steps, observations) the next Begin
+  // reuses instead of allocating it anew; its contents are discarded.
+  void Reuse(pb::Trajectory&& spent) { t_ = std::move(spent); }
 
  private:
   pb::Trajectory t_;

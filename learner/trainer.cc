@@ -97,17 +97,19 @@ class InProcessSource final : public ExperienceSource {
   long RunEpisode(Learners l) override {
     long steps = 0;
     if (l.cem) {
-      const auto trajectories = worker_->RunEpisodes(*policy_, l.cem->version());
+      auto trajectories = worker_->RunEpisodes(*policy_, l.cem->version());
       for (const auto& t : trajectories) steps += t.steps_size();
       Record(trajectories);
       l.cem->Learn(trajectories);
+      worker_->Recycle(std::move(trajectories));
     } else {
       std::vector<Transition> transitions;
       for (bool done = false; !done;) {
         transitions.clear();
-        const auto finished = worker_->Step(*policy_, l.ddpg->version(), &transitions);
+        auto finished = worker_->Step(*policy_, l.ddpg->version(), &transitions);
         Record(finished);
         done = !finished.empty();
+        worker_->Recycle(std::move(finished));
         for (const auto& t : transitions) {
           l.ddpg->Observe(t);
           ++steps;

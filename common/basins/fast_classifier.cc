@@ -94,8 +94,13 @@ void FastClassifier::Cell(const double* obs, int64_t* i, double* f) const {
 int64_t FastClassifier::Offset(int a, int64_t i) const {
   const int64_t n = grid_.sizes[a];
   if (grid_.domain[a].periodic) {
-    i %= n;
-    if (i < 0) i += n;
+    // Cells give i in [0, n]: one subtraction; the division only elsewhere.
+    if (i == n) {
+      i = 0;
+    } else if (i < 0 || i > n) {
+      i %= n;
+      if (i < 0) i += n;
+    }
   } else {
     i = i < 0 ? 0 : (i >= n ? n - 1 : i);
   }

@@ -81,7 +81,7 @@ inline void AddSystemFlags(CLI::App* app, SystemFlags& f, bool with_domain = fal
       "--atol", f.atol,
       "integrator absolute tolerance for every simulation (default " + Str(d.atol) + ")");
   f.method_opt = app->add_option(
-      integrator_flags, f.method, "integrator: dp5-per-state, dp5, fehlberg8 or cvode-adams (default " + d.method + ")");
+      integrator_flags, f.method, "integrator: dp5-per-state, dop853-per-state, dp5, fehlberg8 or cvode-adams (default " + d.method + ")");
 }
 
 // Defaults, then the config file, then the command line.

@@ -32,6 +32,10 @@ void RolloutWorker::StartEpisodes(std::span<const int> envs) {
   }
   envs_.Reset(envs, seeds);
   for (int i : envs) {
+    if (!spent_.empty()) {
+      recorders_[i].Reuse(std::move(spent_.back()));
+      spent_.pop_back();
+    }
     recorders_[i].Begin(envs_, i, episode_seed_[i]);
     started_[i] = 1;
   }
@@ -41,19 +45,22 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
     const Policy& policy, uint64_t policy_version, std::vector<Transition>* transitions) {
   const int n = envs_.size(), od = envs_.obs_dim();
   const double bound = envs_.config().bound;
-  std::vector<double> actions(n, 0.0), unclipped(n, 0.0);
+  std::vector<double>&actions = actions_, &unclipped = unclipped_, &before = before_, &pi = pi_;
+  std::vector<int>& active = active_;
+  actions.assign(n, 0.0);
+  unclipped.assign(n, 0.0);
   // What the active environments' policy sees (with the episode's sensor
   // noise, if any), env order: the policy acts on them only (a CEM batch's
   // tail has few).
   const std::span<const double> seen = envs_.policy_observations();
-  std::vector<int> active;
-  std::vector<double> before;
+  active.clear();
+  before.clear();
   for (int i = 0; i < n; ++i)
     if (!envs_.done(i)) {
       active.push_back(i);
       before.insert(before.end(), seen.begin() + i * od, seen.begin() + (i + 1) * od);
     }
-  std::vector<double> pi(active.size());
+  pi.resize(active.size());
   if (!active.empty()) policy.Act(before, od, pi);
   for (size_t k = 0; k < active.size(); ++k) {
     const int i = active[k];
@@ -112,6 +119,14 @@ std::vector<pb::Trajectory> RolloutWorker::Step(const Policy& policy, uint64_t p
   std::vector<pb::Trajectory> out;
   for (auto& [i, t] : StepActive(policy, policy_version, transitions)) out.push_back(std::move(t));
   return out;
+}
+
+void RolloutWorker::Recycle(std::vector<pb::Trajectory>&& spent) {
+  for (auto& t : spent) {
+    if (spent_.size() >= static_cast<size_t>(config_.envs)) break;
+    spent_.push_back(std::move(t));
+  }
+  spent.clear();
 }
 
 std::vector<Transition> ToTransitions(const pb::Trajectory& t) {

@@ -69,6 +69,12 @@ class RolloutWorker {
   std::vector<pb::Trajectory> Step(const Policy& policy, uint64_t policy_version,
                                    std::vector<Transition>* transitions);
 
+  // Optional: trajectories the caller is done with (published, learned
+  // from); the next episodes reuse their memory, so that a steady run does
+  // not allocate one step's record after another. Keeps at most one per
+  // environment; the contents are discarded.
+  void Recycle(std::vector<pb::Trajectory>&& spent);
+
   long env_steps() const { return env_steps_; }
   const EpisodeConfig& episode() const { return envs_.config(); }
 
@@ -89,6 +95,10 @@ class RolloutWorker {
   std::vector<uint64_t> episode_seed_;
   std::vector<uint8_t> started_;
   long env_steps_ = 0;
+  std::vector<pb::Trajectory> spent_;  // Recycle's, for the next Begins
+  // StepActive's buffers, kept so that a step does not allocate them.
+  std::vector<double> actions_, unclipped_, before_, pi_;
+  std::vector<int> active_;
 };
 
 }  // namespace attractor

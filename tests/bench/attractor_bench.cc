@@ -26,7 +26,7 @@
 namespace attractor {
 namespace {
 
-const char* kMethods[] = {"dp5", "fehlberg8", "cvode-adams", "dp5-per-state"};
+const char* kMethods[] = {"dp5", "fehlberg8", "cvode-adams", "dp5-per-state", "dop853-per-state"};
 
 std::shared_ptr<testing::FunctionClassifier> NeverTarget() {
   return std::make_shared<testing::FunctionClassifier>(
@@ -274,7 +274,8 @@ void BM_RhsTreeWalk(benchmark::State& state) {
 BENCHMARK(BM_RhsTreeWalk)->Arg(1000);
 
 // The measurement behind the default method and tolerance, batch 1000.
-// Args: method index (dp5, fehlberg8, cvode-adams, dp5-per-state), tolerance in
+// Args: method index (dp5, fehlberg8, cvode-adams, dp5-per-state,
+// dop853-per-state), tolerance in
 // units of 1e-9.
 void BM_EnvStepMethod(benchmark::State& state) {
   IntegratorOptions opts;
@@ -283,7 +284,7 @@ void BM_EnvStepMethod(benchmark::State& state) {
   RunEnvSteps(state, 1000, opts);
 }
 BENCHMARK(BM_EnvStepMethod)
-    ->ArgsProduct({{0, 1, 2, 3}, {1, 2, 5, 10, 20, 50, 100}})
+    ->ArgsProduct({{0, 1, 2, 3, 4}, {1, 2, 5, 10, 20, 50, 100}})
     ->Unit(benchmark::kMicrosecond);
 
 // The measurement behind the default first step of dp5-per-state, batch
@@ -294,7 +295,12 @@ void BM_EnvStepInitialStep(benchmark::State& state) {
   RunEnvSteps(state, 1000, opts);
 }
 BENCHMARK(BM_EnvStepInitialStep)
-    ->Arg(0)->Arg(10)->Arg(25)->Arg(50)->Arg(100)->Arg(250)
+    ->Arg(0)
+    ->Arg(10)
+    ->Arg(25)
+    ->Arg(50)
+    ->Arg(100)
+    ->Arg(250)
     ->Unit(benchmark::kMicrosecond);
 
 // Ground-truth labeling: mean wall time per state over uniform random states
@@ -647,10 +653,14 @@ void BM_Rollout(benchmark::State& state, std::string algo) {
   long episodes = 0;
   for (auto _ : state) {
     if (algo == "cem") {
-      benchmark::DoNotOptimize(worker.RunEpisodes(*policy, 0));
+      auto done = worker.RunEpisodes(*policy, 0);
+      benchmark::DoNotOptimize(done.data());
       episodes += n;
+      worker.Recycle(std::move(done));
     } else {
-      episodes += static_cast<long>(worker.Step(*policy, 0, nullptr).size());
+      auto done = worker.Step(*policy, 0, nullptr);
+      episodes += static_cast<long>(done.size());
+      worker.Recycle(std::move(done));  // as the actor does once it has published them
     }
   }
   state.SetItemsProcessed(worker.env_steps());

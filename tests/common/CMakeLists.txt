@@ -1,5 +1,5 @@
 # Unit tests of the simulation core, a file per source file.
-foreach(name rng duffing integrator per_state_dp5 attractors labeler episode proto_convert config expression
+foreach(name rng duffing integrator per_state_rk attractors labeler episode proto_convert config expression
              system_file constraints randomization)
   add_executable(${name}_test ${name}_test.cc)
   target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -48,6 +48,46 @@ TEST(Rollout, EpisodesAreRepeatableAndSeedDependent) {
   EXPECT_NE(c.RunEpisodes(pi, 3)[0].seed(), ta[0].seed());
 }
 
+// Recycle only lends memory: a worker that gets its trajectories back
+// records the same bytes as one that never does, with episodes of
+// different lengths reusing each other's steps.
+TEST(Rollout, RecycledTrajectoriesDoNotChangeTheNextOnes) {
+  auto sys = MakeSystem("duffing");
+  RolloutConfig rc;
+  rc.envs = 3;
+  rc.seed = 11;
+  PumpPolicy pi;
+  RolloutWorker a(sys, CrudeBasins(), EpisodeConfig{}, rc),
+      b(sys, CrudeBasins(), EpisodeConfig{}, rc);
+  std::vector<int> lengths;
+  for (int round = 0; round < 3; ++round) {
+    auto ta = a.RunEpisodes(pi, 1);
+    const auto tb = b.RunEpisodes(pi, 1);
+    ASSERT_EQ(ta.size(), tb.size());
+    for (size_t i = 0; i < ta.size(); ++i) {
+      EXPECT_EQ(ta[i].SerializeAsString(), tb[i].SerializeAsString()) << round << " " << i;
+      lengths.push_back(ta[i].steps_size());
+    }
+    a.Recycle(std::move(ta));
+  }
+  int finished = 0;
+  for (int step = 0; step < 300; ++step) {
+    auto ta = a.Step(pi, 2, nullptr);
+    const auto tb = b.Step(pi, 2, nullptr);
+    ASSERT_EQ(ta.size(), tb.size());
+    for (size_t i = 0; i < ta.size(); ++i) {
+      EXPECT_EQ(ta[i].SerializeAsString(), tb[i].SerializeAsString()) << step << " " << i;
+      lengths.push_back(ta[i].steps_size());
+    }
+    finished += static_cast<int>(ta.size());
+    a.Recycle(std::move(ta));
+  }
+  EXPECT_GT(finished, 3);
+  // Long and short episodes both occurred, so steps were reused across lengths.
+  EXPECT_LT(*std::min_element(lengths.begin(), lengths.end()),
+            *std::max_element(lengths.begin(), lengths.end()));
+}
+
 TEST(Rollout, NoiseStaysWithinTheBoundAndChangesActions) {
   auto sys = MakeSystem("duffing");
   RolloutConfig rc;

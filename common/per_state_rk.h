@@ -1,11 +1,19 @@
-// Dormand–Prince 5(4) with a step size of its own for every state, many
-// states at once: the "dp5-per-state" method of BatchIntegrator
-// (common/integrator.h), which owns the public contract. Internal to common/.
+// Explicit Runge–Kutta with a step size of its own for every state, many
+// states at once: the "dp5-per-state" and "dop853-per-state" methods of
+// BatchIntegrator (common/integrator.h), which owns the public contract.
+// Internal to common/.
 //
-// Each state carries its own time, step size and step-size controller
-// (Hairer's DOPRI5: PI control, safety 0.9, factor limits 0.2 and 10, max norm
-// of the weighted error), so a state's trajectory does not depend on the other
-// states of its batch. The stages are computed for all active states by flat
+// The schemes (Hairer, Norsett, Wanner, Solving ODEs I, and their codes):
+// - dp5-per-state: Dormand–Prince 5(4), DOPRI5: 7 stages, 6 right-hand sides
+//   per step (the last is the next step's first), PI control (beta 0.04),
+//   safety 0.9, step factor limits 0.2 and 10.
+// - dop853-per-state: Dormand–Prince 8(5,3), DOP853: 12 stages and the new
+//   point's derivative, 12 right-hand sides per step; its error is the 5th
+//   order estimate corrected by the 3rd (err5^2 / sqrt(err5^2 + 0.01
+//   err3^2)), with max norms; I control, safety 0.9, limits 1/3 and 6.
+// Each state carries its own time, step size and step-size controller (max
+// norm of the weighted error), so a state's trajectory does not depend on the
+// other states of its batch. The stages are computed for all active states by flat
 // loops over structure-of-arrays data that the compiler vectorizes, one
 // batched Rhs call per stage; states that reach their end time drop out of the
 // active set. The forcing phase of each stage comes from a vectorizable
@@ -40,10 +48,14 @@ void PerStateSinCos(double a, double* s, double* c);
 // SUNDIALS' failures with it too.
 std::string IntegrationFailureCause(int flag, const IntegratorOptions& options);
 
-class PerStateDp5 {
+// The per-state method's name: "dp5-per-state" or "dop853-per-state".
+bool IsPerStateMethod(const std::string& method);
+
+class PerStateRk {
  public:
-  // REQUIRES: Validate(options) passed. Keeps a reference to system.
-  PerStateDp5(const DynamicalSystem& system, const IntegratorOptions& options);
+  // REQUIRES: Validate(options) passed and IsPerStateMethod(options.method).
+  // Keeps a reference to system.
+  PerStateRk(const DynamicalSystem& system, const IntegratorOptions& options);
 
   // The BatchIntegrator::Advance contract; every state starts from
   // min(options.initial_step, its duration) (or an estimated step if 0).
@@ -65,6 +77,11 @@ class PerStateDp5 {
   // tend_, in place in x; fresh: evaluate the first derivative (a new
   // Advance) instead of reusing the one each state ended with.
   void Run(std::span<double> x, bool fresh);
+  // One step of the first m slots (step sizes in sh_ and shx_, first stage in
+  // sk_[0]): the new states into synew_, their derivatives into
+  // sk_[stages_ - 1], the weighted error norm of each slot into serr_.
+  void Dp5Step(int m);
+  void Dop853Step(int m);
   // Hairer's starting step for the first m slots whose step is 0.
   void EstimateInitialSteps(int m);
   void MoveSlot(int from, int to);
@@ -72,10 +89,15 @@ class PerStateDp5 {
   // The batched right-hand side of the first m slots at times tt (per slot)
   // and states y (m * dim_).
   void Rhs(int m, const double* tt, const double* y, double* dydt);
+  // The same at the end of the step (t + h, or the end time for a last
+  // step), right after the last stage's Rhs at t + h.
+  void RhsAtStepEnd(int m, const double* y, double* dydt);
   [[noreturn]] void Fail(const std::string& cause);
 
   const DynamicalSystem& system_;
   IntegratorOptions options_;
+  bool dop853_;
+  int stages_;  // derivatives per step, the new point's included: 7 or 13
   int dim_;
   double omega_;
   int n_ = -1;
@@ -94,7 +116,8 @@ class PerStateDp5 {
   std::vector<uint8_t> slast_;
   std::vector<long> ssteps_;
   std::vector<int> snonfinite_;
-  std::vector<double> sy_, sk_[7], stmp_[5], shx_, synew_, sacc_;  // m * dim each
+  // m * dim each; stmp_[s]: the state of stage s + 2.
+  std::vector<double> sy_, sk_[13], stmp_[11], shx_, synew_, sacc_, sacc3_;
 };
 
 }  // namespace attractor

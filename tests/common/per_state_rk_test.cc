@@ -1,4 +1,4 @@
-#include "common/per_state_dp5.h"
+#include "common/per_state_rk.h"
 
 #include <gtest/gtest.h>
 
@@ -39,7 +39,7 @@ TEST(PerStateSinCos, AgreesWithLibm) {
   EXPECT_LE(worst_c, 4.5e-16);
 }
 
-TEST(PerStateDp5, AStateDoesNotDependOnItsBatch) {
+TEST(PerStateRk, AStateDoesNotDependOnItsBatch) {
   // 64 states with their own durations and controls, then each alone: the
   // per-state method gives the same bits.
   auto sys = MakeSystem("duffing");
@@ -74,7 +74,7 @@ TEST(PerStateDp5, AStateDoesNotDependOnItsBatch) {
   }
 }
 
-TEST(PerStateDp5, MatchesTheSundialsReference) {
+TEST(PerStateRk, MatchesTheSundialsReference) {
   // Random states over a whole Phase 1 (15 to 19.5 time units) and 20
   // control steps: the default per-state tolerance against dp5 at 1e-12.
   auto sys = MakeSystem("duffing");
@@ -108,7 +108,7 @@ TEST(PerStateDp5, MatchesTheSundialsReference) {
   EXPECT_LT(worst, 1e-6);
 }
 
-TEST(PerStateDp5, ShortContinuesMatchTheSundialsReference) {
+TEST(PerStateRk, ShortContinuesMatchTheSundialsReference) {
   // The basin builder's path sampling: one short Advance, then many short
   // Continues (32 per forcing period over two periods), from states all over
   // the domain; every sample against dp5 at 1e-12.
@@ -142,7 +142,7 @@ TEST(PerStateDp5, ShortContinuesMatchTheSundialsReference) {
   EXPECT_LT(worst, 1e-6);
 }
 
-TEST(PerStateDp5, EstimatedFirstStepAgreesWithTheGivenOne) {
+TEST(PerStateRk, EstimatedFirstStepAgreesWithTheGivenOne) {
   auto sys = MakeSystem("duffing");
   IntegratorOptions given = PerState(), estimated = PerState();
   given.rtol = given.atol = estimated.rtol = estimated.atol = 1e-11;
@@ -166,7 +166,7 @@ std::string FailureOf(SystemPtr sys, IntegratorOptions o, std::vector<double> x,
   return "";
 }
 
-TEST(PerStateDp5, FailuresNameTheirCause) {
+TEST(PerStateRk, FailuresNameTheirCause) {
   auto duffing = MakeSystem("duffing");
   IntegratorOptions o = PerState();
   o.rtol = o.atol = 1e-300;
