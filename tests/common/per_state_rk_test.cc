@@ -14,11 +14,15 @@
 namespace attractor {
 namespace {
 
-IntegratorOptions PerState() {
-  IntegratorOptions o;
-  o.method = "dp5-per-state";
-  return o;
-}
+// Each per-state method: the tests below run for both.
+class PerStateMethod : public ::testing::TestWithParam<const char*> {
+ protected:
+  IntegratorOptions PerState() const {
+    IntegratorOptions o;
+    o.method = GetParam();
+    return o;
+  }
+};
 
 TEST(PerStateSinCos, AgreesWithLibm) {
   // Random angles over the range the integrator meets (phases plus omega t
@@ -39,7 +43,7 @@ TEST(PerStateSinCos, AgreesWithLibm) {
   EXPECT_LE(worst_c, 4.5e-16);
 }
 
-TEST(PerStateRk, AStateDoesNotDependOnItsBatch) {
+TEST_P(PerStateMethod, AStateDoesNotDependOnItsBatch) {
   // 64 states with their own durations and controls, then each alone: the
   // per-state method gives the same bits.
   auto sys = MakeSystem("duffing");
@@ -74,7 +78,7 @@ TEST(PerStateRk, AStateDoesNotDependOnItsBatch) {
   }
 }
 
-TEST(PerStateRk, MatchesTheSundialsReference) {
+TEST_P(PerStateMethod, MatchesTheSundialsReference) {
   // Random states over a whole Phase 1 (15 to 19.5 time units) and 20
   // control steps: the default per-state tolerance against dp5 at 1e-12.
   auto sys = MakeSystem("duffing");
@@ -108,7 +112,7 @@ TEST(PerStateRk, MatchesTheSundialsReference) {
   EXPECT_LT(worst, 1e-6);
 }
 
-TEST(PerStateRk, ShortContinuesMatchTheSundialsReference) {
+TEST_P(PerStateMethod, ShortContinuesMatchTheSundialsReference) {
   // The basin builder's path sampling: one short Advance, then many short
   // Continues (32 per forcing period over two periods), from states all over
   // the domain; every sample against dp5 at 1e-12.
@@ -142,7 +146,7 @@ TEST(PerStateRk, ShortContinuesMatchTheSundialsReference) {
   EXPECT_LT(worst, 1e-6);
 }
 
-TEST(PerStateRk, EstimatedFirstStepAgreesWithTheGivenOne) {
+TEST_P(PerStateMethod, EstimatedFirstStepAgreesWithTheGivenOne) {
   auto sys = MakeSystem("duffing");
   IntegratorOptions given = PerState(), estimated = PerState();
   given.rtol = given.atol = estimated.rtol = estimated.atol = 1e-11;
@@ -166,7 +170,7 @@ std::string FailureOf(SystemPtr sys, IntegratorOptions o, std::vector<double> x,
   return "";
 }
 
-TEST(PerStateRk, FailuresNameTheirCause) {
+TEST_P(PerStateMethod, FailuresNameTheirCause) {
   auto duffing = MakeSystem("duffing");
   IntegratorOptions o = PerState();
   o.rtol = o.atol = 1e-300;
@@ -192,6 +196,59 @@ x = [0, 4]
   std::vector<double> x = {1.0}, phase = {0.0}, u = {0.0};
   EXPECT_THROW(integ.Advance(x, phase, u, 5.0), std::runtime_error);
   EXPECT_THROW(integ.Continue(x, 1.0), std::invalid_argument);
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, PerStateMethod,
+                         ::testing::Values("dp5-per-state", "dop853-per-state"),
+                         [](const ::testing::TestParamInfo<const char*>& info) {
+                           std::string name = info.param;
+                           for (char& c : name)
+                             if (c == '-') c = '_';
+                           return name;
+                         });
+
+// The reason for the default: over a Phase 1 and 20 control steps, DOP853 at
+// the default tolerance is more accurate than DOPRI5 at the same tolerance,
+// with fewer right-hand-side evaluations.
+TEST(PerStateRk, Dop853IsMoreAccurateWithFewerEvaluations) {
+  auto sys = MakeSystem("duffing");
+  const int n = 200;
+  Rng rng(5);
+  std::vector<double> x(2 * n), phase(n), u(n, 0.0), d(n);
+  for (int i = 0; i < n; ++i) {
+    x[2 * i] = rng.Uniform(-10, 10);
+    x[2 * i + 1] = rng.Uniform(-15, 15);
+    phase[i] = rng.Uniform(0, 2 * M_PI);
+    d[i] = 15.0 + rng.Uniform(0, 2 * M_PI / 1.4);
+  }
+  IntegratorOptions ref, dp5, dop853;
+  ref.method = "dp5";
+  ref.rtol = ref.atol = 1e-12;
+  dp5.method = "dp5-per-state";
+  dop853.method = "dop853-per-state";
+  BatchIntegrator a(sys, dp5), b(sys, dop853), tight(sys, ref);
+  std::vector<double> xa = x, xb = x, xr = x;
+  a.Advance(xa, phase, u, d);
+  b.Advance(xb, phase, u, d);
+  tight.Advance(xr, phase, u, d);
+  for (int k = 0; k < 20; ++k) {
+    for (int i = 0; i < n; ++i) {
+      phase[i] = AdvancePhase(phase[i], 1.4, k == 0 ? d[i] : 0.25);
+      u[i] = 4.0 * std::sin(0.37 * k + i);
+    }
+    a.Advance(xa, phase, u, 0.25);
+    b.Advance(xb, phase, u, 0.25);
+    tight.Advance(xr, phase, u, 0.25);
+  }
+  double ea = 0.0, eb = 0.0;
+  for (int i = 0; i < 2 * n; ++i) {
+    ea = std::max(ea, std::abs(xa[i] - xr[i]));
+    eb = std::max(eb, std::abs(xb[i] - xr[i]));
+  }
+  std::printf("worst error: dp5-per-state %.3g (%ld evaluations), dop853-per-state %.3g (%ld)\n",
+              ea, a.stats().rhs_evals, eb, b.stats().rhs_evals);
+  EXPECT_LT(eb, ea);
+  EXPECT_LT(b.stats().rhs_evals, a.stats().rhs_evals);
 }
 
 }  // namespace

@@ -374,8 +374,11 @@ case $case in
 
   attacks_control)
     jump=1000000
+    # A million episodes: the learner must still run when the rogue's
+    # incarnation stops it (400 took 2.8 s once rollouts got faster, and the
+    # learner ended before the rogue had sent).
     "$learner" "${common[@]}" "${secured[@]}" --idle-timeout 30 --algo cem --bounds 4 \
-      --episodes 400 --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
+      --episodes 1000000 --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" &
     learner_pid=$!
     pids+=("$learner_pid")
     sleep 1
