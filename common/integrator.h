@@ -1,8 +1,9 @@
 // Batched integration of a DynamicalSystem: many independent states at once.
 //
-// Two kinds of method. "dp5-per-state" (the default, common/per_state_dp5.h)
-// gives every state its own step size and controller, in SIMD lanes: a state's
-// result does not depend on its batch. The SUNDIALS methods ("dp5",
+// Two kinds of method. The per-state ones, "dop853-per-state" (the default)
+// and "dp5-per-state" (common/per_state_rk.h), give every state its own step
+// size and controller, in SIMD lanes: a state's result does not depend on its
+// batch. The SUNDIALS methods ("dp5",
 // "fehlberg8", "cvode-adams") are the reference and the fallback: all states
 // share one N_Vector, one solver and one step size, so the solver's per-step
 // overhead is paid once per batch. Each state has its own start phase,
@@ -27,8 +28,9 @@
 namespace attractor {
 
 struct IntegratorOptions {
-  // Solver: "dp5-per-state" (Dormand-Prince 5(4) with a step size per state,
-  // vectorized across states), "dp5" (ARKODE ERK Dormand-Prince 5(4), 7
+  // Solver: "dop853-per-state" (Dormand-Prince 8(5,3) with a step size per
+  // state, vectorized across states), "dp5-per-state" (the same with
+  // Dormand-Prince 5(4)), "dp5" (ARKODE ERK Dormand-Prince 5(4), 7
   // stages, one step size per batch), "fehlberg8" (ARKODE ERK Fehlberg 8(7),
   // 13 stages), or "cvode-adams" (CVODE Adams-Moulton, fixed-point
   // iteration). The default is the one measured fastest at the default
@@ -39,8 +41,9 @@ struct IntegratorOptions {
   // rtol = atol = 1e-12 "dp5" reference: state error below 1e-6 after a whole
   // episode (Phase 1 and 80 control steps; attractor-bench BM_EnvStep) for any
   // batch. A state with a step size of its own takes larger steps than the
-  // batch's smallest, so "dp5-per-state" needs a tighter tolerance than "dp5"
-  // (2e-8 gives the same error there) for the same accuracy.
+  // batch's smallest, so the per-state methods need a tighter tolerance than
+  // "dp5" (2e-8 gives the same error there) for the same accuracy; at 1e-9
+  // "dop853-per-state" is the more accurate of the two (README).
   double rtol = 1e-9;
   double atol = 1e-9;
   // Maximum internal steps per Advance call (> 0).
