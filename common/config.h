@@ -8,7 +8,7 @@
 //                           # (path ending in .toml or containing '/')
 //   gamma = 1.0             # parameters by name; integers are accepted
 //   [integrator]
-//   method = "dp5-per-state" # see IntegratorOptions
+//   method = "dop853-per-state" # see IntegratorOptions
 //   rtol = 1e-9
 //   atol = 1e-9
 //   initial_step = 0.05
