@@ -78,9 +78,10 @@ TEST_P(PerStateMethod, AStateDoesNotDependOnItsBatch) {
   }
 }
 
-TEST_P(PerStateMethod, MatchesTheSundialsReference) {
-  // Random states over a whole Phase 1 (15 to 19.5 time units) and 20
-  // control steps: the default per-state tolerance against dp5 at 1e-12.
+// 200 random states over a whole Phase 1 (15 to 19.5 time units) and 20
+// control steps with varying actions: the states at the end, and the
+// right-hand sides it took (rhs_evals, if not null).
+std::vector<double> PhaseOneAndControlSteps(const IntegratorOptions& o, long* rhs_evals = nullptr) {
   auto sys = MakeSystem("duffing");
   const int n = 200;
   Rng rng(5);
@@ -91,23 +92,36 @@ TEST_P(PerStateMethod, MatchesTheSundialsReference) {
     phase[i] = rng.Uniform(0, 2 * M_PI);
     d[i] = 15.0 + rng.Uniform(0, 2 * M_PI / 1.4);
   }
-  IntegratorOptions ref;
-  ref.method = "dp5";
-  ref.rtol = ref.atol = 1e-12;
-  BatchIntegrator fast(sys, PerState()), tight(sys, ref);
-  std::vector<double> a = x, b = x;
-  fast.Advance(a, phase, u, d);
-  tight.Advance(b, phase, u, d);
+  BatchIntegrator integ(sys, o);
+  integ.Advance(x, phase, u, d);
   for (int k = 0; k < 20; ++k) {
     for (int i = 0; i < n; ++i) {
       phase[i] = AdvancePhase(phase[i], 1.4, k == 0 ? d[i] : 0.25);
       u[i] = 4.0 * std::sin(0.37 * k + i);
     }
-    fast.Advance(a, phase, u, 0.25);
-    tight.Advance(b, phase, u, 0.25);
+    integ.Advance(x, phase, u, 0.25);
   }
+  if (rhs_evals) *rhs_evals = integ.stats().rhs_evals;
+  return x;
+}
+
+IntegratorOptions Reference() {
+  IntegratorOptions ref;
+  ref.method = "dp5";
+  ref.rtol = ref.atol = 1e-12;
+  return ref;
+}
+
+double WorstDifference(const std::vector<double>& a, const std::vector<double>& b) {
   double worst = 0.0;
-  for (int i = 0; i < 2 * n; ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
+  for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
+  return worst;
+}
+
+TEST_P(PerStateMethod, MatchesTheSundialsReference) {
+  // The default per-state tolerance against dp5 at 1e-12.
+  const double worst =
+      WorstDifference(PhaseOneAndControlSteps(PerState()), PhaseOneAndControlSteps(Reference()));
   std::printf("worst state error against dp5 at 1e-12: %.3g\n", worst);
   EXPECT_LT(worst, 1e-6);
 }
@@ -125,10 +139,7 @@ TEST_P(PerStateMethod, ShortContinuesMatchTheSundialsReference) {
     x[2 * i + 1] = rng.Uniform(-15, 15);
     phase[i] = rng.Uniform(0, 2 * M_PI);
   }
-  IntegratorOptions ref;
-  ref.method = "dp5";
-  ref.rtol = ref.atol = 1e-12;
-  BatchIntegrator fast(sys, PerState()), tight(sys, ref);
+  BatchIntegrator fast(sys, PerState()), tight(sys, Reference());
   std::vector<double> a = x, b = x;
   const double dt = 2 * M_PI / 1.4 / 32;
   double worst = 0.0;
@@ -211,44 +222,17 @@ INSTANTIATE_TEST_SUITE_P(Methods, PerStateMethod,
 // the default tolerance is more accurate than DOPRI5 at the same tolerance,
 // with fewer right-hand-side evaluations.
 TEST(PerStateRk, Dop853IsMoreAccurateWithFewerEvaluations) {
-  auto sys = MakeSystem("duffing");
-  const int n = 200;
-  Rng rng(5);
-  std::vector<double> x(2 * n), phase(n), u(n, 0.0), d(n);
-  for (int i = 0; i < n; ++i) {
-    x[2 * i] = rng.Uniform(-10, 10);
-    x[2 * i + 1] = rng.Uniform(-15, 15);
-    phase[i] = rng.Uniform(0, 2 * M_PI);
-    d[i] = 15.0 + rng.Uniform(0, 2 * M_PI / 1.4);
-  }
-  IntegratorOptions ref, dp5, dop853;
-  ref.method = "dp5";
-  ref.rtol = ref.atol = 1e-12;
+  IntegratorOptions dp5, dop853;
   dp5.method = "dp5-per-state";
   dop853.method = "dop853-per-state";
-  BatchIntegrator a(sys, dp5), b(sys, dop853), tight(sys, ref);
-  std::vector<double> xa = x, xb = x, xr = x;
-  a.Advance(xa, phase, u, d);
-  b.Advance(xb, phase, u, d);
-  tight.Advance(xr, phase, u, d);
-  for (int k = 0; k < 20; ++k) {
-    for (int i = 0; i < n; ++i) {
-      phase[i] = AdvancePhase(phase[i], 1.4, k == 0 ? d[i] : 0.25);
-      u[i] = 4.0 * std::sin(0.37 * k + i);
-    }
-    a.Advance(xa, phase, u, 0.25);
-    b.Advance(xb, phase, u, 0.25);
-    tight.Advance(xr, phase, u, 0.25);
-  }
-  double ea = 0.0, eb = 0.0;
-  for (int i = 0; i < 2 * n; ++i) {
-    ea = std::max(ea, std::abs(xa[i] - xr[i]));
-    eb = std::max(eb, std::abs(xb[i] - xr[i]));
-  }
+  long evals_dp5 = 0, evals_dop853 = 0;
+  const std::vector<double> ref = PhaseOneAndControlSteps(Reference());
+  const double ea = WorstDifference(PhaseOneAndControlSteps(dp5, &evals_dp5), ref);
+  const double eb = WorstDifference(PhaseOneAndControlSteps(dop853, &evals_dop853), ref);
   std::printf("worst error: dp5-per-state %.3g (%ld evaluations), dop853-per-state %.3g (%ld)\n",
-              ea, a.stats().rhs_evals, eb, b.stats().rhs_evals);
+              ea, evals_dp5, eb, evals_dop853);
   EXPECT_LT(eb, ea);
-  EXPECT_LT(b.stats().rhs_evals, a.stats().rhs_evals);
+  EXPECT_LT(evals_dop853, evals_dp5);
 }
 
 }  // namespace
