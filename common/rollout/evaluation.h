@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -62,5 +63,16 @@ EvalResult Evaluate(const Policy& policy, SystemPtr system,
                     std::shared_ptr<BasinClassifier> reward_basins, GroundTruthLabeler& truth,
                     const EpisodeConfig& episode, const EvalConfig& config,
                     IntegratorOptions integrator = {});
+
+// Several policies under the same episode settings in one batch of
+// policies.size() * rollouts environments, each policy from the same
+// initial states on its own block: result i is Evaluate(*policies[i], ...)'s
+// bit for bit (a state's integration and label do not depend on its batch;
+// common.Evaluation.AllEqualsOneByOne), with more states per SIMD batch.
+// REQUIRES: policies not empty.
+std::vector<EvalResult> EvaluateAll(std::span<const Policy* const> policies, SystemPtr system,
+                                    std::shared_ptr<BasinClassifier> reward_basins,
+                                    GroundTruthLabeler& truth, const EpisodeConfig& episode,
+                                    const EvalConfig& config, IntegratorOptions integrator = {});
 
 }  // namespace attractor

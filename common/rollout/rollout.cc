@@ -1,6 +1,7 @@
 #include "common/rollout/rollout.h"
 
 #include <algorithm>
+#include <stdexcept>
 
 namespace attractor {
 
@@ -14,7 +15,8 @@ RolloutWorker::RolloutWorker(SystemPtr system, std::shared_ptr<BasinClassifier> 
           ToProto(episode, reward_basins->attractors())) {
   Validate(config_.noise);
   for (int i = 0; i < config_.envs; ++i) {
-    seed_streams_.emplace_back(EpisodeSeedStream(config_.seed, i));
+    const int stream = config_.seed_streams > 0 ? i % config_.seed_streams : i;
+    seed_streams_.emplace_back(EpisodeSeedStream(config_.seed, stream));
     noise_.emplace_back(config_.noise, 0);
   }
   recorders_.assign(config_.envs, recorder_template_);
@@ -42,7 +44,8 @@ void RolloutWorker::StartEpisodes(std::span<const int> envs) {
 }
 
 std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
-    const Policy& policy, uint64_t policy_version, std::vector<Transition>* transitions) {
+    std::span<const Policy* const> policies, uint64_t policy_version,
+    std::vector<Transition>* transitions) {
   const int n = envs_.size(), od = envs_.obs_dim();
   const double bound = envs_.config().bound;
   std::vector<double>&actions = actions_, &unclipped = unclipped_, &before = before_, &pi = pi_;
@@ -61,7 +64,14 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
       before.insert(before.end(), seen.begin() + i * od, seen.begin() + (i + 1) * od);
     }
   pi.resize(active.size());
-  if (!active.empty()) policy.Act(before, od, pi);
+  // active is in env order: each block's envs are one run of it.
+  const int block = n / static_cast<int>(policies.size());
+  for (size_t k0 = 0, k1 = 0; k0 < active.size(); k0 = k1) {
+    const int p = active[k0] / block;
+    while (k1 < active.size() && active[k1] / block == p) ++k1;
+    policies[p]->Act(std::span<const double>(before).subspan(k0 * od, (k1 - k0) * od), od,
+                     std::span<double>(pi).subspan(k0, k1 - k0));
+  }
   for (size_t k = 0; k < active.size(); ++k) {
     const int i = active[k];
     unclipped[i] = bound * (pi[k] + noise_[i].Next());
@@ -96,13 +106,22 @@ std::vector<std::pair<int, pb::Trajectory>> RolloutWorker::StepActive(
 
 std::vector<pb::Trajectory> RolloutWorker::RunEpisodes(const Policy& policy,
                                                        uint64_t policy_version) {
+  const Policy* one[1] = {&policy};
+  return RunEpisodes(one, policy_version);
+}
+
+std::vector<pb::Trajectory> RolloutWorker::RunEpisodes(std::span<const Policy* const> policies,
+                                                       uint64_t policy_version) {
+  if (policies.empty() || config_.envs % static_cast<int>(policies.size()) != 0)
+    throw std::invalid_argument(
+        "RolloutWorker::RunEpisodes: envs must split evenly over the policies");
   std::vector<int> all(config_.envs);
   for (int i = 0; i < config_.envs; ++i) all[i] = i;
   StartEpisodes(all);
   std::vector<pb::Trajectory> out(config_.envs);
   int remaining = config_.envs;
   while (remaining > 0) {
-    for (auto& [i, t] : StepActive(policy, policy_version, nullptr)) {
+    for (auto& [i, t] : StepActive(policies, policy_version, nullptr)) {
       out[i] = std::move(t);
       --remaining;
     }
@@ -117,7 +136,8 @@ std::vector<pb::Trajectory> RolloutWorker::Step(const Policy& policy, uint64_t p
     if (!started_[i]) idle.push_back(i);
   if (!idle.empty()) StartEpisodes(idle);
   std::vector<pb::Trajectory> out;
-  for (auto& [i, t] : StepActive(policy, policy_version, transitions)) out.push_back(std::move(t));
+  const Policy* one[1] = {&policy};
+  for (auto& [i, t] : StepActive(one, policy_version, transitions)) out.push_back(std::move(t));
   return out;
 }
 

@@ -47,9 +47,13 @@ inline uint64_t EpisodeSeedStream(uint64_t base, int env) {
 }
 
 struct RolloutConfig {
-  int envs = 1;           // environments stepped together
-  NoiseConfig noise;      // exploration (none for evaluation)
-  uint64_t seed = 0;      // base seed of the episode seed streams
+  int envs = 1;       // environments stepped together
+  NoiseConfig noise;  // exploration (none for evaluation)
+  uint64_t seed = 0;  // base seed of the episode seed streams
+  // > 0: env i draws its episodes from stream i % seed_streams, so that
+  // blocks of seed_streams envs start from the same states (several policies
+  // evaluated together); 0: a stream per env.
+  int seed_streams = 0;
   uint32_t actor_id = 0;  // written into trajectories
 };
 
@@ -61,6 +65,12 @@ class RolloutWorker {
   // Runs one full episode in every environment (the CEM batch) from the next
   // seed of each env's stream and returns the trajectories, env order.
   std::vector<pb::Trajectory> RunEpisodes(const Policy& policy, uint64_t policy_version);
+  // The same with several policies: the envs in policies.size() equal
+  // blocks, block p acting with policies[p] (on its own envs only, so each
+  // block's trajectories are those of its policy alone on as many envs).
+  // REQUIRES: envs a multiple of policies.size() (std::invalid_argument).
+  std::vector<pb::Trajectory> RunEpisodes(std::span<const Policy* const> policies,
+                                          uint64_t policy_version);
 
   // Continuous mode (DDPG): one control step in every environment; an
   // environment whose episode ended first starts its next one. Appends each
@@ -82,7 +92,8 @@ class RolloutWorker {
   void StartEpisodes(std::span<const int> envs);
   // Chooses noisy actions for the active envs and steps them; records.
   // Returns (env, trajectory) for the episodes that ended.
-  std::vector<std::pair<int, pb::Trajectory>> StepActive(const Policy& policy,
+  // Block p of the envs (of policies.size() equal blocks) acts with policies[p].
+  std::vector<std::pair<int, pb::Trajectory>> StepActive(std::span<const Policy* const> policies,
                                                          uint64_t policy_version,
                                                          std::vector<Transition>* transitions);
 

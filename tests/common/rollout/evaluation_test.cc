@@ -38,6 +38,37 @@ class PumpPolicy final : public Policy {
   }
 };
 
+// Several policies in one batch give each one's own evaluation, bit for bit:
+// episodes of different lengths, successes verified by the ground truth.
+TEST_F(EvaluationTest, AllEqualsOneByOne) {
+  auto reward = std::make_shared<GroundTruthLabeler>(system_, *set_);
+  GroundTruthLabeler verify(system_, *set_);
+  EvalConfig c;
+  c.rollouts = 12;
+  const PumpPolicy pump;
+  const ConstantPolicy none(0.0), push(0.6);
+  const Policy* policies[] = {&pump, &none, &push};
+  const auto all = EvaluateAll(policies, system_, reward, verify, SaToLa(), c);
+  ASSERT_EQ(all.size(), 3u);
+  for (size_t p = 0; p < 3; ++p) {
+    const EvalResult one = Evaluate(*policies[p], system_, reward, verify, SaToLa(), c);
+    EXPECT_EQ(all[p].rollouts, one.rollouts) << p;
+    EXPECT_EQ(all[p].success, one.success) << p;
+    EXPECT_EQ(all[p].verified_success, one.verified_success) << p;
+    EXPECT_EQ(all[p].mean_return, one.mean_return) << p;
+    EXPECT_EQ(all[p].std_return, one.std_return) << p;
+    EXPECT_EQ(all[p].mean_control_time, one.mean_control_time) << p;
+    EXPECT_EQ(all[p].mean_impulse, one.mean_impulse) << p;
+    EXPECT_EQ(all[p].max_impulse, one.max_impulse) << p;
+    EXPECT_EQ(all[p].env_steps, one.env_steps) << p;
+    EXPECT_EQ(all[p].example.SerializeAsString(), one.example.SerializeAsString()) << p;
+  }
+  // The pump switches (and ends early), doing nothing never does.
+  EXPECT_GT(all[0].success, 0.0);
+  EXPECT_EQ(all[1].success, 0.0);
+  EXPECT_LT(all[0].env_steps, all[1].env_steps);
+}
+
 TEST_F(EvaluationTest, NoControlNeverSucceedsAndCostsNothing) {
   auto truth = std::make_shared<GroundTruthLabeler>(system_, *set_);
   GroundTruthLabeler verify(system_, *set_);
