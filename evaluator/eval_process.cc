@@ -26,6 +26,19 @@ namespace attractor {
 namespace fs = std::filesystem;
 namespace {
 
+// Policies evaluated in one batch with --every-episode, and their
+// environments in all (EvaluationOf).
+constexpr int kEvalBatchPolicies = 4;
+constexpr int kEvalBatchEnvs = 4096;
+
+// What identifies a snapshot's evaluation: its learner incarnation, episode,
+// version and the weights and episode settings themselves.
+std::string SnapshotKey(const pb::PolicySnapshot& s) {
+  return std::to_string(s.incarnation()) + ":" + std::to_string(s.global_episode()) + ":" +
+         std::to_string(s.version()) + ":" + s.episode().SerializeAsString() +
+         s.actor().SerializeAsString();
+}
+
 // Snapshots of another system, with an unknown algorithm, a network that does
 // not load or an episode this basin model cannot run (or whose constraints
 // this system refuses) are rejected (counted).
@@ -66,15 +79,13 @@ constexpr int kIncarnationShift = 40;  // of published versions (learner/dds_tra
 std::string Quoted(const fs::path& p) { return "'" + p.string() + "'"; }
 
 // eval.csv's bounds have 10 significant digits.
-bool SameBound(double a, double b) {
-  return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(a));
-}
+bool SameBound(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(a)); }
 
 // What a resumed evaluator starts from (CheckResumableEvaluations' reading).
 struct ResumeState {
-  std::vector<EvalRow> rows;             // eval.csv
-  std::optional<EvaluatorCounts> counts; // evaluator.json
-  std::optional<RunConfig> config;       // config.toml (the learner's, same host)
+  std::vector<EvalRow> rows;                // eval.csv
+  std::optional<EvaluatorCounts> counts;    // evaluator.json
+  std::optional<RunConfig> config;          // config.toml (the learner's, same host)
   std::vector<pb::PolicySnapshot> pending;  // pending-policies.pb
   int cut_pending = 0;                      // its cut last record
 };
@@ -102,12 +113,12 @@ ResumeState ReadResumeState(const EvaluatorOptions& o) {
   }
   if (const auto& c = st.counts) {
     if (!c->run_id.empty() && c->run_id != o.participant.run_id)
-      throw fail(Quoted(dir / "eval.csv") + " is of run '" + c->run_id + "' (evaluator.json), not --run-id '" +
-                 o.participant.run_id + "'");
+      throw fail(Quoted(dir / "eval.csv") + " is of run '" + c->run_id +
+                 "' (evaluator.json), not --run-id '" + o.participant.run_id + "'");
     if (c->eval_rollouts > 0 && c->eval_rollouts != o.eval.rollouts)
-      throw fail(Quoted(dir / "eval.csv") + " was evaluated with " +
-                 std::to_string(c->eval_rollouts) + " rollouts (evaluator.json), not --eval-rollouts " +
-                 std::to_string(o.eval.rollouts));
+      throw fail(
+          Quoted(dir / "eval.csv") + " was evaluated with " + std::to_string(c->eval_rollouts) +
+          " rollouts (evaluator.json), not --eval-rollouts " + std::to_string(o.eval.rollouts));
     if (st.config && !c->algo.empty() && c->algo != st.config->algo)
       throw fail(Quoted(dir / "evaluator.json") + " is of algo " + c->algo + ", config.toml of " +
                  st.config->algo);
@@ -115,7 +126,8 @@ ResumeState ReadResumeState(const EvaluatorOptions& o) {
   if (const auto& c = st.config)
     for (const EvalRow& r : st.rows) {
       const size_t stage = static_cast<size_t>(r.stage);
-      if (stage >= c->bounds.size() || !SameBound(c->bounds[stage], r.bound) || r.episode > c->episodes)
+      if (stage >= c->bounds.size() || !SameBound(c->bounds[stage], r.bound) ||
+          r.episode > c->episodes)
         throw fail(Quoted(dir / "eval.csv") + " global episode " +
                    std::to_string(r.global_episode) + " (stage " + std::to_string(r.stage) +
                    ", bound " + ShortestNumber(r.bound) + ", episode " + std::to_string(r.episode) +
@@ -167,6 +179,12 @@ class Evaluator {
   void RewindTo(const pb::PolicySnapshot& s);
   // Evaluates s: eval.csv, the curve, the stage, the EvalReport and the progress line.
   void Evaluate(const pb::PolicySnapshot& s);
+  // The evaluation of s under ep. With every_episode, the pending snapshots
+  // right after s with the same episode settings (up to kEvalBatchPolicies,
+  // kEvalBatchEnvs environments in all) are evaluated in the same batch
+  // (EvaluateAll: each result is the one-by-one result, bit for bit); their
+  // results wait in prefetched_ for their turn.
+  EvalResult EvaluationOf(const pb::PolicySnapshot& s, const EpisodeConfig& ep);
   // Publishes the EvalReport of s, evaluated as row.
   void Publish(const pb::PolicySnapshot& s, const EvalRow& row);
   // The progress line of row.
@@ -194,9 +212,10 @@ class Evaluator {
   EvaluatorResult out_;
   std::map<uint32_t, StageTrack> stages_;
   std::deque<pb::PolicySnapshot> pending_;
+  std::map<std::string, EvalResult> prefetched_;  // by SnapshotKey
   const std::string csv_path_;
   const std::string pending_path_;
-  size_t pending_records_ = 0;  // in pending-policies.pb
+  size_t pending_records_ = 0;   // in pending-policies.pb
   bool persist_pending_ = true;  // false once it could not be written
   std::ofstream csv_;
   double t0_;  // clock_ times
@@ -205,7 +224,7 @@ class Evaluator {
   long first_eval_steps_ = 0;
   std::optional<pb::PolicySnapshot> last_;  // the last evaluated snapshot
   size_t skipped_reported_ = 0;
-  int64_t prior_rejected_ = 0;  // by the evaluator before a resume
+  int64_t prior_rejected_ = 0;               // by the evaluator before a resume
   std::optional<double> last_counts_write_;  // clock_ time
 };
 
@@ -305,8 +324,8 @@ void Evaluator::Restore(ResumeState& st) {
   CompactPending(/*always=*/true);
   // (evaluator.json may be behind the policies received since its last write.)
   out_.received = std::max<int64_t>(
-      out_.received, out_.evaluated + static_cast<int64_t>(out_.skipped_versions.size() +
-                                                           pending_.size()));
+      out_.received,
+      out_.evaluated + static_cast<int64_t>(out_.skipped_versions.size() + pending_.size()));
 }
 
 EvaluatorResult Evaluator::Run(const std::atomic<bool>* stop) {
@@ -374,7 +393,8 @@ void Evaluator::CheckSameRun(const pb::PolicySnapshot& s) const {
   if (s.seed() != out_.seed) differs("seed", std::to_string(out_.seed), std::to_string(s.seed()));
   if (out_.episodes > 0 && static_cast<int>(s.episodes_per_stage()) != out_.episodes)
     differs("episodes", std::to_string(out_.episodes), std::to_string(s.episodes_per_stage()));
-  if (auto t = stages_.find(s.stage()); t != stages_.end() && !SameBound(t->second.summary.bound, s.episode().bound()))
+  if (auto t = stages_.find(s.stage());
+      t != stages_.end() && !SameBound(t->second.summary.bound, s.episode().bound()))
     differs("bound of stage " + std::to_string(s.stage()), ShortestNumber(t->second.summary.bound),
             ShortestNumber(s.episode().bound()));
 }
@@ -561,8 +581,7 @@ void Evaluator::Evaluate(const pb::PolicySnapshot& s) {
     return;  // evaluated already: never twice (Queue drops these)
   }
   // Every episode, yet some never came (the learner's history no longer had them).
-  if (o_.every_episode && last_ && !rewound &&
-      s.global_episode() > last_->global_episode() + 1) {
+  if (o_.every_episode && last_ && !rewound && s.global_episode() > last_->global_episode() + 1) {
     const uint32_t missed = s.global_episode() - last_->global_episode() - 1;
     out_.missed_episodes += missed;
     if (progress_)
@@ -570,7 +589,6 @@ void Evaluator::Evaluate(const pb::PolicySnapshot& s) {
                  << last_->global_episode()
                  << " were never received (the learner no longer had them); eval.csv has a gap\n";
   }
-  const MlpPolicy policy(MlpFromProto(s.actor()), scaler_);
   const EpisodeConfig ep = FromProto(s.episode(), attractors_, domain_);
   EvalRow row;
   row.stage = static_cast<int>(s.stage());
@@ -579,8 +597,7 @@ void Evaluator::Evaluate(const pb::PolicySnapshot& s) {
   row.global_episode = static_cast<int>(s.global_episode());
   row.env_steps = static_cast<long>(s.env_steps());
   row.policy_version = s.version();
-  row.eval = attractor::Evaluate(policy, system_, basins_.For(ep.reward), *basins_.truth, ep,
-                                 o_.eval, o_.system.integrator);
+  row.eval = EvaluationOf(s, ep);
   row.evaluated = true;
   row.wall_seconds = Since(t0_);
   // The header names the state-limited variables of the episode: written
@@ -609,6 +626,36 @@ void Evaluator::Evaluate(const pb::PolicySnapshot& s) {
     WriteCounts();
     last_counts_write_ = clock_.Now();
   }
+}
+
+EvalResult Evaluator::EvaluationOf(const pb::PolicySnapshot& s, const EpisodeConfig& ep) {
+  if (auto it = prefetched_.find(SnapshotKey(s)); it != prefetched_.end()) {
+    EvalResult r = std::move(it->second);
+    prefetched_.erase(it);
+    return r;
+  }
+  prefetched_.clear();  // out of turn (a rewind, a skip): what waits is stale
+  std::vector<const pb::PolicySnapshot*> batch = {&s};
+  const int most = std::min(kEvalBatchPolicies, std::max(1, kEvalBatchEnvs / o_.eval.rollouts));
+  if (o_.every_episode)
+    for (const pb::PolicySnapshot& q : pending_) {
+      if (static_cast<int>(batch.size()) >= most || q.final() ||
+          q.incarnation() != s.incarnation() ||
+          q.episode().SerializeAsString() != s.episode().SerializeAsString())
+        break;
+      batch.push_back(&q);
+    }
+  std::vector<MlpPolicy> policies;
+  policies.reserve(batch.size());
+  for (const pb::PolicySnapshot* b : batch)
+    policies.emplace_back(MlpFromProto(b->actor()), scaler_);
+  std::vector<const Policy*> acting;
+  for (const MlpPolicy& p : policies) acting.push_back(&p);
+  std::vector<EvalResult> results = EvaluateAll(acting, system_, basins_.For(ep.reward),
+                                                *basins_.truth, ep, o_.eval, o_.system.integrator);
+  for (size_t i = 1; i < batch.size(); ++i)
+    prefetched_[SnapshotKey(*batch[i])] = std::move(results[i]);
+  return std::move(results.front());
 }
 
 void Evaluator::Publish(const pb::PolicySnapshot& s, const EvalRow& row) {
@@ -705,7 +752,7 @@ void Validate(const EvaluatorOptions& o) {
 size_t NextToEvaluate(const std::deque<pb::PolicySnapshot>& pending, bool every_episode) {
   // Dead: a later pending snapshot of a newer incarnation resumed at or
   // before this episode (or this is an older incarnation's final).
-  std::vector<size_t> live;  // indices, in reverse
+  std::vector<size_t> live;                    // indices, in reverse
   std::map<uint32_t, uint32_t> first_episode;  // incarnation -> least episode, of those after i
   for (size_t i = pending.size(); i-- > 0;) {
     const auto& s = pending[i];
