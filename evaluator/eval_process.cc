@@ -637,11 +637,11 @@ EvalResult Evaluator::EvaluationOf(const pb::PolicySnapshot& s, const EpisodeCon
   prefetched_.clear();  // out of turn (a rewind, a skip): what waits is stale
   std::vector<const pb::PolicySnapshot*> batch = {&s};
   const int most = std::min(kEvalBatchPolicies, std::max(1, kEvalBatchEnvs / o_.eval.rollouts));
+  const std::string episode = s.episode().SerializeAsString();
   if (o_.every_episode)
     for (const pb::PolicySnapshot& q : pending_) {
       if (static_cast<int>(batch.size()) >= most || q.final() ||
-          q.incarnation() != s.incarnation() ||
-          q.episode().SerializeAsString() != s.episode().SerializeAsString())
+          q.incarnation() != s.incarnation() || q.episode().SerializeAsString() != episode)
         break;
       batch.push_back(&q);
     }

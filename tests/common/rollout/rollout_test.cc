@@ -88,6 +88,17 @@ TEST(Rollout, RecycledTrajectoriesDoNotChangeTheNextOnes) {
             *std::max_element(lengths.begin(), lengths.end()));
 }
 
+// Several policies split the envs in equal blocks, or are refused.
+TEST(Rollout, PoliciesMustSplitTheEnvsEvenly) {
+  RolloutConfig rc;
+  rc.envs = 3;
+  RolloutWorker w(MakeSystem("duffing"), CrudeBasins(), EpisodeConfig{}, rc);
+  PumpPolicy pi;
+  const Policy* two[] = {&pi, &pi};
+  EXPECT_THROW(w.RunEpisodes(two, 0), std::invalid_argument);
+  EXPECT_THROW(w.RunEpisodes(std::span<const Policy* const>{}, 0), std::invalid_argument);
+}
+
 TEST(Rollout, NoiseStaysWithinTheBoundAndChangesActions) {
   auto sys = MakeSystem("duffing");
   RolloutConfig rc;
