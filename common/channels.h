@@ -6,6 +6,7 @@
 #pragma once
 
 #include <chrono>
+#include <thread>
 #include <cstdint>
 #include <map>
 #include <optional>
@@ -19,6 +20,8 @@ class Clock {
  public:
   virtual ~Clock() = default;
   virtual double Now() const = 0;
+  // Blocks the calling thread for about `seconds` (a fake clock advances).
+  virtual void SleepFor(double seconds) const = 0;
 };
 
 // std::chrono::steady_clock.
@@ -27,6 +30,9 @@ class SteadyClock final : public Clock {
   double Now() const override {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
         .count();
+  }
+  void SleepFor(double seconds) const override {
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
   }
 };
 

@@ -51,6 +51,30 @@ class ChannelSource final : public ExperienceSource {
     if (progress_ && at.incarnation > 0)
       *progress_ << "[dds] incarnation " << at.incarnation << ": published versions start at "
                  << Wire(0) << "\n";
+    WaitForActors();
+  }
+
+  // options_.min_actors actors matched (polled every 50 ms), or throws after
+  // idle_timeout seconds; returns at once when stopped.
+  void WaitForActors() {
+    const int want = options_.min_actors;
+    const double since = clock_.Now();
+    CountWriters();
+    if (actors_now_ >= want) return;
+    if (progress_) *progress_ << "[dds] waiting for " << want << " actors (--min-actors)\n";
+    for (; actors_now_ < want && !Stopped(); CountWriters()) {
+      if (Since(since) > options_.idle_timeout) {
+        std::ostringstream msg;
+        msg << "only " << actors_now_ << " of " << want << " actors (--min-actors) joined in "
+            << options_.idle_timeout << " s; are attractor-actor processes running with the same "
+            << "--dds-domain and --run-id?; " << reader_.Status();
+        throw std::runtime_error(msg.str());
+      }
+      clock_.SleepFor(0.05);
+    }
+    if (progress_)
+      *progress_ << "[dds] " << actors_now_ << " actors joined after " << Since(since) << " s\n";
+    last_arrival_ = clock_.Now();
   }
 
   void BeginStage(int stage, const EpisodeConfig& ep, Learners l) override {
@@ -522,6 +546,7 @@ void Validate(const DdsRunOptions& o) {
   if (o.publish_every < 1) throw InputError("publish-every must be >= 1 update");
   if (o.max_trajectories_per_version < 0)
     throw InputError("max trajectories per version must be >= 0");
+  if (o.min_actors < 0) throw InputError("min-actors must be >= 0");
 }
 
 DdsTrainResult TrainOverChannels(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,

@@ -62,6 +62,9 @@ struct DdsRunOptions {
   int publish_every = 50;                // ddpg: updates between publications, > 0
   int max_staleness = 4;                 // ddpg: publications behind before a drop; < 0: never
   int max_trajectories_per_version = 1;  // ddpg: per producing actor, at least; 0 = no limit
+  // > 0: the first publication waits until this many actors' Trajectory
+  // writers have matched (at most idle_timeout seconds, then an error).
+  int min_actors = 0;
   // Not empty: dds.json written there while the run goes ("running": true),
   // at most once per stats_interval seconds, after an episode.
   std::string stats_path;

@@ -150,6 +150,10 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                  "distributed ddpg: trajectories an actor publishes per policy version before "
                  "it waits for a newer one (0: no limit)")
       ->capture_default_str();
+  app.add_option("--min-actors", dds.min_actors,
+                 "distributed: publish the first policy only once this many actors have joined "
+                 "(fails after --idle-timeout; 0: at once)")
+      ->capture_default_str();
   app.add_flag("--resume", resume,
                "distributed: continue the run in --run-dir from its checkpoint.pb (same "
                "configuration required)");

@@ -22,7 +22,6 @@
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/common/Locator.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -59,10 +58,9 @@ fdds::DomainParticipantQos LoopbackQos(const ParticipantOptions& o) {
   qos.transport().use_builtin_transports = false;
   qos.transport().user_transports.clear();
 
-  auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
-  shm->segment_size(o.shm_segment_bytes);
-  qos.transport().user_transports.push_back(shm);
-
+  // No shared-memory transport: Fast DDS 2.9 does not always recover a
+  // shared-memory port whose owner was SIGKILLed, and a process restarted on
+  // that port (a resumed learner) then never receives (DESIGN.md §4).
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = {"127.0.0.1"};
   udp->maxInitialPeersRange = o.max_local_participants;
@@ -84,7 +82,8 @@ fdds::DomainParticipantQos LoopbackQos(const ParticipantOptions& o) {
   builtin.initialPeersList.push_back(Loopback());
   builtin.avoid_builtin_multicast = true;
   qos.wire_protocol().default_multicast_locator_list.clear();
-  qos.wire_protocol().default_unicast_locator_list.clear();  // one per transport
+  qos.wire_protocol().default_unicast_locator_list.clear();
+  qos.wire_protocol().default_unicast_locator_list.push_back(Loopback());  // user data
   return qos;
 }
 
@@ -342,7 +341,7 @@ std::string DescribeDiscovery(const ParticipantOptions& o) {
   }
   if (!o.profile_file.empty())
     return "Fast DDS profile '" + o.profile_name + "' of " + o.profile_file;
-  return "loopback-only (UDPv4 127.0.0.1 and shared memory, simple discovery)";
+  return "loopback-only (UDPv4 127.0.0.1, simple discovery)";
 }
 
 // Discovery callbacks (DDS thread): record the peer's name and locators,
@@ -553,8 +552,6 @@ void CheckParticipantOptions(const ParticipantOptions& options) {
       throw InputError(
           "DDS: ROS_DISCOVERY_SERVER is set; the loopback default refuses it, pass a profile "
           "(--dds-profile) for discovery-server runs");
-    if (options.shm_segment_bytes < (64u << 10))
-      throw InputError("DDS: shared-memory segment under 64 KiB");
   }
   CheckSecurityFiles(options);
 }

@@ -4,8 +4,8 @@
 # A third-party Trajectory reader that never takes a sample and acknowledges
 # at most one (tests/clients/stuck_reader.cc, through the shipped profile)
 # joins the run first; once it has matched the actor's Trajectory writer it is
-# also SIGSTOPped (a frozen process). A CEM run (F = 4, 12 episodes of 30
-# trajectories, one actor) must then go as usual. Asserted:
+# also SIGSTOPped (a frozen process), and only then the learner starts. A CEM
+# run (F = 4, 12 episodes of 30 trajectories, one actor) must then go as usual. Asserted:
 # - the stuck reader matched the actor's writer;
 # - the actor's writes never failed (0 publish failures): none blocked on the
 #   stuck or the frozen reader (Trajectory writers are KEEP_LAST,
@@ -35,24 +35,25 @@ common=(--run-id "$run_id" --dds-domain "$domain" --basin-model "$model" --idle-
   >"$tmp/evaluator.out" 2>"$tmp/evaluator.log" &
 evaluator_pid=$!
 pids+=("$evaluator_pid")
+# The actor first (it waits for a policy, its Trajectory writer exists): the
+# learner starts only once the stuck reader holds that writer and is frozen,
+# so the whole run (a fraction of a second) goes beside it.
 start=$SECONDS
-"$learner" "${common[@]}" --algo cem --bounds 4 --episodes "$episodes" --seed 1 --run-dir "$tmp/run" \
-  >"$tmp/learner.out" 2>"$tmp/learner.log" &
-learner_pid=$!
-pids+=("$learner_pid")
 "$actor" "${common[@]}" --actor-id 0 --envs 15 --seed 1 2>"$tmp/actor0.log" &
 actor_pid=$!
 pids+=("$actor_pid")
-
-# Frozen as well, once it holds the actor's writer.
 until grep -q '^matched writers=1$' "$tmp/stuck.out"; do
   kill -0 "$stuck_pid" 2>/dev/null || fail "the stuck reader ended before matching the actor"
-  kill -0 "$learner_pid" 2>/dev/null || fail "the learner ended before the stuck reader matched the actor"
+  kill -0 "$actor_pid" 2>/dev/null || fail "the actor ended before the stuck reader matched it"
   ((SECONDS < deadline)) || fail "the stuck reader matched no Trajectory writer in 100 s"
   sleep 0.1
 done
 kill -STOP "$stuck_pid"
 echo "stuck reader matched the actor's Trajectory writer after $((SECONDS - start)) s; SIGSTOPped"
+"$learner" "${common[@]}" --algo cem --bounds 4 --episodes "$episodes" --seed 1 --run-dir "$tmp/run" \
+  >"$tmp/learner.out" 2>"$tmp/learner.log" &
+learner_pid=$!
+pids+=("$learner_pid")
 
 wait_exit learner "$learner_pid"
 wait_exit actor "$actor_pid"

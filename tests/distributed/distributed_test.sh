@@ -3,8 +3,8 @@
 # loopback-only participants; no profile):
 #   distributed_test.sh LEARNER ACTOR EVALUATOR MODEL CASE [ROGUE]
 # CASE:
-#   cem          CEM, F = 4, 30 episodes, 2 actors x 15 envs
-#   ddpg         DDPG, F = 4, 100 episodes, 2 actors
+#   cem          CEM, F = 4, 30 episodes, 2 actors x 15 envs (--min-actors 2)
+#   ddpg         DDPG, F = 4, 100 episodes, 2 actors (--min-actors 2)
 #   late_actor   CEM, F = 4, 2, 1; actor 1 starts after episode 10: it gets the
 #                current version (v > 0, from the durable history, not the next
 #                publication) and contributes trajectories; the time from
@@ -140,8 +140,9 @@ check_actor_done() {  # ID
 
 case "$case" in
   cem)
+    # --min-actors 2: both actors contribute however fast the run goes.
     start_evaluator
-    start_learner cem 30
+    start_learner cem 30 4 --min-actors 2
     start_actor 0 15
     start_actor 1 15
     check_run
@@ -151,7 +152,7 @@ case "$case" in
     ;;
   ddpg)
     start_evaluator
-    start_learner ddpg 100
+    start_learner ddpg 100 4 --min-actors 2
     start_actor 0 1
     start_actor 1 1
     check_run

@@ -16,14 +16,21 @@
 
 namespace attractor::testing {
 
-// Time moves only when told (or when a fake inbox is waited on).
+// Time moves only when told (or when a fake inbox is waited on, or SleepFor).
 class FakeClock final : public Clock {
  public:
   double Now() const override { return now_; }
+  void SleepFor(double seconds) const override {
+    ++sleeps;
+    now_ += seconds;
+    if (on_sleep) on_sleep();
+  }
   void Advance(double seconds) { now_ += seconds; }
+  mutable int sleeps = 0;
+  std::function<void()> on_sleep;  // a scripted peer may act while the code under test sleeps
 
  private:
-  double now_ = 1000.0;
+  mutable double now_ = 1000.0;
 };
 
 // A queue the test fills. Waiting on an empty inbox first calls on_empty (a

@@ -232,6 +232,45 @@ TEST_F(LearnerLoop, CemBatchIsTheCurrentVersionOnly) {
   EXPECT_EQ(policies_.sent.front().max_trajectories_per_version(), 4u);
 }
 
+// --min-actors 2: nothing is published while one actor has joined; once the
+// second one's writer matches, the run goes as usual.
+TEST_F(LearnerLoop, MinActorsWaitsForTheActors) {
+  config_.algo = "ddpg";
+  config_.episodes = 2;
+  options_.min_actors = 2;
+  trajectories_.peers_by_name = {{"attractor-actor-0", 1}, {"someone-else", 1}};
+  int published_while_waiting = 0;
+  clock_.on_sleep = [&] {
+    published_while_waiting += static_cast<int>(policies_.sent.size());
+    if (clock_.sleeps == 5) trajectories_.peers_by_name["attractor-actor-1"] = 1;
+  };
+  const DdsTrainResult r = Run();
+  EXPECT_EQ(clock_.sleeps, 5);
+  EXPECT_EQ(published_while_waiting, 0);
+  EXPECT_EQ(r.stats.used, 2);
+  EXPECT_EQ(r.stats.max_actors, 2);
+}
+
+// Too few actors for idle_timeout (fake time): the learner fails, naming how
+// many joined, having published nothing.
+TEST_F(LearnerLoop, MinActorsTimesOut) {
+  config_.algo = "cem";
+  config_.episodes = 1;
+  options_.min_actors = 3;
+  options_.idle_timeout = 2.0;
+  trajectories_.peers_by_name = {{"attractor-actor-0", 1}, {"attractor-actor-1", 1}};
+  try {
+    Run();
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("only 2 of 3 actors (--min-actors) joined in 2 s"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_GE(clock_.sleeps, 40);  // 2 s in steps of 50 ms
+  EXPECT_TRUE(policies_.sent.empty());
+}
+
 // No trajectory for idle_timeout (fake time): the learner fails, naming it.
 TEST_F(LearnerLoop, NoActorsTimesOut) {
   config_.algo = "ddpg";

@@ -191,6 +191,16 @@ case $case_name in
     expect_error "another configuration" "${dds[@]}" --resume --seed 2
     expect_error "checkpoint" "${dds[@]}" --resume
     cmp -s "$tmp/run/config.toml" "$tmp/config.before" || fail "config.toml was overwritten" ;;
+  min_actors)
+    # --min-actors: a negative count refused by name; with no actor the
+    # learner fails after --idle-timeout naming how many joined.
+    dds=(--run-id "cli-$$" --dds-domain $(($$ % 200 + 10)) --basin-model "$model" --bounds 4)
+    expect_error "min-actors must be >= 0" "${dds[@]}" --run-dir "$tmp/neg" --min-actors -1
+    run "${dds[@]}" --run-dir "$tmp/run" --min-actors 2 --idle-timeout 0.5
+    [[ $status -eq 1 ]] || fail "no actors: exit status $status, expected 1"
+    grep -q "only 0 of 2 actors (--min-actors) joined in 0.5 s" "$tmp/err" ||
+      fail "no 'only 0 of 2 actors' message: $(cat "$tmp/err")"
+    grep -q "waiting for 2 actors" "$tmp/err" || fail "no 'waiting for 2 actors' line" ;;
   evaluator_bad_input)
     bin=$evaluator
     ev=(run --run-id "cli-$$" --dds-domain $(($$ % 200 + 10)) --basin-model "$model")

@@ -5,7 +5,7 @@
 # veths, 10.77.0.0/24), every DDS process a discovery-server client over UDPv4.
 #   multihost_test.sh REPO LEARNER ACTOR EVALUATOR MODEL CASE
 # Cases:
-#   ddpg_smoke         DDPG, F = 4, 40 episodes. Bad discovery flags exit 2
+#   ddpg_smoke         DDPG, F = 4, 40 episodes, --min-actors 2. Bad discovery flags exit 2
 #                      with one line; the run finishes (learner and evaluator
 #                      exit 0, eval.csv has rows); both actors contributed; the
 #                      samples crossed the veths (namespaces share /dev/shm, so
@@ -129,7 +129,8 @@ case_ddpg_smoke() {
   for h in actor1 actor2; do before[$h]=$(rx_tx "$h"); done
 
   start_hosts
-  start_run 20 --algo ddpg --bounds 4 --episodes 40 --seed 1
+  # --min-actors 2: the 40 episodes (~1 s) wait for both actors' discovery.
+  start_run 20 --algo ddpg --bounds 4 --episodes 40 --seed 1 --min-actors 2
   wait_run
   check_contributed 0 1  # actor1 runs actor id 0, actor2 id 1
   for h in actor1 actor2; do
