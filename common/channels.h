@@ -6,11 +6,11 @@
 #pragma once
 
 #include <chrono>
-#include <thread>
 #include <cstdint>
 #include <map>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace attractor {

@@ -22,6 +22,7 @@
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/common/Locator.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -58,9 +59,10 @@ fdds::DomainParticipantQos LoopbackQos(const ParticipantOptions& o) {
   qos.transport().use_builtin_transports = false;
   qos.transport().user_transports.clear();
 
-  // No shared-memory transport: Fast DDS 2.9 does not always recover a
-  // shared-memory port whose owner was SIGKILLed, and a process restarted on
-  // that port (a resumed learner) then never receives (DESIGN.md §4).
+  auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
+  shm->segment_size(o.shm_segment_bytes);
+  qos.transport().user_transports.push_back(shm);
+
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = {"127.0.0.1"};
   udp->maxInitialPeersRange = o.max_local_participants;
@@ -82,9 +84,18 @@ fdds::DomainParticipantQos LoopbackQos(const ParticipantOptions& o) {
   builtin.initialPeersList.push_back(Loopback());
   builtin.avoid_builtin_multicast = true;
   qos.wire_protocol().default_multicast_locator_list.clear();
-  qos.wire_protocol().default_unicast_locator_list.clear();
-  qos.wire_protocol().default_unicast_locator_list.push_back(Loopback());  // user data
+  qos.wire_protocol().default_unicast_locator_list.clear();  // one per transport
   return qos;
+}
+
+// Whether Fast DDS 2.9's shared-memory port of the default participant `id`
+// of `domain` exists: /dev/shm/fastrtps_port<N>, N its user-data port
+// 7400 + 250 domain + 11 + 2 id. A live participant holds it; a SIGKILLed one
+// leaves it behind (a clean exit removes it).
+bool ShmPortExists(std::uint32_t domain, std::uint32_t id) {
+  std::error_code ec;
+  return std::filesystem::exists(
+      "/dev/shm/fastrtps_port" + std::to_string(7400 + 250 * domain + 11 + 2 * id), ec);
 }
 
 rtps::Locator_t Udp4(const std::string& address, std::uint32_t port) {
@@ -341,7 +352,7 @@ std::string DescribeDiscovery(const ParticipantOptions& o) {
   }
   if (!o.profile_file.empty())
     return "Fast DDS profile '" + o.profile_name + "' of " + o.profile_file;
-  return "loopback-only (UDPv4 127.0.0.1, simple discovery)";
+  return "loopback-only (UDPv4 127.0.0.1 and shared memory, simple discovery)";
 }
 
 // Discovery callbacks (DDS thread): record the peer's name and locators,
@@ -552,9 +563,17 @@ void CheckParticipantOptions(const ParticipantOptions& options) {
       throw InputError(
           "DDS: ROS_DISCOVERY_SERVER is set; the loopback default refuses it, pass a profile "
           "(--dds-profile) for discovery-server runs");
+    if (options.shm_segment_bytes < (64u << 10))
+      throw InputError("DDS: shared-memory segment under 64 KiB");
   }
   CheckSecurityFiles(options);
 }
+
+namespace {
+bool LoopbackDefault(const ParticipantOptions& o) {
+  return o.peers.empty() && o.discovery_servers.empty() && o.profile_file.empty();
+}
+}  // namespace
 
 std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) {
   CheckParticipantOptions(options);
@@ -565,7 +584,7 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
   } else if (!options.discovery_servers.empty()) {
     servers = ParseDiscoveryServers(options.discovery_servers);
     qos = ClientQos(options, servers);
-  } else if (options.profile_file.empty()) {
+  } else if (LoopbackDefault(options)) {
     qos = LoopbackQos(options);
   } else {
     qos = ProfileQos(options);
@@ -579,8 +598,24 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
   p->discovery_ = DescribeDiscovery(options);
   p->heartbeat_seconds_ = options.heartbeat_seconds;
   p->servers_ = std::move(servers);
-  p->participant_ = fdds::DomainParticipantFactory::get_instance()->create_participant(
-      options.domain_id, qos, p->listener_.get(), fdds::StatusMask::none());
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  if (LoopbackDefault(options)) {
+    // The lowest participant id whose shared-memory port does not exist: not
+    // the port of a participant SIGKILLed here before (a resumed learner would
+    // otherwise get its id back, and Fast DDS 2.9 does not always recover
+    // that port: the peers' samples never reach the new process; DESIGN.md
+    // §4). An id a concurrent start took first fails; the next one is tried.
+    for (std::uint32_t id = 0; id < options.max_local_participants && !p->participant_; ++id) {
+      if (ShmPortExists(options.domain_id, id)) continue;
+      qos.wire_protocol().participant_id = static_cast<int32_t>(id);
+      p->participant_ = factory->create_participant(options.domain_id, qos, p->listener_.get(),
+                                                    fdds::StatusMask::none());
+    }
+    qos.wire_protocol().participant_id = -1;  // none left: Fast DDS chooses
+  }
+  if (p->participant_ == nullptr)
+    p->participant_ = factory->create_participant(options.domain_id, qos, p->listener_.get(),
+                                                  fdds::StatusMask::none());
   if (p->participant_ == nullptr)
     throw std::runtime_error("DDS: cannot create participant on domain " +
                              std::to_string(options.domain_id));
