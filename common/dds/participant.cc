@@ -1,10 +1,13 @@
 #include "common/dds/participant.h"
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <ifaddrs.h>
 #include <netdb.h>
 #include <netinet/in.h>
+#include <sys/file.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -88,15 +91,47 @@ fdds::DomainParticipantQos LoopbackQos(const ParticipantOptions& o) {
   return qos;
 }
 
-// Whether Fast DDS 2.9's shared-memory port of the default participant `id`
-// of `domain` exists: /dev/shm/fastrtps_port<N>, N its user-data port
-// 7400 + 250 domain + 11 + 2 id. A live participant holds it; a SIGKILLed one
-// leaves it behind (a clean exit removes it).
-bool ShmPortExists(std::uint32_t domain, std::uint32_t id) {
-  std::error_code ec;
-  return std::filesystem::exists(
-      "/dev/shm/fastrtps_port" + std::to_string(7400 + 250 * domain + 11 + 2 * id), ec);
+// The default participant ids of `domain` to try, in order: first those whose
+// Fast DDS 2.9 shared-memory port (/dev/shm/fastrtps_port<N>, N its user-data
+// port 7400 + 250 domain + 11 + 2 id) does not exist, lowest first; then the
+// others, the oldest port first. A live participant holds its port; a
+// SIGKILLed one leaves it behind (a clean exit removes it).
+std::vector<std::int32_t> ParticipantIdsToTry(std::uint32_t domain, std::uint32_t ids) {
+  std::vector<std::int32_t> fresh;
+  std::vector<std::pair<std::filesystem::file_time_type, std::int32_t>> left;
+  for (std::uint32_t id = 0; id < ids; ++id) {
+    const std::filesystem::path port =
+        "/dev/shm/fastrtps_port" + std::to_string(7400 + 250 * domain + 11 + 2 * id);
+    std::error_code ec;
+    const auto written = std::filesystem::last_write_time(port, ec);
+    if (ec)
+      fresh.push_back(static_cast<std::int32_t>(id));
+    else
+      left.emplace_back(written, static_cast<std::int32_t>(id));
+  }
+  std::sort(left.begin(), left.end());
+  for (const auto& [written, id] : left) fresh.push_back(id);
+  return fresh;
 }
+
+// Held while a default participant chooses its id and is created, so that
+// the processes of this host starting at once do not try the same id.
+class HostIdLock {
+ public:
+  HostIdLock() : fd_(open("/dev/shm/attractor-participant-ids.lock", O_RDWR | O_CREAT, 0666)) {
+    if (fd_ >= 0 && flock(fd_, LOCK_EX) != 0) Release();
+  }
+  ~HostIdLock() { Release(); }
+  HostIdLock(const HostIdLock&) = delete;
+  HostIdLock& operator=(const HostIdLock&) = delete;
+
+ private:
+  void Release() {
+    if (fd_ >= 0) close(fd_);  // closing drops the lock
+    fd_ = -1;
+  }
+  int fd_;
+};
 
 rtps::Locator_t Udp4(const std::string& address, std::uint32_t port) {
   rtps::Locator_t loc;
@@ -600,16 +635,18 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
   p->servers_ = std::move(servers);
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   if (LoopbackDefault(options)) {
-    // The lowest participant id whose shared-memory port does not exist: not
-    // the port of a participant SIGKILLed here before (a resumed learner would
-    // otherwise get its id back, and Fast DDS 2.9 does not always recover
-    // that port: the peers' samples never reach the new process; DESIGN.md
-    // §4). An id a concurrent start took first fails; the next one is tried.
-    for (std::uint32_t id = 0; id < options.max_local_participants && !p->participant_; ++id) {
-      if (ShmPortExists(options.domain_id, id)) continue;
-      qos.wire_protocol().participant_id = static_cast<int32_t>(id);
+    // Not the id of a participant SIGKILLed here before, if there is another:
+    // a resumed learner would otherwise get its id back, and Fast DDS 2.9
+    // does not always recover that shared-memory port (the peers' samples
+    // never reach the new process; DESIGN.md §4). An id taken fails; the
+    // next one is tried.
+    const HostIdLock lock;
+    for (const std::int32_t id :
+         ParticipantIdsToTry(options.domain_id, options.max_local_participants)) {
+      qos.wire_protocol().participant_id = id;
       p->participant_ = factory->create_participant(options.domain_id, qos, p->listener_.get(),
                                                     fdds::StatusMask::none());
+      if (p->participant_) break;
     }
     qos.wire_protocol().participant_id = -1;  // none left: Fast DDS chooses
   }
