@@ -13,6 +13,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <optional>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
@@ -91,26 +94,51 @@ fdds::DomainParticipantQos LoopbackQos(const ParticipantOptions& o) {
   return qos;
 }
 
-// The default participant ids of `domain` to try, in order: first those whose
-// Fast DDS 2.9 shared-memory port (/dev/shm/fastrtps_port<N>, N its user-data
-// port 7400 + 250 domain + 11 + 2 id) does not exist, lowest first; then the
-// others, the oldest port first. A live participant holds its port; a
-// SIGKILLed one leaves it behind (a clean exit removes it).
+// The files under /dev/shm that some process of this host has mapped (those
+// whose /proc/PID/maps this process may read).
+std::set<std::string> MappedShmFiles() {
+  std::set<std::string> mapped;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc", ec)) {
+    const std::string pid = entry.path().filename().string();
+    if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream maps(entry.path() / "maps");
+    for (std::string line; std::getline(maps, line);)
+      if (const auto at = line.find("/dev/shm/"); at != std::string::npos)
+        mapped.insert(line.substr(at, line.find(' ', at) - at));
+  }
+  return mapped;
+}
+
+// The default participant ids of `domain` to try, in order. Fast DDS 2.9
+// names a participant's shared-memory port /dev/shm/fastrtps_port<N>, N its
+// user-data port 7400 + 250 domain + 11 + 2 id. A live participant holds it
+// and its peers map it; a clean exit removes it; a SIGKILLed participant
+// leaves it, mapped by its peers while they live. First the ids without the
+// file, then those whose file nobody maps (left by processes all gone), each
+// lowest first; last the others, the oldest file first.
 std::vector<std::int32_t> ParticipantIdsToTry(std::uint32_t domain, std::uint32_t ids) {
-  std::vector<std::int32_t> fresh;
-  std::vector<std::pair<std::filesystem::file_time_type, std::int32_t>> left;
+  std::vector<std::int32_t> fresh, orphaned;
+  std::vector<std::pair<std::filesystem::file_time_type, std::int32_t>> mapped;
+  std::optional<std::set<std::string>> in_use;
   for (std::uint32_t id = 0; id < ids; ++id) {
-    const std::filesystem::path port =
+    const std::string port =
         "/dev/shm/fastrtps_port" + std::to_string(7400 + 250 * domain + 11 + 2 * id);
     std::error_code ec;
     const auto written = std::filesystem::last_write_time(port, ec);
-    if (ec)
+    if (ec) {
       fresh.push_back(static_cast<std::int32_t>(id));
+      continue;
+    }
+    if (!in_use) in_use = MappedShmFiles();
+    if (in_use->count(port) == 0)
+      orphaned.push_back(static_cast<std::int32_t>(id));
     else
-      left.emplace_back(written, static_cast<std::int32_t>(id));
+      mapped.emplace_back(written, static_cast<std::int32_t>(id));
   }
-  std::sort(left.begin(), left.end());
-  for (const auto& [written, id] : left) fresh.push_back(id);
+  std::sort(mapped.begin(), mapped.end());
+  fresh.insert(fresh.end(), orphaned.begin(), orphaned.end());
+  for (const auto& [written, id] : mapped) fresh.push_back(id);
   return fresh;
 }
 
@@ -638,8 +666,8 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
     // Not the id of a participant SIGKILLed here before, if there is another:
     // a resumed learner would otherwise get its id back, and Fast DDS 2.9
     // does not always recover that shared-memory port (the peers' samples
-    // never reach the new process; DESIGN.md §4). An id taken fails; the
-    // next one is tried.
+    // never reach the new process; DESIGN.md §4). On an id taken anyway
+    // Fast DDS moves on to the next ports; a failed creation tries the next id.
     const HostIdLock lock;
     for (const std::int32_t id :
          ParticipantIdsToTry(options.domain_id, options.max_local_participants)) {
