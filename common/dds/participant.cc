@@ -1,21 +1,15 @@
 #include "common/dds/participant.h"
 
 #include <arpa/inet.h>
-#include <fcntl.h>
 #include <ifaddrs.h>
 #include <netdb.h>
 #include <netinet/in.h>
-#include <sys/file.h>
 #include <sys/socket.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <optional>
-#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
@@ -28,7 +22,6 @@
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/common/Locator.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -65,10 +58,9 @@ fdds::DomainParticipantQos LoopbackQos(const ParticipantOptions& o) {
   qos.transport().use_builtin_transports = false;
   qos.transport().user_transports.clear();
 
-  auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
-  shm->segment_size(o.shm_segment_bytes);
-  qos.transport().user_transports.push_back(shm);
-
+  // No shared-memory transport: Fast DDS 2.9 does not always recover a
+  // shared-memory port whose owner was SIGKILLed, and its peers or a process
+  // restarted on that port then stall or never receive (DESIGN.md §4).
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = {"127.0.0.1"};
   udp->maxInitialPeersRange = o.max_local_participants;
@@ -90,76 +82,10 @@ fdds::DomainParticipantQos LoopbackQos(const ParticipantOptions& o) {
   builtin.initialPeersList.push_back(Loopback());
   builtin.avoid_builtin_multicast = true;
   qos.wire_protocol().default_multicast_locator_list.clear();
-  qos.wire_protocol().default_unicast_locator_list.clear();  // one per transport
+  qos.wire_protocol().default_unicast_locator_list.clear();
+  qos.wire_protocol().default_unicast_locator_list.push_back(Loopback());  // user data
   return qos;
 }
-
-// The files under /dev/shm that some process of this host has mapped (those
-// whose /proc/PID/maps this process may read).
-std::set<std::string> MappedShmFiles() {
-  std::set<std::string> mapped;
-  std::error_code ec;
-  for (const auto& entry : std::filesystem::directory_iterator("/proc", ec)) {
-    const std::string pid = entry.path().filename().string();
-    if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::ifstream maps(entry.path() / "maps");
-    for (std::string line; std::getline(maps, line);)
-      if (const auto at = line.find("/dev/shm/"); at != std::string::npos)
-        mapped.insert(line.substr(at, line.find(' ', at) - at));
-  }
-  return mapped;
-}
-
-// The default participant ids of `domain` to try, in order. Fast DDS 2.9
-// names a participant's shared-memory port /dev/shm/fastrtps_port<N>, N its
-// user-data port 7400 + 250 domain + 11 + 2 id. A live participant holds it
-// and its peers map it; a clean exit removes it; a SIGKILLed participant
-// leaves it, mapped by its peers while they live. First the ids without the
-// file, then those whose file nobody maps (left by processes all gone), each
-// lowest first; last the others, the oldest file first.
-std::vector<std::int32_t> ParticipantIdsToTry(std::uint32_t domain, std::uint32_t ids) {
-  std::vector<std::int32_t> fresh, orphaned;
-  std::vector<std::pair<std::filesystem::file_time_type, std::int32_t>> mapped;
-  std::optional<std::set<std::string>> in_use;
-  for (std::uint32_t id = 0; id < ids; ++id) {
-    const std::string port =
-        "/dev/shm/fastrtps_port" + std::to_string(7400 + 250 * domain + 11 + 2 * id);
-    std::error_code ec;
-    const auto written = std::filesystem::last_write_time(port, ec);
-    if (ec) {
-      fresh.push_back(static_cast<std::int32_t>(id));
-      continue;
-    }
-    if (!in_use) in_use = MappedShmFiles();
-    if (in_use->count(port) == 0)
-      orphaned.push_back(static_cast<std::int32_t>(id));
-    else
-      mapped.emplace_back(written, static_cast<std::int32_t>(id));
-  }
-  std::sort(mapped.begin(), mapped.end());
-  fresh.insert(fresh.end(), orphaned.begin(), orphaned.end());
-  for (const auto& [written, id] : mapped) fresh.push_back(id);
-  return fresh;
-}
-
-// Held while a default participant chooses its id and is created, so that
-// the processes of this host starting at once do not try the same id.
-class HostIdLock {
- public:
-  HostIdLock() : fd_(open("/dev/shm/attractor-participant-ids.lock", O_RDWR | O_CREAT, 0666)) {
-    if (fd_ >= 0 && flock(fd_, LOCK_EX) != 0) Release();
-  }
-  ~HostIdLock() { Release(); }
-  HostIdLock(const HostIdLock&) = delete;
-  HostIdLock& operator=(const HostIdLock&) = delete;
-
- private:
-  void Release() {
-    if (fd_ >= 0) close(fd_);  // closing drops the lock
-    fd_ = -1;
-  }
-  int fd_;
-};
 
 rtps::Locator_t Udp4(const std::string& address, std::uint32_t port) {
   rtps::Locator_t loc;
@@ -415,7 +341,7 @@ std::string DescribeDiscovery(const ParticipantOptions& o) {
   }
   if (!o.profile_file.empty())
     return "Fast DDS profile '" + o.profile_name + "' of " + o.profile_file;
-  return "loopback-only (UDPv4 127.0.0.1 and shared memory, simple discovery)";
+  return "loopback-only (UDPv4 127.0.0.1, simple discovery)";
 }
 
 // Discovery callbacks (DDS thread): record the peer's name and locators,
@@ -626,17 +552,9 @@ void CheckParticipantOptions(const ParticipantOptions& options) {
       throw InputError(
           "DDS: ROS_DISCOVERY_SERVER is set; the loopback default refuses it, pass a profile "
           "(--dds-profile) for discovery-server runs");
-    if (options.shm_segment_bytes < (64u << 10))
-      throw InputError("DDS: shared-memory segment under 64 KiB");
   }
   CheckSecurityFiles(options);
 }
-
-namespace {
-bool LoopbackDefault(const ParticipantOptions& o) {
-  return o.peers.empty() && o.discovery_servers.empty() && o.profile_file.empty();
-}
-}  // namespace
 
 std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) {
   CheckParticipantOptions(options);
@@ -647,7 +565,7 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
   } else if (!options.discovery_servers.empty()) {
     servers = ParseDiscoveryServers(options.discovery_servers);
     qos = ClientQos(options, servers);
-  } else if (LoopbackDefault(options)) {
+  } else if (options.profile_file.empty()) {
     qos = LoopbackQos(options);
   } else {
     qos = ProfileQos(options);
@@ -661,26 +579,8 @@ std::shared_ptr<Participant> MakeParticipant(const ParticipantOptions& options) 
   p->discovery_ = DescribeDiscovery(options);
   p->heartbeat_seconds_ = options.heartbeat_seconds;
   p->servers_ = std::move(servers);
-  auto* factory = fdds::DomainParticipantFactory::get_instance();
-  if (LoopbackDefault(options)) {
-    // Not the id of a participant SIGKILLed here before, if there is another:
-    // a resumed learner would otherwise get its id back, and Fast DDS 2.9
-    // does not always recover that shared-memory port (the peers' samples
-    // never reach the new process; DESIGN.md §4). On an id taken anyway
-    // Fast DDS moves on to the next ports; a failed creation tries the next id.
-    const HostIdLock lock;
-    for (const std::int32_t id :
-         ParticipantIdsToTry(options.domain_id, options.max_local_participants)) {
-      qos.wire_protocol().participant_id = id;
-      p->participant_ = factory->create_participant(options.domain_id, qos, p->listener_.get(),
-                                                    fdds::StatusMask::none());
-      if (p->participant_) break;
-    }
-    qos.wire_protocol().participant_id = -1;  // none left: Fast DDS chooses
-  }
-  if (p->participant_ == nullptr)
-    p->participant_ = factory->create_participant(options.domain_id, qos, p->listener_.get(),
-                                                  fdds::StatusMask::none());
+  p->participant_ = fdds::DomainParticipantFactory::get_instance()->create_participant(
+      options.domain_id, qos, p->listener_.get(), fdds::StatusMask::none());
   if (p->participant_ == nullptr)
     throw std::runtime_error("DDS: cannot create participant on domain " +
                              std::to_string(options.domain_id));

@@ -1,10 +1,9 @@
 // DDS participants: the one place the project creates Fast DDS participants.
 //
 // Default (no profile file): loopback only, built into the binary (DESIGN.md §4):
-// builtin transports off; a shared-memory transport plus a UDPv4 transport
-// whitelisted to 127.0.0.1; metatraffic unicast and initial peers at
-// 127.0.0.1; no multicast locator at all; the lowest participant id whose
-// shared-memory port is not left over from a killed process. The QoS is set explicitly, so
+// builtin transports off; one UDPv4 transport whitelisted to 127.0.0.1 (no
+// shared memory); metatraffic unicast, user data and initial peers at
+// 127.0.0.1; no multicast locator at all. The QoS is set explicitly, so
 // FASTRTPS_DEFAULT_PROFILES_FILE / FASTDDS_DEFAULT_PROFILES_FILE cannot change
 // it; ROS_DISCOVERY_SERVER (which would turn a default participant into a
 // discovery-server client) is refused. With a profile file the named
@@ -71,7 +70,6 @@ struct ParticipantOptions {
   std::string profile_file;     // empty: the built-in loopback QoS
   std::string profile_name = kDefaultProfileName;  // participant profile in profile_file
   std::string name = "attractor";                  // participant name seen by peers
-  std::uint32_t shm_segment_bytes = 4u << 20;      // shared-memory segment per participant
   // Participants per host the initial peer 127.0.0.1 reaches (ports of
   // participant ids 0..max_local_participants-1).
   std::uint32_t max_local_participants = 32;
@@ -147,8 +145,8 @@ std::vector<DiscoveryServer> ParseDiscoveryServers(const std::string& list);
 std::vector<std::string> ParsePeers(const std::string& list);
 
 // One line describing how a participant with these options discovers peers,
-// for messages such as an idle timeout: "loopback-only (UDPv4 127.0.0.1 and
-// shared memory, simple discovery)", "Fast DDS profile 'P' of FILE", or
+// for messages such as an idle timeout: "loopback-only (UDPv4 127.0.0.1,
+// simple discovery)", "Fast DDS profile 'P' of FILE", or
 // "client of discovery server 10.77.0.1:11811 (id 0) over UDPv4 on 10.77.0.2",
 // "simple discovery with peers 10.77.0.3, 10.77.0.4 over UDPv4 on 10.77.0.2".
 // Does not validate (an unparsable server list is described as given).

@@ -4,9 +4,11 @@
   (DESIGN.md "Talking to a run from your own program").
 
   Loopback only, like the project's own participants (common/dds/participant.cc):
-  builtin transports off; shared memory plus UDPv4 whitelisted to 127.0.0.1;
-  metatraffic unicast and initial peers at 127.0.0.1 (participant ids 0..31);
-  no multicast locator at all. Nothing leaves the host.
+  builtin transports off; one UDPv4 transport whitelisted to 127.0.0.1 (no
+  shared memory: Fast DDS 2.9 does not always recover a shared-memory port
+  whose process was killed); metatraffic unicast, user data and initial peers
+  at 127.0.0.1 (participant ids 0..31); no multicast locator at all. Nothing
+  leaves the host.
 
   The partition is the run id. Fast DDS 2.9 does not expand environment
   variables in XML: replace every ATTRACTOR_RUN_ID below by the run id
@@ -36,11 +38,6 @@
   <profiles>
     <transport_descriptors>
       <transport_descriptor>
-        <transport_id>attractor_client_shm</transport_id>
-        <type>SHM</type>
-        <segment_size>4194304</segment_size>
-      </transport_descriptor>
-      <transport_descriptor>
         <transport_id>attractor_client_udp_loopback</transport_id>
         <type>UDPv4</type>
         <interfaceWhiteList>
@@ -54,8 +51,10 @@
       <rtps>
         <name>third-party-client</name>
         <useBuiltinTransports>false</useBuiltinTransports>
+        <defaultUnicastLocatorList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </defaultUnicastLocatorList>
         <userTransports>
-          <transport_id>attractor_client_shm</transport_id>
           <transport_id>attractor_client_udp_loopback</transport_id>
         </userTransports>
         <builtin>

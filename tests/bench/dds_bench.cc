@@ -17,7 +17,7 @@
 // --latency-samples times by the bench's participant until a second
 // participant of this process pops it (validated, parsed), p50 and p99, and
 // how long the two took to match. Fast DDS's intra-process delivery is off
-// (unless --intraprocess), so the snapshot goes through the shared-memory
+// (unless --intraprocess), so the snapshot goes through the UDP loopback
 // transport as it does to actor processes (BM_PolicyBroadcastLatency keeps
 // intra-process delivery, which a secured participant does not use).
 // Participants are the default loopback-only ones (common/dds/participant.h);
@@ -739,7 +739,7 @@ int main(int argc, char** argv) {
       ->type_name("DIR");
   app.add_flag("--intraprocess", o.intraprocess,
                "keep Fast DDS's intra-process delivery for the latency phase (default: off, "
-               "through the shared-memory transport as to actor processes)");
+               "through the UDP loopback transport as to actor processes)");
   app.add_flag("--json", o.json, "print one JSON object instead of the tables");
   if (const int status = cli::Parse(app, argc, argv, kProgram); status >= 0) return status;
   std::signal(SIGINT, OnSignal);

@@ -667,51 +667,24 @@ std::string Describe(const std::vector<PeerLocator>& locs) {
   return s;
 }
 
-// (e) A default participant announces only SHM or UDPv4 127.0.0.1 locators,
-// and no multicast locator.
-TEST(Participant, DefaultAnnouncesLoopbackAndShmOnly) {
+// (e) A default participant announces only UDPv4 127.0.0.1 locators (no
+// shared memory, no multicast), for discovery and for user data.
+TEST(Participant, DefaultAnnouncesLoopbackUdpOnly) {
   auto a = MakeParticipant(Options("observer"));
   auto b = MakeParticipant(Options("observed"));
   const auto locs = DiscoveredLocators(*a, "observed");
   ASSERT_FALSE(locs.empty());
-  // Observed with Fast DDS 2.9: discovery over UDPv4 127.0.0.1, user data
-  // announced on SHM only (UDPv4 gets no default data locator when the
-  // whitelist leaves only loopback and SHM is present).
-  bool meta_udp = false, data_shm = false;
+  bool meta_udp = false, data_udp = false;
   for (const auto& l : locs) {
     EXPECT_FALSE(l.multicast) << Describe(locs);
-    EXPECT_TRUE(l.kind == PeerLocator::Kind::kShm || l.kind == PeerLocator::Kind::kUdpV4)
-        << Describe(locs);
-    if (l.kind == PeerLocator::Kind::kUdpV4) {
-      EXPECT_EQ(l.address, "127.0.0.1") << Describe(locs);
-    }
-    meta_udp |= l.metatraffic && l.kind == PeerLocator::Kind::kUdpV4;
-    data_shm |= !l.metatraffic && l.kind == PeerLocator::Kind::kShm;
+    EXPECT_EQ(l.kind, PeerLocator::Kind::kUdpV4) << Describe(locs);
+    EXPECT_EQ(l.address, "127.0.0.1") << Describe(locs);
+    meta_udp |= l.metatraffic;
+    data_udp |= !l.metatraffic;
   }
   EXPECT_TRUE(meta_udp) << Describe(locs);
-  EXPECT_TRUE(data_shm) << Describe(locs);
+  EXPECT_TRUE(data_udp) << Describe(locs);
   std::printf("locators announced by a default participant:\n%s", Describe(locs).c_str());
-}
-
-// A shared-memory port left by a SIGKILLed participant (here: a file of its
-// name) is not taken again: the participants made next get other ids, so
-// other ports (DESIGN.md §4).
-TEST(Participant, LeftOverSharedMemoryPortIsNotReused) {
-  const std::uint32_t d = TestDomain();
-  const std::string left = "/dev/shm/fastrtps_port" + std::to_string(7400 + 250 * d + 11);
-  if (std::filesystem::exists(left)) GTEST_SKIP() << left << " exists already";
-  std::ofstream(left) << "";
-  auto a = MakeParticipant(Options("observer"));
-  auto b = MakeParticipant(Options("observed"));
-  const auto locs = DiscoveredLocators(*a, "observed");
-  std::filesystem::remove(left);
-  ASSERT_FALSE(locs.empty());
-  for (const auto& l : locs) {
-    EXPECT_NE(l.port, 7400 + 250 * d + 10) << Describe(locs);  // id 0's discovery port
-    EXPECT_NE(l.port, 7400 + 250 * d + 11) << Describe(locs);  // id 0's data port
-  }
-  std::printf("with id 0's port left over, the second participant announced:\n%s",
-              Describe(locs).c_str());
 }
 
 std::string WriteFile(const std::string& name, const std::string& text) {
