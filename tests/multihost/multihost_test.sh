@@ -12,9 +12,10 @@
 #                      shared memory would bypass them): each actor interface
 #                      receives > 100 KB (the policies) and sends > 20 KB (its
 #                      trajectories).
-# The fault drills run DDPG (F = 4 then 2, 500 episodes each; F = 4 only, 3000
-# episodes, for the long drills) with the fault at the learner's F = 4
-# episode 20 (30 for learner_killed). Each checks that the run finishes
+# The fault drills run DDPG (F = 4 then 2, 500 episodes each, for
+# learner_killed; F = 4 only, 6000 episodes, for the others: a fast learner
+# does 3000 in ~11 s, less than a late actor's join can take) with the
+# fault at the learner's F = 4 episode 20 (30 for learner_killed). Each checks that the run finishes
 # (learner and evaluator exit 0), that the best verified success at F = 4 after
 # the fault is >= 0.9 (eval.csv), and prints what the fault cost: seconds, the
 # learner's longest pause, trajectories stale or rejected (dds.json).
@@ -73,7 +74,7 @@ secured=0
 units=0
 [[ $case_name == secured_peers || $case_name == secured_units ]] && secured=1
 [[ $case_name == secured_units ]] && units=1
-budget=160  # generous: the long drills run 3000 episodes, slower on a loaded machine
+budget=160  # generous: the long drills run 6000 episodes, slower on a loaded machine
 # shellcheck source=tests/multihost/topology.sh
 source "$(dirname "${BASH_SOURCE[0]}")/topology.sh"
 topology_up
@@ -148,7 +149,11 @@ case_ddpg_smoke() {
 }
 
 case_actor_host_killed() {
-  drill_run 4,2 500
+  # 6000 episodes: the run must outlast the 2 s pause, the restarted actor's
+  # discovery (~2 s) and its first trajectories; 500 + 500 episodes at
+  # F = 4, 2 took 4 s once the policy learned fast, and the restarted actor
+  # joined after the end (CI of 2026-12-25).
+  drill_run 4 6000
   local victims t_kill kill_ep t_first first n
   t_kill=$(now)
   kill_ep=$(learner_episode)
@@ -160,6 +165,7 @@ case_actor_host_killed() {
   wait_for 30 grep -qs "first policy" "$tmp/actor1-restarted.log" ||
     fail "the restarted actor in actor1 got no policy"
   t_first=$(now)
+  still_running
   first=$(grep -m1 "first policy" "$tmp/actor1-restarted.log")
   wait_run
   check_after "$kill_ep"
@@ -201,7 +207,7 @@ case_link_cut() {
 }
 
 case_server_killed() {
-  drill_run 4 3000
+  drill_run 4 6000
   local kill_ep t_kill t_restart t_join pause
   kill_ep=$(learner_episode)
   t_kill=$(now)
@@ -233,7 +239,7 @@ case_server_killed() {
 }
 
 case_two_servers() {
-  drill_run 4 3000
+  drill_run 4 6000
   local kill_ep t_kill t_new t_join pause base
   # The learner's normal gaps: its longest pause in 3 s before the fault.
   sleep 3
