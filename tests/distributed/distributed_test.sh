@@ -162,7 +162,8 @@ case "$case" in
     ;;
   late_actor)
     start_evaluator
-    start_learner cem 150 4,2,1  # long enough (~10 s) for the late actor to join mid-run
+    # 450 episodes (3 s on 2026-12-25): the late actor joins at episode 10.
+    start_learner cem 150 4,2,1
     start_actor 0 15
     wait_for_episode 10 || fail "the learner did not reach episode 10"
     start_actor 1 15
@@ -265,8 +266,10 @@ case "$case" in
     check_actor_done 1
     ;;
   rogue)
+    # 1200 episodes (~11 s): the run outlasts the rogue's discovery and its
+    # 1 s of sending (450 took 4 s on 2026-12-25).
     start_evaluator
-    start_learner ddpg 150 4,2,1
+    start_learner ddpg 400 4,2,1
     start_actor 0 1
     start_actor 1 1
     wait_for_episode 5 || fail "the learner did not reach episode 5"
