@@ -20,11 +20,13 @@
 # (its "done:" line) and that an actor started ("waiting for a policy").
 #   multihost_bench.sh REPO LEARNER ACTOR EVALUATOR MODEL [--actors 2,4,8]
 #                      [--algos ddpg,cem] [--ddpg-episodes 1000] [--cem-episodes 100] [--out DIR]
+#                      [--learner-flag FLAG]...   (repeatable: passed to every learner)
 # Needs root and iproute2 (exit 77 otherwise). Bounded: 60 s per run, 600 s in all.
 set -euo pipefail
 repo=$1 learner=$2 actor=$3 evaluator=$4 model=$5
 shift 5
 counts=2,4,8 algos=ddpg,cem ddpg_episodes=1000 cem_episodes=100 out=.
+extra_learner_flags=()
 while (($#)); do
   case $1 in
     --actors) counts=$2; shift 2 ;;
@@ -32,6 +34,7 @@ while (($#)); do
     --ddpg-episodes) ddpg_episodes=$2; shift 2 ;;
     --cem-episodes) cem_episodes=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
+    --learner-flag) extra_learner_flags+=("$2"); shift 2 ;;
     *) echo "multihost_bench.sh: unknown argument '$1'" >&2; exit 2 ;;
   esac
 done
@@ -75,7 +78,8 @@ for algo in "${algo_list[@]}"; do
     episodes=$ddpg_episodes
     [[ $algo == cem ]] && episodes=$cem_episodes
     learner_flags=()
-    start_learner "bench-learner-$run" --algo "$algo" --bounds 4 --episodes "$episodes" --seed 1
+    start_learner "bench-learner-$run" --algo "$algo" --bounds 4 --episodes "$episodes" --seed 1 \
+      ${extra_learner_flags[@]+"${extra_learner_flags[@]}"}
     declare -A ticks=()
     limit=$((SECONDS + 60))
     while kill -0 "$learner_pid" 2>/dev/null; do
