@@ -343,15 +343,12 @@ class ChannelSource final : public ExperienceSource {
   // The next valid trajectory; nullopt when stopped. Throws after
   // idle_timeout seconds without any. With go_on (ddpg), a learner that finds
   // nothing queued publishes its version again: rate-limited actors waiting
-  // for a newer version take that as "go on". With idle_work (ddpg's update
-  // ahead), nothing queued runs it instead of waiting, until it returns false.
-  std::optional<pb::Trajectory> Next(const Learners* go_on = nullptr,
-                                     const std::function<bool()>& idle_work = {}) {
+  // for a newer version take that as "go on".
+  std::optional<pb::Trajectory> Next(const Learners* go_on = nullptr) {
     bool asked = false;
     while (!Stopped()) {
       CheckOtherLearners();
       CountWriters();
-      if (idle_work && reader_.Queued() == 0 && idle_work()) continue;
       if (auto t = reader_.WaitPop(asked || !go_on ? 0.1 : 0.005)) {
         last_arrival_ = clock_.Now();
         ++stats_.trajectories;
@@ -417,19 +414,8 @@ class ChannelSource final : public ExperienceSource {
 
   long DdpgEpisode(Learners l) {
     DdpgLearner& ddpg = *l.ddpg;
-    // Nothing queued: an update now, paid back by the next steps' credit
-    // (credit_ >= -max_updates_ahead), so the learner does not idle through
-    // the publication round trip.
-    const auto update_ahead = [&] {
-      if (credit_ - 1.0 < -options_.max_updates_ahead || !ddpg.Step()) return false;
-      credit_ -= 1.0;
-      ++stats_.updates;
-      ++stats_.updates_ahead;
-      if (ddpg.version() >= published_.back() + options_.publish_every) Publish(l, false);
-      return true;
-    };
     for (;;) {
-      auto t = Next(&l, options_.max_updates_ahead > 0 ? update_ahead : std::function<bool()>());
+      auto t = Next(&l);
       if (!t) return -1;
       const auto version = Internal(t->policy_version());
       const bool same_stage = SameStage(*t);
@@ -561,7 +547,6 @@ void Validate(const DdsRunOptions& o) {
   if (o.max_trajectories_per_version < 0)
     throw InputError("max trajectories per version must be >= 0");
   if (o.min_actors < 0) throw InputError("min-actors must be >= 0");
-  if (o.max_updates_ahead < 0) throw InputError("max-updates-ahead must be >= 0");
 }
 
 DdsTrainResult TrainOverChannels(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,

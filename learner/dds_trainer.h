@@ -23,10 +23,7 @@
 // DDPG (Ape-X-DPG style): one ingested trajectory = one episode. Its
 // transitions enter the replay buffer and the rate limiter applies
 // updates_per_step updates per ingested environment step (credit carried
-// over); the actor is published every publish_every updates. While nothing
-// is queued the learner updates ahead of the steps that owe the updates (at
-// most max_updates_ahead; the next trajectories pay them back) instead of
-// idling through the publication round trip. Actors publish
+// over); the actor is published every publish_every updates. Actors publish
 // at most max_trajectories_per_version trajectories per version before waiting
 // for a newer one, and only some actors publish under a snapshot: the
 // budget, trajectories per publication, grows by one when nothing is queued
@@ -65,11 +62,6 @@ struct DdsRunOptions {
   int publish_every = 50;                // ddpg: updates between publications, > 0
   int max_staleness = 4;                 // ddpg: publications behind before a drop; < 0: never
   int max_trajectories_per_version = 1;  // ddpg: per producing actor, at least; 0 = no limit
-  // ddpg: while no trajectory is queued the learner updates ahead of the
-  // environment steps that owe the updates, at most this many (>= 0; 0:
-  // never), and the next trajectories' steps pay them back: the ratio
-  // updates_per_step holds to within this many updates.
-  int max_updates_ahead = 50;
   // > 0: the first publication waits until this many actors' Trajectory
   // writers have matched (at most idle_timeout seconds, then an error).
   int min_actors = 0;

@@ -150,10 +150,6 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                  "distributed ddpg: trajectories an actor publishes per policy version before "
                  "it waits for a newer one (0: no limit)")
       ->capture_default_str();
-  app.add_option("--max-updates-ahead", dds.max_updates_ahead,
-                 "distributed ddpg: updates the learner may make while no trajectory is queued, "
-                 "ahead of the environment steps that owe them (0: never)")
-      ->capture_default_str();
   app.add_option("--min-actors", dds.min_actors,
                  "distributed: publish the first policy only once this many actors have joined "
                  "(fails after --idle-timeout; 0: at once)")

@@ -809,7 +809,6 @@ std::string DdsJson(const DdsRunStats& s) {
                    {"foreign_writers", s.foreign_writers},
                    {"lost", s.lost},
                    {"go_on", s.go_on},
-                   {"updates_ahead", s.updates_ahead},
                    {"used_per_actor", per_actor},
                    {"used_other_actors", s.used_other_actors},
                    {"queued", s.queued}};
@@ -873,7 +872,6 @@ DdsRunStats ReadDdsJson(const std::string& path) {
     s.max_foreign_writers = f.Get<int>("max_foreign_writers");
   if (f.json.contains("lost")) s.lost = f.Get<int64_t>("lost");
   if (f.json.contains("queued")) s.queued = f.Get<int64_t>("queued");
-  if (f.json.contains("updates_ahead")) s.updates_ahead = f.Get<int64_t>("updates_ahead");
   s.foreign_writers = OptionalCounts(f, "foreign_writers");
   s.go_on = f.Get<int64_t>("go_on");
   s.used_other_actors = f.Get<int64_t>("used_other_actors");

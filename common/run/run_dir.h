@@ -364,9 +364,6 @@ struct DdsRunStats {
   std::vector<Writer> writers;
   static constexpr std::size_t kMaxTrackedWriters = 1024;
   int64_t go_on = 0;  // ddpg: same version published again (actors go on)
-  // ddpg: updates made while no trajectory was queued, ahead of the
-  // environment steps that owe them (at most max_updates_ahead at a time).
-  int64_t updates_ahead = 0;
   // Used trajectories per actor id (the id an actor puts in its trajectories;
   // at most kMaxTrackedActors ids, later ones are counted under "other").
   std::map<uint32_t, int64_t> used_per_actor;

@@ -7,7 +7,7 @@
 # seed 1, one evaluation rollout per episode. Prints per pair the training
 # wall time (the learner's table header), env steps and steps/s of each, and
 # the ratio; then the median ratio. Extra arguments go to the distributed
-# learner (e.g. --max-updates-ahead 0).
+# learner.
 #   ddpg_dds_vs_in_process.sh BIN_DIR MODEL PAIRS [LEARNER FLAGS...]
 # Bounded: 120 s per run.
 set -euo pipefail
@@ -40,12 +40,11 @@ for ((k = 1; k <= pairs; k++)); do
   wait "${pids[@]:1}" || true
   d_t=$(awk 'NR == 1 { print $(NF - 1) }' "$tmp/d.out")
   d_s=$(jq .used_env_steps "$tmp/d/dds.json")
-  ahead=$(jq '.updates_ahead // 0' "$tmp/d/dds.json")
   r=$(awk -v a="$ip_s" -v b="$ip_t" -v c="$d_s" -v d="$d_t" 'BEGIN { printf "%.2f", (c / d) / (a / b) }')
   ratios+=("$r")
-  awk -v k="$k" -v a="$ip_s" -v b="$ip_t" -v c="$d_s" -v d="$d_t" -v u="$ahead" -v r="$r" 'BEGIN {
-    printf "pair %d: in-process %d steps in %s s, %.0f/s | 2 actors over DDS %d steps in %s s, %.0f/s (updates ahead %d) | ratio %s\n",
-      k, a, b, a / b, c, d, c / d, u, r }'
+  awk -v k="$k" -v a="$ip_s" -v b="$ip_t" -v c="$d_s" -v d="$d_t" -v r="$r" 'BEGIN {
+    printf "pair %d: in-process %d steps in %s s, %.0f/s | 2 actors over DDS %d steps in %s s, %.0f/s | ratio %s\n",
+      k, a, b, a / b, c, d, c / d, r }'
 done
 printf '%s\n' "${ratios[@]}" | sort -n | awk '{ v[NR] = $1 } END {
   m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2

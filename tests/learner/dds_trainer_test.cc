@@ -93,12 +93,10 @@ class LearnerLoop : public ::testing::Test {
 };
 
 // updates_per_step updates per used environment step, once the replay buffer
-// holds min_replay (64) transitions: with 1, every step from the 64th on
-// (no updates ahead: each at its step).
+// holds min_replay (64) transitions: with 1, every step from the 64th on.
 TEST_F(LearnerLoop, DdpgAppliesOneUpdatePerUsedStepAfterWarmUp) {
   config_.algo = "ddpg";
   config_.episodes = 3;
-  options_.max_updates_ahead = 0;
   const DdsTrainResult r = Run();
   EXPECT_EQ(r.stats.used, 3);
   EXPECT_EQ(r.stats.used_env_steps, 3 * 80);
@@ -117,35 +115,10 @@ TEST_F(LearnerLoop, DdpgHalfAnUpdatePerStep) {
   config_.algo = "ddpg";
   config_.episodes = 3;
   config_.updates_per_step = 0.5;
-  options_.max_updates_ahead = 0;
   const DdsTrainResult r = Run();
   EXPECT_EQ(r.stats.used_env_steps, 240);
   // Calls at steps 2, 4, ..., 240; those from step 64 on update.
   EXPECT_EQ(r.stats.updates, 120 - 31);
-  EXPECT_EQ(r.stats.updates_ahead, 0);
-}
-
-// Nothing queued (the scripted actor answers only once the learner waits):
-// the learner updates ahead, at most max_updates_ahead, and the next
-// trajectories' steps pay the updates back, so the count is the rate
-// limiter's to within max_updates_ahead.
-TEST_F(LearnerLoop, DdpgUpdatesAheadWhileNothingIsQueued) {
-  config_.algo = "ddpg";
-  config_.episodes = 3;
-  options_.max_updates_ahead = 20;
-  const DdsTrainResult one = Run();
-  EXPECT_GT(one.stats.updates_ahead, 0);
-  EXPECT_LE(one.stats.updates_ahead, 2 * 20);  // before episodes 2 and 3, after the warm-up
-  // Each 80-step trajectory pays back the 20 ahead of it in full.
-  EXPECT_EQ(one.stats.updates, one.stats.used_env_steps - 63);
-
-  // More ahead than a trajectory pays back (40 updates owed per trajectory):
-  // the run ends with updates still ahead, at most max_updates_ahead.
-  config_.updates_per_step = 0.5;
-  options_.max_updates_ahead = 50;
-  const DdsTrainResult half = Run();
-  EXPECT_GT(half.stats.updates, 120 - 31);
-  EXPECT_LE(half.stats.updates, 120 - 31 + 50);
 }
 
 // A trajectory more than max_staleness publications behind, one of an earlier

@@ -196,7 +196,6 @@ case $case_name in
     # learner fails after --idle-timeout naming how many joined.
     dds=(--run-id "cli-$$" --dds-domain $(($$ % 200 + 10)) --basin-model "$model" --bounds 4)
     expect_error "min-actors must be >= 0" "${dds[@]}" --run-dir "$tmp/neg" --min-actors -1
-    expect_error "max-updates-ahead must be >= 0" "${dds[@]}" --run-dir "$tmp/neg" --max-updates-ahead -1
     run "${dds[@]}" --run-dir "$tmp/run" --min-actors 2 --idle-timeout 0.5
     [[ $status -eq 1 ]] || fail "no actors: exit status $status, expected 1"
     grep -q "only 0 of 2 actors (--min-actors) joined in 0.5 s" "$tmp/err" ||

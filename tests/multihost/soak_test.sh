@@ -34,7 +34,9 @@
 set -euo pipefail
 repo=$1 learner=$2 actor=$3 evaluator=$4 model=$5 algo=${6:-ddpg}
 case $algo in
-  ddpg) episodes=${SOAK_EPISODES:-150} ;;
+  # 750: the faults need the run to last (~50 s); 150 a stage ended in 8 s
+  # once the learner learned fast, before the evaluator's kill at 65%.
+  ddpg) episodes=${SOAK_EPISODES:-750} ;;
   cem) episodes=${SOAK_EPISODES:-40} ;;
   *) echo "FAIL: ALGO is ddpg or cem, not '$algo'"; exit 1 ;;
 esac

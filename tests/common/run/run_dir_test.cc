@@ -107,10 +107,8 @@ TEST(RunDir, DdsEvaluatorAndSummaryJsonReadBack) {
   s.max_foreign_writers = 1;
   s.foreign_writers = {{"third-party-client", 5}, {"silent-monitor", 0}};
   s.lost = 3;
-  s.updates_ahead = 6;
   WriteFileAtomically(RunFile(dir, "dds.json"), DdsJson(s));
   const DdsRunStats d = ReadDdsJson(RunFile(dir, "dds.json"));
-  EXPECT_EQ(d.updates_ahead, 6);
   EXPECT_EQ(d.max_actors, 2);
   EXPECT_EQ(d.max_foreign_writers, 1);
   EXPECT_EQ(d.foreign_writers, s.foreign_writers);
