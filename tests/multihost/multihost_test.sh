@@ -14,8 +14,9 @@
 #                      trajectories).
 # The fault drills run DDPG (F = 4 then 2, 500 episodes each, for
 # learner_killed; F = 4 only, 6000 episodes, for the others: a fast learner
-# does 3000 in ~11 s, less than a late actor's join can take) with the
-# fault at the learner's F = 4 episode 20 (30 for learner_killed). Each checks that the run finishes
+# does 3000 in ~11 s, too short for the fault, a late actor's join and its
+# first trajectories) with the fault at the learner's F = 4 episode 20 (30
+# for learner_killed). Each checks that the run finishes
 # (learner and evaluator exit 0), that the best verified success at F = 4 after
 # the fault is >= 0.9 (eval.csv), and prints what the fault cost: seconds, the
 # learner's longest pause, trajectories stale or rejected (dds.json).
