@@ -244,6 +244,7 @@ void RunRobustness(const RobustnessCommand& command, std::ostream& out, std::ost
   ep.constraints = run.constraints;
   ep.t1 = run.t1;
   ep.t2 = run.t2;
+  ep.success_reward = run.success_reward;
   ep.reward = run.reward;
   std::shared_ptr<BasinClassifier> reward = basins.For(run.reward);
 

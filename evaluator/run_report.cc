@@ -43,6 +43,7 @@ struct RunIdentity {
   std::string algo, from, to, reward;
   Constraints constraints;
   double t1 = EpisodeConfig{}.t1, t2 = EpisodeConfig{}.t2;  // episode lengths
+  double success_reward = EpisodeConfig{}.success_reward;
 };
 
 // The command's identity of the run, else (no algo given) config.toml's; the
@@ -55,6 +56,7 @@ RunIdentity IdentityOf(const ReportCommand& command, const fs::path& dir) {
   id.constraints = run.constraints;
   id.t1 = run.t1;
   id.t2 = run.t2;
+  id.success_reward = run.success_reward;
   if (id.algo.empty()) {
     id.algo = run.algo;
     id.from = run.from;
@@ -161,6 +163,7 @@ EpisodeConfig SwitchEpisode(const AttractorSet& set, const RunIdentity& id,
   ep.constraints = id.constraints;
   ep.t1 = id.t1;
   ep.t2 = id.t2;
+  ep.success_reward = id.success_reward;
   return ep;
 }
 

@@ -178,6 +178,10 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
       ->capture_default_str();
   app.add_option("--t2", config.episode.t2, "episode Phase 2 (control) time limit (finite > 0)")
       ->capture_default_str();
+  app.add_option("--success-reward", config.episode.success_reward,
+                 "reward for reaching the target basin (finite > 0; the paper's 100); scale it "
+                 "with the impulse a switch needs")
+      ->capture_default_str();
   app.add_option("--seed", config.seed, "random seed (networks, episodes, noise)")
       ->check(cli::kNonNegative)
       ->capture_default_str();
@@ -276,6 +280,8 @@ void Resolve(LearnerCommand& c, const attractor::DynamicalSystem& system,
   c.config.bounds = ParseBounds(c.bounds);
   if (!(std::isfinite(c.config.episode.t2) && c.config.episode.t2 > 0))
     throw InputError("--t2 must be a finite number > 0");
+  if (!(std::isfinite(c.config.episode.success_reward) && c.config.episode.success_reward > 0))
+    throw InputError("--success-reward must be a finite number > 0");
   if (!(std::isfinite(c.config.episode.t1) && c.config.episode.t1 >= 0))
     throw InputError("--t1 must be a finite number >= 0");
   c.config.integrator = system_config.integrator;

@@ -381,6 +381,7 @@ RunConfig RunConfigOf(const TrainerConfig& c, const std::string& system_name) {
   r.ddpg_preact_penalty = c.ddpg.ddpg.preact_penalty;
   r.t1 = c.episode.t1;
   r.t2 = c.episode.t2;
+  r.success_reward = c.episode.success_reward;
   r.init_policy = c.init_policy;
   r.init_critic = c.init_critic;
   const CemOptions paper;

@@ -164,7 +164,8 @@ std::string ConfigTomlText(const RunConfig& c) {
     cfg << "\nddpg_preact_penalty = " << v.str();
   }
   for (const auto& [key, value, paper] :
-       {std::tuple{"t1", c.t1, EpisodeConfig{}.t1}, std::tuple{"t2", c.t2, EpisodeConfig{}.t2}})
+       {std::tuple{"t1", c.t1, EpisodeConfig{}.t1}, std::tuple{"t2", c.t2, EpisodeConfig{}.t2},
+        std::tuple{"success_reward", c.success_reward, EpisodeConfig{}.success_reward}})
     if (value != paper) {
       std::ostringstream v;
       v << std::setprecision(12) << value;
@@ -248,15 +249,16 @@ RunConfig ReadRunConfig(const std::string& path) {
     c.bounds.push_back(*v);
   }
   if (c.bounds.empty()) throw bad("bounds", "is empty");
-  auto duration = [&](const char* key, double* out, bool zero_ok) {
+  auto finite_number = [&](const char* key, double* out, bool zero_ok) {
     if (!run[key]) return;
     const auto v = run[key].value<double>();
     if (!v || !std::isfinite(*v) || *v < 0 || (*v == 0 && !zero_ok))
       throw bad(key, zero_ok ? "is not a finite number >= 0" : "is not a finite number > 0");
     *out = *v;
   };
-  duration("t1", &c.t1, true);
-  duration("t2", &c.t2, false);
+  finite_number("t1", &c.t1, true);
+  finite_number("t2", &c.t2, false);
+  finite_number("success_reward", &c.success_reward, false);
   if (run["eval_rollouts"]) c.eval_rollouts = static_cast<int>(integer("eval_rollouts"));
   if (auto name = file["system"]["name"].value<std::string>()) c.system_name = *name;
   c.constraints = ReadConstraints(file, path);

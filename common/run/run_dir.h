@@ -62,6 +62,9 @@ struct RunConfig {
   // Episode lengths, written only when not the defaults (common/episode.h).
   double t1 = EpisodeConfig{}.t1;
   double t2 = EpisodeConfig{}.t2;
+  // The reward for reaching the target basin, written only when not the
+  // default (common/episode.h).
+  double success_reward = EpisodeConfig{}.success_reward;
   // Warm-start files (attractor-learner --init-policy, --init-critic), as
   // given; written only when set.
   std::string init_policy, init_critic;

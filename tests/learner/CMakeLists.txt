@@ -31,7 +31,7 @@ set(learner_cli_cases
   bound_hex bound_tiny bound_huge seed_too_large seed_negative unknown_algo
   unknown_attractor episodes_zero size_limits unknown_noise unknown_cem_target cem_ablation_flags model_other_parameters
   model_corrupted run_dir_taken check_run_dir unwritable_outputs preact_negative preact_config episode_length json_summary report resume_in_process
-  dds_run_dir min_actors evaluator_bad_input constraint_flags randomize_flags record_trajectories init_policy help)
+  dds_run_dir min_actors success_reward evaluator_bad_input constraint_flags randomize_flags record_trajectories init_policy help)
 foreach(case IN LISTS learner_cli_cases)
   add_test(NAME learner.cli.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/learner_cli_test.sh

@@ -148,6 +148,28 @@ case $case_name in
     expect_ok --in-process --basin-model "$model" --episodes 1 --eval-rollouts 2 \
       --run-dir "$tmp/run2" --bounds 4 --t2 20 --t1 15
     ! grep -Eq '^t[12] =' "$tmp/run2/config.toml" || fail "the defaults' config.toml names t1/t2" ;;
+  success_reward)
+    # --success-reward: validated; in config.toml only when not the paper's
+    # 100; it is what a rollout that reaches the target earns: eval.csv's
+    # mean return = success * R - mean impulse (no constraints), for R = 100
+    # and R = 1000 (LA -> SA at F = 4: some evaluation rollouts succeed).
+    expect_error "success-reward" "${quick[@]}" --bounds 4 --success-reward 0
+    expect_error "success-reward" "${quick[@]}" --bounds 4 --success-reward nan
+    expect_error "success-reward" "${quick[@]}" --bounds 4 --success-reward -5
+    for r in 100 1000; do
+      expect_ok --in-process --basin-model "$model" --episodes 1 --eval-rollouts 20 --algo ddpg \
+        --from LA --to SA --bounds 4 --success-reward $r --run-dir "$tmp/r$r"
+      csv_awk "$tmp/r$r/eval.csv" success mean_return mean_impulse -- -v r=$r '
+        NR == 2 { d = $success * r - $mean_impulse - $mean_return; if (d < 0) d = -d
+          printf "R = %d: success %s, mean return %s, mean impulse %s\n", r, $success, $mean_return, $mean_impulse
+          exit !($success > 0 && d < 1e-6 * r) }' || fail "R = $r: mean return is not success * R - impulse"
+    done
+    grep -qx 'success_reward = 1000' "$tmp/r1000/config.toml" || fail "no success_reward in config.toml"
+    ! grep -q 'success_reward' "$tmp/r100/config.toml" || fail "the default's config.toml names it"
+    sed -i 's/^success_reward = 1000$/success_reward = -1/' "$tmp/r1000/config.toml"
+    "$evaluator" report "$tmp/r1000" --basin-model "$model" >"$tmp/out" 2>"$tmp/err"
+    [[ $? -eq 2 ]] || fail "success_reward = -1 in config.toml: exit status not 2"
+    grep -q "success_reward" "$tmp/err" || fail "the report's error does not name success_reward" ;;
   json_summary)
     run "${quick[@]}" --bounds 4,2 --json
     [[ $status -eq 0 ]] || fail "exit status $status"

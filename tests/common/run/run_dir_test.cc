@@ -176,6 +176,8 @@ TEST(RunDir, ConfigTomlReadsBack) {
   c.reward = "boundary-truth";
   c.variant = "x\"y";
   c.cem = RunConfig::Cem{0.2, 3, "unclipped"};
+  c.t2 = 40;
+  c.success_reward = 2500;
   const std::string dir = TempDir("toml");
   fs::create_directories(dir);
   WriteFileAtomically(RunFile(dir, "config.toml"), ConfigTomlText(c));
@@ -188,6 +190,8 @@ TEST(RunDir, ConfigTomlReadsBack) {
   EXPECT_EQ(r.bounds, (std::vector<double>{4, 0.5}));
   EXPECT_EQ(r.reward, "boundary-truth");
   EXPECT_EQ(r.variant, "x\"y");
+  EXPECT_EQ(r.t2, 40);
+  EXPECT_EQ(r.success_reward, 2500);
   EXPECT_EQ(r.VariantName(), "x\"y");
   EXPECT_EQ(RunConfig{}.VariantName(), "paper");
 }
