@@ -54,6 +54,12 @@ class ChannelSource final : public ExperienceSource {
     WaitForActors();
   }
 
+  // The end of a no-actors error: what to check, and the reader's state.
+  std::string NoActorsHint() const {
+    return "are attractor-actor processes running with the same --dds-domain and --run-id?; " +
+           reader_.Status();
+  }
+
   // options_.min_actors actors matched (polled every 50 ms), or throws after
   // idle_timeout seconds; returns at once when stopped.
   void WaitForActors() {
@@ -66,8 +72,7 @@ class ChannelSource final : public ExperienceSource {
       if (Since(since) > options_.idle_timeout) {
         std::ostringstream msg;
         msg << "only " << actors_now_ << " of " << want << " actors (--min-actors) joined in "
-            << options_.idle_timeout << " s; are attractor-actor processes running with the same "
-            << "--dds-domain and --run-id?; " << reader_.Status();
+            << options_.idle_timeout << " s; " << NoActorsHint();
         throw std::runtime_error(msg.str());
       }
       clock_.SleepFor(0.05);
@@ -357,8 +362,7 @@ class ChannelSource final : public ExperienceSource {
       if (Since(last_arrival_) > options_.idle_timeout) {
         std::ostringstream msg;
         msg << "no trajectory arrived for " << options_.idle_timeout << " s (" << reader_.Peers()
-            << " actors matched; are attractor-actor processes "
-            << "running with the same --dds-domain and --run-id?; " << reader_.Status() << ")";
+            << " actors matched; " << NoActorsHint() << ")";
         if (reader_.Rejected() > 0) msg << "; last rejection: " << reader_.LastRejection();
         throw std::runtime_error(msg.str());
       }
