@@ -163,7 +163,8 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
       ->capture_default_str();
   app.add_option("--reward", config.episode.reward,
                  "reward classifier: model (the basin model's) or boundary-truth (the ground "
-                 "truth in the grid's boundary cells; actors and evaluator follow the learner)")
+                 "truth in the grid's boundary cells and outside the model's domain; actors and "
+                 "evaluator follow the learner)")
       ->default_str("model");
   app.add_option("--variant", config.variant,
                  "label of a variant of the paper's settings (config.toml; reproduction tables)");

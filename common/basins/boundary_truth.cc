@@ -23,7 +23,7 @@ void BoundaryTruthClassifier::Classify(std::span<const double> obs, std::span<in
   std::vector<size_t> where;
   for (size_t i = 0; i < labels.size(); ++i) {
     const double* o = obs.data() + i * d;
-    if (fast_->OnBoundary(o)) {
+    if (fast_->OnBoundary(o) || fast_->OutsideDomain(o)) {
       hard.insert(hard.end(), o, o + d);
       where.push_back(i);
     } else if (base_) {

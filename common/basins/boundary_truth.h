@@ -3,9 +3,10 @@
 // (common/labeler.h: free simulation until an attractor captures the state)
 // for states in grid cells whose corners disagree (the cells of a fast grid
 // classifier, common/basins/fast_classifier.h: the model's own, or for an
-// adaptive model of nearest neighbours its coarse raster). All of
-// the fast classifier's errors near the boundary go, at the cost of one
-// labeling (~0.2 ms) per query in a boundary cell.
+// adaptive model of nearest neighbours its coarse raster) and for states
+// outside the model's domain (where a query would be clamped to its edge).
+// All of the fast classifier's errors near the boundary go, at the cost of
+// one labeling (~0.2 ms) per query in a boundary cell or out of the domain.
 //
 // Owns the labeler and shares the fast classifier. Not thread-safe (the
 // labeler is not).
@@ -34,7 +35,7 @@ class BoundaryTruthClassifier final : public BasinClassifier {
   const AttractorSet& attractors() const override { return fast_->attractors(); }
 
   int64_t queries() const { return queries_; }
-  int64_t truth_queries() const { return truth_queries_; }  // in boundary cells
+  int64_t truth_queries() const { return truth_queries_; }  // boundary cells, out of domain
 
  private:
   std::shared_ptr<const FastClassifier> fast_;

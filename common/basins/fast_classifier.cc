@@ -158,6 +158,14 @@ bool FastClassifier::OnBoundary(const double* obs) const {
   return false;
 }
 
+bool FastClassifier::OutsideDomain(const double* obs) const {
+  for (int a = 0; a < axes_; ++a) {
+    const Interval& iv = grid_.domain[a];
+    if (!iv.periodic && !(obs[a] >= iv.lo && obs[a] <= iv.hi)) return true;
+  }
+  return false;
+}
+
 void FastClassifier::Classify(std::span<const double> obs, std::span<int> labels) {
   if (obs.size() != labels.size() * static_cast<size_t>(axes_))
     throw std::invalid_argument("FastClassifier::Classify: obs and labels sizes differ");

@@ -48,6 +48,9 @@ class FastClassifier final : public BasinClassifier {
   // Whether the 2^D corners of obs's grid cell do not all have the same label
   // (the cell touches a basin boundary).
   bool OnBoundary(const double* obs) const;
+  // Whether obs lies outside the domain on a non-periodic axis (or is NaN
+  // there), where queries are clamped to the edge and mean little.
+  bool OutsideDomain(const double* obs) const;
   int axes() const { return axes_; }
 
  private:

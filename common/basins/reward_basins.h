@@ -20,7 +20,8 @@ namespace attractor {
 // The reward settings of an episode (EpisodeConfig::reward): "" (or
 // "model"): the basin model's classifier; "boundary-truth": the model's
 // classifier away from basin boundaries and the ground truth in boundary
-// cells (common/basins/boundary_truth.h; fast and adaptive models).
+// cells and outside the model's domain (common/basins/boundary_truth.h; fast
+// and adaptive models).
 inline constexpr char kRewardBoundaryTruth[] = "boundary-truth";
 // Throws InputError for an unknown setting.
 void ValidateReward(const std::string& reward);

@@ -92,5 +92,52 @@ TEST(BoundaryTruth, BaseClassifierAwayFromBoundaryCells) {
   EXPECT_GT(away, 0);
 }
 
+// Outside the model's domain a grid query is clamped to the edge; the truth
+// answers there instead (a policy that drives the state far out cannot
+// exploit the clamped edge cells).
+TEST(BoundaryTruth, TruthOutsideTheDomain) {
+  SystemPtr system = MakeSystem("duffing");
+  const AttractorSet set = DiscoverAttractors(system);
+  GroundTruthLabeler labeler(system, set);
+  // A grid whose labels all say attractor 0: only the truth can say 1.
+  const GridSpec grid = MakeGrid(*system, 4);
+  auto cells =
+      std::make_shared<const FastClassifier>(grid, std::vector<int8_t>(GridPoints(grid), 0), set);
+  BoundaryTruthClassifier hybrid(cells, std::make_unique<GroundTruthLabeler>(system, set));
+  Rng rng(9);
+  const Domain domain = system->DefaultDomain();
+  const int n = 120;
+  std::vector<double> obs;
+  for (int i = 0; i < n; ++i) {
+    // Every other state up to twice the half-width beyond the box on x or v.
+    for (int a = 0; a < 3; ++a) {
+      const Interval& axis = domain[a];
+      const double w = axis.hi - axis.lo;
+      const bool out = i % 2 == 1 && a == i % 4 / 2;
+      obs.push_back(out ? (rng.Uniform(0, 1) < 0.5 ? axis.lo - rng.Uniform(0.01, 1) * w
+                                                   : axis.hi + rng.Uniform(0.01, 1) * w)
+                        : rng.Uniform(axis.lo, axis.hi));
+    }
+  }
+  std::vector<int> got(n), truth(n);
+  hybrid.Classify(obs, got);
+  labeler.Classify(obs, truth);
+  int outside = 0, outside_ones = 0;
+  for (int i = 0; i < n; ++i) {
+    const double* o = &obs[static_cast<size_t>(i) * 3];
+    if (i % 2 == 1) {
+      ASSERT_TRUE(cells->OutsideDomain(o)) << i;
+      EXPECT_EQ(got[i], truth[i]) << "state " << i << " is outside the domain";
+      ++outside;
+      outside_ones += truth[i] == 1;
+    } else {
+      ASSERT_FALSE(cells->OutsideDomain(o)) << i;
+      EXPECT_EQ(got[i], 0) << "state " << i << " is inside, away from any boundary";
+    }
+  }
+  EXPECT_EQ(hybrid.truth_queries(), outside);
+  EXPECT_GT(outside_ones, 0) << "no outside state the grid's constant label gets wrong";
+}
+
 }  // namespace
 }  // namespace attractor

@@ -68,6 +68,23 @@ TEST(FastClassifier, PhaseWraps) {
   EXPECT_FALSE(c.OnBoundary(inside));
 }
 
+// Outside the domain on x or v (or NaN there) counts; the periodic phase never does.
+TEST(FastClassifier, OutsideDomainOnlyOnBoundedAxes) {
+  auto sys = MakeSystem("duffing");
+  const GridSpec grid = MakeGrid(*sys, 5);
+  FastClassifier c(grid, std::vector<int8_t>(GridPoints(grid), 0), TwoAttractors());
+  const Interval& x = grid.domain[0];
+  const Interval& v = grid.domain[1];
+  const double inside[3] = {x.lo, v.hi, 0.3}, far_phase[3] = {0, 0, 40 * M_PI};
+  const double past_x[3] = {x.hi + 1e-9, 0, 0}, below_v[3] = {0, v.lo - 1, 0};
+  const double nan_x[3] = {std::nan(""), 0, 0};
+  EXPECT_FALSE(c.OutsideDomain(inside));
+  EXPECT_FALSE(c.OutsideDomain(far_phase));
+  EXPECT_TRUE(c.OutsideDomain(past_x));
+  EXPECT_TRUE(c.OutsideDomain(below_v));
+  EXPECT_TRUE(c.OutsideDomain(nan_x));
+}
+
 TEST(FastClassifier, UndecidedCornersDoNotVote) {
   auto sys = MakeSystem("duffing");
   const GridSpec grid = MakeGrid(*sys, 5);
