@@ -79,6 +79,9 @@ class Inbox {
   // Per writer, what was taken (valid or rejected); empty where the
   // transport does not tell writers apart.
   virtual std::vector<WriterSequences> SequencesByWriter() const { return {}; }
+  // Seconds the message the last TryPop/WaitPop returned had waited in this
+  // process since it arrived (0 where the transport does not tell).
+  virtual double LastQueuedSeconds() const { return 0.0; }
 };
 
 // Messages of one kind to peers.

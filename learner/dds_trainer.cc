@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <map>
 #include <optional>
 #include <ostream>
@@ -290,7 +291,10 @@ class ChannelSource final : public ExperienceSource {
       DdpgBudget(&s);
     }
     policy_writer_.Publish(s.version(), s);
-    if (published_.empty() || published_.back() != l.version()) published_.push_back(l.version());
+    if (published_.empty() || published_.back() != l.version()) {
+      published_.push_back(l.version());
+      published_at_.push_back(clock_.Now());
+    }
     last_snapshot_ = std::move(s);
     ++stats_.publications;
   }
@@ -428,15 +432,26 @@ class ChannelSource final : public ExperienceSource {
         stats_.stale_other_stage += !same_stage;
         continue;
       }
-      // Publications newer than the trajectory's policy.
+      // Publications newer than the trajectory's policy; of them, those made
+      // before it arrived here, and the fewest of those among its actor's
+      // last trajectories: the lag its round trip gives even a trajectory
+      // made at once. Only publications beyond that lag make it stale, so a
+      // distant actor is not refused for its link's delay.
       const int behind = static_cast<int>(
           published_.end() - std::upper_bound(published_.begin(), published_.end(), *version));
-      if (options_.max_staleness >= 0 && behind > options_.max_staleness) {
+      const double arrived = clock_.Now() - reader_.LastQueuedSeconds();
+      const int while_queued = static_cast<int>(
+          published_at_.end() -
+          std::upper_bound(published_at_.begin(), published_at_.end(), arrived));
+      const int link_lag = std::max(0, behind - while_queued);
+      const int lag_floor = LinkLagFloor(t->actor_id(), link_lag);
+      if (options_.max_staleness >= 0 && behind - lag_floor > options_.max_staleness) {
         ++stats_.stale;
         continue;
       }
       const double n = static_cast<double>(stats_.used);
       stats_.mean_staleness = (stats_.mean_staleness * n + behind) / (n + 1);
+      stats_.mean_link_lag = (stats_.mean_link_lag * n + link_lag) / (n + 1);
       const double behind_updates =
           static_cast<double>(ddpg.version()) - static_cast<double>(*version);
       stats_.mean_staleness_updates =
@@ -490,6 +505,22 @@ class ChannelSource final : public ExperienceSource {
 
   // Records a used trajectory and counts it for its actor; logs the actor's first one and
   // the first one after a gap (the actor was gone or cut off).
+  // Adds link_lag to the actor's window of its last kLagWindow trajectories
+  // and returns the window's least. Actors beyond the first
+  // kMaxTrackedActors ids get no allowance (0).
+  int LinkLagFloor(uint32_t actor, int link_lag) {
+    auto it = link_lags_.find(actor);
+    if (it == link_lags_.end()) {
+      if (link_lags_.size() >= DdsRunStats::kMaxTrackedActors) return 0;
+      it = link_lags_.emplace(actor, std::deque<int>{}).first;
+    }
+    std::deque<int>& window = it->second;
+    window.push_back(link_lag);
+    if (window.size() > kLagWindow) window.pop_front();
+    return *std::min_element(window.begin(), window.end());
+  }
+  static constexpr size_t kLagWindow = 16;
+
   void Used(const pb::Trajectory& t) {
     if (log_) log_->Write(t);
     static constexpr double kGapSeconds = 3.0;
@@ -528,6 +559,8 @@ class ChannelSource final : public ExperienceSource {
   std::set<uint64_t> others_warned_;  // older learners' instances
   pb::EpisodeConfig episode_;
   std::vector<uint64_t> published_;  // versions, ascending
+  std::vector<double> published_at_;  // clock_ time each was first published
+  std::map<uint32_t, std::deque<int>> link_lags_;  // per actor id: LinkLagFloor's window
   double credit_ = 0.0;              // ddpg rate limiter: updates owed
   int budget_ = 0;       // ddpg: trajectories per publication (DdpgBudget), 0 before one
   double last_arrival_;  // clock_ times

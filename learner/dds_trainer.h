@@ -35,7 +35,11 @@
 // published nothing and nothing is queued, or the learner finds nothing to
 // learn from, it publishes the same version again ("go on"). Staleness of a
 // trajectory = the number of publications newer than its policy version;
-// beyond max_staleness it is dropped (counted stale).
+// beyond max_staleness plus its actor's link lag it is dropped (counted
+// stale). The link lag: of those publications, the ones made before the
+// trajectory arrived in this process, the fewest among the actor's last 16
+// trajectories (what its round trip costs one made at once; ~0 on loopback,
+// RTT / publication interval over a slow link).
 //
 // Thread safety: TrainOverDds runs on the calling thread; DDS threads only
 // queue samples (common/dds/topics.h).
@@ -60,7 +64,7 @@ struct DdsRunOptions {
   dds::ParticipantOptions participant;   // domain, run id (partition), profile
   double idle_timeout = 30.0;            // seconds without any trajectory: error
   int publish_every = 50;                // ddpg: updates between publications, > 0
-  int max_staleness = 4;                 // ddpg: publications behind before a drop; < 0: never
+  int max_staleness = 4;  // ddpg: publications behind beyond the link lag before a drop; < 0: never
   int max_trajectories_per_version = 1;  // ddpg: per producing actor, at least; 0 = no limit
   // > 0: the first publication waits until this many actors' Trajectory
   // writers have matched (at most idle_timeout seconds, then an error).

@@ -143,8 +143,8 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
                  "distributed ddpg: updates between policy publications")
       ->capture_default_str();
   app.add_option("--max-staleness", dds.max_staleness,
-                 "distributed ddpg: drop trajectories more than this many publications behind "
-                 "(negative: never)")
+                 "distributed ddpg: drop trajectories more than this many publications behind, "
+                 "beyond what their actor's round trip takes (negative: never)")
       ->capture_default_str();
   app.add_option("--max-per-version", dds.max_trajectories_per_version,
                  "distributed ddpg: trajectories an actor publishes per policy version before "

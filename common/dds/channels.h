@@ -28,6 +28,7 @@ class DdsInbox final : public Inbox<Message> {
     if (auto r = reader_.WaitPop(ms)) return Take(*r);
     return std::nullopt;
   }
+  double LastQueuedSeconds() const override { return last_queued_seconds_; }
   std::size_t Queued() const override { return reader_.Queued(); }
   int Peers() const override { return reader_.MatchedWriters(); }
   std::map<std::string, int> PeersByName() const override { return reader_.MatchedWritersByName(); }
@@ -48,10 +49,15 @@ class DdsInbox final : public Inbox<Message> {
   std::string Status() const override { return participant_->DiscoveryStatus(); }
 
  private:
-  static Message Take(Received& r) { return std::move(static_cast<Message&>(*r.body)); }
+  Message Take(Received& r) {
+    last_queued_seconds_ =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - r.arrived).count();
+    return std::move(static_cast<Message&>(*r.body));
+  }
 
   std::shared_ptr<Participant> participant_;
   EnvelopeReader reader_;
+  double last_queued_seconds_ = 0.0;  // the consumer's thread only, as TryPop/WaitPop
 };
 
 template <class Message>

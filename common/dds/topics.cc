@@ -247,6 +247,7 @@ void EnvelopeReader::OnData(fdds::DataReader* reader) {
     if (!info.valid_data) continue;  // dispose / unregister notifications
     const rtps::GuidPrefix_t& writer = info.sample_identity.writer_guid().guidPrefix;
     std::copy(std::begin(writer.value), std::end(writer.value), p.writer.begin());
+    p.arrived = std::chrono::steady_clock::now();
     std::lock_guard<std::mutex> lock(mutex_);
     queue_.push_back(std::move(p));
     p = Pending();
@@ -306,7 +307,7 @@ std::optional<Received> EnvelopeReader::Check(Pending&& pending) {
   }
   if (reason == RejectReason::kCount) {
     accepted_.fetch_add(1);
-    return Received{std::move(env), std::move(body)};
+    return Received{std::move(env), std::move(body), pending.arrived};
   }
   rejected_[static_cast<int>(reason)].fetch_add(1);
 

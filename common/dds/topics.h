@@ -138,6 +138,7 @@ class EnvelopeWriter {
 struct Received {
   Envelope envelope;
   std::unique_ptr<google::protobuf::Message> body;
+  std::chrono::steady_clock::time_point arrived{};  // when the DDS listener queued it
   template <class M>
   const M& As() const {
     return static_cast<const M&>(*body);
@@ -201,6 +202,7 @@ class EnvelopeReader {
   struct Pending {
     Envelope envelope;
     GuidPrefix writer{};
+    std::chrono::steady_clock::time_point arrived{};
   };
   void OnData(eprosima::fastdds::dds::DataReader* reader);  // DDS thread: copies into queue_
   std::optional<Received> Check(Pending&& pending);         // consumer's thread

@@ -806,6 +806,7 @@ std::string DdsJson(const DdsRunStats& s) {
                    {"mean_staleness", s.mean_staleness},
                    {"max_staleness", s.max_staleness},
                    {"mean_staleness_updates", s.mean_staleness_updates},
+                   {"mean_link_lag", s.mean_link_lag},
                    {"max_actors", s.max_actors},
                    {"max_foreign_writers", s.max_foreign_writers},
                    {"foreign_writers", s.foreign_writers},
@@ -868,6 +869,8 @@ DdsRunStats ReadDdsJson(const std::string& path) {
   s.mean_staleness = f.Number("mean_staleness");
   s.max_staleness = f.Get<int>("max_staleness");
   s.mean_staleness_updates = f.Number("mean_staleness_updates");
+  // Absent in dds.json files of runs made before it was written.
+  if (f.json.contains("mean_link_lag")) s.mean_link_lag = f.Number("mean_link_lag");
   s.max_actors = f.Get<int>("max_actors");
   // Absent in dds.json files of runs made before they were written.
   if (f.json.contains("max_foreign_writers"))

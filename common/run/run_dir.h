@@ -339,6 +339,9 @@ struct DdsRunStats {
   double mean_staleness = 0.0;  // ddpg: publications behind, over used trajectories
   int max_staleness = 0;
   double mean_staleness_updates = 0.0;  // ddpg: updates behind, over used trajectories
+  // ddpg: of the publications behind, those made before the trajectory
+  // arrived (its round trip), over used trajectories.
+  double mean_link_lag = 0.0;
   int max_actors = 0;                   // most actors' trajectory writers matched at once
   // Trajectory writers of other participants (not named as actors:
   // dds::IsActorParticipantName): the most matched at once, and each one's

@@ -35,14 +35,18 @@ class FakeClock final : public Clock {
 
 // A queue the test fills. Waiting on an empty inbox first calls on_empty (a
 // scripted peer may push there), then, if still empty, advances the clock by
-// the whole wait: a timeout costs no real time.
+// the whole wait: a timeout costs no real time. A message's arrival is the
+// clock's time at Push; each pop advances the clock by pop_seconds (0: time
+// stands still), so what the consumer does after a pop comes after the
+// arrivals of the messages still queued.
 template <class Message>
 class FakeInbox final : public Inbox<Message> {
  public:
   explicit FakeInbox(FakeClock* clock) : clock_(clock) {}
 
-  void Push(Message m) { queue_.push_back(std::move(m)); }
+  void Push(Message m) { queue_.push_back({std::move(m), clock_->Now()}); }
   std::function<void()> on_empty;
+  double pop_seconds = 0.0;
   int peers = 1;
   std::uint64_t rejected = 0;
   std::map<std::string, int> peers_by_name;
@@ -52,8 +56,10 @@ class FakeInbox final : public Inbox<Message> {
 
   std::optional<Message> TryPop() override {
     if (queue_.empty()) return std::nullopt;
-    Message m = std::move(queue_.front());
+    Message m = std::move(queue_.front().first);
+    last_queued_seconds_ = clock_->Now() - queue_.front().second;
     queue_.pop_front();
+    clock_->Advance(pop_seconds);
     return m;
   }
   std::optional<Message> WaitPop(double seconds) override {
@@ -80,10 +86,12 @@ class FakeInbox final : public Inbox<Message> {
   std::string LastRejection() const override { return ""; }
   std::map<std::string, std::uint64_t> RejectedByReason() const override { return {}; }
   std::string Status() const override { return "fake transport"; }
+  double LastQueuedSeconds() const override { return last_queued_seconds_; }
 
  private:
   FakeClock* clock_;
-  std::deque<Message> queue_;
+  std::deque<std::pair<Message, double>> queue_;  // with the arrival time
+  double last_queued_seconds_ = 0.0;
 };
 
 // Keeps what was published; on_publish (may be empty) sees each message.

@@ -41,6 +41,7 @@ class LearnerLoop : public ::testing::Test {
     config_.evaluate = false;
     config_.seed = 3;
     trajectories_.on_empty = [this] { Answer(); };
+    trajectories_.pop_seconds = 1e-6;  // the learner's work after a pop comes later
   }
 
   // The newest snapshot on the Policy topic.
@@ -152,6 +153,38 @@ TEST_F(LearnerLoop, DdpgDropsStaleTrajectories) {
   EXPECT_EQ(r.stats.used, 8);
   EXPECT_EQ(r.stats.trajectories, 11);
   EXPECT_LE(r.stats.max_staleness, 4);
+}
+
+// An actor behind a slow link: every trajectory of actor 7 is rolled out
+// with the policy 6 publications older than the newest (its round trip), and
+// arrives at once. Staleness counts only publications beyond the least lag
+// of its last 16 trajectories, so once its window holds that lag (the first
+// trajectories came when fewer versions existed) every one is used; a
+// trajectory 6 behind among an actor's fresh ones is still stale
+// (DdpgDropsStaleTrajectories).
+TEST_F(LearnerLoop, DdpgAllowsAnActorsSteadyLinkLag) {
+  config_.algo = "ddpg";
+  config_.episodes = 40;
+  options_.max_staleness = 4;
+  options_.publish_every = 20;
+  int pushed = 0;
+  script_ = [&] {
+    if (++pushed > 200) return true;  // then the learner's idle timeout ends a failing run
+    std::vector<const pb::PolicySnapshot*> distinct;
+    for (const auto& s : policies_.sent)
+      if (distinct.empty() || distinct.back()->version() != s.version()) distinct.push_back(&s);
+    const size_t lag = std::min<size_t>(6, distinct.size() - 1);
+    pb::Trajectory t = Rollout(*distinct[distinct.size() - 1 - lag]);
+    t.set_actor_id(7);
+    trajectories_.Push(t);
+    return true;
+  };
+  const DdsTrainResult r = Run();
+  EXPECT_EQ(r.stats.used, 40);
+  EXPECT_GT(r.stats.stale, 0) << "the lag came before the window knew it";
+  EXPECT_LE(r.stats.stale, 16);
+  EXPECT_GT(r.stats.mean_link_lag, 3.0);
+  EXPECT_GE(r.stats.max_staleness, 6);
 }
 
 // The DDPG production budget: six scripted actors answer each wait with one
