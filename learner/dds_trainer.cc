@@ -669,11 +669,11 @@ std::string LearnerTable(const TrainerConfig& c, const DdsTrainResult& r) {
   std::snprintf(line, sizeof line,
                 "trajectories %lld (used %lld, stale %lld of which %lld of a past stage, rejected "
                 "%lld), updates/env step %.3f, staleness %.2f (max %d) publications, checkpoints "
-                "%d\n",
+                "%d (%d deferred)\n",
                 static_cast<long long>(s.trajectories), static_cast<long long>(s.used),
                 static_cast<long long>(s.stale), static_cast<long long>(s.stale_other_stage),
                 static_cast<long long>(s.rejected), s.UpdatesPerEnvStep(), s.mean_staleness,
-                s.max_staleness, r.train.checkpoints);
+                s.max_staleness, r.train.checkpoints, r.train.checkpoints_deferred);
   out << line;
   return out.str();
 }

@@ -157,10 +157,15 @@ void AddFlags(CLI::App& app, LearnerCommand& command) {
   app.add_flag("--resume", resume,
                "distributed: continue the run in --run-dir from its checkpoint.pb (same "
                "configuration required)");
+  // Not given: at most 5% of the wall time on checkpoints (a full DDPG
+  // replay buffer makes one ~0.2 s); given: exactly every N episodes.
+  config.checkpoint_time_share = 0.05;
   app.add_option("--checkpoint-every", config.checkpoint_every,
                  "episodes between checkpoints (also at the end of every stage; distributed, and "
-                 "in-process with --save-checkpoint)")
-      ->capture_default_str();
+                 "in-process with --save-checkpoint); not given: a due checkpoint waits while "
+                 "checkpoints would take more than 5% of the wall time")
+      ->capture_default_str()
+      ->each([&config](const std::string&) { config.checkpoint_time_share = 0.0; });
   app.add_option("--reward", config.episode.reward,
                  "reward classifier: model (the basin model's) or boundary-truth (the ground "
                  "truth in the grid's boundary cells and outside the model's domain; actors and "

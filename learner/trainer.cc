@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <optional>
 #include <sstream>
 
 #include "common/atomic_file.h"
@@ -60,6 +61,8 @@ void Validate(const TrainerConfig& c, const AttractorSet& attractors) {
   if (c.eval_start != "basin" && c.eval_start != "attractor")
     throw InputError("eval_start must be 'basin' or 'attractor', not '" + c.eval_start + "'");
   if (c.checkpoint_every < 1) throw InputError("checkpoint_every must be >= 1 episode");
+  if (!(c.checkpoint_time_share >= 0.0 && c.checkpoint_time_share < 1.0))
+    throw InputError("checkpoint_time_share must be in [0, 1)");
   if (c.resume && c.checkpoint_path.empty()) throw InputError("resume needs a checkpoint path");
   Validate(c.noise);
   Validate(c.cem);
@@ -233,10 +236,21 @@ class TrainingRun {
                  << " transitions, incarnation " << at_.incarnation << "\n";
   }
 
-  void Checkpoint(const RunPosition& where) {
+  // due: one of every checkpoint_every episodes (may wait, see
+  // TrainerConfig::checkpoint_time_share); else a stage end or a stop.
+  void Checkpoint(const RunPosition& where, bool due) {
     if (config_.checkpoint_path.empty()) return;
+    const double share = config_.checkpoint_time_share;
+    if (due && share > 0.0 && last_checkpoint_end_ &&
+        Since(*last_checkpoint_end_) < (1.0 / share - 1.0) * last_checkpoint_seconds_) {
+      ++result_.checkpoints_deferred;
+      return;
+    }
+    const Clock::time_point start = Clock::now();
     SaveCheckpoint(config_.checkpoint_path, cem_ ? MakeCheckpoint(*cem_, spec_, where)
                                                  : MakeCheckpoint(*ddpg_, spec_, where));
+    last_checkpoint_seconds_ = Since(start);
+    last_checkpoint_end_ = Clock::now();
     ++result_.checkpoints;
   }
 
@@ -314,8 +328,10 @@ class TrainingRun {
     source_.EpisodeDone(row, learners_);
     const RunPosition here{static_cast<uint32_t>(stage), static_cast<uint32_t>(e),
                            static_cast<uint64_t>(env_steps_), at_.incarnation};
-    if (e == config_.episodes || global_episode_ % config_.checkpoint_every == 0 || Stopped())
-      Checkpoint(here);
+    if (e == config_.episodes || Stopped())
+      Checkpoint(here, false);
+    else if (global_episode_ % config_.checkpoint_every == 0)
+      Checkpoint(here, true);
     return true;
   }
 
@@ -341,6 +357,8 @@ class TrainingRun {
   const std::atomic<bool>* stop_;
   const AttractorSet& attractors_;
   const Clock::time_point t0_;
+  std::optional<Clock::time_point> last_checkpoint_end_;  // Checkpoint()
+  double last_checkpoint_seconds_ = 0.0;
   const Domain domain_;
   const ObservationScaler scaler_;
   const pb::SystemSpec spec_;

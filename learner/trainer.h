@@ -69,6 +69,13 @@ struct TrainerConfig {
   bool evaluate = true;         // evaluate after every episode (in this process)
   std::string checkpoint_path;  // empty: no checkpoints
   int checkpoint_every = 10;    // episodes between checkpoints, >= 1
+  // In (0, 1): checkpoints take at most this share of the wall time: one due
+  // every checkpoint_every episodes waits until (1 / share - 1) times the
+  // last one's duration has passed since it ended (a DDPG checkpoint holds
+  // the replay buffer: 36 MB and ~0.2 s with 10^6 transitions). 0: every
+  // checkpoint_every episodes exactly. Stage ends, the run's end and a stop
+  // always write one.
+  double checkpoint_time_share = 0.0;
   bool resume = false;          // continue from checkpoint_path
   std::string variant;          // a label for reproductions ("" = the paper's settings)
   // Where the training trajectories go (common/run TrajectoryLog); empty:
@@ -99,6 +106,7 @@ struct TrainResult : RunResult {
   bool stopped = false;  // interrupted before the last episode
   RunPosition start;     // where the run began (a resumed run: the checkpoint's position)
   int checkpoints = 0;   // checkpoints written
+  int checkpoints_deferred = 0;  // due ones not written (checkpoint_time_share)
 };
 
 // The learner of a run: exactly one of the two is set.

@@ -390,6 +390,9 @@ BENCHMARK(BM_FastClassify)->Arg(20)->Arg(50);
 #include "common/rollout/rollout.h"
 #include "learner/cem.h"
 #include "learner/cem_fit.h"
+#include "learner/checkpoint.h"
+
+#include <unistd.h>
 #include "learner/ddpg.h"
 #include "learner/ddpg_update.h"
 #include "learner/replay_buffer.h"
@@ -509,6 +512,38 @@ void BM_ReplayBufferFill(benchmark::State& state) {
   state.counters["row_bytes"] = row_bytes;
 }
 BENCHMARK(BM_ReplayBufferFill)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// A DDPG checkpoint (learner/checkpoint.h) with n transitions in the replay
+// buffer: MakeCheckpoint and SaveCheckpoint (serialize, content hash, atomic
+// write with fsync) into $TMPDIR (else /tmp), what the learner does every
+// --checkpoint-every episodes. Counter MB: the file's size.
+void BM_CheckpointSave(benchmark::State& state) {
+  const int64_t n = state.range(0);
+  DdpgLearnerOptions o;
+  o.replay_capacity = n;
+  const SystemPtr system = MakeSystem("duffing");
+  DdpgLearner learner(o, ObservationScaler(system->DefaultDomain()));
+  Scalar s[3] = {0.1f, -0.2f, 0.3f}, s2[3] = {0.2f, -0.1f, 0.4f};
+  for (int64_t i = 0; i < n; ++i) {
+    s[0] = static_cast<Scalar>(i % 1000) * 1e-3f;
+    learner.replay().Add(s, 0.5f, -1.0f, s2, i % 40 == 39);
+  }
+  const char* dir = std::getenv("TMPDIR");
+  const std::string path = std::string(dir && *dir ? dir : "/tmp") + "/attractor-bench-checkpoint-" +
+                           std::to_string(::getpid()) + ".pb";
+  const pb::SystemSpec spec = ToProto(*system, system->DefaultDomain());
+  for (auto _ : state) SaveCheckpoint(path, MakeCheckpoint(learner, spec, RunPosition{}));
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  double mb = 0.0;
+  if (f) {
+    std::fseek(f, 0, SEEK_END);
+    mb = static_cast<double>(std::ftell(f)) / 1e6;
+    std::fclose(f);
+  }
+  std::remove(path.c_str());
+  state.counters["MB"] = mb;
+}
+BENCHMARK(BM_CheckpointSave)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond);
 
 // ---- End-to-end rollouts (issue #18, item 1): what an actor does. n
 // environments in one RolloutWorker (common/rollout/rollout.h), SA -> LA

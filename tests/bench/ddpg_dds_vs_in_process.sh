@@ -3,8 +3,8 @@
 # of the in-process rate"), on loopback (the default participants: UDPv4
 # 127.0.0.1 only). Each pair: one in-process run (attractor-learner
 # --in-process), then one distributed run (a learner with --min-actors 2 and
-# two actors with one environment each); both DDPG, F = 4, 1000 episodes,
-# seed 1, one evaluation rollout per episode. Prints per pair the training
+# two actors with one environment each); both DDPG, F = 4, 1000 episodes
+# (DDPG_EPISODES), seed 1, one evaluation rollout per episode. Prints per pair the training
 # wall time (the learner's table header), env steps and steps/s of each, and
 # the ratio; then the median ratio. Extra arguments go to the distributed
 # learner.
@@ -16,7 +16,7 @@ shift 3
 tmp=$(mktemp -d)
 pids=()
 trap 'kill "${pids[@]}" 2>/dev/null || true; rm -rf "$tmp"' EXIT
-common=(--algo ddpg --bounds 4 --episodes 1000 --seed 1 --eval-rollouts 1 --basin-model "$model")
+common=(--algo ddpg --bounds 4 --episodes "${DDPG_EPISODES:-1000}" --seed 1 --eval-rollouts 1 --basin-model "$model")
 # Both print "... T s" first (the training wall time); the in-process stage
 # table row "4 success verified episodes env_steps ..." has the env steps.
 ratios=()

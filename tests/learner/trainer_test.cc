@@ -8,6 +8,7 @@
 
 #include "common/errors.h"
 #include "common/policy/network_proto.h"
+#include "common/proto_convert.h"
 #include "common/systems.h"
 #include "fakes/fake_classifiers.h"
 
@@ -66,6 +67,45 @@ TEST_F(TrainerTest, SameSeedSameLearningCurveBitForBit) {
     ASSERT_EQ(a.stages.size(), 2u);
     EXPECT_EQ(a.stages[1].bound, 2.0);
   }
+}
+
+// checkpoint_time_share: a due checkpoint waits while the time since the last
+// one is below (1 / share - 1) times its duration. With a share of 1e-6 that
+// is a million times a save, so after the first every due one waits; the
+// stage end still writes one. With 0, every checkpoint_every episodes.
+TEST_F(TrainerTest, CheckpointTimeShareDefersDueCheckpoints) {
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("trainer_share_" + std::to_string(::getpid()) + ".pb");
+  for (const double share : {0.0, 1e-6}) {
+    std::filesystem::remove(path);
+    TrainerConfig c = Short("ddpg");
+    c.bounds = {4.0};
+    c.episodes = 5;
+    c.checkpoint_path = path.string();
+    c.checkpoint_every = 1;
+    c.checkpoint_time_share = share;
+    auto truth = Truth();
+    GroundTruthLabeler verify(system_, *set_);
+    const auto r = Train(system_, truth, verify, c, nullptr);
+    if (share == 0.0) {
+      EXPECT_EQ(r.checkpoints, 5);
+      EXPECT_EQ(r.checkpoints_deferred, 0);
+    } else {
+      EXPECT_EQ(r.checkpoints, 2);  // episode 1 and the stage end (5)
+      EXPECT_EQ(r.checkpoints_deferred, 3);
+    }
+    // The file holds the stage end either way.
+    EXPECT_EQ(LoadCheckpoint(path.string(), ToProto(*system_, system_->DefaultDomain()), "ddpg")
+                  .episode(),
+              5u)
+        << share;
+  }
+  std::filesystem::remove(path);
+  TrainerConfig bad = Short("ddpg");
+  bad.checkpoint_time_share = 1.0;
+  auto truth = Truth();
+  GroundTruthLabeler verify(system_, *set_);
+  EXPECT_THROW(Train(system_, truth, verify, bad, nullptr), InputError);
 }
 
 // A run checkpoints at the end of its stage; a run resumed from that file
