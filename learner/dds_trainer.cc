@@ -503,8 +503,6 @@ class ChannelSource final : public ExperienceSource {
     }
   }
 
-  // Records a used trajectory and counts it for its actor; logs the actor's first one and
-  // the first one after a gap (the actor was gone or cut off).
   // Adds link_lag to the actor's window of its last kLagWindow trajectories
   // and returns the window's least. Actors beyond the first
   // kMaxTrackedActors ids get no allowance (0).
@@ -521,6 +519,8 @@ class ChannelSource final : public ExperienceSource {
   }
   static constexpr size_t kLagWindow = 16;
 
+  // Records a used trajectory and counts it for its actor; logs the actor's first one and
+  // the first one after a gap (the actor was gone or cut off).
   void Used(const pb::Trajectory& t) {
     if (log_) log_->Write(t);
     static constexpr double kGapSeconds = 3.0;

@@ -14,8 +14,9 @@
 // something else under another bound) and keeps its networks and optimizers.
 //
 // Checkpoints (learner/checkpoint.h) go to checkpoint_path, if set, every
-// checkpoint_every episodes, at the end of every stage and when the run stops
-// early; with resume the run continues from that file (its learners, position
+// checkpoint_every episodes (later while they would take more than
+// checkpoint_time_share of the wall time), at the end of every stage and when
+// the run stops early; with resume the run continues from that file (its learners, position
 // and counters; incarnation + 1). The distributed learner sets evaluate =
 // false: a separate evaluator process evaluates the policies it publishes.
 //
