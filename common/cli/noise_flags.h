@@ -8,9 +8,12 @@
 namespace attractor {
 
 inline void AddNoiseFlags(CLI::App* app, NoiseConfig& noise) {
-  app->add_option("--noise", noise.kind, "exploration noise: ou, gaussian or none")
+  app->add_option("--noise", noise.kind,
+                  "exploration noise: ou, gaussian, forcing (sigma sin(omega t + theta), the "
+                  "system's forcing frequency, a random phase per episode) or none")
       ->capture_default_str();
-  app->add_option("--noise-sigma", noise.sigma, "noise standard deviation per step (a / F)")
+  app->add_option("--noise-sigma", noise.sigma,
+                  "noise standard deviation per step (a / F); forcing: the amplitude")
       ->capture_default_str();
   app->add_option("--noise-theta", noise.theta, "OU mean reversion per step")
       ->capture_default_str();

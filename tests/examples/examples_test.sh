@@ -17,8 +17,11 @@
 #                           actuator on oscillator 1: four attractors found; the auto grid
 #                           (11^5 labels) built here; CEM A2 -> A4 (x1 small -> large,
 #                           x2 large: both large) over F = 4, 2 with T2 = 40 and the
-#                           boundary-truth reward: >= 90% verified at F = 2. A1 -> A4 (both
-#                           small -> both large) is not trained: README says why
+#                           boundary-truth reward: >= 90% verified at F = 2; then A1 -> A4
+#                           (both small -> both large) at F = 300, T2 = 60, success reward
+#                           20000, exploration by a drive at the forcing frequency
+#                           (--noise forcing, amplitude F): >= 90% verified (README says
+#                           why it takes these settings, and that seed 3 does not learn)
 #   bad_input               a system file with a misspelt name: one line naming file, line,
 #                           equation and column, exit 2; a right-hand side that turns NaN
 #                           at run time: one line naming the equation and the state, exit
@@ -129,6 +132,13 @@ case $case in
       --seed 1 --run-dir "$tmp/run" >"$tmp/learner.out" 2>"$tmp/learner.log" || fail "learner failed"
     cat "$tmp/learner.out"
     check_verified "$tmp/run/summary.json" 2
+    "$bin/attractor-learner" --in-process --system "$cd_system" --basin-model "$tmp/cd.pb" \
+      --algo cem --from A1 --to A4 --bounds 300 --t2 60 --episodes 20 --success-reward 20000 \
+      --noise forcing --noise-sigma 1 --cem-trajectories 60 --cem-target clipped \
+      --eval-rollouts 30 --reward boundary-truth --seed 1 --run-dir "$tmp/run14" \
+      >"$tmp/learner14.out" 2>"$tmp/learner14.log" || fail "learner A1 -> A4 failed"
+    cat "$tmp/learner14.out"
+    check_verified "$tmp/run14/summary.json" 300
     ;;
   bad_input)
     sed 's/gamma\*cos/gama*cos/' "$dw" >"$tmp/typo.toml"

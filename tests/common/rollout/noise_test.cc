@@ -3,9 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
+#include <memory>
+#include <vector>
 
 #include "common/labeler.h"
+#include "common/policy/policy.h"
+#include "common/system_file.h"
+#include "fakes/fake_classifiers.h"
 #include "common/rollout/rollout.h"
 #include "common/systems.h"
 
@@ -44,6 +50,69 @@ TEST(Noise, GaussianIsWhite) {
   }
   EXPECT_NEAR(s2 / m, 0.09, 0.003);
   EXPECT_NEAR(lag / s2, 0.0, 0.02);
+}
+
+// forcing: n_k = sigma sin(theta + k omega dt), theta per seed. A sinusoid
+// obeys n_{k+1} + n_{k-1} = 2 cos(omega dt) n_k, and its peaks reach sigma.
+TEST(Noise, ForcingIsASinusoidWithARandomPhase) {
+  NoiseConfig c;
+  c.kind = "forcing";
+  c.sigma = 0.5;
+  c.phase_step = 0.35;
+  std::vector<double> first;
+  for (const uint64_t seed : {1u, 2u}) {
+    ExplorationNoise n(c, seed);
+    std::vector<double> x;
+    for (int i = 0; i < 200; ++i) x.push_back(n.Next());
+    double peak = 0.0;
+    for (size_t k = 1; k + 1 < x.size(); ++k) {
+      EXPECT_NEAR(x[k + 1] + x[k - 1], 2 * std::cos(0.35) * x[k], 1e-12) << k;
+      peak = std::max(peak, std::abs(x[k]));
+    }
+    EXPECT_LE(peak, 0.5 + 1e-12);
+    EXPECT_GT(peak, 0.49);
+    if (first.empty()) {
+      first = x;
+    } else {
+      EXPECT_GT(std::abs(first[0] - x[0]), 1e-6) << "the phase does not depend on the seed";
+    }
+  }
+}
+
+// In a rollout the actor's actions before clipping, with a zero policy, are
+// F times that sinusoid at the system's forcing frequency (omega dt = 1.4 *
+// 0.25 for the paper's Duffing); an autonomous system has no forcing to
+// follow and is refused.
+TEST(Noise, ForcingFollowsTheSystemsForcingFrequency) {
+  auto sys = MakeSystem("duffing");
+  auto set = testing::TwoNamedAttractors();
+  auto never = std::make_shared<testing::FunctionClassifier>(
+      set, [](std::span<const double>) { return 0; }, 3);
+  EpisodeConfig ep;
+  ep.from = 0;
+  ep.to = 1;
+  ep.bound = 10.0;  // no clipping at sigma 0.3
+  RolloutConfig rc;
+  rc.envs = 2;
+  rc.noise.kind = "forcing";
+  rc.seed = 5;
+  RolloutWorker w(sys, never, ep, rc);
+  const double c2 = 2 * std::cos(1.4 * ep.dt);
+  for (const auto& t : w.RunEpisodes(ConstantPolicy(0.0), 0)) {
+    ASSERT_GT(t.steps_size(), 10);
+    for (int k = 1; k + 1 < t.steps_size(); ++k)
+      EXPECT_NEAR(t.steps(k + 1).unclipped_action() + t.steps(k - 1).unclipped_action(),
+                  c2 * t.steps(k).unclipped_action(), 1e-9);
+    double peak = 0.0;
+    for (const auto& s : t.steps()) peak = std::max(peak, std::abs(s.unclipped_action()));
+    EXPECT_LE(peak, 0.3 * 10.0 + 1e-9);
+  }
+  const SystemPtr autonomous = SystemFromDefinition(
+      "[system]\nname = \"decay\"\nvariables = [\"x\"]\n[equations]\nx = \"-x + a\"\n"
+      "[domain]\nx = [-1, 1]\n");
+  auto one_d = std::make_shared<testing::FunctionClassifier>(
+      set, [](std::span<const double>) { return 0; }, 1);
+  EXPECT_THROW(RolloutWorker(autonomous, one_d, ep, rc), InputError);
 }
 
 TEST(Noise, BadConfigsAreRefused) {
