@@ -148,7 +148,7 @@ class Actor {
       Validate(ep, *system_, attractors);
       RolloutConfig rc;
       rc.envs = options_.envs;
-      rc.noise = options_.noise;
+      rc.noise = s.has_noise() ? NoiseFromProto(s.noise()) : options_.noise;
       rc.seed = options_.seed + options_.actor_id + 1000 * static_cast<uint64_t>(stages_);
       rc.actor_id = options_.actor_id;
       if (worker_) steps_before_worker_ += worker_->env_steps();
@@ -158,7 +158,8 @@ class Actor {
       stats_->stage_changes = stages_++;
       Log("policy version " + std::to_string(s.version()) + " (" + s.algorithm() +
           ", F=" + std::to_string(ep.bound) + ", " + s.episode().from_attractor() + "->" +
-          s.episode().to_attractor() + "): new stage, rollout worker rebuilt");
+          s.episode().to_attractor() + ", noise " + rc.noise.kind +
+          "): new stage, rollout worker rebuilt");
     }
     if (stats_->versions == 0) {
       stats_->first_version = s.version();
@@ -237,6 +238,12 @@ std::string CheckSnapshot(const pb::PolicySnapshot& s, const DynamicalSystem& sy
       return "policy network " + network_params::SizesText(net.sizes()) + " does not take " +
              std::to_string(system.ObsDim()) + " observations to 1 action";
     Validate(FromProto(s.episode(), attractors, domain), system, attractors);
+    if (s.has_noise()) {
+      const NoiseConfig noise = NoiseFromProto(s.noise());
+      Validate(noise);
+      if (noise.kind == "forcing" && !system.Forced())
+        return "noise 'forcing' needs a forced system";
+    }
   } catch (const InputError& e) {
     return std::string("policy: ") + e.what();
   }

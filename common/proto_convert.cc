@@ -197,4 +197,20 @@ pb::Trajectory TrajectoryRecorder::End(const EnvBatch& envs, int i) {
   return out;
 }
 
+pb::NoiseSpec ToProto(const NoiseConfig& noise) {
+  pb::NoiseSpec p;
+  p.set_kind(noise.kind);
+  p.set_theta(noise.theta);
+  p.set_sigma(noise.sigma);
+  return p;
+}
+
+NoiseConfig NoiseFromProto(const pb::NoiseSpec& noise) {
+  NoiseConfig c;
+  c.kind = noise.kind();
+  c.theta = noise.theta();
+  c.sigma = noise.sigma();
+  return c;
+}
+
 }  // namespace attractor

@@ -10,6 +10,7 @@
 #include "common/attractors.h"
 #include "common/dynamical_system.h"
 #include "common/episode.h"
+#include "common/rollout/noise.h"
 
 namespace attractor {
 
@@ -32,6 +33,10 @@ pb::EpisodeConfig ToProto(const EpisodeConfig& config, const AttractorSet& attra
 // Throws InputError for an attractor the set does not know.
 EpisodeConfig FromProto(const pb::EpisodeConfig& episode, const AttractorSet& attractors,
                         const Domain& domain);
+
+pb::NoiseSpec ToProto(const NoiseConfig& noise);
+// The inverse (unchecked: Validate(NoiseConfig)).
+NoiseConfig NoiseFromProto(const pb::NoiseSpec& noise);
 
 // The constraints of an episode config (unchecked: Validate(Constraints)).
 Constraints ConstraintsFromProto(const pb::EpisodeConfig& episode);

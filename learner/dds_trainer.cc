@@ -266,6 +266,7 @@ class ChannelSource final : public ExperienceSource {
     *s.mutable_system() = system_;
     *s.mutable_episode() = episode_;
     *s.mutable_actor() = ToProto(l.policy());
+    *s.mutable_noise() = ToProto(config_.noise);
     s.set_final(final);
     s.set_stage(at_.stage);
     s.set_stage_episode(at_.episode);

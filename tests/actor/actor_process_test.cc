@@ -6,10 +6,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
+#include <span>
 #include <sstream>
 
 #include "common/policy/mlp.h"
+#include "common/policy/mlp_policy.h"
 #include "common/policy/network_proto.h"
 #include "common/proto_convert.h"
 #include "common/systems.h"
@@ -214,6 +217,47 @@ TEST_F(ActorLoop, SilentLearnerIsIdle) {
   policies_.Push(Snapshot(5));
   EXPECT_EQ(Run(), ActorExit::kIdle);
   EXPECT_EQ(Versions(), (std::vector<uint64_t>{5}));
+}
+
+// The snapshot's noise is what the actor explores with: with "none" from the
+// learner every step's action before clipping is F pi(s) exactly; with no
+// noise field (an older learner) the actor's own --noise (OU) is added. A
+// noise the actor cannot run is refused.
+TEST_F(ActorLoop, RollsOutWithTheLearnersNoise) {
+  const MlpPolicy policy(net_, ObservationScaler(system_->DefaultDomain()));
+  auto max_deviation = [&] {
+    double worst = 0.0;
+    for (const auto& t : trajectories_.sent)
+      for (const auto& step : t.steps()) {
+        double a = 0.0;
+        policy.Act(std::span<const double>(step.observation().data(), 3), 3,
+                   std::span<double>(&a, 1));
+        worst = std::max(worst, std::abs(step.unclipped_action() - 4.0 * a));
+      }
+    return worst;
+  };
+  pb::PolicySnapshot quiet = Snapshot(5);
+  NoiseConfig none;
+  none.kind = "none";
+  *quiet.mutable_noise() = ToProto(none);
+  policies_.Push(quiet);
+  policies_.on_empty = [&] { policies_.Push(Final()); };
+  EXPECT_EQ(Run(), ActorExit::kFinal);
+  ASSERT_FALSE(trajectories_.sent.empty());
+  EXPECT_LT(max_deviation(), 1e-9);
+
+  trajectories_.sent.clear();
+  policies_.Push(Snapshot(5));  // no noise field
+  EXPECT_EQ(Run(), ActorExit::kFinal);
+  ASSERT_FALSE(trajectories_.sent.empty());
+  EXPECT_GT(max_deviation(), 0.1);
+
+  pb::PolicySnapshot bad = Snapshot(5);
+  NoiseConfig pink;
+  pink.kind = "pink";
+  *bad.mutable_noise() = ToProto(pink);
+  policies_.Push(bad);
+  EXPECT_THROW(Run(), InputError);
 }
 
 // A snapshot of another system (other parameters) is refused, not rolled out.

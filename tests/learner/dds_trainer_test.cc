@@ -105,6 +105,9 @@ TEST_F(LearnerLoop, DdpgAppliesOneUpdatePerUsedStepAfterWarmUp) {
   EXPECT_EQ(r.stats.stale, 0);
   ASSERT_EQ(r.train.stages.size(), 1u);
   EXPECT_EQ(r.train.stages[0].env_steps, 3 * 80);
+  // The actors explore with the learner's noise (the default OU here).
+  EXPECT_EQ(policies_.sent.front().noise().kind(), "ou");
+  EXPECT_EQ(policies_.sent.front().noise().sigma(), 0.3);
   // Every episode's policy went to the evaluator, then one flagged final.
   ASSERT_EQ(episode_policies_.sent.size(), 4u);
   EXPECT_TRUE(episode_policies_.sent.back().final());
