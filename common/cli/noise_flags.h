@@ -9,7 +9,7 @@ namespace attractor {
 
 inline void AddNoiseFlags(CLI::App* app, NoiseConfig& noise) {
   app->add_option("--noise", noise.kind,
-                  "exploration noise: ou, gaussian, forcing (sigma sin(omega t + theta), the "
+                  "exploration noise: ou, gaussian, forcing (sigma sin(omega t + psi), the "
                   "system's forcing frequency, a random phase per episode) or none")
       ->capture_default_str();
   app->add_option("--noise-sigma", noise.sigma,

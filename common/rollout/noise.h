@@ -2,10 +2,11 @@
 // restarted with every episode (the paper's "initialize a random process").
 //   ou:       n <- n + theta (0 - n) + sigma N(0, 1)   (per control step)
 //   gaussian: n  = sigma N(0, 1), independent per step
-//   forcing:  n  = sigma sin(omega t + theta), t the control time, omega the
-//             system's forcing frequency, theta uniform in [0, 2 pi) per
-//             episode: a drive at the forcing frequency with a random phase
-//             (forced systems only; README "Bring your own system", A1 -> A4)
+//   forcing:  n  = sigma sin(omega t + psi), t the control time, omega the
+//             system's forcing frequency, the phase psi uniform in [0, 2 pi)
+//             per episode (theta is not used): a drive at the forcing
+//             frequency with a random phase (forced systems only; README
+//             "Bring your own system", A1 -> A4)
 //   none:     n  = 0
 // The applied action is clip(bound * (pi(s) + n), -bound, bound). Default: OU
 // theta 0.15, sigma 0.3: white noise of the same size almost never leaves an
@@ -42,7 +43,7 @@ inline void Validate(const NoiseConfig& c) {
 class ExplorationNoise {
  public:
   ExplorationNoise(const NoiseConfig& config, uint64_t seed) : c_(config), rng_(seed) {
-    if (c_.kind == "forcing") n_ = rng_.Uniform(0.0, 2.0 * M_PI);  // theta
+    if (c_.kind == "forcing") n_ = rng_.Uniform(0.0, 2.0 * M_PI);  // psi
   }
   double Next() {
     if (c_.kind == "none") return 0.0;
@@ -56,7 +57,7 @@ class ExplorationNoise {
  private:
   NoiseConfig c_;
   Rng rng_;
-  double n_ = 0.0;     // ou: the process; forcing: theta
+  double n_ = 0.0;     // ou: the process; forcing: psi
   int64_t steps_ = 0;  // forcing: control steps so far
 };
 

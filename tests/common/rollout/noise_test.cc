@@ -52,7 +52,7 @@ TEST(Noise, GaussianIsWhite) {
   EXPECT_NEAR(lag / s2, 0.0, 0.02);
 }
 
-// forcing: n_k = sigma sin(theta + k omega dt), theta per seed. A sinusoid
+// forcing: n_k = sigma sin(psi + k omega dt), psi per seed. A sinusoid
 // obeys n_{k+1} + n_{k-1} = 2 cos(omega dt) n_k, and its peaks reach sigma.
 TEST(Noise, ForcingIsASinusoidWithARandomPhase) {
   NoiseConfig c;
