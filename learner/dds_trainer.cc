@@ -441,9 +441,9 @@ class ChannelSource final : public ExperienceSource {
       const int behind = static_cast<int>(
           published_.end() - std::upper_bound(published_.begin(), published_.end(), *version));
       const double arrived = clock_.Now() - reader_.LastQueuedSeconds();
-      const int while_queued = static_cast<int>(
-          published_at_.end() -
-          std::upper_bound(published_at_.begin(), published_at_.end(), arrived));
+      const int while_queued =
+          static_cast<int>(published_at_.end() -
+                           std::upper_bound(published_at_.begin(), published_at_.end(), arrived));
       const int link_lag = std::max(0, behind - while_queued);
       const int lag_floor = LinkLagFloor(t->actor_id(), link_lag);
       if (options_.max_staleness >= 0 && behind - lag_floor > options_.max_staleness) {
@@ -559,10 +559,10 @@ class ChannelSource final : public ExperienceSource {
   uint64_t instance_;                 // ours, in every snapshot
   std::set<uint64_t> others_warned_;  // older learners' instances
   pb::EpisodeConfig episode_;
-  std::vector<uint64_t> published_;  // versions, ascending
-  std::vector<double> published_at_;  // clock_ time each was first published
+  std::vector<uint64_t> published_;                // versions, ascending
+  std::vector<double> published_at_;               // clock_ time each was first published
   std::map<uint32_t, std::deque<int>> link_lags_;  // per actor id: LinkLagFloor's window
-  double credit_ = 0.0;              // ddpg rate limiter: updates owed
+  double credit_ = 0.0;                            // ddpg rate limiter: updates owed
   int budget_ = 0;       // ddpg: trajectories per publication (DdpgBudget), 0 before one
   double last_arrival_;  // clock_ times
   std::optional<double> last_stats_write_;  // clock_ time of the last live dds.json

@@ -64,7 +64,8 @@ struct DdsRunOptions {
   dds::ParticipantOptions participant;   // domain, run id (partition), profile
   double idle_timeout = 30.0;            // seconds without any trajectory: error
   int publish_every = 50;                // ddpg: updates between publications, > 0
-  int max_staleness = 4;  // ddpg: publications behind beyond the link lag before a drop; < 0: never
+  int max_staleness = 4;                 // ddpg: publications behind, beyond the link lag,
+                                         // before a drop; < 0: never
   int max_trajectories_per_version = 1;  // ddpg: per producing actor, at least; 0 = no limit
   // > 0: the first publication waits until this many actors' Trajectory
   // writers have matched (at most idle_timeout seconds, then an error).

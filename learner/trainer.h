@@ -77,8 +77,8 @@ struct TrainerConfig {
   // checkpoint_every episodes exactly. Stage ends, the run's end and a stop
   // always write one.
   double checkpoint_time_share = 0.0;
-  bool resume = false;          // continue from checkpoint_path
-  std::string variant;          // a label for reproductions ("" = the paper's settings)
+  bool resume = false;  // continue from checkpoint_path
+  std::string variant;  // a label for reproductions ("" = the paper's settings)
   // Where the training trajectories go (common/run TrajectoryLog); empty:
   // nowhere. A fresh run refuses an existing file, a resumed one appends.
   std::string trajectories_path;
@@ -104,9 +104,9 @@ void CheckWarmStart(const TrainerConfig& config, const Domain& domain);
 
 // The run's curve and stage results (common/run/run_dir.h), and how it ended.
 struct TrainResult : RunResult {
-  bool stopped = false;  // interrupted before the last episode
-  RunPosition start;     // where the run began (a resumed run: the checkpoint's position)
-  int checkpoints = 0;   // checkpoints written
+  bool stopped = false;          // interrupted before the last episode
+  RunPosition start;             // where the run began (a resumed run: the checkpoint's position)
+  int checkpoints = 0;           // checkpoints written
   int checkpoints_deferred = 0;  // due ones not written (checkpoint_time_share)
 };
 

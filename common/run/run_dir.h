@@ -342,7 +342,7 @@ struct DdsRunStats {
   // ddpg: of the publications behind, those made before the trajectory
   // arrived (its round trip), over used trajectories.
   double mean_link_lag = 0.0;
-  int max_actors = 0;                   // most actors' trajectory writers matched at once
+  int max_actors = 0;  // most actors' trajectory writers matched at once
   // Trajectory writers of other participants (not named as actors:
   // dds::IsActorParticipantName): the most matched at once, and each one's
   // name with the trajectories received from it (valid or rejected; 0 for a

@@ -529,8 +529,8 @@ void BM_CheckpointSave(benchmark::State& state) {
     learner.replay().Add(s, 0.5f, -1.0f, s2, i % 40 == 39);
   }
   const char* dir = std::getenv("TMPDIR");
-  const std::string path = std::string(dir && *dir ? dir : "/tmp") + "/attractor-bench-checkpoint-" +
-                           std::to_string(::getpid()) + ".pb";
+  const std::string path = std::string(dir && *dir ? dir : "/tmp") +
+                           "/attractor-bench-checkpoint-" + std::to_string(::getpid()) + ".pb";
   const pb::SystemSpec spec = ToProto(*system, system->DefaultDomain());
   for (auto _ : state) SaveCheckpoint(path, MakeCheckpoint(learner, spec, RunPosition{}));
   std::FILE* f = std::fopen(path.c_str(), "rb");

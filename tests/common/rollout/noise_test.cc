@@ -2,18 +2,18 @@
 
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <vector>
 
 #include "common/labeler.h"
 #include "common/policy/policy.h"
-#include "common/system_file.h"
-#include "fakes/fake_classifiers.h"
 #include "common/rollout/rollout.h"
+#include "common/system_file.h"
 #include "common/systems.h"
+#include "fakes/fake_classifiers.h"
 
 namespace attractor {
 namespace {
