@@ -238,12 +238,7 @@ std::string CheckSnapshot(const pb::PolicySnapshot& s, const DynamicalSystem& sy
       return "policy network " + network_params::SizesText(net.sizes()) + " does not take " +
              std::to_string(system.ObsDim()) + " observations to 1 action";
     Validate(FromProto(s.episode(), attractors, domain), system, attractors);
-    if (s.has_noise()) {
-      const NoiseConfig noise = NoiseFromProto(s.noise());
-      Validate(noise);
-      if (noise.kind == "forcing" && !system.Forced())
-        return "noise 'forcing' needs a forced system";
-    }
+    if (s.has_noise()) Validate(NoiseFromProto(s.noise()), system);
   } catch (const InputError& e) {
     return std::string("policy: ") + e.what();
   }

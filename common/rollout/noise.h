@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <string>
 
+#include "common/dynamical_system.h"
 #include "common/errors.h"
 #include "common/rng.h"
 
@@ -37,6 +38,14 @@ inline void Validate(const NoiseConfig& c) {
     throw InputError("unknown noise kind '" + c.kind + "' (known: ou, gaussian, forcing, none)");
   if (!(c.sigma >= 0.0)) throw InputError("noise sigma must be >= 0");
   if (!(c.theta > 0.0 && c.theta <= 1.0)) throw InputError("noise theta must be in (0, 1]");
+}
+
+// Validate(c), and a kind the system can run: forcing needs a forced one.
+inline void Validate(const NoiseConfig& c, const DynamicalSystem& system) {
+  Validate(c);
+  if (c.kind == "forcing" && !system.Forced())
+    throw InputError("noise 'forcing' needs a forced system ('" + system.Name() +
+                     "' is autonomous)");
 }
 
 // Not thread-safe; one per environment.

@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "common/errors.h"
-
 namespace attractor {
 
 RolloutWorker::RolloutWorker(SystemPtr system, std::shared_ptr<BasinClassifier> reward_basins,
@@ -15,13 +13,9 @@ RolloutWorker::RolloutWorker(SystemPtr system, std::shared_ptr<BasinClassifier> 
       recorder_template_(
           ToProto(*system, episode.domain.empty() ? system->DefaultDomain() : episode.domain),
           ToProto(episode, reward_basins->attractors())) {
-  Validate(config_.noise);
-  if (config_.noise.kind == "forcing") {
-    if (!system->Forced())
-      throw InputError("noise 'forcing' needs a forced system ('" + system->Name() +
-                       "' is autonomous)");
+  Validate(config_.noise, *system);
+  if (config_.noise.kind == "forcing")
     config_.noise.phase_step = system->ForcingFrequency() * episode.dt;
-  }
   for (int i = 0; i < config_.envs; ++i) {
     const int stream = config_.seed_streams > 0 ? i % config_.seed_streams : i;
     seed_streams_.emplace_back(EpisodeSeedStream(config_.seed, stream));

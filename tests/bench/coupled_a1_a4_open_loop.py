@@ -32,7 +32,7 @@ SETTINGS = [(100, 100, "cos", 0.0), (200, 60, "cos", 0.0), (200, 60, "sign", 0.0
             (400, 60, "cos", 0.0)]
 
 
-def run(model, reward, envs, seed, bound, t2, shape, theta):
+def run(model, reward, envs, seed, target, bound, t2, shape, theta):
     env = ats.VectorEnv(SYSTEM, num_envs=envs, bound=bound, source="A1", target="A4", seed=seed,
                         basin_model=model, reward=reward, t2=t2, autoreset="disabled")
     obs, _ = env.reset()
@@ -51,8 +51,6 @@ def run(model, reward, envs, seed, bound, t2, shape, theta):
         reached |= terminated & ~done
         done |= terminated | truncated
     truth = ats.label(final, system=SYSTEM)
-    a4 = ats.attractors(SYSTEM)["attractors"]
-    target = [k for k, a in enumerate(a4) if a["name"] == "A4"][0]
     return (truth == target).mean(), reached.mean(), impulse.mean()
 
 
@@ -63,12 +61,14 @@ def main():
     p.add_argument("--envs", type=int, default=60)
     p.add_argument("--seed", type=int, default=1)
     args = p.parse_args()
+    names = [a["name"] for a in ats.attractors(SYSTEM)["attractors"]]
+    target = names.index("A4")  # ats.label's index
     print("%5s %4s %5s %6s  %9s %10s %8s" % ("F", "T2", "shape", "theta", "verified",
                                            "classifier", "impulse"))
     for bound, t2, shape, theta in SETTINGS:
         t0 = time.time()
-        verified, classified, impulse = run(args.basin_model, args.reward, args.envs, args.seed, bound, t2,
-                                            shape, theta)
+        verified, classified, impulse = run(args.basin_model, args.reward, args.envs, args.seed,
+                                            target, bound, t2, shape, theta)
         print("%5g %4g %5s %6.2f  %9.2f %10.2f %8.0f   (%.1f s)" %
               (bound, t2, shape, theta, verified, classified, impulse, time.time() - t0),
               flush=True)
